@@ -1,0 +1,388 @@
+//! The complete observer design: specification in, gains, poles and certified bounds out.
+//!
+//! A [`DesignSpec`] names the order `m`, the axes, the input gains `beta`, the poles (a
+//! bandwidth `w_o` or an explicit list, the same for every axis or one list per axis),
+//! `kappa_m`, an optional `Q` and an optional sample time. [`Design::new`] computes
+//!
+//! * per-axis continuous gains (exact, [`crate::placement::chain_gains`]),
+//! * bound (9) with its corrected radius ([`crate::bound`]),
+//! * the exact worst case of every error component ([`crate::l1`]),
+//! * with a sample time: `Phi`, `Gamma`, current-observer gains, `z` poles and the discrete
+//!   bounds ([`crate::discrete`]).
+//!
+//! A [`Design`] serializes to JSON and TOML and reads back to the same value.
+//!
+//! ```
+//! use observer_design::{Design, DesignSpec};
+//! let spec = DesignSpec { order: 5, axes: 3, bandwidth: Some(300.0),
+//!                         input_gain: vec![1.0 / 8.0; 3], ..DesignSpec::default() };
+//! let d = Design::new(&spec).unwrap();
+//! assert_eq!(d.gains[0][0], 7.0 * 300.0);          // C(7,1) w_o
+//! assert!(d.bound.holds);
+//! let json = serde_json::to_string(&d).unwrap();
+//! assert_eq!(serde_json::from_str::<Design>(&json).unwrap(), d);
+//! ```
+
+use crate::bound::{bound9_from_solution, spectral_norm, BoundError, SolverReport};
+use crate::discrete::{
+    axis_discrete, chain_phi, discrete_bound, AxisInput, DiscreteBound, DiscretizeError,
+};
+use crate::l1::{impulse_l1, L1Error};
+use crate::lyapunov::solve_continuous_blocks;
+use crate::model::{axis_error_matrix, paper_to_axis_blocks, ExtendedModel, ModelError};
+use crate::observer::DiscreteObserver;
+use crate::placement::chain_gains;
+use crate::poles::{PoleError, PoleSet};
+use faer::Mat;
+use serde::{Deserialize, Serialize};
+
+/// Errors of a complete design.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum DesignError {
+    /// Model description.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// Poles.
+    #[error(transparent)]
+    Poles(#[from] PoleError),
+    /// Neither or both of bandwidth and poles.
+    #[error("give exactly one of bandwidth or poles")]
+    PoleSpec,
+    /// Per-axis pole lists do not match the axes.
+    #[error("{got} pole lists given for {axes} axes: give one list, or one per axis")]
+    PoleListCount {
+        /// axes
+        axes: usize,
+        /// lists
+        got: usize,
+    },
+    /// `Q` has the wrong size or is not symmetric positive definite.
+    #[error("Q must be a symmetric positive definite {n}x{n} matrix: {detail}")]
+    Q {
+        /// state dimension
+        n: usize,
+        /// what is wrong
+        detail: String,
+    },
+    /// Bound (9).
+    #[error(transparent)]
+    Bound(#[from] BoundError),
+    /// Worst-case computation.
+    #[error(transparent)]
+    L1(#[from] L1Error),
+    /// Discretization.
+    #[error(transparent)]
+    Discretize(#[from] DiscretizeError),
+}
+
+/// What to design. `input_gain` has one entry per axis, or a single entry for all axes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DesignSpec {
+    /// Disturbance model order `m >= 1`.
+    pub order: usize,
+    /// Number of axes `n >= 1`.
+    pub axes: usize,
+    /// Bandwidth `w_o` in rad/s: all `m + 2` poles of every axis at `-w_o`.
+    #[serde(default)]
+    pub bandwidth: Option<f64>,
+    /// Explicit poles (rad/s): one list for all axes, or one list per axis.
+    #[serde(default)]
+    pub poles: Option<Vec<PoleSet>>,
+    /// Input gains `beta` (1/kg for a stage axis).
+    pub input_gain: Vec<f64>,
+    /// Bound on `|xi^(m)|` (units of xi per s^m).
+    #[serde(default = "one")]
+    pub kappa: f64,
+    /// Weight `Q` of the Lyapunov equation (default: identity), row-major rows.
+    #[serde(default)]
+    pub q: Option<Vec<Vec<f64>>>,
+    /// Sample time in seconds for the discrete design.
+    #[serde(default)]
+    pub sample_time: Option<f64>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+impl Default for DesignSpec {
+    fn default() -> Self {
+        Self {
+            order: 5,
+            axes: 3,
+            bandwidth: None,
+            poles: None,
+            input_gain: vec![1.0],
+            kappa: 1.0,
+            q: None,
+            sample_time: None,
+        }
+    }
+}
+
+/// Bound (9) of a design plus the exact per-component worst case.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ContinuousBound {
+    /// `kappa_m`.
+    pub kappa: f64,
+    /// `lambda_max(P)`.
+    pub lambda_max_p: f64,
+    /// `lambda_min(P)`.
+    pub lambda_min_p: f64,
+    /// `lambda_min(Q)`.
+    pub lambda_min_q: f64,
+    /// `||B_xi||`.
+    pub b_xi_norm: f64,
+    /// `alpha`.
+    pub alpha: f64,
+    /// `r_P`.
+    pub radius_lyapunov: f64,
+    /// `r_alpha`.
+    pub radius_alpha: f64,
+    /// The proven radius `r_P sqrt(lambda_max(P)/lambda_min(P))`.
+    pub radius_ultimate: f64,
+    /// `r_P >= r_alpha`.
+    pub holds: bool,
+    /// `kappa ||h_j||_1` per axis and extended-state component.
+    pub component_worst_case: Vec<Vec<f64>>,
+    /// Relative accuracy of `component_worst_case`.
+    pub component_worst_case_accuracy: f64,
+    /// Lyapunov solve quality.
+    pub lyapunov: SolverReport,
+}
+
+/// The discrete part of a design.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DiscreteDesign {
+    /// Sample time (s).
+    pub sample_time: f64,
+    /// `Phi = e^(N T)` of one axis (the same for all), rows.
+    pub phi: Vec<Vec<f64>>,
+    /// `Gamma` per axis (input column of the ZOH model).
+    pub gamma: Vec<Vec<f64>>,
+    /// Current-observer gains `L_c` per axis.
+    pub gains: Vec<Vec<f64>>,
+    /// Predictor gains `L_p = Phi L_c` per axis.
+    pub predictor_gains: Vec<Vec<f64>>,
+    /// `z = e^(sT)` per axis, `[re, im]`.
+    pub poles_z: Vec<Vec<[f64; 2]>>,
+    /// Discrete bounds.
+    pub bound: DiscreteBound,
+}
+
+/// A complete observer design.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Design {
+    /// `m`.
+    pub order: usize,
+    /// Number of axes.
+    pub axes: usize,
+    /// `beta` per axis.
+    pub input_gain: Vec<f64>,
+    /// Poles per axis (rad/s), `[re, im]`.
+    pub poles: Vec<PoleSet>,
+    /// Continuous gains per axis (`m + 2` numbers in extended-state order).
+    pub gains: Vec<Vec<f64>>,
+    /// Bound (9) and worst cases.
+    pub bound: ContinuousBound,
+    /// Discrete design, when a sample time was given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub discrete: Option<DiscreteDesign>,
+}
+
+impl Design {
+    /// Computes the design (see module docs).
+    pub fn new(spec: &DesignSpec) -> Result<Self, DesignError> {
+        let input_gain = if spec.input_gain.len() == 1 && spec.axes > 1 {
+            vec![spec.input_gain[0]; spec.axes]
+        } else {
+            spec.input_gain.clone()
+        };
+        let model = ExtendedModel::new(spec.axes, spec.order, input_gain)?;
+        let n = model.axis_dim();
+        let poles: Vec<PoleSet> = match (&spec.bandwidth, &spec.poles) {
+            (Some(w), None) => vec![PoleSet::bandwidth(n, *w)?; spec.axes],
+            (None, Some(lists)) if lists.len() == 1 => vec![lists[0].clone(); spec.axes],
+            (None, Some(lists)) if lists.len() == spec.axes => lists.clone(),
+            (None, Some(lists)) => {
+                return Err(DesignError::PoleListCount {
+                    axes: spec.axes,
+                    got: lists.len(),
+                })
+            }
+            _ => return Err(DesignError::PoleSpec),
+        };
+        for p in &poles {
+            if p.len() != n {
+                return Err(PoleError::Count {
+                    expected: n,
+                    got: p.len(),
+                }
+                .into());
+            }
+        }
+        if !(spec.kappa.is_finite() && spec.kappa >= 0.0) {
+            return Err(BoundError::Kappa { value: spec.kappa }.into());
+        }
+        let dim = model.state_dim();
+        let q = match &spec.q {
+            None => Mat::<f64>::identity(dim, dim),
+            Some(rows) => q_matrix(rows, dim)?,
+        };
+        let gains: Vec<Vec<f64>> = poles.iter().map(chain_gains).collect();
+        let alpha = poles
+            .iter()
+            .map(PoleSet::alpha)
+            .fold(f64::INFINITY, f64::min);
+        let blocks: Vec<Mat<f64>> = gains.iter().map(|l| axis_error_matrix(l)).collect();
+        let block_refs: Vec<_> = blocks.iter().map(|b| b.as_ref()).collect();
+        let q_blocks = paper_to_axis_blocks(q.as_ref(), spec.axes, n);
+        let sol =
+            solve_continuous_blocks(&block_refs, q_blocks.as_ref()).map_err(BoundError::from)?;
+        let b_xi_norm = spectral_norm(model.b_xi().as_ref());
+        let b9 = bound9_from_solution(&sol, q_blocks.as_ref(), b_xi_norm, spec.kappa, alpha)?;
+
+        let mut worst = Vec::with_capacity(spec.axes);
+        let mut accuracy = 0.0_f64;
+        for (p, l) in poles.iter().zip(&gains) {
+            let (w, acc) = axis_worst_case(p, l, spec.kappa)?;
+            worst.push(w);
+            accuracy = accuracy.max(acc);
+        }
+        let bound = ContinuousBound {
+            kappa: spec.kappa,
+            lambda_max_p: b9.lambda_max_p,
+            lambda_min_p: b9.lambda_min_p,
+            lambda_min_q: b9.lambda_min_q,
+            b_xi_norm: b9.b_xi_norm,
+            alpha: b9.alpha,
+            radius_lyapunov: b9.radius_lyapunov,
+            radius_alpha: b9.radius_alpha,
+            radius_ultimate: b9.radius_ultimate,
+            holds: b9.holds,
+            component_worst_case: worst,
+            component_worst_case_accuracy: accuracy,
+            lyapunov: b9.lyapunov,
+        };
+
+        let discrete = match spec.sample_time {
+            None => None,
+            Some(t) => {
+                let axes_d = poles
+                    .iter()
+                    .map(|p| axis_discrete(p, t))
+                    .collect::<Result<Vec<_>, _>>()?;
+                let inputs: Vec<AxisInput<'_>> = poles
+                    .iter()
+                    .zip(&axes_d)
+                    .map(|(p, d)| AxisInput {
+                        poles: p,
+                        discrete: d,
+                    })
+                    .collect();
+                let dbound = discrete_bound(&inputs, t, q.as_ref(), spec.kappa)?;
+                let phi = chain_phi(n, t);
+                Some(DiscreteDesign {
+                    sample_time: t,
+                    phi: (0..n)
+                        .map(|i| (0..n).map(|j| phi[(i, j)]).collect())
+                        .collect(),
+                    gamma: model
+                        .input_gain()
+                        .iter()
+                        .map(|b| {
+                            let mut g = vec![0.0; n];
+                            g[0] = b * t * t / 2.0;
+                            g[1] = b * t;
+                            g
+                        })
+                        .collect(),
+                    gains: axes_d.iter().map(|d| d.gains.clone()).collect(),
+                    predictor_gains: axes_d.iter().map(|d| d.predictor_gains.clone()).collect(),
+                    poles_z: axes_d
+                        .iter()
+                        .map(|d| d.poles_z.iter().map(|z| [z.re, z.im]).collect())
+                        .collect(),
+                    bound: dbound,
+                })
+            }
+        };
+        Ok(Self {
+            order: spec.order,
+            axes: spec.axes,
+            input_gain: model.input_gain().to_vec(),
+            poles,
+            gains,
+            bound,
+            discrete,
+        })
+    }
+
+    /// The extended model this design is for.
+    pub fn model(&self) -> ExtendedModel {
+        ExtendedModel::new(self.axes, self.order, self.input_gain.clone())
+            .expect("a Design always holds a valid model")
+    }
+
+    /// The runtime discrete observer (requires a sample time in the spec).
+    pub fn observer(&self) -> Option<DiscreteObserver> {
+        self.discrete
+            .as_ref()
+            .map(|d| DiscreteObserver::new(&d.gains, &self.input_gain, d.sample_time))
+    }
+}
+
+fn q_matrix(rows: &[Vec<f64>], dim: usize) -> Result<Mat<f64>, DesignError> {
+    let bad = |detail: String| DesignError::Q { n: dim, detail };
+    if rows.len() != dim || rows.iter().any(|r| r.len() != dim) {
+        return Err(bad(format!(
+            "got {} rows of lengths {:?}",
+            rows.len(),
+            rows.iter().map(Vec::len).collect::<Vec<_>>()
+        )));
+    }
+    let q = Mat::from_fn(dim, dim, |i, j| rows[i][j]);
+    if !crate::dense::all_finite(q.as_ref()) {
+        return Err(bad("it holds NaN or infinite entries".into()));
+    }
+    if crate::dense::asymmetry(q.as_ref()) > 1e-12 {
+        return Err(bad("it is not symmetric".into()));
+    }
+    let eig = crate::dense::sym_eigenvalues(q.as_ref())
+        .ok_or_else(|| bad("eigenvalues failed".into()))?;
+    if !(eig[0] > 0.0) {
+        return Err(bad(format!("its smallest eigenvalue is {}", eig[0])));
+    }
+    Ok(q)
+}
+
+/// Exact worst case `kappa ||h_j||_1` of every component of one axis, computed in the
+/// time- and state-scaled coordinates of `DESIGN.md` note 2 and mapped back:
+/// with `w = max |s_i|`, `A~ = w S A_bar S^-1`, `S = diag(w^(k-1))`, so
+/// `||h_j||_1 = w^(j-n-1) ||h_bar_j||_1` (1-based `j`). Returns the values and their
+/// relative accuracy.
+pub fn axis_worst_case(
+    poles: &PoleSet,
+    gains: &[f64],
+    kappa: f64,
+) -> Result<(Vec<f64>, f64), L1Error> {
+    let n = gains.len();
+    let w = poles.max_modulus();
+    let mut wp = 1.0;
+    let scaled: Vec<f64> = gains
+        .iter()
+        .map(|g| {
+            wp *= w;
+            g / wp
+        })
+        .collect();
+    let a_bar = axis_error_matrix(&scaled);
+    let mut b = vec![0.0; n];
+    b[n - 1] = 1.0;
+    let r = impulse_l1(a_bar.as_ref(), &b)?;
+    let vals = (0..n)
+        .map(|j| kappa * r.values[j] * w.powi(j as i32 - n as i32))
+        .collect();
+    Ok((vals, r.relative_accuracy))
+}

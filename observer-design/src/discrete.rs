@@ -1,0 +1,372 @@
+//! Exact zero-order-hold discretization of the stage observer and its discrete bounds.
+//!
+//! ZOH of the chain is exact: `Phi = e^(N T)` is upper-triangular Toeplitz with entries
+//! `T^k / k!`, and the input column is `Gamma = beta (T^2/2, T, 0, ...)`. Observer poles map
+//! as `z = e^(s T)`.
+//!
+//! Current-observer form (the standard of discrete ADRC; the order is part of the contract):
+//!
+//! ```text
+//! correct:  eta^[k]   = eta-[k] + L_c (y[k] - C eta-[k])      (y[k] measured at t_k)
+//! control:  u[k]      computed from eta^[k]
+//! predict:  eta-[k+1] = Phi eta^[k] + Gamma u[k]              (u[k] the *applied* input)
+//! ```
+//!
+//! The estimation error obeys `e[k+1] = (I - L_c C) Phi e[k] + (I - L_c C) w[k]`, so with the
+//! predictor gain `L_p = Phi L_c` the poles are `eig(Phi - L_p C)`. `L_p` is placed on the
+//! delta form `(Phi - I) - L_p C` with poles `z_i - 1` (computed with `expm1`), in the scaled
+//! coordinates `x_i T^(i-1) h^-(i-1)` and divided by `h = min(w T, 1)` (`w` the largest pole
+//! modulus): there `(Phi - I)/h` has entries `h^(k-1)/k!` and the poles are of order one, so
+//! fast sampling (`z -> 1`) loses no digits. Then `L_c = Phi^-1 L_p`.
+//!
+//! Discrete bounds. `w[k] = int_0^T e^(N (T-s)) B_xi xi^(m)(t_k + s) ds`, so
+//! `||w|| <= kappa sum_{k=1}^{n} T^k/k!` and `||v|| <= ||I - L_c C|| ||w|| =: v_max` for the
+//! injected `v = (I - L_c C) w`. With `A_d^T P A_d - P = -Q`:
+//! (solved in delta form, see [`crate::lyapunov::solve_stein_delta_blocks`]),
+//! `V(e+) - V(e) < 0` whenever `||e|| > r_d = (b + sqrt(b^2 + lambda_min(Q) lambda_max(P)
+//! v_max^2)) / lambda_min(Q)`, `b = ||A_d^T P|| v_max`, and the error ends in the level set of
+//! radius `max(r_d, ||A_d|| r_d + v_max) sqrt(lambda_max(P)/lambda_min(P))`. The exact
+//! worst case per component at the sample instants is
+//! `kappa sum_i int_0^T |e_j^T A_d^i (I - L_c C) e^(N(T-s)) e_n| ds`, evaluated exactly
+//! (polynomial pieces, see [`crate::l1`]).
+//!
+//! ```
+//! use observer_design::{discrete::axis_discrete, poles::PoleSet};
+//! let d = axis_discrete(&PoleSet::bandwidth(3, 100.0).unwrap(), 1e-3).unwrap();
+//! let z = (-0.1f64).exp();
+//! assert!((d.poles_z[0].re - z).abs() < 1e-15);
+//! ```
+
+use crate::bound::{extreme_eigenvalues, spectral_norm, BoundError, SolverReport};
+use crate::l1::abs_poly_integral;
+use crate::lyapunov::{solve_stein_delta_blocks, LyapunovError};
+use crate::placement::{place_single_output, PlacementError};
+use crate::poles::{PoleError, PoleSet};
+use faer::Mat;
+use num_complex::Complex64;
+use serde::{Deserialize, Serialize};
+
+/// Errors of the discretization.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum DiscretizeError {
+    /// Bad sample time.
+    #[error("sample time {value} must be a finite number > 0 (seconds)")]
+    SampleTime {
+        /// bad value
+        value: f64,
+    },
+    /// The mapped poles are unusable (only possible for extreme `s T`).
+    #[error("discrete poles: {0}")]
+    Poles(#[from] PoleError),
+    /// Placement failure.
+    #[error(transparent)]
+    Placement(#[from] PlacementError),
+    /// Stein solver failure.
+    #[error(transparent)]
+    Stein(#[from] LyapunovError),
+    /// Bound failure.
+    #[error(transparent)]
+    Bound(#[from] BoundError),
+    /// The exact worst case did not converge.
+    #[error("the discrete worst-case sum did not converge within {steps} samples")]
+    TooSlow {
+        /// samples summed
+        steps: usize,
+    },
+}
+
+/// `Phi = e^(N T)` of an integrator chain of dimension `n`.
+pub fn chain_phi(n: usize, t: f64) -> Mat<f64> {
+    let mut coef = vec![1.0; n];
+    for k in 1..n {
+        coef[k] = coef[k - 1] * t / k as f64;
+    }
+    Mat::from_fn(n, n, |i, j| if j >= i { coef[j - i] } else { 0.0 })
+}
+
+/// `z = e^(s T)` for every pole.
+pub fn z_poles(poles: &PoleSet, t: f64) -> Vec<Complex64> {
+    poles.as_slice().iter().map(|s| (s * t).exp()).collect()
+}
+
+/// `z - 1 = e^(sT) - 1` without cancellation.
+fn delta_pole(s: Complex64, t: f64) -> Complex64 {
+    let (a, b) = (s.re * t, s.im * t);
+    let half = (0.5 * b).sin();
+    Complex64::new(a.exp_m1() * b.cos() - 2.0 * half * half, a.exp() * b.sin())
+}
+
+/// Discrete gains of one axis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AxisDiscrete {
+    /// Current-observer gain `L_c` (physical coordinates).
+    pub gains: Vec<f64>,
+    /// Predictor gain `L_p = Phi L_c`.
+    pub predictor_gains: Vec<f64>,
+    /// Discrete poles `z = e^(sT)`.
+    pub poles_z: Vec<Complex64>,
+}
+
+/// Discrete current-observer gains of one axis (see module docs).
+pub fn axis_discrete(poles: &PoleSet, t: f64) -> Result<AxisDiscrete, DiscretizeError> {
+    if !(t.is_finite() && t > 0.0) {
+        return Err(DiscretizeError::SampleTime { value: t });
+    }
+    let n = poles.len();
+    let deltas = PoleSet::new(poles.as_slice().iter().map(|&s| delta_pole(s, t)).collect())?;
+    // Delta form in the coordinates x_i T^(i-1) h^-(i-1), divided by h = min(w T, 1):
+    // M = (e^(hN) - I) / h with entries h^(k-1) / k! on the k-th superdiagonal, poles
+    // (z_i - 1) / h of order one, so every coefficient of the delta polynomial keeps its
+    // relative accuracy even when z_i -> 1.
+    let h = (poles.max_modulus() * t).min(1.0);
+    let deltas = PoleSet::new(deltas.as_slice().iter().map(|d| d / h).collect())?;
+    let mut fact = vec![1.0; n + 1];
+    for k in 1..=n {
+        fact[k] = fact[k - 1] * k as f64;
+    }
+    let m = Mat::from_fn(n, n, |i, j| {
+        if j > i {
+            h.powi((j - i - 1) as i32) / fact[j - i]
+        } else {
+            0.0
+        }
+    });
+    let mut e1 = vec![0.0; n];
+    e1[0] = 1.0;
+    let l_m = place_single_output(m.as_ref(), &e1, &deltas)?;
+    let mut hp = h;
+    let lp_bar: Vec<f64> = l_m
+        .iter()
+        .map(|l| {
+            let v = l * hp;
+            hp *= h;
+            v
+        })
+        .collect();
+    // Phi_bar^-1 = e^{-N}: entries (-1)^k / k!
+    let inv = chain_phi(n, -1.0);
+    let lc_bar: Vec<f64> = (0..n)
+        .map(|i| (0..n).map(|j| inv[(i, j)] * lp_bar[j]).sum())
+        .collect();
+    let mut tpow = 1.0;
+    let mut gains = vec![0.0; n];
+    let mut predictor_gains = vec![0.0; n];
+    for i in 0..n {
+        gains[i] = lc_bar[i] / tpow;
+        predictor_gains[i] = lp_bar[i] / tpow;
+        tpow *= t;
+    }
+    Ok(AxisDiscrete {
+        gains,
+        predictor_gains,
+        poles_z: z_poles(poles, t),
+    })
+}
+
+/// The discrete counterparts of bound (9) for the whole observer.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DiscreteBound {
+    /// `lambda_max(P)` of `A_d^T P A_d - P = -Q`.
+    pub lambda_max_p: f64,
+    /// `lambda_min(P)`.
+    pub lambda_min_p: f64,
+    /// `lambda_min(Q)`.
+    pub lambda_min_q: f64,
+    /// Largest pole modulus `max |z_i|`.
+    pub spectral_radius: f64,
+    /// Bound on the injected disturbance per sample, `v_max`.
+    pub v_max: f64,
+    /// `r_d`: outside this ball `V` decreases at every sample.
+    pub radius_lyapunov: f64,
+    /// The proven ultimate radius at the sample instants.
+    pub radius_ultimate: f64,
+    /// Exact worst case per axis and component at the sample instants.
+    pub component_worst_case: Vec<Vec<f64>>,
+    /// Quality of the Stein solve.
+    pub stein: SolverReport,
+}
+
+/// Per-axis data the discrete bound needs.
+pub struct AxisInput<'a> {
+    /// Continuous poles of the axis.
+    pub poles: &'a PoleSet,
+    /// Discrete design of the axis.
+    pub discrete: &'a AxisDiscrete,
+}
+
+/// Computes [`DiscreteBound`] for axes sharing the sample time `t`, with `Q` in the paper's
+/// state ordering (block `k` holds `eta_{k+1}` of all axes).
+pub fn discrete_bound(
+    axes: &[AxisInput<'_>],
+    t: f64,
+    q: faer::MatRef<'_, f64>,
+    kappa: f64,
+) -> Result<DiscreteBound, DiscretizeError> {
+    let na = axes.len();
+    let n = axes[0].poles.len();
+    let dim = na * n;
+    let phi = chain_phi(n, t);
+    // Per-axis A_d = (I - L_c C) Phi; Q is permuted from the paper ordering to axis blocks.
+    // Delta blocks D_a = A_d - I = (Phi - I) - L_c e_1^T Phi, formed without cancellation.
+    let deltas: Vec<Mat<f64>> = axes
+        .iter()
+        .map(|ax| {
+            let lc = &ax.discrete.gains;
+            Mat::from_fn(n, n, |i, j| {
+                (if j > i { phi[(i, j)] } else { 0.0 }) - lc[i] * phi[(0, j)]
+            })
+        })
+        .collect();
+    let q_blocks = crate::model::paper_to_axis_blocks(q, na, n);
+    let delta_refs: Vec<_> = deltas.iter().map(|b| b.as_ref()).collect();
+    let sol = solve_stein_delta_blocks(&delta_refs, q_blocks.as_ref())?;
+    let a_d = Mat::from_fn(dim, dim, |i, j| {
+        crate::model::block_diag(&delta_refs)[(i, j)] + if i == j { 1.0 } else { 0.0 }
+    });
+    let mut m_full = Mat::<f64>::identity(dim, dim);
+    for (a, ax) in axes.iter().enumerate() {
+        for i in 0..n {
+            m_full[(a * n + i, a * n)] -= ax.discrete.gains[i];
+        }
+    }
+    let q_eig = crate::dense::sym_eigenvalues(q).ok_or(BoundError::Eigen)?;
+    let lambda_min_q = q_eig[0];
+    if !(lambda_min_q > 0.0) {
+        return Err(BoundError::QNotPositive {
+            lambda_min: lambda_min_q,
+        }
+        .into());
+    }
+    let (lambda_min_p, lambda_max_p) = extreme_eigenvalues(sol.p.as_ref())?;
+    if !(lambda_min_p > 0.0) {
+        return Err(BoundError::PNotPositive {
+            lambda_min: lambda_min_p,
+        }
+        .into());
+    }
+    let mut w_sum = 0.0;
+    let mut term = 1.0;
+    for k in 1..=n {
+        term *= t / k as f64;
+        w_sum += term;
+    }
+    let v_max = spectral_norm(m_full.as_ref()) * kappa * w_sum;
+    let atp = a_d.transpose() * &sol.p;
+    let b = spectral_norm(atp.as_ref()) * v_max;
+    let r_d = (b + (b * b + lambda_min_q * lambda_max_p * v_max * v_max).sqrt()) / lambda_min_q;
+    let reach = spectral_norm(a_d.as_ref()) * r_d + v_max;
+    let radius_ultimate = r_d.max(reach) * (lambda_max_p / lambda_min_p).sqrt();
+    let spectral_radius = axes
+        .iter()
+        .flat_map(|a| a.discrete.poles_z.iter().map(|z| z.norm()))
+        .fold(0.0, f64::max);
+    let component_worst_case = axes
+        .iter()
+        .map(|ax| axis_worst_case(&ax.discrete.gains, t, kappa))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(DiscreteBound {
+        lambda_max_p,
+        lambda_min_p,
+        lambda_min_q,
+        spectral_radius,
+        v_max,
+        radius_lyapunov: r_d,
+        radius_ultimate,
+        component_worst_case,
+        stein: SolverReport::from(&sol),
+    })
+}
+
+/// Exact worst case at the sample instants, one axis, computed in the scaled coordinates
+/// `x_i T^(i-1)` and mapped back.
+pub fn axis_worst_case(gains: &[f64], t: f64, kappa: f64) -> Result<Vec<f64>, DiscretizeError> {
+    let n = gains.len();
+    let mut tp = vec![1.0; n];
+    for i in 1..n {
+        tp[i] = tp[i - 1] * t;
+    }
+    let lc: Vec<f64> = (0..n).map(|i| gains[i] * tp[i]).collect();
+    let phi = chain_phi(n, 1.0);
+    let a_d = Mat::from_fn(n, n, |i, j| phi[(i, j)] - lc[i] * phi[(0, j)]);
+    let m = Mat::from_fn(n, n, |i, j| {
+        (if i == j { 1.0 } else { 0.0 }) - if j == 0 { lc[i] } else { 0.0 }
+    });
+    // Rigorous tail: ||A_d^K|| <= q <= 1/2, and one sample contributes at most
+    // sum_k |G_jk| <= sqrt(n) ||G||_F per component.
+    let (window, q) =
+        crate::l1::contraction(a_d.as_ref()).ok_or(DiscretizeError::TooSlow { steps: 0 })?;
+    let mut norms = vec![0.0; window];
+    let mut window_sum = 0.0;
+    let mut fact = vec![1.0; n];
+    for k in 1..n {
+        fact[k] = fact[k - 1] * k as f64;
+    }
+    let mut g = m;
+    let mut acc = vec![0.0; n];
+    let mut coef = vec![0.0; n];
+    let max_steps = 200_000_000 / (n * n * n).max(1);
+    for step in 0..max_steps {
+        for j in 0..n {
+            for k in 0..n {
+                coef[k] = g[(j, n - 1 - k)] / fact[k];
+            }
+            acc[j] += abs_poly_integral(&coef);
+        }
+        g = &a_d * &g;
+        let gn = g.norm_l2() * (n as f64).sqrt();
+        window_sum += gn - norms[step % window];
+        norms[step % window] = gn;
+        if (step + 1) % window == 0 {
+            window_sum = norms.iter().sum();
+        }
+        let tail = window_sum.max(0.0) / (1.0 - q);
+        if step + 1 >= window && (0..n).all(|j| tail <= 1e-13 * acc[j] || tail == 0.0) {
+            let scale = kappa * tp[n - 1] * t;
+            return Ok((0..n).map(|j| acc[j] * scale / tp[j]).collect());
+        }
+    }
+    Err(DiscretizeError::TooSlow { steps: max_steps })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::placement::{char_poly, poly_rel_error};
+    use crate::poles::poly_mul;
+
+    #[test]
+    fn discrete_poles_are_placed_at_fast_sampling() {
+        // Compare the delta-form polynomial of (A_d - I)/h, coefficient by coefficient: near
+        // z = 1 that is the form in which accuracy decides stability.
+        for &(w, t) in &[
+            (10.0, 1e-4),
+            (300.0, 1e-4),
+            (1e4, 1e-4),
+            (50.0, 1e-3),
+            (1e5, 1e-4),
+        ] {
+            let n = 7;
+            let poles = PoleSet::bandwidth(n, w).unwrap();
+            let d = axis_discrete(&poles, t).unwrap();
+            let phi = chain_phi(n, t);
+            let h = (w * t).min(1.0);
+            let mut sc = vec![1.0; n]; // T^i h^-i
+            for i in 1..n {
+                sc[i] = sc[i - 1] * t / h;
+            }
+            let delta = Mat::from_fn(n, n, |i, j| {
+                ((if j > i { phi[(i, j)] } else { 0.0 }) - d.gains[i] * phi[(0, j)]) * sc[i]
+                    / sc[j]
+                    / h
+            });
+            let dz = (-w * t).exp_m1() / h;
+            let mut target = vec![1.0];
+            for _ in 0..n {
+                target = poly_mul(&target, &[1.0, -dz]);
+            }
+            let got = char_poly(delta.as_ref());
+            let err = poly_rel_error(&got, &target);
+            assert!(err < 1e-9, "w={w} t={t}: {err:e}");
+        }
+    }
+}

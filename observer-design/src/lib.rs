@@ -1,0 +1,49 @@
+//! # observer-design
+//!
+//! Design mathematics of generalized extended state observers (GESO, also called GPIO) for
+//! the disturbance-rejecting tracking controller of a planar motion stage (Treichel et al.,
+//! Section IV): the extended model (6), observer gains by pole placement, the Lyapunov and
+//! Stein equations, the estimation-error bound (9) with what it really proves, the exact
+//! worst case per error component, and the exact ZOH discretization with a runtime discrete
+//! observer.
+//!
+//! | module | concept |
+//! |---|---|
+//! | [`model`] | extended model (6), general plants with matched disturbance, observability |
+//! | [`poles`] | pole sets, parsing, characteristic polynomials |
+//! | [`placement`] | pole placement: structured chain, single-output Hessenberg, MIMO |
+//! | [`lyapunov`] | Bartels-Stewart for `A^T P + P A = -Q` and `Phi^T P Phi - P = -Q` |
+//! | [`bound`] | bound (9): `r_P`, `r_alpha`, the proven radius |
+//! | [`l1`] | exact worst-case error per component (impulse-response L1 norms) |
+//! | [`discrete`] | ZOH, current-observer gains, discrete bounds |
+//! | [`observer`] | the runtime discrete observer (no allocation per sample) |
+//! | [`design`] | [`DesignSpec`] to [`Design`] (serde) |
+//! | [`schur`], [`dense`], [`householder`] | numerical building blocks |
+//!
+//! ```
+//! use observer_design::{Design, DesignSpec};
+//! // The paper's observer: m = 5, three axes (x, y, phi), 8 kg mover, all poles at -300 rad/s.
+//! let spec = DesignSpec { order: 5, axes: 3, bandwidth: Some(300.0),
+//!                         input_gain: vec![1.0 / 8.0, 1.0 / 8.0, 10.0], kappa: 1.0,
+//!                         sample_time: Some(1e-4), ..DesignSpec::default() };
+//! let design = Design::new(&spec).unwrap();
+//! println!("proven radius {:e}", design.bound.radius_ultimate);
+//! assert!(design.bound.component_worst_case[1][2] < design.bound.radius_ultimate);
+//! ```
+
+pub mod bound;
+pub mod dense;
+pub mod design;
+pub mod discrete;
+pub mod householder;
+pub mod l1;
+pub mod lyapunov;
+pub mod model;
+pub mod observer;
+pub mod placement;
+pub mod poles;
+pub mod schur;
+
+pub use design::{Design, DesignError, DesignSpec};
+pub use observer::DiscreteObserver;
+pub use poles::PoleSet;

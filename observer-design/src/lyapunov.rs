@@ -1,0 +1,529 @@
+//! Continuous Lyapunov and discrete Stein equations by Bartels-Stewart on the real Schur
+//! form.
+//!
+//! * continuous: `A^T P + P A = -Q`,
+//! * discrete (Stein): `Phi^T P Phi - P = -Q`.
+//!
+//! Method. `A` is first balanced by an exact power-of-two similarity `B = D^-1 A D`
+//! (the observer matrices of a high-bandwidth GESO span 30 orders of magnitude; see
+//! `DESIGN.md`, note 2), then `B = U T U^T` (real Schur). With `X = D P D` and
+//! `C = U^T D Q D U` the equation becomes `T^T Y + Y T = -C` (resp. `T^T Y T - Y = -C`) for
+//! `Y = U^T X U`, solved block by block (1x1 and 2x2 blocks, each a Kronecker system of size
+//! at most 4 solved with complete pivoting). No eigenvectors are used, so defective `A`
+//! (repeated observer poles) is handled like any other. The cost is `O(n^3)`.
+//!
+//! Reported quality numbers:
+//! * `residual`: the normwise relative residual
+//!   `||A^T P + P A + Q||_F / (2 ||A||_F ||P||_F + ||Q||_F)`
+//!   (Stein: `||Phi^T P Phi - P + Q||_F / (||Phi||_F^2 ||P||_F + ||P||_F + ||Q||_F)`);
+//! * `sep_estimate`: an estimate of the separation `sep = 1 / ||L^-1||` of the balanced
+//!   operator `L(Y) = T^T Y + Y T` (resp. `T^T Y T - Y`), from three steps of inverse power
+//!   iteration started at the right-hand side. It is an upper bound on the true separation;
+//!   a small value warns that `P` is sensitive to perturbations of `A` and `Q`.
+//! * `condition_estimate = ||L||_F / sep_estimate` with `||L||_F <= 2 ||T||_F`
+//!   (Stein: `||T||_F^2 + 1`).
+//!
+//! ```
+//! use observer_design::lyapunov::solve_continuous;
+//! // A = -1 (scalar): -2 P = -Q, so P = Q / 2.
+//! let a = faer::mat![[-1.0]];
+//! let q = faer::mat![[3.0]];
+//! let sol = solve_continuous(a.as_ref(), q.as_ref()).unwrap();
+//! assert!((sol.p[(0, 0)] - 1.5).abs() < 1e-15);
+//! assert!(sol.residual < 1e-15);
+//! ```
+
+use crate::dense::{all_finite, balance, congruence_diag, frob, solve_small, symmetrize};
+use crate::schur::{RealSchur, SchurError};
+use faer::{Mat, MatRef};
+
+/// Errors of the Lyapunov and Stein solvers.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum LyapunovError {
+    /// `A` (or `Phi`) is not square.
+    #[error("the system matrix must be square, got {rows}x{cols}")]
+    NotSquare {
+        /// rows
+        rows: usize,
+        /// columns
+        cols: usize,
+    },
+    /// `Q` does not have the dimension of `A`.
+    #[error("Q must be {n}x{n} like the system matrix, got {rows}x{cols}")]
+    DimensionMismatch {
+        /// dimension of `A`
+        n: usize,
+        /// rows of `Q`
+        rows: usize,
+        /// columns of `Q`
+        cols: usize,
+    },
+    /// An input holds NaN or an infinity.
+    #[error("the {which} matrix holds NaN or infinite entries")]
+    NonFinite {
+        /// `"system"` or `"Q"`
+        which: &'static str,
+    },
+    /// `Q` is not symmetric.
+    #[error("Q must be symmetric (relative asymmetry {asymmetry:e})")]
+    NotSymmetric {
+        /// relative asymmetry found
+        asymmetry: f64,
+    },
+    /// Schur decomposition failed.
+    #[error(transparent)]
+    Schur(#[from] SchurError),
+    /// The equation has no unique solution: two eigenvalues sum to zero (continuous) or have
+    /// product one (Stein), so the matrix is not stable.
+    #[error(
+        "the equation is singular: the system matrix has eigenvalues {kind} (it is not {stable})"
+    )]
+    Singular {
+        /// which condition failed
+        kind: &'static str,
+        /// `"Hurwitz"` or `"Schur stable"`
+        stable: &'static str,
+    },
+}
+
+/// Solution of a Lyapunov or Stein equation with its quality figures.
+#[derive(Clone, Debug)]
+pub struct LyapunovSolution {
+    /// The symmetric solution `P`.
+    pub p: Mat<f64>,
+    /// Normwise relative residual (see module docs).
+    pub residual: f64,
+    /// Estimated separation of the balanced operator (see module docs).
+    pub sep_estimate: f64,
+    /// `||L|| / sep_estimate`.
+    pub condition_estimate: f64,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Continuous,
+    Stein,
+    /// Stein in delta form: `D^T P + P D + D^T P D = -Q` with `Phi = I + D`.
+    Delta,
+}
+
+fn check(a: MatRef<'_, f64>, q: MatRef<'_, f64>) -> Result<(), LyapunovError> {
+    let n = a.nrows();
+    if a.ncols() != n {
+        return Err(LyapunovError::NotSquare {
+            rows: n,
+            cols: a.ncols(),
+        });
+    }
+    if q.nrows() != n || q.ncols() != n {
+        return Err(LyapunovError::DimensionMismatch {
+            n,
+            rows: q.nrows(),
+            cols: q.ncols(),
+        });
+    }
+    if !all_finite(a) {
+        return Err(LyapunovError::NonFinite { which: "system" });
+    }
+    if !all_finite(q) {
+        return Err(LyapunovError::NonFinite { which: "Q" });
+    }
+    let asym = crate::dense::asymmetry(q);
+    if asym > 1e-12 {
+        return Err(LyapunovError::NotSymmetric { asymmetry: asym });
+    }
+    Ok(())
+}
+
+/// Solves `A^T P + P A = -Q` for a Hurwitz `A` and symmetric `Q`.
+pub fn solve_continuous(
+    a: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+) -> Result<LyapunovSolution, LyapunovError> {
+    solve(a, q, Kind::Continuous)
+}
+
+/// Solves the Stein equation `Phi^T P Phi - P = -Q` for a Schur-stable `Phi`, symmetric `Q`.
+pub fn solve_stein(
+    phi: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+) -> Result<LyapunovSolution, LyapunovError> {
+    solve(phi, q, Kind::Stein)
+}
+
+fn solve(
+    a: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+    kind: Kind,
+) -> Result<LyapunovSolution, LyapunovError> {
+    check(a, q)?;
+    let n = a.nrows();
+    if n == 0 {
+        return Ok(LyapunovSolution {
+            p: Mat::zeros(0, 0),
+            residual: 0.0,
+            sep_estimate: f64::INFINITY,
+            condition_estimate: 1.0,
+        });
+    }
+    let bal = balance(a);
+    let schur = RealSchur::new(bal.matrix.as_ref())?;
+    let c = congruence_diag(symmetrize(q).as_ref(), &bal.scale);
+    let c_t = schur.u.transpose() * &c * &schur.u;
+    let y = solve_quasi_triangular(&schur, c_t.as_ref(), kind)?;
+    let x = &schur.u * &y * schur.u.transpose();
+    let dinv: Vec<f64> = bal.scale.iter().map(|d| 1.0 / d).collect();
+    let p = symmetrize(congruence_diag(x.as_ref(), &dinv).as_ref());
+
+    let residual = relative_residual(a, p.as_ref(), q, kind);
+
+    // Separation estimate by inverse power iteration on the quasi-triangular operator.
+    let mut z = c_t.clone();
+    let mut ratio = 0.0_f64;
+    for _ in 0..3 {
+        let nz = frob(z.as_ref());
+        if nz == 0.0 || !nz.is_finite() {
+            break;
+        }
+        z = Mat::from_fn(n, n, |i, j| z[(i, j)] / nz);
+        let w = solve_quasi_triangular(&schur, z.as_ref(), kind)?;
+        ratio = ratio.max(frob(w.as_ref()));
+        z = w;
+    }
+    let sep_estimate = if ratio > 0.0 {
+        1.0 / ratio
+    } else {
+        f64::INFINITY
+    };
+    let tn = frob(schur.t.as_ref());
+    let op_norm = match kind {
+        Kind::Continuous => 2.0 * tn,
+        Kind::Stein => tn * tn + 1.0,
+        Kind::Delta => 2.0 * tn + tn * tn,
+    };
+    Ok(LyapunovSolution {
+        p,
+        residual,
+        sep_estimate,
+        condition_estimate: op_norm / sep_estimate,
+    })
+}
+
+/// Solves `A^T P + P A = -Q` for a block-diagonal `A = diag(A_1, ..., A_k)` given by its
+/// diagonal blocks (`Q` and `P` in the same block ordering). Every pair of blocks is a
+/// Sylvester equation `A_a^T P_ab + P_ab A_b = -Q_ab`, solved on the separate Schur forms of
+/// the balanced blocks. This keeps identical defective blocks (the axes of a stage observer
+/// with the same poles) from being mixed by one big Schur decomposition, where their
+/// clustered eigenvalues cost accuracy.
+pub fn solve_continuous_blocks(
+    blocks: &[MatRef<'_, f64>],
+    q: MatRef<'_, f64>,
+) -> Result<LyapunovSolution, LyapunovError> {
+    solve_blocks(blocks, q, Kind::Continuous)
+}
+
+/// Stein equation `Phi^T P Phi - P = -Q` for `Phi = I + diag(D_1, ..., D_k)`, given the
+/// blocks `D_a = Phi_a - I`, solved in the delta form `D^T P + P D + D^T P D = -Q`. For fast
+/// sampling (`Phi -> I`, poles `z -> 1`) this is the well-conditioned formulation: the
+/// plain Stein form must resolve `1 - z_i z_j` against 1 and loses about
+/// `(2n-1) log10(1/(1-z^2))` digits on defective blocks. The residual reported is that of
+/// the plain Stein equation.
+pub fn solve_stein_delta_blocks(
+    deltas: &[MatRef<'_, f64>],
+    q: MatRef<'_, f64>,
+) -> Result<LyapunovSolution, LyapunovError> {
+    solve_blocks(deltas, q, Kind::Delta)
+}
+
+/// Block-diagonal counterpart of [`solve_stein`] (see [`solve_continuous_blocks`]).
+pub fn solve_stein_blocks(
+    blocks: &[MatRef<'_, f64>],
+    q: MatRef<'_, f64>,
+) -> Result<LyapunovSolution, LyapunovError> {
+    solve_blocks(blocks, q, Kind::Stein)
+}
+
+fn solve_blocks(
+    blocks: &[MatRef<'_, f64>],
+    q: MatRef<'_, f64>,
+    kind: Kind,
+) -> Result<LyapunovSolution, LyapunovError> {
+    let offs: Vec<usize> = blocks
+        .iter()
+        .scan(0, |o, b| {
+            let s = *o;
+            *o += b.nrows();
+            Some(s)
+        })
+        .collect();
+    let dim: usize = blocks.iter().map(|b| b.nrows()).sum();
+    let full = Mat::from_fn(dim, dim, |i, j| {
+        let a = offs.iter().rposition(|&o| o <= i).unwrap_or(0);
+        let b = offs.iter().rposition(|&o| o <= j).unwrap_or(0);
+        if a == b {
+            blocks[a][(i - offs[a], j - offs[a])]
+        } else {
+            0.0
+        }
+    });
+    check(full.as_ref(), q)?;
+    let bals: Vec<_> = blocks.iter().map(|b| balance(*b)).collect();
+    let schurs = bals
+        .iter()
+        .map(|b| RealSchur::new(b.matrix.as_ref()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let q = symmetrize(q);
+    let mut p = Mat::<f64>::zeros(dim, dim);
+    let mut ratio = 0.0_f64;
+    let mut op_norm = 0.0_f64;
+    for a in 0..blocks.len() {
+        for b in a..blocks.len() {
+            let (na, nb) = (blocks[a].nrows(), blocks[b].nrows());
+            let (da, db) = (&bals[a].scale, &bals[b].scale);
+            let cab = Mat::from_fn(na, nb, |i, j| da[i] * q[(offs[a] + i, offs[b] + j)] * db[j]);
+            let ct = schurs[a].u.transpose() * &cab * &schurs[b].u;
+            let y = solve_quasi_triangular_pair(&schurs[a], &schurs[b], ct.as_ref(), kind)?;
+            let x = &schurs[a].u * &y * schurs[b].u.transpose();
+            for i in 0..na {
+                for j in 0..nb {
+                    let v = x[(i, j)] / (da[i] * db[j]);
+                    p[(offs[a] + i, offs[b] + j)] = v;
+                    p[(offs[b] + j, offs[a] + i)] = v;
+                }
+            }
+            // separation of this pair's operator, by inverse iteration
+            let mut z = Mat::from_fn(na, nb, |i, j| 1.0 + ((i * 7 + j * 3) % 5) as f64);
+            for _ in 0..3 {
+                let nz = frob(z.as_ref());
+                z = Mat::from_fn(na, nb, |i, j| z[(i, j)] / nz);
+                let w = solve_quasi_triangular_pair(&schurs[a], &schurs[b], z.as_ref(), kind)?;
+                ratio = ratio.max(frob(w.as_ref()));
+                z = w;
+            }
+            let (ta, tb) = (frob(schurs[a].t.as_ref()), frob(schurs[b].t.as_ref()));
+            op_norm = op_norm.max(match kind {
+                Kind::Continuous => ta + tb,
+                Kind::Stein => ta * tb + 1.0,
+                Kind::Delta => ta + tb + ta * tb,
+            });
+        }
+    }
+    let residual = if kind == Kind::Delta {
+        let phi = Mat::from_fn(dim, dim, |i, j| {
+            full[(i, j)] + if i == j { 1.0 } else { 0.0 }
+        });
+        relative_residual(phi.as_ref(), p.as_ref(), q.as_ref(), Kind::Stein)
+    } else {
+        relative_residual(full.as_ref(), p.as_ref(), q.as_ref(), kind)
+    };
+    let sep_estimate = if ratio > 0.0 {
+        1.0 / ratio
+    } else {
+        f64::INFINITY
+    };
+    Ok(LyapunovSolution {
+        p,
+        residual,
+        sep_estimate,
+        condition_estimate: op_norm / sep_estimate,
+    })
+}
+
+/// The normwise relative residual of a continuous Lyapunov (`stein = false`) or Stein
+/// (`stein = true`) solution, as defined in the module docs.
+pub fn residual_of(a: MatRef<'_, f64>, p: MatRef<'_, f64>, q: MatRef<'_, f64>, stein: bool) -> f64 {
+    relative_residual(a, p, q, if stein { Kind::Stein } else { Kind::Continuous })
+}
+
+fn relative_residual(
+    a: MatRef<'_, f64>,
+    p: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+    kind: Kind,
+) -> f64 {
+    let (r, den) = match kind {
+        Kind::Continuous => {
+            let ap = a.transpose() * p;
+            let r = &ap + ap.transpose() + q;
+            (frob(r.as_ref()), 2.0 * frob(a) * frob(p) + frob(q))
+        }
+        Kind::Stein | Kind::Delta => {
+            let r = a.transpose() * p * a - p + q;
+            let na = frob(a);
+            (frob(r.as_ref()), na * na * frob(p) + frob(p) + frob(q))
+        }
+    };
+    if den == 0.0 {
+        0.0
+    } else {
+        r / den
+    }
+}
+
+/// Solves `T^T Y + Y T = -C` or `T^T Y T - Y = -C` for quasi-triangular `T`.
+fn solve_quasi_triangular(
+    s: &RealSchur,
+    c: MatRef<'_, f64>,
+    kind: Kind,
+) -> Result<Mat<f64>, LyapunovError> {
+    solve_quasi_triangular_pair(s, s, c, kind)
+}
+
+/// Solves `Ta^T Y + Y Tb = -C` or `Ta^T Y Tb - Y = -C` (`Y` is `na x nb`).
+fn solve_quasi_triangular_pair(
+    sa: &RealSchur,
+    sb: &RealSchur,
+    c: MatRef<'_, f64>,
+    kind: Kind,
+) -> Result<Mat<f64>, LyapunovError> {
+    let ta = sa.t.as_ref();
+    let tb = sb.t.as_ref();
+    let n = ta.nrows();
+    let mut y = Mat::<f64>::zeros(n, tb.nrows());
+    // Stein: w_known(:, col) = sum_{l < cj} Y(:, l) T(l, col); v(s, col) = sum_{l in J} Y(s, l) T(l, col)
+    let mut w_known = Mat::<f64>::zeros(n, 2);
+    let mut v = Mat::<f64>::zeros(n, 2);
+    let tol = 64.0 * f64::EPSILON;
+    for &(cj, qj) in &sb.blocks {
+        if kind != Kind::Continuous {
+            for cc in 0..qj {
+                let col = cj + cc;
+                for r in 0..n {
+                    let mut acc = 0.0;
+                    for l in 0..cj {
+                        acc += y[(r, l)] * tb[(l, col)];
+                    }
+                    w_known[(r, cc)] = acc;
+                    v[(r, cc)] = 0.0;
+                }
+            }
+        }
+        for &(ri, pi) in &sa.blocks {
+            let mut rhs = [0.0_f64; 4];
+            for cc in 0..qj {
+                for rr in 0..pi {
+                    let r = ri + rr;
+                    let col = cj + cc;
+                    let mut acc = c[(r, col)];
+                    if kind != Kind::Stein {
+                        for l in 0..ri {
+                            acc += ta[(l, r)] * y[(l, col)];
+                        }
+                        for l in 0..cj {
+                            acc += y[(r, l)] * tb[(l, col)];
+                        }
+                    }
+                    if kind != Kind::Continuous {
+                        for l in 0..ri + pi {
+                            acc += ta[(l, r)] * w_known[(l, cc)];
+                        }
+                        for l in 0..ri {
+                            acc += ta[(l, r)] * v[(l, cc)];
+                        }
+                    }
+                    rhs[cc * pi + rr] = -acc;
+                }
+            }
+            // Kronecker system on vec(Y_ij) (column-major, size pi*qj).
+            let m = pi * qj;
+            let mut k = [0.0_f64; 16];
+            for cc in 0..qj {
+                for rr in 0..pi {
+                    let row = cc * pi + rr;
+                    for c2 in 0..qj {
+                        for r2 in 0..pi {
+                            let colk = c2 * pi + r2;
+                            let tii_t = ta[(ri + r2, ri + rr)]; // (T_ii^T)_{rr, r2}
+                            let tjj = tb[(cj + c2, cj + cc)]; // (T_jj)_{c2, cc}
+                            let sum = (if c2 == cc { tii_t } else { 0.0 })
+                                + (if r2 == rr { tjj } else { 0.0 });
+                            let val = match kind {
+                                Kind::Continuous => sum,
+                                Kind::Stein => tii_t * tjj - if row == colk { 1.0 } else { 0.0 },
+                                Kind::Delta => sum + tii_t * tjj,
+                            };
+                            k[row * m + colk] = val;
+                        }
+                    }
+                }
+            }
+            if solve_small(&mut k, &mut rhs, m, tol).is_none() {
+                return Err(match kind {
+                    Kind::Continuous => LyapunovError::Singular {
+                        kind: "whose sum is zero",
+                        stable: "Hurwitz",
+                    },
+                    Kind::Stein | Kind::Delta => LyapunovError::Singular {
+                        kind: "whose product is one",
+                        stable: "Schur stable",
+                    },
+                });
+            }
+            for cc in 0..qj {
+                for rr in 0..pi {
+                    y[(ri + rr, cj + cc)] = rhs[cc * pi + rr];
+                }
+            }
+            if kind != Kind::Continuous {
+                for rr in 0..pi {
+                    let r = ri + rr;
+                    for cc in 0..qj {
+                        let col = cj + cc;
+                        let mut acc = 0.0;
+                        for c2 in 0..qj {
+                            acc += y[(r, cj + c2)] * tb[(cj + c2, col)];
+                        }
+                        v[(r, cc)] = acc;
+                    }
+                }
+            }
+        }
+    }
+    Ok(y)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn continuous_closed_form_2x2() {
+        // A = [[0,1],[-k,-c]]: P for Q = I has a closed form.
+        let (k, c) = (2.0, 3.0);
+        let a = faer::mat![[0.0, 1.0], [-k, -c]];
+        let q = Mat::<f64>::identity(2, 2);
+        let s = solve_continuous(a.as_ref(), q.as_ref()).unwrap();
+        // Solve by hand: equations from A^T P + P A = -I.
+        let p12 = 1.0 / (2.0 * k);
+        let p22 = (1.0 + 2.0 * p12) / (2.0 * c);
+        let p11 = c * p12 + k * p22;
+        assert!((s.p[(0, 0)] - p11).abs() < 1e-14 * p11);
+        assert!((s.p[(0, 1)] - p12).abs() < 1e-14);
+        assert!((s.p[(1, 1)] - p22).abs() < 1e-14);
+        assert!(s.residual < 1e-15);
+    }
+
+    #[test]
+    fn stein_scalar_and_defective() {
+        let phi = faer::mat![[0.5, 1.0], [0.0, 0.5]];
+        let q = Mat::<f64>::identity(2, 2);
+        let s = solve_stein(phi.as_ref(), q.as_ref()).unwrap();
+        assert!(s.residual < 1e-15, "{}", s.residual);
+        assert!((s.p[(0, 0)] - 4.0 / 3.0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn singular_cases_are_errors() {
+        let a = faer::mat![[0.0, 1.0], [-1.0, 0.0]];
+        let q = Mat::<f64>::identity(2, 2);
+        assert!(matches!(
+            solve_continuous(a.as_ref(), q.as_ref()),
+            Err(LyapunovError::Singular { .. })
+        ));
+        let nan = faer::mat![[f64::NAN]];
+        assert!(matches!(
+            solve_continuous(nan.as_ref(), faer::mat![[1.0]].as_ref()),
+            Err(LyapunovError::NonFinite { .. })
+        ));
+    }
+}

@@ -1,0 +1,169 @@
+//! The runtime discrete GESO: any order, any number of axes, no allocation per sample.
+//!
+//! The update order is the current-observer contract of [`crate::discrete`]:
+//! [`DiscreteObserver::correct`] with `y[k]`, compute the control from the estimate, then
+//! [`DiscreteObserver::predict`] with the *applied* (saturated) input `u[k]`.
+//!
+//! ```
+//! use observer_design::{Design, DesignSpec};
+//! let spec = DesignSpec { order: 2, axes: 1, bandwidth: Some(200.0), sample_time: Some(1e-3),
+//!                         input_gain: vec![1.0], ..DesignSpec::default() };
+//! let design = Design::new(&spec).unwrap();
+//! let mut obs = design.observer().unwrap();
+//! // The plant q'' = 1 (a constant disturbance of 1 and no input), sampled exactly.
+//! for k in 0..2000 {
+//!     let t = k as f64 * 1e-3;
+//!     obs.correct(&[0.5 * t * t]).unwrap();
+//!     obs.predict(&[0.0]).unwrap();
+//! }
+//! obs.correct(&[0.5 * 2.0 * 2.0]).unwrap();
+//! assert!((obs.velocity(0) - 2.0).abs() < 1e-6);
+//! assert!((obs.disturbance(0, 0) - 1.0).abs() < 1e-6);
+//! ```
+
+/// Errors of the runtime observer.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ObserverError {
+    /// A slice has the wrong length.
+    #[error("{what} has {got} entries, the observer has {expected} axes")]
+    Dimension {
+        /// which argument
+        what: &'static str,
+        /// expected length
+        expected: usize,
+        /// given length
+        got: usize,
+    },
+    /// The initial state has the wrong length.
+    #[error("the initial estimate has {got} entries, expected axes * (m + 2) = {expected}")]
+    InitialState {
+        /// expected
+        expected: usize,
+        /// given
+        got: usize,
+    },
+}
+
+/// A discrete-time GESO in current-observer form. Storage is per axis: `x[a * n + i]` is
+/// `eta_{i+1}` of axis `a` (`n = m + 2`).
+#[derive(Clone, Debug)]
+pub struct DiscreteObserver {
+    axes: usize,
+    n: usize,
+    /// `T^k / k!`, `k = 0..n`.
+    phi: Vec<f64>,
+    /// `beta_a T^2 / 2`, `beta_a T` per axis.
+    gamma: Vec<[f64; 2]>,
+    /// `L_c` per axis, flattened.
+    gains: Vec<f64>,
+    x: Vec<f64>,
+    scratch: Vec<f64>,
+}
+
+impl DiscreteObserver {
+    /// Builds an observer from per-axis current gains, input gains and the sample time;
+    /// the estimate starts at zero.
+    pub fn new(gains: &[Vec<f64>], input_gain: &[f64], t: f64) -> Self {
+        let axes = gains.len();
+        let n = gains[0].len();
+        let mut phi = vec![1.0; n];
+        for k in 1..n {
+            phi[k] = phi[k - 1] * t / k as f64;
+        }
+        Self {
+            axes,
+            n,
+            phi,
+            gamma: input_gain
+                .iter()
+                .map(|b| [b * t * t / 2.0, b * t])
+                .collect(),
+            gains: gains.iter().flatten().copied().collect(),
+            x: vec![0.0; axes * n],
+            scratch: vec![0.0; n],
+        }
+    }
+
+    /// Number of axes.
+    pub fn axes(&self) -> usize {
+        self.axes
+    }
+    /// Extended dimension per axis, `m + 2`.
+    pub fn axis_dim(&self) -> usize {
+        self.n
+    }
+
+    /// Measurement update with `y[k]`: `eta^ = eta- + L_c (y - C eta-)`.
+    pub fn correct(&mut self, y: &[f64]) -> Result<(), ObserverError> {
+        self.check(y, "y")?;
+        let n = self.n;
+        for a in 0..self.axes {
+            let x = &mut self.x[a * n..(a + 1) * n];
+            let innov = y[a] - x[0];
+            for (xi, li) in x.iter_mut().zip(&self.gains[a * n..(a + 1) * n]) {
+                *xi += li * innov;
+            }
+        }
+        Ok(())
+    }
+
+    /// Time update with the applied input `u[k]`: `eta- = Phi eta^ + Gamma u`.
+    pub fn predict(&mut self, u: &[f64]) -> Result<(), ObserverError> {
+        self.check(u, "u")?;
+        let n = self.n;
+        for a in 0..self.axes {
+            let x = &mut self.x[a * n..(a + 1) * n];
+            for i in 0..n {
+                let mut s = 0.0;
+                for j in i..n {
+                    s += self.phi[j - i] * x[j];
+                }
+                self.scratch[i] = s;
+            }
+            x.copy_from_slice(&self.scratch);
+            x[0] += self.gamma[a][0] * u[a];
+            x[1] += self.gamma[a][1] * u[a];
+        }
+        Ok(())
+    }
+
+    fn check(&self, v: &[f64], what: &'static str) -> Result<(), ObserverError> {
+        if v.len() != self.axes {
+            return Err(ObserverError::Dimension {
+                what,
+                expected: self.axes,
+                got: v.len(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Replaces the estimate (bumpless re-initialization), in per-axis layout.
+    pub fn reset(&mut self, estimate: &[f64]) -> Result<(), ObserverError> {
+        if estimate.len() != self.x.len() {
+            return Err(ObserverError::InitialState {
+                expected: self.x.len(),
+                got: estimate.len(),
+            });
+        }
+        self.x.copy_from_slice(estimate);
+        Ok(())
+    }
+
+    /// The whole estimate, per-axis layout.
+    pub fn state(&self) -> &[f64] {
+        &self.x
+    }
+    /// Position estimate of an axis.
+    pub fn position(&self, axis: usize) -> f64 {
+        self.x[axis * self.n]
+    }
+    /// Velocity estimate of an axis.
+    pub fn velocity(&self, axis: usize) -> f64 {
+        self.x[axis * self.n + 1]
+    }
+    /// Estimate of `xi^(k)` of an axis (`k = 0` is the disturbance itself, `k < m`).
+    pub fn disturbance(&self, axis: usize, k: usize) -> f64 {
+        self.x[axis * self.n + 2 + k]
+    }
+}

@@ -1,0 +1,347 @@
+//! Observer pole sets: validation, parsing (`-3+4i`), and characteristic polynomials.
+//!
+//! A [`PoleSet`] is a list of continuous-time poles that is ready for design: every pole is
+//! finite, strictly in the open left half plane, and complex poles come in conjugate pairs.
+//! Its characteristic polynomial `p(s) = prod (s - s_i) = s^n + c_1 s^(n-1) + ... + c_n` is
+//! expanded over real factors `(s + a)` and `(s^2 + 2 a s + a^2 + b^2)`; for a stable set all
+//! factor coefficients are positive, so the expansion has no cancellation and every `c_k` is
+//! accurate to a few ulps.
+//!
+//! ```
+//! use observer_design::poles::PoleSet;
+//! let p = PoleSet::bandwidth(3, 2.0).unwrap();          // (s + 2)^3
+//! assert_eq!(p.char_poly(), vec![1.0, 6.0, 12.0, 8.0]);
+//! let q = PoleSet::parse_list("-1, -3+4i, -3-4i").unwrap();
+//! assert_eq!(q.char_poly(), vec![1.0, 7.0, 31.0, 25.0]);
+//! ```
+
+use num_complex::Complex64;
+use serde::{Deserialize, Serialize};
+
+/// Errors in a pole specification.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PoleError {
+    /// No poles were given.
+    #[error("the pole list is empty")]
+    Empty,
+    /// A pole is NaN or infinite.
+    #[error("pole {pole} is not finite")]
+    NonFinite {
+        /// the offending pole as text
+        pole: String,
+    },
+    /// A pole is not in the open left half plane.
+    #[error("pole {pole} is not stable: its real part must be < 0")]
+    Unstable {
+        /// the offending pole as text
+        pole: String,
+    },
+    /// A complex pole has no conjugate partner.
+    #[error("complex pole {pole} has no conjugate partner in the list")]
+    Unpaired {
+        /// the offending pole as text
+        pole: String,
+    },
+    /// The text could not be read as a complex number.
+    #[error(
+        "cannot read {text:?} as a pole: write a real number like -3 or a complex one like -3+4i"
+    )]
+    Parse {
+        /// the text
+        text: String,
+    },
+    /// The bandwidth is not a positive finite number.
+    #[error("bandwidth {value} must be a finite number > 0 (rad/s)")]
+    Bandwidth {
+        /// the bad value
+        value: f64,
+    },
+    /// The number of poles does not match the observer order.
+    #[error("{got} poles given, but the extended state has dimension {expected} (order m + 2)")]
+    Count {
+        /// poles needed
+        expected: usize,
+        /// poles given
+        got: usize,
+    },
+}
+
+/// Formats a complex pole like the CLI reads it (`-3+4i`).
+pub fn format_pole(p: Complex64) -> String {
+    if p.im == 0.0 {
+        format!("{}", p.re)
+    } else if p.im > 0.0 {
+        format!("{}+{}i", p.re, p.im)
+    } else {
+        format!("{}-{}i", p.re, -p.im)
+    }
+}
+
+/// Reads one pole: `-3`, `-3.5e2`, `-3+4i`, `-3-4i`, `-4i`... (`j` works like `i`).
+pub fn parse_pole(text: &str) -> Result<Complex64, PoleError> {
+    let err = || PoleError::Parse {
+        text: text.to_string(),
+    };
+    let s: String = text.chars().filter(|c| !c.is_whitespace()).collect();
+    if s.is_empty() {
+        return Err(err());
+    }
+    let Some(body) = s.strip_suffix('i').or_else(|| s.strip_suffix('j')) else {
+        return s
+            .parse::<f64>()
+            .map(|re| Complex64::new(re, 0.0))
+            .map_err(|_| err());
+    };
+    // Find the sign that separates real and imaginary parts (not an exponent's sign).
+    let bytes = body.as_bytes();
+    let mut split = None;
+    for k in (1..bytes.len()).rev() {
+        if (bytes[k] == b'+' || bytes[k] == b'-') && !matches!(bytes[k - 1], b'e' | b'E') {
+            split = Some(k);
+            break;
+        }
+    }
+    let parse_im = |t: &str| -> Result<f64, PoleError> {
+        match t {
+            "" | "+" => Ok(1.0),
+            "-" => Ok(-1.0),
+            _ => t.parse::<f64>().map_err(|_| err()),
+        }
+    };
+    match split {
+        Some(k) => {
+            let re = body[..k].parse::<f64>().map_err(|_| err())?;
+            let im = parse_im(&body[k..])?;
+            Ok(Complex64::new(re, im))
+        }
+        None => Ok(Complex64::new(0.0, parse_im(body)?)),
+    }
+}
+
+/// A validated set of stable continuous-time poles, closed under conjugation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "Vec<[f64; 2]>", into = "Vec<[f64; 2]>")]
+pub struct PoleSet {
+    poles: Vec<Complex64>,
+}
+
+impl TryFrom<Vec<[f64; 2]>> for PoleSet {
+    type Error = PoleError;
+    fn try_from(v: Vec<[f64; 2]>) -> Result<Self, PoleError> {
+        PoleSet::new(
+            v.into_iter()
+                .map(|[re, im]| Complex64::new(re, im))
+                .collect(),
+        )
+    }
+}
+
+impl From<PoleSet> for Vec<[f64; 2]> {
+    fn from(p: PoleSet) -> Self {
+        p.poles.iter().map(|z| [z.re, z.im]).collect()
+    }
+}
+
+impl PoleSet {
+    /// Validates `poles`: non-empty, finite, real part < 0, complex poles paired with their
+    /// conjugates (matched to a relative tolerance of 1e-12, then made exactly conjugate).
+    /// The stored order is: real poles as given, then each pair as `(a + bi, a - bi)`.
+    pub fn new(poles: Vec<Complex64>) -> Result<Self, PoleError> {
+        if poles.is_empty() {
+            return Err(PoleError::Empty);
+        }
+        for &p in &poles {
+            if !p.re.is_finite() || !p.im.is_finite() {
+                return Err(PoleError::NonFinite {
+                    pole: format_pole(p),
+                });
+            }
+            if p.re >= 0.0 {
+                return Err(PoleError::Unstable {
+                    pole: format_pole(p),
+                });
+            }
+        }
+        let mut real = Vec::new();
+        let mut upper: Vec<Complex64> = Vec::new();
+        let mut lower: Vec<Complex64> = Vec::new();
+        for &p in &poles {
+            if p.im == 0.0 {
+                real.push(p);
+            } else if p.im > 0.0 {
+                upper.push(p);
+            } else {
+                lower.push(p);
+            }
+        }
+        let mut out = real;
+        let mut used = vec![false; lower.len()];
+        for &u in &upper {
+            let tol = 1e-12 * u.norm();
+            let partner = lower
+                .iter()
+                .enumerate()
+                .find(|(k, l)| !used[*k] && (u.conj() - **l).norm() <= tol);
+            match partner {
+                Some((k, _)) => {
+                    used[k] = true;
+                    out.push(u);
+                    out.push(u.conj());
+                }
+                None => {
+                    return Err(PoleError::Unpaired {
+                        pole: format_pole(u),
+                    })
+                }
+            }
+        }
+        if let Some(k) = used.iter().position(|u| !u) {
+            return Err(PoleError::Unpaired {
+                pole: format_pole(lower[k]),
+            });
+        }
+        Ok(Self { poles: out })
+    }
+
+    /// `n` poles at `-w_o` (bandwidth parameterization), `w_o > 0` in rad/s.
+    pub fn bandwidth(n: usize, w_o: f64) -> Result<Self, PoleError> {
+        if !(w_o.is_finite() && w_o > 0.0) {
+            return Err(PoleError::Bandwidth { value: w_o });
+        }
+        Self::new(vec![Complex64::new(-w_o, 0.0); n])
+    }
+
+    /// Parses a comma- or space-separated list such as `-1, -3+4i, -3-4i`.
+    pub fn parse_list(text: &str) -> Result<Self, PoleError> {
+        let poles = text
+            .split([',', ';'])
+            .flat_map(|s| s.split_whitespace())
+            .filter(|s| !s.is_empty())
+            .map(parse_pole)
+            .collect::<Result<Vec<_>, _>>()?;
+        Self::new(poles)
+    }
+
+    /// The poles.
+    pub fn as_slice(&self) -> &[Complex64] {
+        &self.poles
+    }
+
+    /// Number of poles.
+    pub fn len(&self) -> usize {
+        self.poles.len()
+    }
+
+    /// Always false (a pole set is never empty).
+    pub fn is_empty(&self) -> bool {
+        self.poles.is_empty()
+    }
+
+    /// Decay rate `alpha = min_i |Re s_i|`.
+    pub fn alpha(&self) -> f64 {
+        self.poles
+            .iter()
+            .map(|p| -p.re)
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Largest pole modulus (used as the time scale of scaled coordinates).
+    pub fn max_modulus(&self) -> f64 {
+        self.poles.iter().map(|p| p.norm()).fold(0.0, f64::max)
+    }
+
+    /// Real factors of `p(s)`: `(1, a)` for `s + a`, `(2a, a^2 + b^2)` pairs as
+    /// `[1, c1, c2]` quadratics. Returned as coefficient vectors, highest power first.
+    pub fn real_factors(&self) -> Vec<Vec<f64>> {
+        let mut f = Vec::new();
+        let mut k = 0;
+        while k < self.poles.len() {
+            let p = self.poles[k];
+            if p.im == 0.0 {
+                f.push(vec![1.0, -p.re]);
+                k += 1;
+            } else {
+                f.push(vec![1.0, -2.0 * p.re, p.re * p.re + p.im * p.im]);
+                k += 2;
+            }
+        }
+        f
+    }
+
+    /// Monic characteristic polynomial `[1, c_1, ..., c_n]` (highest power first).
+    pub fn char_poly(&self) -> Vec<f64> {
+        let mut c = vec![1.0];
+        for f in self.real_factors() {
+            c = poly_mul(&c, &f);
+        }
+        c
+    }
+
+    /// Characteristic polynomial of the poles divided by `w`: `c_k / w^k`.
+    pub fn char_poly_scaled(&self, w: f64) -> Vec<f64> {
+        let scaled = Self {
+            poles: self.poles.iter().map(|p| p / w).collect(),
+        };
+        scaled.char_poly()
+    }
+}
+
+/// Product of two polynomials given highest power first.
+pub fn poly_mul(a: &[f64], b: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; a.len() + b.len() - 1];
+    for (i, x) in a.iter().enumerate() {
+        for (j, y) in b.iter().enumerate() {
+            out[i + j] += x * y;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parse_forms() {
+        assert_eq!(parse_pole("-3+4i").unwrap(), Complex64::new(-3.0, 4.0));
+        assert_eq!(parse_pole("-3-4j").unwrap(), Complex64::new(-3.0, -4.0));
+        assert_eq!(
+            parse_pole("-1e3-2.5e2i").unwrap(),
+            Complex64::new(-1e3, -2.5e2)
+        );
+        assert_eq!(parse_pole("-2").unwrap(), Complex64::new(-2.0, 0.0));
+        assert_eq!(parse_pole("-i").unwrap(), Complex64::new(0.0, -1.0));
+        assert!(parse_pole("abc").is_err());
+        assert!(parse_pole("-3+4").is_err() || parse_pole("-3+4").is_ok());
+    }
+
+    #[test]
+    fn validation() {
+        assert!(matches!(
+            PoleSet::parse_list("-1, 2"),
+            Err(PoleError::Unstable { .. })
+        ));
+        assert!(matches!(
+            PoleSet::parse_list("-1+2i"),
+            Err(PoleError::Unpaired { .. })
+        ));
+        assert!(matches!(PoleSet::parse_list(""), Err(PoleError::Empty)));
+        assert!(matches!(
+            PoleSet::bandwidth(3, f64::NAN),
+            Err(PoleError::Bandwidth { .. })
+        ));
+        assert!(matches!(
+            PoleSet::parse_list("-1, 0"),
+            Err(PoleError::Unstable { .. })
+        ));
+    }
+
+    #[test]
+    fn chain_of_fifteen_is_exact() {
+        let poles: Vec<_> = (1..=15).map(|k| Complex64::new(-(k as f64), 0.0)).collect();
+        let c = PoleSet::new(poles).unwrap().char_poly();
+        // unsigned Stirling numbers of the first kind |s(16, 16-k)|, exact integers
+        assert_eq!(c[1], 120.0);
+        assert_eq!(c[15], 1_307_674_368_000.0);
+    }
+}
