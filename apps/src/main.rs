@@ -1,1 +1,90 @@
-fn main() {}
+//! `geso`: the command line of the GESO toolkit.
+//!
+//! * `geso design`: observer gains, poles and the bound (9) of the paper, as JSON, TOML or a
+//!   table (see `geso design --help`).
+//!
+//! Exit codes: 0 on success, 2 on bad input (one line on stderr naming the value and the
+//! rule it breaks), 1 on any other failure.
+
+mod design_cmd;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Disturbance-rejecting motion control: GESO/GPIO observer design for planar stages.
+#[derive(Parser, Debug)]
+#[command(name = "geso", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Design a GESO: gains, poles, bound (9), exact worst-case errors, optional ZOH design.
+    Design(design_cmd::DesignArgs),
+}
+
+/// A failure with its exit code.
+pub struct Failure {
+    /// 2 for bad input, 1 otherwise.
+    pub code: u8,
+    /// One line.
+    pub message: String,
+}
+
+impl Failure {
+    /// Bad input (exit code 2).
+    pub fn usage(message: impl Into<String>) -> Self {
+        Self {
+            code: 2,
+            message: message.into(),
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(
+                e.kind(),
+                ErrorKind::DisplayHelp
+                    | ErrorKind::DisplayVersion
+                    | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            ) {
+                let _ = e.print();
+                return if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+                    ExitCode::from(2)
+                } else {
+                    ExitCode::SUCCESS
+                };
+            }
+            // clap renders several lines (usage, hints); keep the one that names the problem.
+            let text = e.render().to_string();
+            let mut line = text
+                .lines()
+                .find(|l| !l.trim().is_empty())
+                .unwrap_or("invalid arguments")
+                .trim()
+                .to_string();
+            if let Some(values) = text.lines().find(|l| l.contains("possible values")) {
+                line.push(' ');
+                line.push_str(values.trim());
+            }
+            eprintln!("{line}");
+            return ExitCode::from(2);
+        }
+    };
+    let result = match cli.command {
+        Command::Design(args) => design_cmd::run(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            eprintln!("error: {}", f.message);
+            ExitCode::from(f.code)
+        }
+    }
+}

@@ -1,0 +1,271 @@
+//! `geso design`: prints a complete observer design.
+
+use crate::Failure;
+use clap::{Args, ValueEnum};
+use observer_design::design::DesignError;
+use observer_design::poles::{format_pole, PoleError};
+use observer_design::{Design, DesignSpec, PoleSet};
+use std::fmt::Write as _;
+
+/// Default observer bandwidth in rad/s. The paper gives no observer poles. The tracking loop
+/// runs at `w0 = 4 pi = 12.6 rad/s`; the dominant force ripple of a 32 mm magnet pitch at
+/// 0.1-0.5 m/s lies at 20-100 rad/s (1st to 4th harmonic at 0.1 m/s). A Taylor model of
+/// order m tracks a harmonic of frequency `w` with an error that falls like `(w / w_o)^m`, so
+/// `w_o = 300 rad/s` (25x the loop, 3x the 4th harmonic, `w_o T = 0.03` at 10 kHz) is the
+/// default.
+pub const DEFAULT_BANDWIDTH: f64 = 300.0;
+
+/// Output formats.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum Format {
+    /// JSON (the complete design).
+    Json,
+    /// TOML (the complete design).
+    Toml,
+    /// A table for people.
+    Table,
+}
+
+/// Arguments of `geso design`.
+#[derive(Args, Debug)]
+pub struct DesignArgs {
+    /// Disturbance model order m (>= 1): the observer estimates xi, xi', ..., xi^(m-1).
+    #[arg(long, short = 'm', default_value_t = 5)]
+    pub order: usize,
+    /// Number of axes (>= 1); the stage has 3 (x, y, phi).
+    #[arg(long, short = 'n', default_value_t = 3)]
+    pub axes: usize,
+    /// Observer bandwidth w_o in rad/s: all m + 2 poles of every axis at -w_o.
+    /// Default 300 rad/s when --poles is not given.
+    #[arg(
+        long,
+        short = 'w',
+        conflicts_with = "poles",
+        allow_hyphen_values = true
+    )]
+    pub bandwidth: Option<f64>,
+    /// Explicit observer poles in rad/s, the same list for every axis, comma separated,
+    /// m + 2 of them, complex ones as conjugate pairs: "-300,-300,-400+100i,-400-100i,...".
+    #[arg(long, short = 'p', allow_hyphen_values = true)]
+    pub poles: Option<String>,
+    /// Input gains beta per axis (1/kg for translation, 1/(kg m^2) for yaw), comma
+    /// separated; one value applies to every axis. Default: the nominal stage, 1/8 kg^-1 for
+    /// x and y and 10 (kg m^2)^-1 for the yaw axis (8 kg mover, 0.1 kg m^2); 1/8 for every
+    /// axis when --axes is not 3.
+    #[arg(long, short = 'b', value_delimiter = ',', allow_hyphen_values = true)]
+    pub input_gain: Option<Vec<f64>>,
+    /// kappa_m: bound on |xi^(m)| (units of xi per s^m, xi in m/s^2 or rad/s^2).
+    #[arg(long, short = 'k', default_value_t = 1.0, allow_hyphen_values = true)]
+    pub kappa: f64,
+    /// Sample time T in seconds for the exact ZOH (current-observer) design.
+    #[arg(long, short = 't', allow_hyphen_values = true)]
+    pub sample_time: Option<f64>,
+    /// Output format.
+    #[arg(long, short = 'f', value_enum, default_value_t = Format::Table)]
+    pub format: Format,
+}
+
+/// Builds the spec from the arguments (errors name the flag).
+pub fn spec_from_args(args: &DesignArgs) -> Result<DesignSpec, Failure> {
+    let poles = match &args.poles {
+        None => None,
+        Some(text) => Some(vec![PoleSet::parse_list(text)
+            .map_err(|e| Failure::usage(format!("--poles {text:?}: {e}")))?]),
+    };
+    let bandwidth = match (&poles, args.bandwidth) {
+        (None, None) => Some(DEFAULT_BANDWIDTH),
+        (_, b) => b,
+    };
+    let input_gain = match &args.input_gain {
+        Some(v) => v.clone(),
+        None if args.axes == 3 => vec![0.125, 0.125, 10.0],
+        None => vec![0.125],
+    };
+    Ok(DesignSpec {
+        order: args.order,
+        axes: args.axes,
+        bandwidth,
+        poles,
+        input_gain,
+        kappa: args.kappa,
+        q: None,
+        sample_time: args.sample_time,
+    })
+}
+
+/// Maps a design error to the flag it comes from.
+pub fn design_failure(e: DesignError) -> Failure {
+    use observer_design::bound::BoundError;
+    use observer_design::discrete::DiscretizeError;
+    use observer_design::model::ModelError;
+    let flag = match &e {
+        DesignError::Model(ModelError::Order { .. }) => "--order",
+        DesignError::Model(ModelError::Axes { .. }) => "--axes",
+        DesignError::Model(ModelError::InputGain { .. } | ModelError::InputGainCount { .. }) => {
+            "--input-gain"
+        }
+        DesignError::Poles(PoleError::Bandwidth { .. }) => "--bandwidth",
+        DesignError::Poles(PoleError::Count { .. }) => "--poles",
+        DesignError::Poles(_) | DesignError::PoleListCount { .. } | DesignError::PoleSpec => {
+            "--poles"
+        }
+        DesignError::Bound(BoundError::Kappa { .. }) => "--kappa",
+        DesignError::Discretize(DiscretizeError::SampleTime { .. }) => "--sample-time",
+        _ => "",
+    };
+    let usage = !matches!(
+        e,
+        DesignError::L1(_) | DesignError::Bound(BoundError::Eigen | BoundError::Lyapunov(_))
+    );
+    let message = if flag.is_empty() {
+        e.to_string()
+    } else {
+        format!("{flag}: {e}")
+    };
+    Failure {
+        code: if usage { 2 } else { 1 },
+        message,
+    }
+}
+
+/// `geso design`.
+pub fn run(args: &DesignArgs) -> Result<(), Failure> {
+    let spec = spec_from_args(args)?;
+    let design = Design::new(&spec).map_err(design_failure)?;
+    let text = match args.format {
+        Format::Json => serde_json::to_string_pretty(&design).map_err(|e| Failure {
+            code: 1,
+            message: e.to_string(),
+        })?,
+        Format::Toml => toml::to_string(&design).map_err(|e| Failure {
+            code: 1,
+            message: e.to_string(),
+        })?,
+        Format::Table => table(&design),
+    };
+    println!("{text}");
+    Ok(())
+}
+
+fn state_names(m: usize) -> Vec<String> {
+    let mut v = vec!["q".to_string(), "q'".to_string(), "xi".to_string()];
+    for k in 1..m {
+        v.push(format!("xi^({k})"));
+    }
+    v
+}
+
+/// Human-readable report.
+pub fn table(d: &Design) -> String {
+    let mut s = String::new();
+    let names = state_names(d.order);
+    let _ = writeln!(
+        s,
+        "GESO design: order m = {}, {} axes, extended state per axis: {}",
+        d.order,
+        d.axes,
+        names.join(", ")
+    );
+    for a in 0..d.axes {
+        let _ = writeln!(s, "\naxis {a}: beta = {}", d.input_gain[a]);
+        let poles: Vec<String> = d.poles[a]
+            .as_slice()
+            .iter()
+            .map(|p| format_pole(*p))
+            .collect();
+        let _ = writeln!(s, "  poles (rad/s): {}", poles.join(", "));
+        let _ = writeln!(
+            s,
+            "  {:<8} {:>24} {:>24}",
+            "state", "gain l (continuous)", "worst case |error|"
+        );
+        for (k, name) in names.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "  {:<8} {:>24.12e} {:>24.6e}",
+                name, d.gains[a][k], d.bound.component_worst_case[a][k]
+            );
+        }
+    }
+    let b = &d.bound;
+    let _ = writeln!(s, "\nbound (9) with Q = I, kappa_m = {}:", b.kappa);
+    let _ = writeln!(
+        s,
+        "  lambda_max(P) = {:.6e}   lambda_min(P) = {:.6e}   lambda_min(Q) = {:.6e}",
+        b.lambda_max_p, b.lambda_min_p, b.lambda_min_q
+    );
+    let _ = writeln!(
+        s,
+        "  |B_xi| = {}   alpha = {:.6e} rad/s",
+        b.b_xi_norm, b.alpha
+    );
+    let _ = writeln!(
+        s,
+        "  r_P     = 2 lmax(P) |B_xi| kappa / lmin(Q) = {:.6e}",
+        b.radius_lyapunov
+    );
+    let _ = writeln!(
+        s,
+        "  r_alpha = |B_xi| kappa / alpha             = {:.6e}",
+        b.radius_alpha
+    );
+    let _ = writeln!(
+        s,
+        "  r_P >= r_alpha: {}",
+        if b.holds { "holds" } else { "VIOLATED" }
+    );
+    let _ = writeln!(
+        s,
+        "  proven ultimate radius r_P sqrt(lmax/lmin) = {:.6e}",
+        b.radius_ultimate
+    );
+    let _ = writeln!(
+        s,
+        "  worst cases: exact (kappa * L1 norm), relative accuracy {:.1e}",
+        b.component_worst_case_accuracy
+    );
+    let _ = writeln!(
+        s,
+        "  Lyapunov residual {:.2e}, separation estimate {:.3e}",
+        b.lyapunov.residual, b.lyapunov.sep_estimate
+    );
+    if let Some(dd) = &d.discrete {
+        let _ = writeln!(
+            s,
+            "\ndiscrete (exact ZOH, current observer), T = {} s:",
+            dd.sample_time
+        );
+        for a in 0..d.axes {
+            let z = &dd.poles_z[a];
+            let _ = writeln!(
+                s,
+                "  axis {a}: |z| max = {:.9}",
+                z.iter().map(|p| p[0].hypot(p[1])).fold(0.0, f64::max)
+            );
+            let _ = writeln!(
+                s,
+                "  {:<8} {:>24} {:>24}",
+                "state", "gain L_c", "worst case at samples"
+            );
+            for (k, name) in names.iter().enumerate() {
+                let _ = writeln!(
+                    s,
+                    "  {:<8} {:>24.12e} {:>24.6e}",
+                    name, dd.gains[a][k], dd.bound.component_worst_case[a][k]
+                );
+            }
+        }
+        let db = &dd.bound;
+        let _ = writeln!(
+            s,
+            "  Stein: lambda_max(P) = {:.6e}, lambda_min(P) = {:.6e}, residual {:.2e}",
+            db.lambda_max_p, db.lambda_min_p, db.stein.residual
+        );
+        let _ = writeln!(
+            s,
+            "  v_max = {:.6e}, r_d = {:.6e}, proven ultimate radius = {:.6e}",
+            db.v_max, db.radius_lyapunov, db.radius_ultimate
+        );
+    }
+    s
+}
