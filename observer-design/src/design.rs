@@ -243,9 +243,15 @@ impl Design {
         let b_xi_norm = spectral_norm(model.b_xi().as_ref());
         let b9 = bound9_from_solution(&sol, q_blocks.as_ref(), b_xi_norm, spec.kappa, alpha)?;
 
-        let mut worst = Vec::with_capacity(spec.axes);
+        let mut worst: Vec<Vec<f64>> = Vec::with_capacity(spec.axes);
         let mut accuracy = 0.0_f64;
-        for (p, l) in poles.iter().zip(&gains) {
+        for (a, (p, l)) in poles.iter().zip(&gains).enumerate() {
+            // axes with the same poles share the computation
+            if let Some(prev) = (0..a).find(|&b| poles[b] == *p) {
+                let w = worst[prev].clone();
+                worst.push(w);
+                continue;
+            }
             let (w, acc) = axis_worst_case(p, l, spec.kappa)?;
             worst.push(w);
             accuracy = accuracy.max(acc);
@@ -269,10 +275,16 @@ impl Design {
         let discrete = match spec.sample_time {
             None => None,
             Some(t) => {
-                let axes_d = poles
-                    .iter()
-                    .map(|p| axis_discrete(p, t))
-                    .collect::<Result<Vec<_>, _>>()?;
+                let mut axes_d: Vec<crate::discrete::AxisDiscrete> = Vec::with_capacity(spec.axes);
+                for (a, p) in poles.iter().enumerate() {
+                    match (0..a).find(|&b| poles[b] == *p) {
+                        Some(prev) => {
+                            let d = axes_d[prev].clone();
+                            axes_d.push(d);
+                        }
+                        None => axes_d.push(axis_discrete(p, t)?),
+                    }
+                }
                 let inputs: Vec<AxisInput<'_>> = poles
                     .iter()
                     .zip(&axes_d)

@@ -260,10 +260,16 @@ pub fn discrete_bound(
         .iter()
         .flat_map(|a| a.discrete.poles_z.iter().map(|z| z.norm()))
         .fold(0.0, f64::max);
-    let component_worst_case = axes
-        .iter()
-        .map(|ax| axis_worst_case(&ax.discrete.gains, t, kappa))
-        .collect::<Result<Vec<_>, _>>()?;
+    let mut component_worst_case: Vec<Vec<f64>> = Vec::with_capacity(na);
+    for (a, ax) in axes.iter().enumerate() {
+        match (0..a).find(|&b| axes[b].discrete.gains == ax.discrete.gains) {
+            Some(prev) => {
+                let w = component_worst_case[prev].clone();
+                component_worst_case.push(w);
+            }
+            None => component_worst_case.push(axis_worst_case(&ax.discrete.gains, t, kappa)?),
+        }
+    }
     Ok(DiscreteBound {
         lambda_max_p,
         lambda_min_p,

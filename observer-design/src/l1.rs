@@ -6,14 +6,14 @@
 //! `kappa ||h_j||_1` is the tight answer to "how large can this estimation error get?".
 //!
 //! Computation. `A` is balanced (exact power-of-two similarity) and time is cut into steps
-//! `Delta` with `||A||_1 Delta <= 1/2`. On each step every `h_j` is a power series in the
-//! local time, truncated after `K = 24` terms (truncation error below `2^-24 / 24!`, i.e.
+//! `Delta` with `||A||_1 Delta <= 1`. On each step every `h_j` is a power series in the
+//! local time, truncated after `K = 18` terms (truncation error below `1 / 19!` of `||x||`, i.e.
 //! nothing in double precision), so it is integrated as a polynomial: sign changes are located
 //! on a 32-point grid and refined by bisection, and each sign-definite piece is integrated
 //! exactly with the antiderivative. The integration stops when a rigorous tail bound is
 //! below `1e-13` of the accumulated value: with `K` such that `||e^(A K Delta)|| <= q <= 1/2`
 //! (found by repeated squaring), the rest of the integral is at most
-//! `e^(1/2) Delta sum_{last K steps} ||x_k|| / (1 - q)`. The reported
+//! `e Delta sum_{last K steps} ||x_k|| / (1 - q)`. The reported
 //! `relative_accuracy` adds that tail bound to a rounding allowance of `16 eps` per step.
 //!
 //! ```
@@ -69,12 +69,22 @@ pub struct L1Norms {
     pub relative_accuracy: f64,
 }
 
-const TERMS: usize = 24;
+const TERMS: usize = 18;
 const GRID: usize = 32;
 const MAX_STEPS: usize = 4_000_000;
 
 /// Integral of `|p(s)|` over `[0, 1]` for a polynomial with coefficients `coef[i]` of `s^i`.
 pub fn abs_poly_integral(coef: &[f64]) -> f64 {
+    // Fast path: |c_0| > sum_{i>0} |c_i| means no root in [0, 1], so |p| = sign(c_0) p.
+    let tail: f64 = coef.iter().skip(1).map(|c| c.abs()).sum();
+    if coef.first().is_some_and(|c0| c0.abs() > tail) {
+        let int: f64 = coef
+            .iter()
+            .enumerate()
+            .map(|(i, c)| c / (i + 1) as f64)
+            .sum();
+        return int.abs();
+    }
     let eval = |s: f64| coef.iter().rev().fold(0.0, |acc, c| acc * s + c);
     let anti = |s: f64| {
         coef.iter()
@@ -129,7 +139,7 @@ pub fn impulse_l1(a: MatRef<'_, f64>, b: &[f64]) -> Result<L1Norms, L1Error> {
     let norm1 = (0..n)
         .map(|j| (0..n).map(|i| m[(i, j)].abs()).sum::<f64>())
         .fold(0.0, f64::max);
-    let dt = if norm1 > 0.0 { 0.5 / norm1 } else { 1.0 };
+    let dt = if norm1 > 0.0 { 1.0 / norm1 } else { 1.0 };
     // E = e^{B dt} by the same truncated series.
     let mut e = Mat::<f64>::identity(n, n);
     let mut term = Mat::<f64>::identity(n, n);
@@ -140,30 +150,37 @@ pub fn impulse_l1(a: MatRef<'_, f64>, b: &[f64]) -> Result<L1Norms, L1Error> {
     let (window, q) = contraction(e.as_ref()).ok_or(L1Error::NotStable)?;
     let mut norms = vec![0.0; window];
     let mut window_sum = 0.0;
+    // Row-major stack of (B dt)^i / i!, i = 0..=TERMS: the Taylor coefficients of
+    // x(t_k + s dt) in s are `stack * x_k`; and E = e^(B dt) row-major.
+    let rows = (TERMS + 1) * n;
+    let mut stack = vec![0.0; rows * n];
+    let mut pw = Mat::<f64>::identity(n, n);
+    for i in 0..=TERMS {
+        for r in 0..n {
+            for c in 0..n {
+                stack[(i * n + r) * n + c] = pw[(r, c)];
+            }
+        }
+        pw = (m * &pw) * (dt / (i + 1) as f64);
+    }
+    let e_rm: Vec<f64> = (0..n * n).map(|k| e[(k / n, k % n)]).collect();
     let mut acc = vec![0.0; n];
-    let mut coef = vec![vec![0.0; TERMS + 1]; n];
-    let mut v = vec![0.0; n];
+    let mut taylor = vec![0.0; rows];
+    let mut coef = vec![0.0; TERMS + 1];
     let mut w = vec![0.0; n];
     let mut steps = 0;
     loop {
-        // Taylor coefficients of x(t_k + s dt) in s.
-        v.copy_from_slice(&x);
-        for i in 0..=TERMS {
-            for j in 0..n {
-                coef[j][i] = v[j];
-            }
-            if i < TERMS {
-                for r in 0..n {
-                    w[r] = (0..n).map(|c| m[(r, c)] * v[c]).sum::<f64>() * dt / (i + 1) as f64;
-                }
-                v.copy_from_slice(&w);
-            }
+        for (t, row) in taylor.iter_mut().zip(stack.chunks_exact(n)) {
+            *t = row.iter().zip(&x).map(|(a, b)| a * b).sum();
         }
         for j in 0..n {
-            acc[j] += d[j] * dt * abs_poly_integral(&coef[j]);
+            for (i, c) in coef.iter_mut().enumerate() {
+                *c = taylor[i * n + j];
+            }
+            acc[j] += d[j] * dt * abs_poly_integral(&coef);
         }
-        for r in 0..n {
-            w[r] = (0..n).map(|c| e[(r, c)] * x[c]).sum();
+        for (wr, row) in w.iter_mut().zip(e_rm.chunks_exact(n)) {
+            *wr = row.iter().zip(&x).map(|(a, b)| a * b).sum();
         }
         x.copy_from_slice(&w);
         let xn = x.iter().map(|t| t * t).sum::<f64>().sqrt();
@@ -173,9 +190,9 @@ pub fn impulse_l1(a: MatRef<'_, f64>, b: &[f64]) -> Result<L1Norms, L1Error> {
         if steps % window == 0 {
             window_sum = norms.iter().sum();
         }
-        // rigorous tail: one step contributes <= e^(1/2) dt d_j ||x_k||, and
-        // ||x_{k+K}|| <= q ||x_k||, so the rest is <= e^(1/2) dt d_j window_sum / (1 - q).
-        let tail = |j: usize| 1.65 * dt * d[j] * window_sum.max(0.0) / (1.0 - q);
+        // rigorous tail: one step contributes <= e dt d_j ||x_k|| (||A dt|| <= 1), and
+        // ||x_{k+K}|| <= q ||x_k||, so the rest is <= e dt d_j window_sum / (1 - q).
+        let tail = |j: usize| 2.72 * dt * d[j] * window_sum.max(0.0) / (1.0 - q);
         let tail_ok = steps >= window
             && (0..n).all(|j| tail(j) <= 1e-13 * acc[j] || tail(j) <= f64::MIN_POSITIVE);
         if tail_ok {

@@ -276,11 +276,36 @@ fn solve_blocks(
     let mut p = Mat::<f64>::zeros(dim, dim);
     let mut ratio = 0.0_f64;
     let mut op_norm = 0.0_f64;
+    let mut solved: Vec<(usize, usize)> = Vec::new();
+    let q_block = |a: usize, b: usize| {
+        Mat::from_fn(blocks[a].nrows(), blocks[b].nrows(), |i, j| {
+            q[(offs[a] + i, offs[b] + j)]
+        })
+    };
     for a in 0..blocks.len() {
         for b in a..blocks.len() {
             let (na, nb) = (blocks[a].nrows(), blocks[b].nrows());
             let (da, db) = (&bals[a].scale, &bals[b].scale);
             let cab = Mat::from_fn(na, nb, |i, j| da[i] * q[(offs[a] + i, offs[b] + j)] * db[j]);
+            if a != b && cab.norm_max() == 0.0 {
+                continue; // Q_ab = 0 gives P_ab = 0 (the Sylvester operator is regular)
+            }
+            // identical block pairs (axes with the same poles and weights) share one solve
+            if let Some(&(a0, b0)) = solved.iter().find(|&&(a0, b0)| {
+                blocks[a0] == blocks[a]
+                    && blocks[b0] == blocks[b]
+                    && q_block(a0, b0) == q_block(a, b)
+            }) {
+                for i in 0..na {
+                    for j in 0..nb {
+                        let v = p[(offs[a0] + i, offs[b0] + j)];
+                        p[(offs[a] + i, offs[b] + j)] = v;
+                        p[(offs[b] + j, offs[a] + i)] = v;
+                    }
+                }
+                continue;
+            }
+            solved.push((a, b));
             let ct = schurs[a].u.transpose() * &cab * &schurs[b].u;
             let y = solve_quasi_triangular_pair(&schurs[a], &schurs[b], ct.as_ref(), kind)?;
             let x = &schurs[a].u * &y * schurs[b].u.transpose();
