@@ -17,9 +17,10 @@
 //!   `||A^T P + P A + Q||_F / (2 ||A||_F ||P||_F + ||Q||_F)`
 //!   (Stein: `||Phi^T P Phi - P + Q||_F / (||Phi||_F^2 ||P||_F + ||P||_F + ||Q||_F)`);
 //! * `sep_estimate`: an estimate of the separation `sep = 1 / ||L^-1||` of the balanced
-//!   operator `L(Y) = T^T Y + Y T` (resp. `T^T Y T - Y`), from three steps of inverse power
-//!   iteration started at the right-hand side. It is an upper bound on the true separation;
-//!   a small value warns that `P` is sensitive to perturbations of `A` and `Q`.
+//!   operator `L(Y) = T^T Y + Y T` (resp. `T^T Y T - Y`): `||C||_F / ||Y||_F` for the dense
+//!   solvers (the solve itself is one step of inverse iteration), three steps of inverse
+//!   iteration per block pair for the block solvers. It is an upper bound on the true
+//!   separation; a small value warns that `P` is sensitive to perturbations of `A` and `Q`.
 //! * `condition_estimate = ||L||_F / sep_estimate` with `||L||_F <= 2 ||T||_F`
 //!   (Stein: `||T||_F^2 + 1`).
 //!
@@ -177,19 +178,9 @@ fn solve(
 
     let residual = relative_residual(a, p.as_ref(), q, kind);
 
-    // Separation estimate by inverse power iteration on the quasi-triangular operator.
-    let mut z = c_t.clone();
-    let mut ratio = 0.0_f64;
-    for _ in 0..3 {
-        let nz = frob(z.as_ref());
-        if nz == 0.0 || !nz.is_finite() {
-            break;
-        }
-        z = Mat::from_fn(n, n, |i, j| z[(i, j)] / nz);
-        let w = solve_quasi_triangular(&schur, z.as_ref(), kind)?;
-        ratio = ratio.max(frob(w.as_ref()));
-        z = w;
-    }
+    // Separation estimate: the solve is one step of inverse iteration, ||Y|| / ||C||.
+    let nc = frob(c_t.as_ref());
+    let ratio = if nc > 0.0 { frob(y.as_ref()) / nc } else { 0.0 };
     let sep_estimate = if ratio > 0.0 {
         1.0 / ratio
     } else {
@@ -394,57 +385,77 @@ fn solve_quasi_triangular(
     solve_quasi_triangular_pair(s, s, c, kind)
 }
 
+/// Inner product with eight independent accumulators (vectorizes; the order of the
+/// additions differs from a plain loop only by rounding).
+#[inline]
+fn dot(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len().min(y.len());
+    let (x, y) = (&x[..n], &y[..n]);
+    let mut acc = [0.0_f64; 8];
+    let mut xc = x.chunks_exact(8);
+    let mut yc = y.chunks_exact(8);
+    for (a, b) in (&mut xc).zip(&mut yc) {
+        for k in 0..8 {
+            acc[k] += a[k] * b[k];
+        }
+    }
+    let mut tail = 0.0;
+    for (a, b) in xc.remainder().iter().zip(yc.remainder()) {
+        tail += a * b;
+    }
+    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail
+}
+
 /// Solves `Ta^T Y + Y Tb = -C` or `Ta^T Y Tb - Y = -C` (`Y` is `na x nb`).
+///
+/// Column-block recursion over the quasi-triangular factors; all inner products run over
+/// contiguous memory (`Ta`, `Tb` and `Y` column-major, plus `Y^T` for the row sums).
 fn solve_quasi_triangular_pair(
     sa: &RealSchur,
     sb: &RealSchur,
     c: MatRef<'_, f64>,
     kind: Kind,
 ) -> Result<Mat<f64>, LyapunovError> {
-    let ta = sa.t.as_ref();
-    let tb = sb.t.as_ref();
-    let n = ta.nrows();
-    let mut y = Mat::<f64>::zeros(n, tb.nrows());
-    // Stein: w_known(:, col) = sum_{l < cj} Y(:, l) T(l, col); v(s, col) = sum_{l in J} Y(s, l) T(l, col)
-    let mut w_known = Mat::<f64>::zeros(n, 2);
-    let mut v = Mat::<f64>::zeros(n, 2);
+    let (na, nb) = (sa.t.nrows(), sb.t.nrows());
+    let col_major = |t: &Mat<f64>| -> Vec<f64> {
+        let n = t.nrows();
+        (0..n * n).map(|k| t[(k % n, k / n)]).collect()
+    };
+    let ta = col_major(&sa.t);
+    let tb = col_major(&sb.t);
+    let mut y = vec![0.0; na * nb]; // y[col * na + row]
+    let mut yt = vec![0.0; na * nb]; // yt[row * nb + col] = Y(row, col)
+    let mut w_known = vec![0.0; 2 * na];
+    let mut v = vec![0.0; 2 * na];
     let tol = 64.0 * f64::EPSILON;
+    let stein_terms = kind != Kind::Continuous;
+    let sum_terms = kind != Kind::Stein;
     for &(cj, qj) in &sb.blocks {
-        if kind != Kind::Continuous {
+        if stein_terms {
             for cc in 0..qj {
                 let col = cj + cc;
-                for r in 0..n {
-                    let mut acc = 0.0;
-                    for l in 0..cj {
-                        acc += y[(r, l)] * tb[(l, col)];
-                    }
-                    w_known[(r, cc)] = acc;
-                    v[(r, cc)] = 0.0;
+                let tcol = &tb[col * nb..col * nb + cj];
+                for r in 0..na {
+                    w_known[cc * na + r] = dot(&yt[r * nb..r * nb + cj], tcol);
+                    v[cc * na + r] = 0.0;
                 }
             }
         }
         for &(ri, pi) in &sa.blocks {
             let mut rhs = [0.0_f64; 4];
             for cc in 0..qj {
+                let col = cj + cc;
                 for rr in 0..pi {
                     let r = ri + rr;
-                    let col = cj + cc;
                     let mut acc = c[(r, col)];
-                    if kind != Kind::Stein {
-                        for l in 0..ri {
-                            acc += ta[(l, r)] * y[(l, col)];
-                        }
-                        for l in 0..cj {
-                            acc += y[(r, l)] * tb[(l, col)];
-                        }
+                    let tar = &ta[r * na..r * na + na];
+                    if sum_terms {
+                        acc += dot(&tar[..ri], &y[col * na..col * na + ri]);
+                        acc += dot(&yt[r * nb..r * nb + cj], &tb[col * nb..col * nb + cj]);
                     }
-                    if kind != Kind::Continuous {
-                        for l in 0..ri + pi {
-                            acc += ta[(l, r)] * w_known[(l, cc)];
-                        }
-                        for l in 0..ri {
-                            acc += ta[(l, r)] * v[(l, cc)];
-                        }
+                    if stein_terms {
+                        acc += dot(&tar[..ri + pi], &w_known[cc * na..cc * na + ri + pi]);
+                        acc += dot(&tar[..ri], &v[cc * na..cc * na + ri]);
                     }
                     rhs[cc * pi + rr] = -acc;
                 }
@@ -458,16 +469,15 @@ fn solve_quasi_triangular_pair(
                     for c2 in 0..qj {
                         for r2 in 0..pi {
                             let colk = c2 * pi + r2;
-                            let tii_t = ta[(ri + r2, ri + rr)]; // (T_ii^T)_{rr, r2}
-                            let tjj = tb[(cj + c2, cj + cc)]; // (T_jj)_{c2, cc}
+                            let tii_t = ta[(ri + rr) * na + ri + r2]; // (T_ii^T)_{rr, r2}
+                            let tjj = tb[(cj + cc) * nb + cj + c2]; // (T_jj)_{c2, cc}
                             let sum = (if c2 == cc { tii_t } else { 0.0 })
                                 + (if r2 == rr { tjj } else { 0.0 });
-                            let val = match kind {
+                            k[row * m + colk] = match kind {
                                 Kind::Continuous => sum,
                                 Kind::Stein => tii_t * tjj - if row == colk { 1.0 } else { 0.0 },
                                 Kind::Delta => sum + tii_t * tjj,
                             };
-                            k[row * m + colk] = val;
                         }
                     }
                 }
@@ -486,25 +496,25 @@ fn solve_quasi_triangular_pair(
             }
             for cc in 0..qj {
                 for rr in 0..pi {
-                    y[(ri + rr, cj + cc)] = rhs[cc * pi + rr];
+                    let val = rhs[cc * pi + rr];
+                    y[(cj + cc) * na + ri + rr] = val;
+                    yt[(ri + rr) * nb + cj + cc] = val;
                 }
             }
-            if kind != Kind::Continuous {
+            if stein_terms {
                 for rr in 0..pi {
                     let r = ri + rr;
                     for cc in 0..qj {
                         let col = cj + cc;
-                        let mut acc = 0.0;
-                        for c2 in 0..qj {
-                            acc += y[(r, cj + c2)] * tb[(cj + c2, col)];
-                        }
-                        v[(r, cc)] = acc;
+                        v[cc * na + r] = (0..qj)
+                            .map(|c2| yt[r * nb + cj + c2] * tb[col * nb + cj + c2])
+                            .sum();
                     }
                 }
             }
         }
     }
-    Ok(y)
+    Ok(Mat::from_fn(na, nb, |i, j| y[j * na + i]))
 }
 
 #[cfg(test)]
