@@ -1,0 +1,134 @@
+//! End-to-end tests of `geso design`: output fields, formats and bad-input handling.
+
+use std::process::Command;
+
+fn geso(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_geso"))
+        .args(args)
+        .output()
+        .expect("run geso");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn json_has_the_documented_fields() {
+    let (code, out, err) = geso(&[
+        "design",
+        "--order",
+        "5",
+        "--axes",
+        "3",
+        "--bandwidth",
+        "300",
+        "--sample-time",
+        "1e-4",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["order"], 5);
+    assert_eq!(v["axes"], 3);
+    assert_eq!(v["poles"].as_array().unwrap().len(), 3);
+    assert_eq!(v["poles"][0][0][0], -300.0);
+    assert_eq!(v["gains"][1].as_array().unwrap().len(), 7);
+    assert_eq!(v["gains"][1][0], 2100.0);
+    for key in [
+        "lambda_max_p",
+        "lambda_min_q",
+        "alpha",
+        "radius_lyapunov",
+        "radius_alpha",
+        "radius_ultimate",
+        "holds",
+        "component_worst_case",
+    ] {
+        assert!(!v["bound"][key].is_null(), "bound.{key} missing");
+    }
+    assert_eq!(v["bound"]["holds"], true);
+    assert_eq!(
+        v["bound"]["component_worst_case"][2]
+            .as_array()
+            .unwrap()
+            .len(),
+        7
+    );
+    for key in ["phi", "gamma", "gains", "poles_z"] {
+        assert!(!v["discrete"][key].is_null(), "discrete.{key} missing");
+    }
+    let z = v["discrete"]["poles_z"][0][0][0].as_f64().unwrap();
+    assert!((z - (-0.03f64).exp()).abs() < 1e-15);
+}
+
+#[test]
+fn poles_toml_and_table() {
+    let (code, out, err) = geso(&[
+        "design",
+        "-m",
+        "2",
+        "-n",
+        "1",
+        "--poles",
+        "-100,-120+30i,-120-30i,-150",
+        "--format",
+        "toml",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let d: observer_design::Design = toml::from_str(&out).unwrap();
+    assert_eq!(d.poles[0].len(), 4);
+    // gains are the coefficients of (s+100)(s+150)(s^2+240 s+15300)
+    assert!((d.gains[0][0] - 490.0).abs() < 1e-12);
+    let (code, out, _) = geso(&["design"]);
+    assert_eq!(code, 0);
+    assert!(out.contains("proven ultimate radius"));
+    assert!(out.contains("r_P >= r_alpha: holds"));
+}
+
+#[test]
+fn bad_input_exits_2_with_one_line() {
+    let cases: &[(&[&str], &str)] = &[
+        (&["design", "--order", "0"], "m >= 1"),
+        (&["design", "--bandwidth", "-3"], "-3"),
+        (&["design", "--bandwidth", "nan"], "NaN"),
+        (
+            &["design", "--poles", "-1,2,-3,-4,-5,-6,-7"],
+            "real part must be < 0",
+        ),
+        (
+            &["design", "--poles", "-1+2i,-1,-1,-1,-1,-1,-1"],
+            "conjugate",
+        ),
+        (&["design", "--poles", "-1,-2"], "2 poles given"),
+        (&["design", "--kappa", "-1"], "kappa"),
+        (&["design", "--sample-time", "0"], "sample time 0"),
+        (&["design", "--input-gain", "1,2"], "one per axis"),
+        (&["design", "--input-gain", "0"], "non-zero"),
+        (&["design", "--axes", "0"], "at least one axis"),
+        (&["design", "--format", "xml"], "xml"),
+        (
+            &["design", "--bandwidth", "10", "--poles", "-1"],
+            "cannot be used with",
+        ),
+        (&["design", "--what"], "--what"),
+    ];
+    for (args, needle) in cases {
+        let (code, out, err) = geso(args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(out.is_empty(), "{args:?} wrote to stdout");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn help_documents_units() {
+    let (code, out, _) = geso(&["design", "--help"]);
+    assert_eq!(code, 0);
+    for unit in ["rad/s", "seconds", "1/kg"] {
+        assert!(out.contains(unit), "help lacks {unit}");
+    }
+}
