@@ -331,17 +331,18 @@ impl Design {
         })
     }
 
-    /// The extended model this design is for.
-    pub fn model(&self) -> ExtendedModel {
+    /// The extended model this design is for (an error only for a hand-edited design).
+    pub fn model(&self) -> Result<ExtendedModel, ModelError> {
         ExtendedModel::new(self.axes, self.order, self.input_gain.clone())
-            .expect("a Design always holds a valid model")
     }
 
     /// The runtime discrete observer (requires a sample time in the spec).
-    pub fn observer(&self) -> Option<DiscreteObserver> {
-        self.discrete
+    pub fn observer(&self) -> Result<DiscreteObserver, crate::observer::ObserverError> {
+        let d = self
+            .discrete
             .as_ref()
-            .map(|d| DiscreteObserver::new(&d.gains, &self.input_gain, d.sample_time))
+            .ok_or(crate::observer::ObserverError::NoSampleTime)?;
+        DiscreteObserver::new(&d.gains, &self.input_gain, d.sample_time)
     }
 }
 

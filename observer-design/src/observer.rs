@@ -34,6 +34,15 @@ pub enum ObserverError {
         /// given length
         got: usize,
     },
+    /// The gains, input gains and sample time do not describe an observer.
+    #[error("cannot build an observer: {detail}")]
+    Invalid {
+        /// what is wrong
+        detail: String,
+    },
+    /// The design has no discrete part.
+    #[error("the design has no sample time: give one to get a discrete observer")]
+    NoSampleTime,
     /// The initial state has the wrong length.
     #[error("the initial estimate has {got} entries, expected axes * (m + 2) = {expected}")]
     InitialState {
@@ -61,16 +70,40 @@ pub struct DiscreteObserver {
 }
 
 impl DiscreteObserver {
-    /// Builds an observer from per-axis current gains, input gains and the sample time;
-    /// the estimate starts at zero.
-    pub fn new(gains: &[Vec<f64>], input_gain: &[f64], t: f64) -> Self {
+    /// Builds an observer from per-axis current gains `L_c` (`m + 2` each), input gains and
+    /// the sample time; the estimate starts at zero.
+    pub fn new(gains: &[Vec<f64>], input_gain: &[f64], t: f64) -> Result<Self, ObserverError> {
+        let invalid = |detail: String| Err(ObserverError::Invalid { detail });
         let axes = gains.len();
+        if axes == 0 {
+            return invalid("no axes".into());
+        }
         let n = gains[0].len();
+        if n < 3 || gains.iter().any(|g| g.len() != n) {
+            return invalid(format!(
+                "every axis needs the same number (>= 3) of gains, got {:?}",
+                gains.iter().map(Vec::len).collect::<Vec<_>>()
+            ));
+        }
+        if input_gain.len() != axes {
+            return invalid(format!("{} input gains for {axes} axes", input_gain.len()));
+        }
+        if !(t.is_finite() && t > 0.0) {
+            return invalid(format!("sample time {t} must be a finite number > 0"));
+        }
+        if gains
+            .iter()
+            .flatten()
+            .chain(input_gain)
+            .any(|v| !v.is_finite())
+        {
+            return invalid("gains must be finite".into());
+        }
         let mut phi = vec![1.0; n];
         for k in 1..n {
             phi[k] = phi[k - 1] * t / k as f64;
         }
-        Self {
+        Ok(Self {
             axes,
             n,
             phi,
@@ -81,7 +114,7 @@ impl DiscreteObserver {
             gains: gains.iter().flatten().copied().collect(),
             x: vec![0.0; axes * n],
             scratch: vec![0.0; n],
-        }
+        })
     }
 
     /// Number of axes.

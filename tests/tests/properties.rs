@@ -118,7 +118,7 @@ proptest! {
         prop_assert!(b.holds);
         prop_assert!(b.radius_ultimate >= b.radius_lyapunov);
         // the dense general solver agrees on symmetry and definiteness
-        let model = d.model();
+        let model = d.model().unwrap();
         let a_tilde = model.error_matrix(&d.gains);
         let dim = model.state_dim();
         let q = Mat::from_fn(dim, dim, |i, j| s.q.as_ref().unwrap()[i][j]);

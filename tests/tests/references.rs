@@ -60,7 +60,7 @@ fn bandwidth_gains_match_binomials_up_to_1e5() {
             }
         }
         // characteristic polynomial of the full 21x21 A_e - L C_e, computed independently
-        let model = d.model();
+        let model = d.model().unwrap();
         let a_tilde = model.error_matrix(&d.gains);
         let got = char_poly(a_tilde.as_ref());
         let mut target = vec![1.0];
