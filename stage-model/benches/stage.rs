@@ -1,0 +1,39 @@
+//! Speed of the full stage model (every default disturbance on, current lag included).
+//!
+//! * `stage/sample_10khz_4_substeps`: one 100 us controller sample, commutation law and
+//!   four RK4 substeps (16 right-hand-side evaluations). Simulated seconds per wall-clock
+//!   second = 1e-4 s / (time per sample).
+//! * `stage/rhs`: one right-hand-side evaluation.
+//!
+//! Run: `cargo bench -p stage-model --bench stage`.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use stage_model::params::StageParams;
+use stage_model::stage::Stage;
+use std::hint::black_box;
+
+fn bench(c: &mut Criterion) {
+    let mut group = c.benchmark_group("stage");
+    let mut stage = Stage::new(StageParams::default()).expect("default parameters");
+    stage.set_motion([0.01, -0.02, 1e-4], [0.1, 0.05, 0.0]);
+    let mut k = 0u64;
+    group.bench_function("sample_10khz_4_substeps", |b| {
+        b.iter(|| {
+            k += 1;
+            let f = (k as f64 * 1e-3).sin();
+            let q = stage.measure();
+            stage
+                .command(black_box([5.0 * f, -3.0 * f, 0.01 * f]), q)
+                .expect("allocation");
+            stage.advance(1e-4, 4);
+        })
+    });
+    let x = *stage.state();
+    group.bench_function("rhs", |b| {
+        b.iter(|| stage.rhs(black_box(0.1), black_box(&x)))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,241 @@
+//! The commutation law of Fig. 2: `tau^r = (Fx, Fy, Mz)` to four thrusts to eight phase
+//! currents.
+//!
+//! * Minimum-norm allocation: `f = B^T (B B^T)^-1 tau^r`, `B` the 3x4 map of thrusts to the
+//!   generalized force at the measured pose (nominal axes, coil lever arms).
+//! * Current-limited allocation, when the minimum-norm thrusts exceed the limit
+//!   `|f_k| <= K I_max`: `B` has a one-dimensional null space `n`, so every exact solution is
+//!   `f_mn + t n`; if the box leaves an interval of `t`, the smallest such `f` is taken and
+//!   `tau^r` is still produced exactly. Otherwise the QP
+//!   `min ||B f - tau^r||^2 + rho ||f||^2` over the box is solved with clarabel (scaled to the
+//!   unit box; `rho = 1e-9` only makes the minimizer unique): the closest feasible
+//!   generalized force. `saturated` reports an active limit, `exact` whether `tau^r` is met.
+//! * Currents: `i_k = (f_k / K) (cos theta^_k, sin theta^_k)` with the commutation angle
+//!   `theta^_k` from the measured pose, the commutation offset, and yaw ignored unless
+//!   compensated.
+//!
+//! ```
+//! use stage_model::{allocation::Allocator, params::StageParams};
+//! let a = Allocator::new(&StageParams::default());
+//! let out = a.allocate([10.0, -5.0, 0.3], [0.0; 3]).unwrap();
+//! assert!(!out.saturated);
+//! assert!((out.achieved[0] - 10.0).abs() < 1e-12);
+//! ```
+
+use crate::motors::Geometry;
+use crate::params::StageParams;
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
+use nalgebra::{Matrix3, Matrix3x4, Vector3, Vector4};
+
+/// Allocation errors.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum AllocationError {
+    /// Non-finite request.
+    #[error("the force request {0:?} is not finite")]
+    NonFinite([f64; 3]),
+    /// The allocation matrix is singular at this pose.
+    #[error("the motor allocation is singular at pose {0:?}")]
+    Singular([f64; 3]),
+    /// The QP failed.
+    #[error("the current-limited allocation QP failed: {0}")]
+    Qp(String),
+}
+
+/// Result of one allocation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Allocation {
+    /// Thrusts of X1, X2, Y1, Y2 (N).
+    pub thrust: [f64; 4],
+    /// Phase currents `(i_a, i_b)` per motor (A).
+    pub currents: [[f64; 2]; 4],
+    /// The generalized force the thrusts produce (nominal model).
+    pub achieved: [f64; 3],
+    /// Whether a current limit is active.
+    pub saturated: bool,
+    /// Whether the achieved force equals the request.
+    pub exact: bool,
+    /// Which motors are at their limit.
+    pub at_limit: [bool; 4],
+}
+
+/// The commutation law.
+#[derive(Clone, Debug)]
+pub struct Allocator {
+    geometry: Geometry,
+    k: f64,
+    limit: f64,
+    offset: f64,
+    yaw_compensated: bool,
+}
+
+impl Allocator {
+    /// From the parameters.
+    pub fn new(p: &StageParams) -> Self {
+        let c = &p.disturbances.commutation;
+        Self {
+            geometry: Geometry::new(p),
+            k: p.motors.force_constant,
+            limit: p.motors.force_constant * p.motors.current_limit,
+            offset: if c.enabled {
+                c.offset.to_radians()
+            } else {
+                0.0
+            },
+            yaw_compensated: !c.enabled || c.yaw_compensated,
+        }
+    }
+
+    /// Thrust limit `K I_max` (N).
+    pub fn thrust_limit(&self) -> f64 {
+        self.limit
+    }
+
+    /// `B` at the measured pose.
+    pub fn matrix(&self, pose: [f64; 3]) -> Matrix3x4<f64> {
+        let mut b = Matrix3x4::zeros();
+        for k in 0..4 {
+            let mut unit = [0.0; 4];
+            unit[k] = 1.0;
+            let col = self.geometry.generalized_force(unit, pose, 0.0);
+            b.set_column(k, &Vector3::from(col));
+        }
+        b
+    }
+
+    /// Minimum-norm thrusts for `tau` (no limits).
+    pub fn min_norm(&self, tau: [f64; 3], pose: [f64; 3]) -> Result<[f64; 4], AllocationError> {
+        let b = self.matrix(pose);
+        let bbt: Matrix3<f64> = b * b.transpose();
+        let inv = bbt.try_inverse().ok_or(AllocationError::Singular(pose))?;
+        let f: Vector4<f64> = b.transpose() * (inv * Vector3::from(tau));
+        Ok([f[0], f[1], f[2], f[3]])
+    }
+
+    /// Full commutation law: thrusts within the current limit, then phase currents.
+    pub fn allocate(&self, tau: [f64; 3], pose: [f64; 3]) -> Result<Allocation, AllocationError> {
+        if tau.iter().chain(pose.iter()).any(|v| !v.is_finite()) {
+            return Err(AllocationError::NonFinite(tau));
+        }
+        let mut thrust = self.min_norm(tau, pose)?;
+        let mut saturated = false;
+        let mut exact = true;
+        if thrust.iter().any(|f| f.abs() > self.limit) {
+            saturated = true;
+            match self.exact_within_limits(thrust, pose) {
+                Some(f) => thrust = f,
+                None => {
+                    thrust = self.limited(tau, pose)?;
+                    exact = false;
+                }
+            }
+        }
+        let b = self.matrix(pose);
+        let ach = b * Vector4::from(thrust);
+        let tol = 1e-7 * self.limit;
+        let at_limit = thrust.map(|f| saturated && f.abs() >= self.limit - tol);
+        let currents = std::array::from_fn(|k| {
+            let theta = self.commutation_angle(k, pose);
+            let amp = thrust[k] / self.k;
+            [amp * theta.cos(), amp * theta.sin()]
+        });
+        Ok(Allocation {
+            thrust,
+            currents,
+            achieved: [ach[0], ach[1], ach[2]],
+            saturated,
+            exact,
+            at_limit,
+        })
+    }
+
+    /// The controller's commutation angle for motor `k` at the measured pose.
+    pub fn commutation_angle(&self, k: usize, pose: [f64; 3]) -> f64 {
+        let p = if self.yaw_compensated {
+            pose
+        } else {
+            [pose[0], pose[1], 0.0]
+        };
+        self.geometry.electrical_angle(k, p) + self.offset
+    }
+
+    /// The smallest exact solution `f_mn + t n` inside the box, if any (see module docs).
+    pub fn exact_within_limits(&self, f_mn: [f64; 4], pose: [f64; 3]) -> Option<[f64; 4]> {
+        let b = self.matrix(pose);
+        // null vector of the 3x4 B from the SVD of B^T B: its smallest eigenvector
+        let eig = (b.transpose() * b).symmetric_eigen();
+        let k = eig.eigenvalues.imin();
+        let n = eig.eigenvectors.column(k);
+        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+        for i in 0..4 {
+            if n[i].abs() < 1e-14 {
+                if f_mn[i].abs() > self.limit {
+                    return None;
+                }
+                continue;
+            }
+            let a = (-self.limit - f_mn[i]) / n[i];
+            let c = (self.limit - f_mn[i]) / n[i];
+            lo = lo.max(a.min(c));
+            hi = hi.min(a.max(c));
+        }
+        if lo > hi {
+            return None;
+        }
+        // f_mn is orthogonal to n, so ||f_mn + t n|| grows with |t|: take t closest to 0
+        let t = 0.0_f64.clamp(lo, hi);
+        Some(std::array::from_fn(|i| {
+            (f_mn[i] + t * n[i]).clamp(-self.limit, self.limit)
+        }))
+    }
+
+    /// The current-limited QP (see module docs).
+    pub fn limited(&self, tau: [f64; 3], pose: [f64; 3]) -> Result<[f64; 4], AllocationError> {
+        // variables g = f / limit in the unit box, request scaled alike
+        let b = self.matrix(pose);
+        let tau_s = Vector3::from(tau) / self.limit;
+        let btb = b.transpose() * b;
+        let rho = 1e-9;
+        // P = 2 (B^T B + rho I), upper triangle in CSC
+        let mut colptr = vec![0usize];
+        let mut rowval = Vec::new();
+        let mut nzval = Vec::new();
+        for j in 0..4 {
+            for i in 0..=j {
+                rowval.push(i);
+                nzval.push(2.0 * (btb[(i, j)] + if i == j { rho } else { 0.0 }));
+            }
+            colptr.push(rowval.len());
+        }
+        let p = CscMatrix::new(4, 4, colptr, rowval, nzval);
+        let q: Vec<f64> = (b.transpose() * tau_s * -2.0).iter().copied().collect();
+        // rows 0..4: f <= limit; rows 4..8: -f <= limit
+        let a = CscMatrix::new(
+            8,
+            4,
+            vec![0, 2, 4, 6, 8],
+            vec![0, 4, 1, 5, 2, 6, 3, 7],
+            vec![1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0],
+        );
+        let bvec = vec![1.0; 8];
+        let cones = [NonnegativeConeT(8)];
+        let settings = DefaultSettings {
+            verbose: false,
+            tol_gap_abs: 1e-12,
+            tol_gap_rel: 1e-12,
+            tol_feas: 1e-12,
+            ..DefaultSettings::default()
+        };
+        let mut solver = DefaultSolver::new(&p, &q, &a, &bvec, &cones, settings)
+            .map_err(|e| AllocationError::Qp(format!("{e:?}")))?;
+        solver.solve();
+        match solver.solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+            s => return Err(AllocationError::Qp(format!("{s:?}"))),
+        }
+        let x = &solver.solution.x;
+        Ok(std::array::from_fn(|k| {
+            (x[k] * self.limit).clamp(-self.limit, self.limit)
+        }))
+    }
+}

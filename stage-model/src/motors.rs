@@ -1,0 +1,176 @@
+//! The four linear motors X1, X2, Y1, Y2 in the cross arrangement of the paper's Fig. 1, and
+//! the force each produces from its two phase currents.
+//!
+//! Geometry (world frame, stator-fixed coils): X1 and X2 push along x with their coils at
+//! `(0, +d)` and `(0, -d)`; Y1 and Y2 push along y with coils at `(+d, 0)` and `(-d, 0)`,
+//! `d` the lever arm. Each magnet array is fixed to the mover at the point that lies over its
+//! coil at the home pose. The array's displacement along its axis, seen from the coil, is
+//!
+//! ```text
+//! sigma_k = u_k . r_k - u_k . R(-phi) (c_k - p)       (X1: x cos phi - (d - y) sin phi)
+//! ```
+//!
+//! so x, y and phi all enter the electrical angle `theta_k = 2 pi sigma_k / tau_p`.
+//!
+//! Thrust of motor k with phase currents `(i_a, i_b)`:
+//! `F = K [ i_a (cos theta + h3 cos 3 theta) + i_b (sin theta - h3 sin 3 theta) ]`
+//! (`h3` the field distortion), after the amplifier imperfections: offsets
+//! (`+ o (cos psi_k, sin psi_k)`, a 1st harmonic of amplitude `K o`), gain and phase
+//! mismatch of phase b (2nd harmonic proportional to the command) and PWM ripple. With ideal
+//! currents `I (cos theta^, sin theta^)` this gives `F = K I cos(theta - theta^)` plus
+//! `K I h3 cos 4 theta`: the commutation error `theta - theta^` scales the thrust by its
+//! cosine. The force acts at the coil, along the coil axis (turned by the misalignment
+//! angle), so the torque arm changes with the position: cross-coupling.
+//!
+//! ```
+//! use stage_model::{motors::Geometry, params::StageParams};
+//! let p = StageParams::default();
+//! let g = Geometry::new(&p);
+//! // At the home pose every electrical angle is zero.
+//! assert_eq!(g.electrical_angle(0, [0.0, 0.0, 0.0]), 0.0);
+//! ```
+
+use crate::params::StageParams;
+use std::f64::consts::TAU;
+
+/// Motor names in storage order.
+pub const NAMES: [&str; 4] = ["X1", "X2", "Y1", "Y2"];
+
+/// Static motor geometry.
+#[derive(Clone, Debug)]
+pub struct Geometry {
+    /// force axis angle of each motor (0 for X, pi/2 for Y)
+    pub axis: [f64; 4],
+    /// coil location (world, m)
+    pub coil: [[f64; 2]; 4],
+    /// magnet period (m)
+    pub period: f64,
+}
+
+impl Geometry {
+    /// Geometry from the parameters.
+    pub fn new(p: &StageParams) -> Self {
+        let d = p.motors.lever_arm;
+        Self {
+            axis: [
+                0.0,
+                0.0,
+                std::f64::consts::FRAC_PI_2,
+                std::f64::consts::FRAC_PI_2,
+            ],
+            coil: [[0.0, d], [0.0, -d], [d, 0.0], [-d, 0.0]],
+            period: p.motors.magnet_period,
+        }
+    }
+
+    /// Displacement `sigma_k` of magnet array `k` along its axis for the pose `(x, y, phi)`.
+    pub fn displacement(&self, k: usize, pose: [f64; 3]) -> f64 {
+        let (ux, uy) = (self.axis[k].cos(), self.axis[k].sin());
+        let [cx, cy] = self.coil[k];
+        let (dx, dy) = (cx - pose[0], cy - pose[1]);
+        let (s, c) = pose[2].sin_cos();
+        // R(-phi) (dx, dy) = (c dx + s dy, -s dx + c dy)
+        let rx = c * dx + s * dy;
+        let ry = -s * dx + c * dy;
+        (ux * cx + uy * cy) - (ux * rx + uy * ry)
+    }
+
+    /// Electrical angle `theta_k = 2 pi sigma_k / tau_p` from the true pose.
+    pub fn electrical_angle(&self, k: usize, pose: [f64; 3]) -> f64 {
+        TAU * self.displacement(k, pose) / self.period
+    }
+
+    /// Unit force direction (world) of motor `k`, turned by `misalignment` rad.
+    pub fn direction(&self, k: usize, misalignment: f64) -> [f64; 2] {
+        let a = self.axis[k] + misalignment;
+        [a.cos(), a.sin()]
+    }
+
+    /// Generalized force `(Fx, Fy, Mz)` about the measured point of the pose from the four
+    /// thrusts, each along its (misaligned) axis at its coil.
+    pub fn generalized_force(
+        &self,
+        thrust: [f64; 4],
+        pose: [f64; 3],
+        misalignment: f64,
+    ) -> [f64; 3] {
+        let mut tau = [0.0; 3];
+        for k in 0..4 {
+            let [ex, ey] = self.direction(k, misalignment);
+            let (fx, fy) = (thrust[k] * ex, thrust[k] * ey);
+            let [cx, cy] = self.coil[k];
+            tau[0] += fx;
+            tau[1] += fy;
+            tau[2] += (cx - pose[0]) * fy - (cy - pose[1]) * fx;
+        }
+        tau
+    }
+}
+
+/// Per-motor force law with the amplifier and field imperfections of the parameters.
+#[derive(Clone, Debug)]
+pub struct ForceLaw {
+    k: f64,
+    h3: f64,
+    offset: [[f64; 2]; 4],
+    gain_b: f64,
+    phase_b: f64,
+    pwm: Option<(f64, f64)>,
+}
+
+impl ForceLaw {
+    /// Force law from the parameters (switches respected).
+    pub fn new(p: &StageParams) -> Self {
+        let d = &p.disturbances;
+        let k = p.motors.force_constant;
+        let o = if d.current_offset.enabled {
+            d.current_offset.force / k
+        } else {
+            0.0
+        };
+        let mut offset = [[0.0; 2]; 4];
+        for (m, off) in offset.iter_mut().enumerate() {
+            let psi = m as f64 * std::f64::consts::FRAC_PI_3;
+            *off = [o * psi.cos(), o * psi.sin()];
+        }
+        Self {
+            k,
+            h3: if d.field_distortion.enabled {
+                d.field_distortion.third_harmonic
+            } else {
+                0.0
+            },
+            offset,
+            gain_b: if d.gain_mismatch.enabled {
+                d.gain_mismatch.gain
+            } else {
+                0.0
+            },
+            phase_b: if d.gain_mismatch.enabled {
+                d.gain_mismatch.phase
+            } else {
+                0.0
+            },
+            pwm: d
+                .pwm_ripple
+                .enabled
+                .then_some((TAU * d.pwm_ripple.frequency, d.pwm_ripple.amplitude)),
+        }
+    }
+
+    /// Thrust of motor `m` at electrical angle `theta` with loop currents `(i_a, i_b)` at
+    /// time `t`.
+    pub fn thrust(&self, m: usize, theta: f64, i: [f64; 2], t: f64) -> f64 {
+        let (sp, cp) = self.phase_b.sin_cos();
+        let mut ia = i[0] + self.offset[m][0];
+        let mut ib = (1.0 + self.gain_b) * (i[1] * cp + i[0] * sp) + self.offset[m][1];
+        if let Some((w, a)) = self.pwm {
+            let r = a * (w * t + m as f64).sin();
+            ia += r;
+            ib += r;
+        }
+        let (s1, c1) = theta.sin_cos();
+        let (s3, c3) = (3.0 * theta).sin_cos();
+        self.k * (ia * (c1 + self.h3 * c3) + ib * (s1 - self.h3 * s3))
+    }
+}

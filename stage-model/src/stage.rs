@@ -1,0 +1,223 @@
+//! The complete stage: mover, motors with their force law, current loops, external
+//! disturbances, sensor, and the sampled-data stepping API.
+//!
+//! State (14 entries, fixed size): `(x, y, phi, x', y', phi', i_X1a, i_X1b, ..., i_Y2b)`.
+//! The current references from the commutation law are held over a controller sample; the
+//! phase currents follow them with the first-order current-loop lag (or instantly when the
+//! lag is off). The generalized force is
+//!
+//! ```text
+//! tau = eps (x) tau_motors(q, i, t) + tau_ext(q, q') - D q'
+//! tau_ext = cogging + eddy-current damping + hose spring and preload + slope
+//! ```
+//!
+//! ```
+//! use stage_model::{params::StageParams, stage::Stage};
+//! let mut stage = Stage::new(StageParams::default()).unwrap();
+//! stage.command([8.0, 0.0, 0.0], [0.0; 3]).unwrap();  // 8 N on the 8 kg mover
+//! stage.advance(1e-3, 4);
+//! assert!(stage.velocity()[0] > 0.0);
+//! ```
+
+use crate::allocation::{Allocation, AllocationError, Allocator};
+use crate::dynamics::RigidBody;
+use crate::integrator::rk4;
+use crate::motors::{ForceLaw, Geometry};
+use crate::params::{ParamError, StageParams};
+use crate::sensor::Sensor;
+use nalgebra::SVector;
+
+/// The 14-dimensional state.
+pub type State = SVector<f64, 14>;
+
+/// Gravity (m/s^2), for the slope force.
+pub const G: f64 = 9.80665;
+
+/// Breakdown of the generalized force at one instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Forces {
+    /// `eps (x) tau_motors`.
+    pub motors: [f64; 3],
+    /// Cogging, eddy currents, hose, slope.
+    pub external: [f64; 3],
+    /// `-D q'`.
+    pub damping: [f64; 3],
+}
+
+impl Forces {
+    /// The total generalized force.
+    pub fn total(&self) -> [f64; 3] {
+        std::array::from_fn(|k| self.motors[k] + self.external[k] + self.damping[k])
+    }
+}
+
+/// The simulated stage.
+#[derive(Clone, Debug)]
+pub struct Stage {
+    params: StageParams,
+    body: RigidBody,
+    geometry: Geometry,
+    law: ForceLaw,
+    allocator: Allocator,
+    sensor: Sensor,
+    state: State,
+    t: f64,
+    i_ref: [f64; 8],
+}
+
+impl Stage {
+    /// Builds the stage at rest at the home pose.
+    pub fn new(params: StageParams) -> Result<Self, ParamError> {
+        params.validate()?;
+        let m = &params.mover;
+        Ok(Self {
+            body: RigidBody {
+                mass: m.mass,
+                inertia: m.inertia,
+                com_offset: m.com_offset,
+            },
+            geometry: Geometry::new(&params),
+            law: ForceLaw::new(&params),
+            allocator: Allocator::new(&params),
+            sensor: Sensor::new(&params.sensor),
+            state: State::zeros(),
+            t: 0.0,
+            i_ref: [0.0; 8],
+            params,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &StageParams {
+        &self.params
+    }
+    /// The commutation law.
+    pub fn allocator(&self) -> &Allocator {
+        &self.allocator
+    }
+    /// Simulation time (s).
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+    /// The full state.
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+    /// True pose `(x, y, phi)`.
+    pub fn pose(&self) -> [f64; 3] {
+        [self.state[0], self.state[1], self.state[2]]
+    }
+    /// True velocity.
+    pub fn velocity(&self) -> [f64; 3] {
+        [self.state[3], self.state[4], self.state[5]]
+    }
+
+    /// Sets pose and velocity (currents keep their values).
+    pub fn set_motion(&mut self, pose: [f64; 3], velocity: [f64; 3]) {
+        for k in 0..3 {
+            self.state[k] = pose[k];
+            self.state[3 + k] = velocity[k];
+        }
+    }
+
+    /// Applies the commutation law for `tau_r` at the measured pose and holds the resulting
+    /// current references until the next command.
+    pub fn command(
+        &mut self,
+        tau_r: [f64; 3],
+        measured: [f64; 3],
+    ) -> Result<Allocation, AllocationError> {
+        let a = self.allocator.allocate(tau_r, measured)?;
+        self.set_current_references(std::array::from_fn(|k| a.currents[k / 2][k % 2]));
+        Ok(a)
+    }
+
+    /// Holds explicit phase-current references (A).
+    pub fn set_current_references(&mut self, i_ref: [f64; 8]) {
+        self.i_ref = i_ref;
+        if !self.params.disturbances.current_lag.enabled {
+            for k in 0..8 {
+                self.state[6 + k] = i_ref[k];
+            }
+        }
+    }
+
+    /// The generalized force at time `t` and state `x`.
+    pub fn forces(&self, t: f64, x: &State) -> Forces {
+        let pose = [x[0], x[1], x[2]];
+        let vel = [x[3], x[4], x[5]];
+        let p = &self.params;
+        let d = &p.disturbances;
+        let thrust: [f64; 4] = std::array::from_fn(|m| {
+            let theta = self.geometry.electrical_angle(m, pose);
+            self.law.thrust(m, theta, [x[6 + 2 * m], x[7 + 2 * m]], t)
+        });
+        let mis = if d.misalignment.enabled {
+            d.misalignment.angle
+        } else {
+            0.0
+        };
+        let tau_m = self.geometry.generalized_force(thrust, pose, mis);
+        let eps = p.mover.input_gain_error;
+        let mut ext = [0.0; 3];
+        if d.cogging.enabled {
+            let w = std::f64::consts::TAU / d.cogging.period;
+            ext[0] += d.cogging.force * (w * pose[0]).sin();
+            ext[1] += d.cogging.force * (w * pose[1] + 1.0).sin();
+        }
+        if d.eddy_current.enabled {
+            ext[0] -= d.eddy_current.damping * vel[0];
+            ext[1] -= d.eddy_current.damping * vel[1];
+        }
+        if d.hose.enabled {
+            ext[0] += d.hose.preload[0] - d.hose.stiffness * pose[0];
+            ext[1] += d.hose.preload[1] - d.hose.stiffness * pose[1];
+        }
+        if d.slope.enabled {
+            ext[0] += p.mover.mass * G * d.slope.angle[0].sin();
+            ext[1] += p.mover.mass * G * d.slope.angle[1].sin();
+        }
+        Forces {
+            motors: std::array::from_fn(|k| eps[k] * tau_m[k]),
+            external: ext,
+            damping: std::array::from_fn(|k| -p.mover.damping[k] * vel[k]),
+        }
+    }
+
+    /// Right-hand side `x' = f(t, x)` with the held current references.
+    pub fn rhs(&self, t: f64, x: &State) -> State {
+        let tau = self.forces(t, x).total();
+        let acc = self.body.acceleration(tau, x[2], x[5]);
+        let mut dx = State::zeros();
+        for k in 0..3 {
+            dx[k] = x[3 + k];
+            dx[3 + k] = acc[k];
+        }
+        let lag = &self.params.disturbances.current_lag;
+        if lag.enabled {
+            for k in 0..8 {
+                dx[6 + k] = (self.i_ref[k] - x[6 + k]) / lag.time_constant;
+            }
+        }
+        dx
+    }
+
+    /// The acceleration `q''` now.
+    pub fn acceleration(&self) -> [f64; 3] {
+        let dx = self.rhs(self.t, &self.state);
+        [dx[3], dx[4], dx[5]]
+    }
+
+    /// Integrates over `span` seconds in `substeps` RK4 steps with the references held.
+    pub fn advance(&mut self, span: f64, substeps: u32) {
+        let mut x = self.state;
+        self.t = rk4(|t, x| self.rhs(t, x), self.t, &mut x, span, substeps);
+        self.state = x;
+    }
+
+    /// Reads the sensor (quantization, noise, delay).
+    pub fn measure(&mut self) -> [f64; 3] {
+        let pose = self.pose();
+        self.sensor.measure(pose)
+    }
+}
