@@ -91,14 +91,19 @@ impl Allocator {
         self.limit
     }
 
-    /// `B` at the measured pose.
+    /// `B` at the measured pose: X motors `(1, 0, -(c_y - y))`, Y motors
+    /// `(0, 1, c_x - x)` (nominal axes, force at the coil).
     pub fn matrix(&self, pose: [f64; 3]) -> Matrix3x4<f64> {
         let mut b = Matrix3x4::zeros();
         for k in 0..4 {
-            let mut unit = [0.0; 4];
-            unit[k] = 1.0;
-            let col = self.geometry.generalized_force(unit, pose, 0.0);
-            b.set_column(k, &Vector3::from(col));
+            let [cx, cy] = self.geometry.coil[k];
+            if k < 2 {
+                b[(0, k)] = 1.0;
+                b[(2, k)] = -(cy - pose[1]);
+            } else {
+                b[(1, k)] = 1.0;
+                b[(2, k)] = cx - pose[0];
+            }
         }
         b
     }
@@ -130,14 +135,19 @@ impl Allocator {
                 }
             }
         }
-        let b = self.matrix(pose);
-        let ach = b * Vector4::from(thrust);
+        let ach = self.matrix(pose) * Vector4::from(thrust);
         let tol = 1e-7 * self.limit;
         let at_limit = thrust.map(|f| saturated && f.abs() >= self.limit - tol);
+        let p = if self.yaw_compensated {
+            pose
+        } else {
+            [pose[0], pose[1], 0.0]
+        };
+        let angles = self.geometry.electrical_angles(p);
         let currents = std::array::from_fn(|k| {
-            let theta = self.commutation_angle(k, pose);
+            let (s, c) = (angles[k] + self.offset).sin_cos();
             let amp = thrust[k] / self.k;
-            [amp * theta.cos(), amp * theta.sin()]
+            [amp * c, amp * s]
         });
         Ok(Allocation {
             thrust,

@@ -31,7 +31,12 @@ impl RigidBody {
     /// `q''` for the generalized force `tau = (Fx, Fy, M_p)` at yaw `phi` and yaw rate
     /// `omega`.
     pub fn acceleration(&self, tau: [f64; 3], phi: f64, omega: f64) -> [f64; 3] {
-        let (s, c) = phi.sin_cos();
+        self.acceleration_sc(tau, phi.sin_cos(), omega)
+    }
+
+    /// [`RigidBody::acceleration`] with `(sin phi, cos phi)` given.
+    #[inline]
+    pub fn acceleration_sc(&self, tau: [f64; 3], (s, c): (f64, f64), omega: f64) -> [f64; 3] {
         let [bx, by] = self.com_offset;
         let (cx, cy) = (c * bx - s * by, s * bx + c * by); // R c
         let m_com = tau[2] - (cx * tau[1] - cy * tau[0]);

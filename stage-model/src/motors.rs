@@ -80,6 +80,26 @@ impl Geometry {
         TAU * self.displacement(k, pose) / self.period
     }
 
+    /// All four electrical angles with one `sin_cos` of the yaw (the hot path of the
+    /// right-hand side; same formula as [`Geometry::displacement`]).
+    pub fn electrical_angles(&self, pose: [f64; 3]) -> [f64; 4] {
+        self.electrical_angles_with(pose, pose[2].sin_cos())
+    }
+
+    /// [`Geometry::electrical_angles`] with `(sin phi, cos phi)` given.
+    #[inline]
+    pub fn electrical_angles_with(&self, pose: [f64; 3], (s, c): (f64, f64)) -> [f64; 4] {
+        let scale = TAU / self.period;
+        std::array::from_fn(|k| {
+            let (ux, uy) = if k < 2 { (1.0, 0.0) } else { (0.0, 1.0) };
+            let [cx, cy] = self.coil[k];
+            let (dx, dy) = (cx - pose[0], cy - pose[1]);
+            let rx = c * dx + s * dy;
+            let ry = -s * dx + c * dy;
+            scale * ((ux * cx + uy * cy) - (ux * rx + uy * ry))
+        })
+    }
+
     /// Unit force direction (world) of motor `k`, turned by `misalignment` rad.
     pub fn direction(&self, k: usize, misalignment: f64) -> [f64; 2] {
         let a = self.axis[k] + misalignment;
@@ -94,9 +114,20 @@ impl Geometry {
         pose: [f64; 3],
         misalignment: f64,
     ) -> [f64; 3] {
+        let dirs = std::array::from_fn(|k| self.direction(k, misalignment));
+        self.generalized_force_with(thrust, pose, &dirs)
+    }
+
+    /// [`Geometry::generalized_force`] with precomputed force directions.
+    pub fn generalized_force_with(
+        &self,
+        thrust: [f64; 4],
+        pose: [f64; 3],
+        dirs: &[[f64; 2]; 4],
+    ) -> [f64; 3] {
         let mut tau = [0.0; 3];
         for k in 0..4 {
-            let [ex, ey] = self.direction(k, misalignment);
+            let [ex, ey] = dirs[k];
             let (fx, fy) = (thrust[k] * ex, thrust[k] * ey);
             let [cx, cy] = self.coil[k];
             tau[0] += fx;
@@ -107,6 +138,48 @@ impl Geometry {
     }
 }
 
+/// `(sin a, cos a)` from `(sin a0, cos a0)` by the angle-addition formula, with the
+/// increment's sine and cosine from their Taylor series when `|a - a0| <= 0.02` (truncation
+/// below `0.02^8 / 8! = 6e-19`, i.e. exact to rounding); `sin_cos` otherwise.
+#[inline]
+pub fn sin_cos_near(a: f64, a0: f64, s0: f64, c0: f64) -> (f64, f64) {
+    let d = a - a0;
+    if d.abs() > 0.02 {
+        return a.sin_cos();
+    }
+    let d2 = d * d;
+    let sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
+    let cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
+    (s0 * cd + c0 * sd, c0 * cd - s0 * sd)
+}
+
+/// Reference angles of one controller sample with their sines and cosines, so that the
+/// right-hand side evaluates every angle by [`sin_cos_near`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AngleBase {
+    /// `(angle, sin, cos)` of yaw, the four electrical angles and the two cogging angles.
+    pub entries: [(f64, f64, f64); 7],
+}
+
+impl AngleBase {
+    /// Records `angles` (yaw, theta_1..4, cogging x, cogging y).
+    pub fn new(angles: [f64; 7]) -> Self {
+        Self {
+            entries: angles.map(|a| {
+                let (s, c) = a.sin_cos();
+                (a, s, c)
+            }),
+        }
+    }
+
+    /// `(sin, cos)` of `a`, near entry `k`.
+    #[inline]
+    pub fn sin_cos(&self, k: usize, a: f64) -> (f64, f64) {
+        let (a0, s0, c0) = self.entries[k];
+        sin_cos_near(a, a0, s0, c0)
+    }
+}
+
 /// Per-motor force law with the amplifier and field imperfections of the parameters.
 #[derive(Clone, Debug)]
 pub struct ForceLaw {
@@ -114,7 +187,8 @@ pub struct ForceLaw {
     h3: f64,
     offset: [[f64; 2]; 4],
     gain_b: f64,
-    phase_b: f64,
+    /// `sin, cos` of the phase error of phase b
+    phase_b: (f64, f64),
     pwm: Option<(f64, f64)>,
 }
 
@@ -147,9 +221,9 @@ impl ForceLaw {
                 0.0
             },
             phase_b: if d.gain_mismatch.enabled {
-                d.gain_mismatch.phase
+                d.gain_mismatch.phase.sin_cos()
             } else {
-                0.0
+                (0.0, 1.0)
             },
             pwm: d
                 .pwm_ripple
@@ -161,7 +235,13 @@ impl ForceLaw {
     /// Thrust of motor `m` at electrical angle `theta` with loop currents `(i_a, i_b)` at
     /// time `t`.
     pub fn thrust(&self, m: usize, theta: f64, i: [f64; 2], t: f64) -> f64 {
-        let (sp, cp) = self.phase_b.sin_cos();
+        self.thrust_sc(m, theta.sin_cos(), i, t)
+    }
+
+    /// [`ForceLaw::thrust`] with `(sin theta, cos theta)` given.
+    #[inline]
+    pub fn thrust_sc(&self, m: usize, (s1, c1): (f64, f64), i: [f64; 2], t: f64) -> f64 {
+        let (sp, cp) = self.phase_b;
         let mut ia = i[0] + self.offset[m][0];
         let mut ib = (1.0 + self.gain_b) * (i[1] * cp + i[0] * sp) + self.offset[m][1];
         if let Some((w, a)) = self.pwm {
@@ -169,8 +249,8 @@ impl ForceLaw {
             ia += r;
             ib += r;
         }
-        let (s1, c1) = theta.sin_cos();
-        let (s3, c3) = (3.0 * theta).sin_cos();
+        // triple-angle formulas
+        let (s3, c3) = (s1 * (3.0 - 4.0 * s1 * s1), c1 * (4.0 * c1 * c1 - 3.0));
         self.k * (ia * (c1 + self.h3 * c3) + ib * (s1 - self.h3 * s3))
     }
 }

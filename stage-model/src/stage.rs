@@ -22,7 +22,7 @@
 use crate::allocation::{Allocation, AllocationError, Allocator};
 use crate::dynamics::RigidBody;
 use crate::integrator::rk4;
-use crate::motors::{ForceLaw, Geometry};
+use crate::motors::{AngleBase, ForceLaw, Geometry};
 use crate::params::{ParamError, StageParams};
 use crate::sensor::Sensor;
 use nalgebra::SVector;
@@ -60,6 +60,10 @@ pub struct Stage {
     law: ForceLaw,
     allocator: Allocator,
     sensor: Sensor,
+    /// force directions with the misalignment, per motor
+    directions: [[f64; 2]; 4],
+    /// reference angles of the current sample (see [`AngleBase`])
+    base: AngleBase,
     state: State,
     t: f64,
     i_ref: [f64; 8],
@@ -80,6 +84,13 @@ impl Stage {
             law: ForceLaw::new(&params),
             allocator: Allocator::new(&params),
             sensor: Sensor::new(&params.sensor),
+            directions: {
+                let g = Geometry::new(&params);
+                let d = &params.disturbances.misalignment;
+                let mis = if d.enabled { d.angle } else { 0.0 };
+                std::array::from_fn(|k| g.direction(k, mis))
+            },
+            base: AngleBase::new([0.0; 7]),
             state: State::zeros(),
             t: 0.0,
             i_ref: [0.0; 8],
@@ -148,22 +159,21 @@ impl Stage {
         let vel = [x[3], x[4], x[5]];
         let p = &self.params;
         let d = &p.disturbances;
+        let yaw = self.base.sin_cos(0, pose[2]);
+        let theta = self.geometry.electrical_angles_with(pose, yaw);
         let thrust: [f64; 4] = std::array::from_fn(|m| {
-            let theta = self.geometry.electrical_angle(m, pose);
-            self.law.thrust(m, theta, [x[6 + 2 * m], x[7 + 2 * m]], t)
+            let sc = self.base.sin_cos(1 + m, theta[m]);
+            self.law.thrust_sc(m, sc, [x[6 + 2 * m], x[7 + 2 * m]], t)
         });
-        let mis = if d.misalignment.enabled {
-            d.misalignment.angle
-        } else {
-            0.0
-        };
-        let tau_m = self.geometry.generalized_force(thrust, pose, mis);
+        let tau_m = self
+            .geometry
+            .generalized_force_with(thrust, pose, &self.directions);
         let eps = p.mover.input_gain_error;
         let mut ext = [0.0; 3];
         if d.cogging.enabled {
             let w = std::f64::consts::TAU / d.cogging.period;
-            ext[0] += d.cogging.force * (w * pose[0]).sin();
-            ext[1] += d.cogging.force * (w * pose[1] + 1.0).sin();
+            ext[0] += d.cogging.force * self.base.sin_cos(5, w * pose[0]).0;
+            ext[1] += d.cogging.force * self.base.sin_cos(6, w * pose[1] + 1.0).0;
         }
         if d.eddy_current.enabled {
             ext[0] -= d.eddy_current.damping * vel[0];
@@ -187,7 +197,9 @@ impl Stage {
     /// Right-hand side `x' = f(t, x)` with the held current references.
     pub fn rhs(&self, t: f64, x: &State) -> State {
         let tau = self.forces(t, x).total();
-        let acc = self.body.acceleration(tau, x[2], x[5]);
+        let acc = self
+            .body
+            .acceleration_sc(tau, self.base.sin_cos(0, x[2]), x[5]);
         let mut dx = State::zeros();
         for k in 0..3 {
             dx[k] = x[3 + k];
@@ -202,6 +214,21 @@ impl Stage {
         dx
     }
 
+    fn angle_base(&self) -> AngleBase {
+        let pose = self.pose();
+        let theta = self.geometry.electrical_angles(pose);
+        let w = std::f64::consts::TAU / self.params.disturbances.cogging.period;
+        AngleBase::new([
+            pose[2],
+            theta[0],
+            theta[1],
+            theta[2],
+            theta[3],
+            w * pose[0],
+            w * pose[1] + 1.0,
+        ])
+    }
+
     /// The acceleration `q''` now.
     pub fn acceleration(&self) -> [f64; 3] {
         let dx = self.rhs(self.t, &self.state);
@@ -210,6 +237,7 @@ impl Stage {
 
     /// Integrates over `span` seconds in `substeps` RK4 steps with the references held.
     pub fn advance(&mut self, span: f64, substeps: u32) {
+        self.base = self.angle_base();
         let mut x = self.state;
         self.t = rk4(|t, x| self.rhs(t, x), self.t, &mut x, span, substeps);
         self.state = x;
