@@ -1,12 +1,17 @@
 //! `geso`: the command line of the GESO toolkit.
 //!
 //! * `geso design`: observer gains, poles and the bound (9) of the paper, as JSON, TOML or a
-//!   table (see `geso design --help`).
+//!   table (see `geso design --help`);
+//! * `geso simulate`: the closed loop of Section V with its summary, trace and figures;
+//! * `geso sweep`: parameter sweeps (eps, bandwidth, order, sample time, noise).
 //!
 //! Exit codes: 0 on success, 2 on bad input (one line on stderr naming the value and the
 //! rule it breaks), 1 on any other failure.
 
 mod design_cmd;
+mod report;
+mod simulate_cmd;
+mod sweep_cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -23,6 +28,10 @@ struct Cli {
 enum Command {
     /// Design a GESO: gains, poles, bound (9), exact worst-case errors, optional ZOH design.
     Design(design_cmd::DesignArgs),
+    /// Simulate the closed loop on the stage model: summary.json, trace.csv, Figs. 3-5.
+    Simulate(simulate_cmd::SimulateArgs),
+    /// Sweep eps, bandwidth, order, sample time or noise in parallel: CSV, markdown, plot.
+    Sweep(sweep_cmd::SweepArgs),
 }
 
 /// A failure with its exit code.
@@ -79,6 +88,8 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Design(args) => design_cmd::run(&args),
+        Command::Simulate(args) => simulate_cmd::run_simulate(&args),
+        Command::Sweep(args) => sweep_cmd::run_sweep(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -132,3 +132,115 @@ fn help_documents_units() {
         assert!(out.contains(unit), "help lacks {unit}");
     }
 }
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("geso-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn simulate_writes_summary_trace_and_figures() {
+    let dir = temp_dir("sim");
+    let (code, out, err) = geso(&[
+        "simulate",
+        "--scenario",
+        "paper",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("GESO vs PD+FF"));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    for axis in ["x", "y", "phi"] {
+        for key in [
+            "rms_error",
+            "max_error",
+            "peak_force",
+            "max_velocity_error",
+            "max_disturbance_error",
+        ] {
+            assert!(v[axis][key].as_f64().is_some(), "{axis}.{key}");
+        }
+    }
+    assert_eq!(v["diverged"], false);
+    assert!(v["comparison"]["pdff_over_geso"].as_f64().unwrap() > 100.0);
+    let trace = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
+    assert_eq!(trace.lines().count(), 15001);
+    assert!(!trace.contains("NaN"));
+    for fig in ["fig3_eps.png", "fig4_geso_vs_pdff.png", "fig5_signals.png"] {
+        let bytes = std::fs::read(dir.join(fig)).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG", "{fig}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn sweep_writes_tables_and_rejects_bad_values_before_writing() {
+    let dir = temp_dir("sweep");
+    let (code, _, err) = geso(&[
+        "sweep",
+        "order",
+        "--values",
+        "2,0",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("--values: 0"), "{err}");
+    assert!(!dir.exists(), "nothing is written on bad input");
+    let (code, out, err) = geso(&[
+        "sweep",
+        "bandwidth",
+        "--values",
+        "200,400",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("| 200 |") && out.contains("| 400 |"));
+    let csv = std::fs::read_to_string(dir.join("sweep_bandwidth.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3);
+    assert!(dir.join("sweep_bandwidth.md").exists() && dir.join("sweep_bandwidth.png").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn simulate_bad_config_exits_2() {
+    let dir = temp_dir("badcfg");
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("stage.toml");
+    // a partial file keeps the defaults, so only a bad value or an unknown key fails
+    std::fs::write(&cfg, "[mover]\nmass = -8.0\n").unwrap();
+    let (code, _, err) = geso(&[
+        "simulate",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        dir.join("o").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("stage.toml") && err.contains("mover.mass = -8"),
+        "{err}"
+    );
+    assert!(!dir.join("o").exists());
+    std::fs::write(&cfg, "[sensor]\nbogus = 1\n").unwrap();
+    let (code, _, err) = geso(&[
+        "simulate",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        dir.join("o").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("unknown field `bogus`"), "{err}");
+    let (code, _, err) = geso(&["simulate", "--sample-time", "0"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--sample-time 0"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

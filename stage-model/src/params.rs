@@ -20,8 +20,11 @@ pub const DEFAULT_TOML: &str = include_str!("../params/default.toml");
 #[derive(Debug, thiserror::Error)]
 pub enum ParamError {
     /// TOML syntax, unknown key, or wrong type (the message names the key).
-    #[error("parameter file: {0}")]
-    Toml(#[from] toml::de::Error),
+    #[error("parameter file: {message}")]
+    Toml {
+        /// one-line description with the line number
+        message: String,
+    },
     /// File could not be read.
     #[error("cannot read parameter file {path}: {source}")]
     Io {
@@ -249,6 +252,19 @@ section!(
     }
 );
 
+/// Deep merge of `over` into `base`: tables merge key by key, other values replace. Keys
+/// that `base` lacks are kept, so that deserialization reports them as unknown.
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
 impl Default for StageParams {
     fn default() -> Self {
         Self::from_toml_str(DEFAULT_TOML).expect("the shipped default parameters are valid")
@@ -256,9 +272,29 @@ impl Default for StageParams {
 }
 
 impl StageParams {
-    /// Parses and validates a parameter file's text.
+    /// Parses and validates a parameter file's text. Keys that the file leaves out keep
+    /// their shipped default values; unknown keys are errors.
     pub fn from_toml_str(text: &str) -> Result<Self, ParamError> {
-        let p: Self = toml::from_str(text)?;
+        // One line that names the place: the source line the error points at.
+        let one_line = |e: toml::de::Error, src: &str| {
+            let at = e
+                .span()
+                .map(|sp| src[..sp.start.min(src.len())].matches('\n').count())
+                .and_then(|line| src.lines().nth(line))
+                .map(|l| format!(" at `{}`", l.trim()))
+                .unwrap_or_default();
+            ParamError::Toml {
+                message: format!("{}{at}", e.message().trim().replace('\n', "; ")),
+            }
+        };
+        let user: toml::Table = toml::from_str(text).map_err(|e| one_line(e, text))?;
+        let mut merged: toml::Table =
+            toml::from_str(DEFAULT_TOML).map_err(|e| one_line(e, DEFAULT_TOML))?;
+        merge(&mut merged, user);
+        let merged_text = toml::to_string(&merged).map_err(|e| ParamError::Toml {
+            message: e.to_string(),
+        })?;
+        let p: Self = toml::from_str(&merged_text).map_err(|e| one_line(e, &merged_text))?;
         p.validate()?;
         Ok(p)
     }
@@ -383,6 +419,17 @@ impl StageParams {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn partial_files_keep_defaults() {
+        let p = StageParams::from_toml_str("[mover]\nmass = 12.0\n").unwrap();
+        assert_eq!(p.mover.mass, 12.0);
+        assert_eq!(p.mover.inertia, 0.1);
+        let e = StageParams::from_toml_str("[mover]\nmass = \"heavy\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(!e.contains('\n') && e.contains("mass = \"heavy\""), "{e}");
+    }
 
     #[test]
     fn defaults_load_and_bad_values_are_named() {

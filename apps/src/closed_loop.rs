@@ -1,0 +1,321 @@
+//! The sampled-data closed loop: the controller and a discrete GESO at `T_s`, the stage by
+//! RK4 substeps with the input held, the sensor, and a log of every signal of Fig. 5.
+//!
+//! Per sample `k` (the current-observer order of `observer_design::discrete`):
+//!
+//! 1. `y[k]` from the sensor (quantization, noise, delay as configured);
+//! 2. `observer.correct(y[k])`;
+//! 3. `tau^r[k]` from law (10) (or PD+FF) with the estimates, saturated;
+//! 4. the commutation law allocates it; the generalized force it achieves is the *applied*
+//!    input, and `observer.predict(applied)` uses it;
+//! 5. the stage advances `T_s` in `substeps` RK4 steps.
+//!
+//! The true lumped disturbance of the paper, `f = q'' - M^-1 tau^r` (what `xi` stands for),
+//! is logged beside its estimate. A run whose state leaves 1 m (or 1 rad) or turns non-finite
+//! stops at that sample with `diverged = true`; everything logged so far stays valid.
+//!
+//! ```
+//! use apps::closed_loop::{run, ClosedLoopConfig};
+//! use apps::control::ControllerKind;
+//! let mut cfg = ClosedLoopConfig::default();
+//! cfg.duration = Some(0.05);
+//! let summary = run(&cfg, |_| {}).unwrap();
+//! assert!(!summary.diverged);
+//! ```
+
+use crate::control::{ControllerKind, TrackingLaw};
+use crate::scenario::Scenario;
+use observer_design::{Design, DesignSpec};
+use serde::{Deserialize, Serialize};
+use stage_model::params::StageParams;
+use stage_model::stage::Stage;
+
+/// Errors that stop a run before it starts or inside the actuator chain.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// The observer design failed.
+    #[error("observer design: {0}")]
+    Design(#[from] observer_design::DesignError),
+    /// The runtime observer could not be built.
+    #[error("observer: {0}")]
+    Observer(#[from] observer_design::observer::ObserverError),
+    /// The stage parameters are invalid.
+    #[error(transparent)]
+    Params(#[from] stage_model::params::ParamError),
+    /// A configuration value breaks its rule.
+    #[error("{name} = {value}: {rule}")]
+    Config {
+        /// option name
+        name: &'static str,
+        /// value
+        value: f64,
+        /// rule
+        rule: &'static str,
+    },
+}
+
+/// Everything a closed-loop run needs.
+#[derive(Clone, Debug)]
+pub struct ClosedLoopConfig {
+    /// reference scenario
+    pub scenario: Scenario,
+    /// control law
+    pub controller: ControllerKind,
+    /// controller sample time (s)
+    pub sample_time: f64,
+    /// RK4 substeps per sample
+    pub substeps: u32,
+    /// observer order m
+    pub order: usize,
+    /// observer bandwidth (rad/s)
+    pub bandwidth: f64,
+    /// smooth clutch time of the disturbance compensation (s), 0 = off
+    pub clutch_time: f64,
+    /// start of the evaluation window (s): the initial transient is excluded
+    pub settle: f64,
+    /// time lead of the acceleration feed-forward (s); default `T_s / 2`, where the held
+    /// force acts on average
+    pub feedforward_lead: f64,
+    /// simulated time (s); `None` = the scenario's
+    pub duration: Option<f64>,
+    /// true initial pose of the mover; the observer starts from a zero estimate, so a
+    /// non-zero pose produces the initial peaking of Fig. 5
+    pub initial_pose: [f64; 3],
+    /// the plant
+    pub params: StageParams,
+}
+
+impl Default for ClosedLoopConfig {
+    fn default() -> Self {
+        Self {
+            scenario: Scenario::Paper,
+            controller: ControllerKind::Geso,
+            sample_time: 1e-4,
+            substeps: 4,
+            order: 5,
+            bandwidth: 300.0,
+            clutch_time: 0.0,
+            settle: 0.1,
+            feedforward_lead: 0.5e-4,
+            duration: None,
+            initial_pose: [0.0; 3],
+            params: StageParams::default(),
+        }
+    }
+}
+
+/// One logged sample (Fig. 5's signals, per axis x, y, phi).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sample {
+    /// time (s)
+    pub t: f64,
+    /// true position
+    pub q: [f64; 3],
+    /// reference position
+    pub q_ref: [f64; 3],
+    /// true velocity
+    pub qd: [f64; 3],
+    /// reference velocity
+    pub qd_ref: [f64; 3],
+    /// true acceleration
+    pub qdd: [f64; 3],
+    /// reference acceleration
+    pub qdd_ref: [f64; 3],
+    /// commanded (saturated) generalized force
+    pub tau_r: [f64; 3],
+    /// applied generalized force (after the commutation law)
+    pub tau_applied: [f64; 3],
+    /// true lumped disturbance `f = q'' - M^-1 tau_applied`
+    pub f: [f64; 3],
+    /// its estimate `xi^`
+    pub f_hat: [f64; 3],
+    /// velocity estimate
+    pub qd_hat: [f64; 3],
+    /// measured position
+    pub y: [f64; 3],
+    /// a current limit was active
+    pub saturated: bool,
+}
+
+/// Metrics of one axis over the evaluation window.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct AxisSummary {
+    /// RMS tracking error `q - q^r`
+    pub rms_error: f64,
+    /// largest `|q - q^r|`
+    pub max_error: f64,
+    /// largest `|tau^r|` over the whole run
+    pub peak_force: f64,
+    /// largest velocity estimation error
+    pub max_velocity_error: f64,
+    /// largest disturbance estimation error `|f - xi^|`
+    pub max_disturbance_error: f64,
+}
+
+/// Result of a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// scenario
+    pub scenario: Scenario,
+    /// controller
+    pub controller: ControllerKind,
+    /// per axis: x, y, phi
+    pub x: AxisSummary,
+    /// y axis
+    pub y: AxisSummary,
+    /// yaw axis
+    pub phi: AxisSummary,
+    /// whether the run diverged
+    pub diverged: bool,
+    /// why it stopped early, if it did
+    pub message: Option<String>,
+    /// samples simulated
+    pub samples: usize,
+    /// samples with an active current limit
+    pub saturated_samples: usize,
+}
+
+#[derive(Default)]
+struct Acc {
+    sq: f64,
+    n: usize,
+    s: AxisSummary,
+}
+
+/// Runs the closed loop, handing every sample to `on_sample`.
+pub fn run(
+    cfg: &ClosedLoopConfig,
+    mut on_sample: impl FnMut(&Sample),
+) -> Result<Summary, SimError> {
+    if !(cfg.sample_time.is_finite() && cfg.sample_time > 0.0) {
+        return Err(SimError::Config {
+            name: "sample time",
+            value: cfg.sample_time,
+            rule: "must be a finite number > 0 (s)",
+        });
+    }
+    if cfg.substeps == 0 {
+        return Err(SimError::Config {
+            name: "substeps",
+            value: 0.0,
+            rule: "must be >= 1",
+        });
+    }
+    let p = &cfg.params;
+    let mass = [p.mover.mass, p.mover.mass, p.mover.inertia];
+    let design = Design::new(&DesignSpec {
+        order: cfg.order,
+        axes: 3,
+        bandwidth: Some(cfg.bandwidth),
+        input_gain: mass.map(|m| 1.0 / m).to_vec(),
+        sample_time: Some(cfg.sample_time),
+        ..DesignSpec::default()
+    })?;
+    let mut observer = design.observer()?;
+    let mut stage = Stage::new(p.clone())?;
+    stage.set_motion(cfg.initial_pose, [0.0; 3]);
+    let limit_force = stage.allocator().thrust_limit();
+    let limit = [
+        2.0 * limit_force,
+        2.0 * limit_force,
+        4.0 * limit_force * p.motors.lever_arm,
+    ];
+    let law = TrackingLaw::paper(cfg.controller, mass, limit, cfg.clutch_time);
+    let (traj, scenario_duration) = cfg.scenario.trajectory();
+    let duration = cfg.duration.unwrap_or(scenario_duration);
+    let steps = (duration / cfg.sample_time).round() as usize;
+    let mut acc: [Acc; 3] = Default::default();
+    let mut diverged = false;
+    let mut message = None;
+    let mut saturated_samples = 0;
+    let mut samples = 0;
+    for k in 0..steps {
+        let t = k as f64 * cfg.sample_time;
+        let y = stage.measure();
+        observer.correct(&y).expect("three axes");
+        let r = traj.eval(t).d;
+        // the held force acts over [t, t + T]: its acceleration feed-forward is taken at the
+        // middle of the interval (the ZOH-consistent sample of q''^r)
+        let r_ff = traj.eval(t + cfg.feedforward_lead).d[2];
+        let pos = std::array::from_fn(|a| observer.position(a));
+        let vel = std::array::from_fn(|a| observer.velocity(a));
+        let xi = std::array::from_fn(|a| observer.disturbance(a, 0));
+        let tau_r = law.force(t, &[r[0], r[1], r_ff], pos, vel, xi);
+        let alloc = match stage.command(tau_r, y) {
+            Ok(a) => a,
+            Err(e) => {
+                diverged = true;
+                message = Some(format!("stopped at t = {t:.4} s: {e}"));
+                break;
+            }
+        };
+        let applied = alloc.achieved;
+        observer.predict(&applied).expect("three axes");
+        let qdd = stage.acceleration();
+        let q = stage.pose();
+        let qd = stage.velocity();
+        let sample = Sample {
+            t,
+            q,
+            q_ref: r[0],
+            qd,
+            qd_ref: r[1],
+            qdd,
+            qdd_ref: r[2],
+            tau_r,
+            tau_applied: applied,
+            f: std::array::from_fn(|a| qdd[a] - applied[a] / mass[a]),
+            f_hat: xi,
+            qd_hat: vel,
+            y,
+            saturated: alloc.saturated,
+        };
+        if sample
+            .q
+            .iter()
+            .chain(&sample.qd)
+            .any(|v| !v.is_finite() || v.abs() > 1.0)
+        {
+            diverged = true;
+            message = Some(format!(
+                "diverged at t = {t:.4} s: |q| or |q'| left 1 m (rad)"
+            ));
+            break;
+        }
+        on_sample(&sample);
+        samples += 1;
+        saturated_samples += usize::from(alloc.saturated);
+        for a in 0..3 {
+            let s = &mut acc[a].s;
+            s.peak_force = s.peak_force.max(tau_r[a].abs());
+            if t >= cfg.settle {
+                let e = q[a] - r[0][a];
+                acc[a].sq += e * e;
+                acc[a].n += 1;
+                s.max_error = s.max_error.max(e.abs());
+                s.max_velocity_error = s.max_velocity_error.max((qd[a] - vel[a]).abs());
+                s.max_disturbance_error = s.max_disturbance_error.max((sample.f[a] - xi[a]).abs());
+            }
+        }
+        stage.advance(cfg.sample_time, cfg.substeps);
+    }
+    let [x, yy, ph] = acc.map(|mut a| {
+        a.s.rms_error = if a.n > 0 {
+            (a.sq / a.n as f64).sqrt()
+        } else {
+            0.0
+        };
+        a.s
+    });
+    Ok(Summary {
+        scenario: cfg.scenario,
+        controller: cfg.controller,
+        x,
+        y: yy,
+        phi: ph,
+        diverged,
+        message,
+        samples,
+        saturated_samples,
+    })
+}

@@ -1,0 +1,15 @@
+//! The application layer: the observer-based tracking controller (10) of the paper, the
+//! PD + acceleration feed-forward baseline, and the sampled-data closed-loop simulator that
+//! runs them on the stage model. The `geso` binary is a thin command line over this library.
+//!
+//! | module | concept |
+//! |---|---|
+//! | [`control`] | the tracking law (10), PD+FF, saturation, smooth clutching |
+//! | [`closed_loop`] | controller at `T_s`, plant by RK4 substeps, sensor, signal log, summary |
+//! | [`plots`] | PNG figures |
+//! | [`scenario`] | the reference scenarios (the paper's y-axis move, a scan, a circle) |
+
+pub mod closed_loop;
+pub mod control;
+pub mod plots;
+pub mod scenario;

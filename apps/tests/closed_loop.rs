@@ -1,0 +1,116 @@
+//! Acceptance of the closed loop on the paper's scenario (issue: GESO vs PD+FF, estimates,
+//! the eps claim, clutching, divergence handling).
+
+use apps::closed_loop::{run, ClosedLoopConfig, Sample};
+use apps::control::ControllerKind;
+
+fn simulate(cfg: &ClosedLoopConfig) -> (apps::closed_loop::Summary, Vec<Sample>) {
+    let mut samples = Vec::new();
+    let s = run(cfg, |x| samples.push(x.clone())).unwrap();
+    (s, samples)
+}
+
+#[test]
+fn geso_beats_pd_feedforward_by_two_orders_and_estimates_well() {
+    let (geso, samples) = simulate(&ClosedLoopConfig::default());
+    let (pdff, _) = simulate(&ClosedLoopConfig {
+        controller: ControllerKind::Pdff,
+        ..ClosedLoopConfig::default()
+    });
+    assert!(!geso.diverged && !pdff.diverged);
+    let ratio = pdff.y.rms_error / geso.y.rms_error;
+    assert!(ratio >= 100.0, "PD+FF / GESO RMS error ratio {ratio}");
+    // the velocity estimate is accurate: below 1e-4 of the peak velocity (0.1 m/s)
+    assert!(
+        geso.y.max_velocity_error < 1e-5,
+        "{}",
+        geso.y.max_velocity_error
+    );
+    // the disturbance estimate follows the true f: its error stays below 10 % of f's range
+    let settled: Vec<&Sample> = samples.iter().filter(|s| s.t >= 0.1).collect();
+    let (lo, hi) = settled
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), s| {
+            (a.min(s.f[1]), b.max(s.f[1]))
+        });
+    assert!(
+        geso.y.max_disturbance_error < 0.1 * (hi - lo),
+        "{} vs range {}",
+        geso.y.max_disturbance_error,
+        hi - lo
+    );
+    // and the estimate is correlated with the truth, not just small
+    let mean = |f: &dyn Fn(&Sample) -> f64| {
+        settled.iter().map(|s| f(s)).sum::<f64>() / settled.len() as f64
+    };
+    let (mf, mh) = (mean(&|s| s.f[1]), mean(&|s| s.f_hat[1]));
+    let cov = mean(&|s| (s.f[1] - mf) * (s.f_hat[1] - mh));
+    let var_f = mean(&|s| (s.f[1] - mf).powi(2));
+    let var_h = mean(&|s| (s.f_hat[1] - mh).powi(2));
+    assert!(cov / (var_f * var_h).sqrt() > 0.95);
+}
+
+#[test]
+fn overestimating_the_input_gain_is_more_critical_than_underestimating_it() {
+    // eps < 1: the controller assumes more gain than the plant has (overestimation).
+    let rms = |eps: f64| {
+        let mut cfg = ClosedLoopConfig::default();
+        cfg.params.mover.input_gain_error = [eps; 3];
+        simulate(&cfg).0.y.rms_error
+    };
+    for factor in [1.25, 2.0] {
+        let (over, under) = (rms(1.0 / factor), rms(factor));
+        assert!(
+            over > under,
+            "factor {factor}: overestimation {over} vs underestimation {under}"
+        );
+        assert!(under > rms(1.0));
+    }
+}
+
+#[test]
+fn smooth_clutching_cuts_the_initial_peaking() {
+    // the mover starts 0.1 mm away from the observer's zero estimate
+    let base = ClosedLoopConfig {
+        initial_pose: [0.0, 1e-4, 0.0],
+        duration: Some(0.3),
+        ..ClosedLoopConfig::default()
+    };
+    let peak = |cfg: &ClosedLoopConfig| {
+        let (_, s) = simulate(cfg);
+        s.iter()
+            .filter(|x| x.t < 0.05)
+            .map(|x| x.tau_r[1].abs())
+            .fold(0.0, f64::max)
+    };
+    let without = peak(&base);
+    let with = peak(&ClosedLoopConfig {
+        clutch_time: 0.05,
+        ..base.clone()
+    });
+    assert!(
+        without > 5.0 * with,
+        "peak force without clutch {without}, with {with}"
+    );
+}
+
+#[test]
+fn a_diverging_run_stops_cleanly() {
+    let mut cfg = ClosedLoopConfig::default();
+    cfg.params.motors.current_limit = 1e6;
+    cfg.params.mover.input_gain_error = [0.2; 3];
+    let (s, samples) = simulate(&cfg);
+    assert!(s.diverged);
+    assert!(s
+        .message
+        .as_deref()
+        .unwrap_or("")
+        .contains("diverged at t ="));
+    assert_eq!(samples.len(), s.samples);
+    assert!(samples.iter().all(|x| x
+        .q
+        .iter()
+        .chain(&x.qd)
+        .chain(&x.f_hat)
+        .all(|v| v.is_finite())));
+}
