@@ -91,6 +91,15 @@ impl LoopArgs {
                 "--substeps 0: needs at least one RK4 step per sample",
             ));
         }
+        let lag = &params.disturbances.current_lag;
+        let h = self.sample_time / self.substeps as f64;
+        if lag.enabled && h > 2.0 * lag.time_constant {
+            let need = (self.sample_time / (2.0 * lag.time_constant)).ceil();
+            return Err(Failure::usage(format!(
+                "--substeps {}: the RK4 step {:.3e} s exceeds twice the current-loop time constant ({:.3e} s), where RK4 goes unstable; use --substeps >= {need}",
+                self.substeps, h, lag.time_constant
+            )));
+        }
         if !(self.clutch.is_finite() && self.clutch >= 0.0) {
             return Err(Failure::usage(format!(
                 "--clutch {}: must be a finite number >= 0 (s)",

@@ -74,6 +74,10 @@ fn apply(base: &ClosedLoopConfig, p: Parameter, v: f64) -> Result<ClosedLoopConf
             }
             c.sample_time = v;
             c.feedforward_lead = 0.5 * v;
+            // keep the RK4 step at most that of the base configuration (25 us by default):
+            // the current loop (50 us) makes larger steps unstable
+            let h = base.sample_time / base.substeps as f64;
+            c.substeps = base.substeps.max((v / h).ceil() as u32);
         }
         Parameter::Noise => {
             if !(v.is_finite() && v >= 0.0) {
@@ -125,15 +129,16 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
         0
     };
     let an = AXES[axis];
-    let mut csv = format!("{name},rms_error_{an},max_error_{an},peak_force_{an},max_velocity_error_{an},max_disturbance_error_{an},rms_error_x,rms_error_y,rms_error_phi,diverged\n");
-    let mut md = format!("| {name} | RMS e_{an} | max e_{an} | peak force | max velocity error | max disturbance error | diverged |\n|---|---|---|---|---|---|---|\n");
+    let mut csv = format!("{name},substeps,rms_error_{an},max_error_{an},peak_force_{an},max_velocity_error_{an},max_disturbance_error_{an},rms_error_x,rms_error_y,rms_error_phi,diverged\n");
+    let mut md = format!("| {name} | RK4 substeps | RMS e_{an} | max e_{an} | peak force | max velocity error | max disturbance error | diverged |\n|---|---|---|---|---|---|---|---|\n");
     let mut runs = Vec::new();
-    for (v, r) in results {
+    for ((v, r), (_, cfg)) in results.into_iter().zip(&configs) {
         let (s, samples) = r?;
+        let n = cfg.substeps;
         let a = [&s.x, &s.y, &s.phi][axis];
         let _ = writeln!(
             csv,
-            "{v},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{}",
+            "{v},{n},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{}",
             a.rms_error,
             a.max_error,
             a.peak_force,
@@ -146,7 +151,7 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
         );
         let _ = writeln!(
             md,
-            "| {v} | {:.3e} | {:.3e} | {:.3} | {:.3e} | {:.3e} | {} |",
+            "| {v} | {n} | {:.3e} | {:.3e} | {:.3} | {:.3e} | {:.3e} | {} |",
             a.rms_error,
             a.max_error,
             a.peak_force,
