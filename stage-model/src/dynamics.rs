@@ -42,8 +42,9 @@ impl RigidBody {
         let m_com = tau[2] - (cx * tau[1] - cy * tau[0]);
         let alpha = m_com / self.inertia;
         // p'' = F/m - S R c alpha + R c omega^2,  S (cx, cy) = (-cy, cx)
-        let ax = tau[0] / self.mass + cy * alpha + cx * omega * omega;
-        let ay = tau[1] / self.mass - cx * alpha + cy * omega * omega;
+        let inv_m = 1.0 / self.mass;
+        let ax = tau[0] * inv_m + cy * alpha + cx * omega * omega;
+        let ay = tau[1] * inv_m - cx * alpha + cy * omega * omega;
         [ax, ay, alpha]
     }
 }

@@ -13,6 +13,7 @@
 //! | [`motors`] | the four two-phase linear motors: geometry, electrical angles, force law |
 //! | [`allocation`] | the commutation law: minimum-norm and current-limited (clarabel QP) |
 //! | [`stage`] | the whole plant, its right-hand side and the sampled-data stepping API |
+//! | [`hot`] | the same right-hand side in straight-line form for the integrator |
 //! | [`integrator`] | fixed-step RK4 with integer substeps |
 //! | [`sensor`] | quantization, yaw from two encoders, noise, delay |
 //! | [`trajectory`] | point-to-point, scans, circles, Lissajous paths, chains |
@@ -34,6 +35,7 @@
 
 pub mod allocation;
 pub mod dynamics;
+pub mod hot;
 pub mod integrator;
 pub mod motors;
 pub mod params;

@@ -45,6 +45,8 @@ pub struct Geometry {
     pub coil: [[f64; 2]; 4],
     /// magnet period (m)
     pub period: f64,
+    /// `2 pi / period` (rad/m)
+    wavenumber: f64,
 }
 
 impl Geometry {
@@ -60,6 +62,7 @@ impl Geometry {
             ],
             coil: [[0.0, d], [0.0, -d], [d, 0.0], [-d, 0.0]],
             period: p.motors.magnet_period,
+            wavenumber: TAU / p.motors.magnet_period,
         }
     }
 
@@ -89,7 +92,7 @@ impl Geometry {
     /// [`Geometry::electrical_angles`] with `(sin phi, cos phi)` given.
     #[inline]
     pub fn electrical_angles_with(&self, pose: [f64; 3], (s, c): (f64, f64)) -> [f64; 4] {
-        let scale = TAU / self.period;
+        let scale = self.wavenumber;
         std::array::from_fn(|k| {
             let (ux, uy) = if k < 2 { (1.0, 0.0) } else { (0.0, 1.0) };
             let [cx, cy] = self.coil[k];
@@ -148,8 +151,16 @@ pub fn sin_cos_near(a: f64, a0: f64, s0: f64, c0: f64) -> (f64, f64) {
         return a.sin_cos();
     }
     let d2 = d * d;
-    let sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
-    let cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
+    // Horner form of the series with the reciprocals as constants (no division)
+    const S3: f64 = 1.0 / 6.0;
+    const S5: f64 = 1.0 / 20.0;
+    const S7: f64 = 1.0 / 42.0;
+    const C2: f64 = 0.5;
+    const C4: f64 = 1.0 / 12.0;
+    const C6: f64 = 1.0 / 30.0;
+    const C8: f64 = 1.0 / 56.0;
+    let sd = d * (1.0 - d2 * S3 * (1.0 - d2 * S5 * (1.0 - d2 * S7)));
+    let cd = 1.0 - d2 * C2 * (1.0 - d2 * C4 * (1.0 - d2 * C6 * (1.0 - d2 * C8)));
     (s0 * cd + c0 * sd, c0 * cd - s0 * sd)
 }
 

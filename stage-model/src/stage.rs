@@ -21,6 +21,7 @@
 
 use crate::allocation::{Allocation, AllocationError, Allocator};
 use crate::dynamics::RigidBody;
+use crate::hot::Hot;
 use crate::integrator::rk4;
 use crate::motors::{AngleBase, ForceLaw, Geometry};
 use crate::params::{ParamError, StageParams};
@@ -64,6 +65,8 @@ pub struct Stage {
     directions: [[f64; 2]; 4],
     /// reference angles of the current sample (see [`AngleBase`])
     base: AngleBase,
+    /// the straight-line right-hand side used by the integrator
+    hot: Hot,
     state: State,
     t: f64,
     i_ref: [f64; 8],
@@ -91,6 +94,7 @@ impl Stage {
                 std::array::from_fn(|k| g.direction(k, mis))
             },
             base: AngleBase::new([0.0; 7]),
+            hot: Hot::new(&params),
             state: State::zeros(),
             t: 0.0,
             i_ref: [0.0; 8],
@@ -194,7 +198,14 @@ impl Stage {
         }
     }
 
-    /// Right-hand side `x' = f(t, x)` with the held current references.
+    /// The straight-line right-hand side the integrator uses (equal to [`Stage::rhs`] to
+    /// rounding).
+    pub fn rhs_fast(&self, t: f64, x: &State) -> State {
+        self.hot.rhs(t, x, &self.i_ref, &self.base)
+    }
+
+    /// Right-hand side `x' = f(t, x)` with the held current references (the readable
+    /// reference implementation).
     pub fn rhs(&self, t: f64, x: &State) -> State {
         let tau = self.forces(t, x).total();
         let acc = self
@@ -207,8 +218,9 @@ impl Stage {
         }
         let lag = &self.params.disturbances.current_lag;
         if lag.enabled {
+            let rate = 1.0 / lag.time_constant;
             for k in 0..8 {
-                dx[6 + k] = (self.i_ref[k] - x[6 + k]) / lag.time_constant;
+                dx[6 + k] = (self.i_ref[k] - x[6 + k]) * rate;
             }
         }
         dx
@@ -239,7 +251,14 @@ impl Stage {
     pub fn advance(&mut self, span: f64, substeps: u32) {
         self.base = self.angle_base();
         let mut x = self.state;
-        self.t = rk4(|t, x| self.rhs(t, x), self.t, &mut x, span, substeps);
+        let (hot, i_ref, base) = (&self.hot, &self.i_ref, &self.base);
+        self.t = rk4(
+            |t, x| hot.rhs(t, x, i_ref, base),
+            self.t,
+            &mut x,
+            span,
+            substeps,
+        );
         self.state = x;
     }
 

@@ -455,3 +455,41 @@ fn sensor_quantizes_and_measures_yaw() {
     let second = d.measure([2e-3, 0.0, 0.0]);
     assert_eq!(first, second);
 }
+
+#[test]
+fn fast_right_hand_side_equals_the_reference() {
+    let mut p = StageParams::default();
+    p.disturbances.pwm_ripple.enabled = true;
+    p.mover.com_offset = [0.003, -0.002];
+    p.mover.input_gain_error = [1.1, 0.9, 1.05];
+    let mut stage = Stage::new(p).unwrap();
+    let mut seed = 11u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    };
+    for trial in 0..200 {
+        let pose = [0.05 * rnd(), 0.05 * rnd(), 0.01 * rnd()];
+        stage.set_motion(pose, [0.2 * rnd(), 0.2 * rnd(), rnd()]);
+        stage
+            .command([20.0 * rnd(), 20.0 * rnd(), rnd()], pose)
+            .unwrap();
+        if trial % 2 == 0 {
+            stage.advance(1e-4, 4); // fresh angle base, then a nearby state
+        }
+        let x = *stage.state();
+        let t = stage.time() + 3e-5;
+        let (a, b) = (stage.rhs(t, &x), stage.rhs_fast(t, &x));
+        for k in 0..14 {
+            let scale = a[k].abs().max(1e-9 * a.norm());
+            assert!(
+                (a[k] - b[k]).abs() <= 1e-12 * scale.max(1e-300),
+                "trial {trial} entry {k}: {} vs {}",
+                a[k],
+                b[k]
+            );
+        }
+    }
+}

@@ -1,0 +1,193 @@
+//! The right-hand side in straight-line form for the integrator's hot path.
+//!
+//! [`crate::stage::Stage::rhs`] is the readable reference (per-motor force law, geometry,
+//! disturbance list); [`Hot::rhs`] computes the same function with every constant
+//! precomputed, the motor geometry specialized to the cross arrangement and no
+//! intermediate structures. A test checks that both agree to rounding on random states.
+
+use crate::motors::{sin_cos_near, AngleBase};
+use crate::params::StageParams;
+use crate::stage::{State, G};
+
+/// Precomputed constants of the right-hand side.
+#[derive(Clone, Debug)]
+pub struct Hot {
+    k: f64,
+    h3: f64,
+    offset: [[f64; 2]; 4],
+    gain_b: f64,
+    sp: f64,
+    cp: f64,
+    pwm: Option<(f64, f64)>,
+    wavenumber: f64,
+    d: f64,
+    dirs: [[f64; 2]; 4],
+    eps: [f64; 3],
+    damping: [f64; 3],
+    cog: Option<(f64, f64)>,
+    eddy: f64,
+    hose_k: f64,
+    hose_f: [f64; 2],
+    slope_f: [f64; 2],
+    inv_mass: f64,
+    inv_inertia: f64,
+    com: [f64; 2],
+    lag_rate: Option<f64>,
+}
+
+impl Hot {
+    /// Constants from the parameters (the same switches as the reference).
+    pub fn new(p: &StageParams) -> Self {
+        let d = &p.disturbances;
+        let k = p.motors.force_constant;
+        let o = if d.current_offset.enabled {
+            d.current_offset.force / k
+        } else {
+            0.0
+        };
+        let offset = std::array::from_fn(|m| {
+            let psi = m as f64 * std::f64::consts::FRAC_PI_3;
+            [o * psi.cos(), o * psi.sin()]
+        });
+        let (sp, cp) = if d.gain_mismatch.enabled {
+            d.gain_mismatch.phase.sin_cos()
+        } else {
+            (0.0, 1.0)
+        };
+        let mis = if d.misalignment.enabled {
+            d.misalignment.angle
+        } else {
+            0.0
+        };
+        let axis = [
+            0.0,
+            0.0,
+            std::f64::consts::FRAC_PI_2,
+            std::f64::consts::FRAC_PI_2,
+        ];
+        Self {
+            k,
+            h3: if d.field_distortion.enabled {
+                d.field_distortion.third_harmonic
+            } else {
+                0.0
+            },
+            offset,
+            gain_b: if d.gain_mismatch.enabled {
+                d.gain_mismatch.gain
+            } else {
+                0.0
+            },
+            sp,
+            cp,
+            pwm: d.pwm_ripple.enabled.then_some((
+                std::f64::consts::TAU * d.pwm_ripple.frequency,
+                d.pwm_ripple.amplitude,
+            )),
+            wavenumber: std::f64::consts::TAU / p.motors.magnet_period,
+            d: p.motors.lever_arm,
+            dirs: std::array::from_fn(|m| [(axis[m] + mis).cos(), (axis[m] + mis).sin()]),
+            eps: p.mover.input_gain_error,
+            damping: p.mover.damping,
+            cog: d
+                .cogging
+                .enabled
+                .then_some((d.cogging.force, std::f64::consts::TAU / d.cogging.period)),
+            eddy: if d.eddy_current.enabled {
+                d.eddy_current.damping
+            } else {
+                0.0
+            },
+            hose_k: if d.hose.enabled {
+                d.hose.stiffness
+            } else {
+                0.0
+            },
+            hose_f: if d.hose.enabled {
+                d.hose.preload
+            } else {
+                [0.0; 2]
+            },
+            slope_f: if d.slope.enabled {
+                d.slope.angle.map(|a| p.mover.mass * G * a.sin())
+            } else {
+                [0.0; 2]
+            },
+            inv_mass: 1.0 / p.mover.mass,
+            inv_inertia: 1.0 / p.mover.inertia,
+            com: p.mover.com_offset,
+            lag_rate: d
+                .current_lag
+                .enabled
+                .then_some(1.0 / d.current_lag.time_constant),
+        }
+    }
+
+    /// `x' = f(t, x)` with the held current references `i_ref`, angles near `base`.
+    #[inline]
+    pub fn rhs(&self, t: f64, x: &State, i_ref: &[f64; 8], base: &AngleBase) -> State {
+        let (px, py, phi) = (x[0], x[1], x[2]);
+        let e = &base.entries;
+        let (s, c) = sin_cos_near(phi, e[0].0, e[0].1, e[0].2);
+        let d = self.d;
+        // array displacements of X1, X2 (coils at (0, +-d)) and Y1, Y2 (coils at (+-d, 0))
+        let sigma = [
+            c * px - s * (d - py),
+            c * px - s * (-d - py),
+            s * (d - px) + c * py,
+            s * (-d - px) + c * py,
+        ];
+        let (mut fx, mut fy, mut mz) = (0.0, 0.0, 0.0);
+        let coil = [[0.0, d], [0.0, -d], [d, 0.0], [-d, 0.0]];
+        let pwm = self.pwm.map(|(w, a)| (w * t, a));
+        for m in 0..4 {
+            let theta = self.wavenumber * sigma[m];
+            let (s1, c1) = sin_cos_near(theta, e[1 + m].0, e[1 + m].1, e[1 + m].2);
+            let (i0, i1) = (x[6 + 2 * m], x[7 + 2 * m]);
+            let mut ia = i0 + self.offset[m][0];
+            let mut ib = (1.0 + self.gain_b) * (i1 * self.cp + i0 * self.sp) + self.offset[m][1];
+            if let Some((wt, a)) = pwm {
+                let r = a * (wt + m as f64).sin();
+                ia += r;
+                ib += r;
+            }
+            let (s3, c3) = (s1 * (3.0 - 4.0 * s1 * s1), c1 * (4.0 * c1 * c1 - 3.0));
+            let f = self.k * (ia * (c1 + self.h3 * c3) + ib * (s1 - self.h3 * s3));
+            let (ex, ey) = (f * self.dirs[m][0], f * self.dirs[m][1]);
+            fx += ex;
+            fy += ey;
+            mz += (coil[m][0] - px) * ey - (coil[m][1] - py) * ex;
+        }
+        let (vx, vy, w) = (x[3], x[4], x[5]);
+        let mut tx = self.eps[0] * fx - self.damping[0] * vx - self.eddy * vx + self.hose_f[0]
+            - self.hose_k * px
+            + self.slope_f[0];
+        let mut ty = self.eps[1] * fy - self.damping[1] * vy - self.eddy * vy + self.hose_f[1]
+            - self.hose_k * py
+            + self.slope_f[1];
+        let tz = self.eps[2] * mz - self.damping[2] * w;
+        if let Some((force, k)) = self.cog {
+            tx += force * sin_cos_near(k * px, e[5].0, e[5].1, e[5].2).0;
+            ty += force * sin_cos_near(k * py + 1.0, e[6].0, e[6].1, e[6].2).0;
+        }
+        // rigid body with centre-of-mass offset (see `dynamics`)
+        let (cx, cy) = (
+            c * self.com[0] - s * self.com[1],
+            s * self.com[0] + c * self.com[1],
+        );
+        let alpha = (tz - (cx * ty - cy * tx)) * self.inv_inertia;
+        let mut dx = State::zeros();
+        dx[0] = vx;
+        dx[1] = vy;
+        dx[2] = w;
+        dx[3] = tx * self.inv_mass + cy * alpha + cx * w * w;
+        dx[4] = ty * self.inv_mass - cx * alpha + cy * w * w;
+        dx[5] = alpha;
+        if let Some(rate) = self.lag_rate {
+            for k in 0..8 {
+                dx[6 + k] = (i_ref[k] - x[6 + k]) * rate;
+            }
+        }
+        dx
+    }
+}
