@@ -24,6 +24,7 @@
 //! ```
 
 use crate::control::{ControllerKind, TrackingLaw};
+use crate::observers::{ContinuousObserver, GpiPlus, ObserverKind};
 use crate::scenario::Scenario;
 use observer_design::{Design, DesignSpec};
 use serde::{Deserialize, Serialize};
@@ -39,6 +40,9 @@ pub enum SimError {
     /// The runtime observer could not be built.
     #[error("observer: {0}")]
     Observer(#[from] observer_design::observer::ObserverError),
+    /// The GPI+ or continuous observer could not be built.
+    #[error("observer: {0}")]
+    ObserverDesign(String),
     /// The stage parameters are invalid.
     #[error(transparent)]
     Params(#[from] stage_model::params::ParamError),
@@ -61,6 +65,8 @@ pub struct ClosedLoopConfig {
     pub scenario: Scenario,
     /// control law
     pub controller: ControllerKind,
+    /// observer implementation
+    pub observer: ObserverKind,
     /// controller sample time (s)
     pub sample_time: f64,
     /// RK4 substeps per sample
@@ -90,6 +96,7 @@ impl Default for ClosedLoopConfig {
         Self {
             scenario: Scenario::Paper,
             controller: ControllerKind::Geso,
+            observer: ObserverKind::Discrete,
             sample_time: 1e-4,
             substeps: 4,
             order: 5,
@@ -175,6 +182,70 @@ pub struct Summary {
     pub saturated_samples: usize,
 }
 
+/// RK4 over the joint state of plant and continuous observer, buffers allocated once.
+struct Joint {
+    k: [Vec<f64>; 4],
+    tmp: Vec<f64>,
+}
+
+impl Joint {
+    fn new(n: usize) -> Self {
+        Self {
+            k: std::array::from_fn(|_| vec![0.0; n]),
+            tmp: vec![0.0; n],
+        }
+    }
+
+    /// Advances plant and observer over `span` in `substeps` RK4 steps; the observer sees
+    /// the quantized position `y(t)` at every stage and the held input `u`.
+    fn advance(
+        &mut self,
+        stage: &mut Stage,
+        obs: &mut ContinuousObserver,
+        u: [f64; 3],
+        span: f64,
+        substeps: u32,
+        res: [f64; 3],
+    ) {
+        stage.refresh_angle_base();
+        let quant = |x: &stage_model::stage::State| -> [f64; 3] {
+            std::array::from_fn(|a| (x[a] / res[a]).round() * res[a])
+        };
+        let h = span / substeps as f64;
+        let mut xp = *stage.state();
+        let mut t = stage.time();
+        for _ in 0..substeps {
+            let k1p = stage.rhs_fast(t, &xp);
+            obs.derivative(&obs.x, quant(&xp), u, &mut self.k[0]);
+            let x2 = xp + k1p * (0.5 * h);
+            for (o, (x, k)) in self.tmp.iter_mut().zip(obs.x.iter().zip(&self.k[0])) {
+                *o = x + 0.5 * h * k;
+            }
+            let k2p = stage.rhs_fast(t + 0.5 * h, &x2);
+            obs.derivative(&self.tmp, quant(&x2), u, &mut self.k[1]);
+            let x3 = xp + k2p * (0.5 * h);
+            for (o, (x, k)) in self.tmp.iter_mut().zip(obs.x.iter().zip(&self.k[1])) {
+                *o = x + 0.5 * h * k;
+            }
+            let k3p = stage.rhs_fast(t + 0.5 * h, &x3);
+            obs.derivative(&self.tmp, quant(&x3), u, &mut self.k[2]);
+            let x4 = xp + k3p * h;
+            for (o, (x, k)) in self.tmp.iter_mut().zip(obs.x.iter().zip(&self.k[2])) {
+                *o = x + h * k;
+            }
+            let k4p = stage.rhs_fast(t + h, &x4);
+            obs.derivative(&self.tmp, quant(&x4), u, &mut self.k[3]);
+            xp += (k1p + (k2p + k3p) * 2.0 + k4p) * (h / 6.0);
+            for i in 0..obs.x.len() {
+                obs.x[i] +=
+                    h / 6.0 * (self.k[0][i] + 2.0 * (self.k[1][i] + self.k[2][i]) + self.k[3][i]);
+            }
+            t += h;
+        }
+        stage.set_state(xp, t);
+    }
+}
+
 #[derive(Default)]
 struct Acc {
     sq: f64,
@@ -211,7 +282,28 @@ pub fn run(
         sample_time: Some(cfg.sample_time),
         ..DesignSpec::default()
     })?;
-    let mut observer = design.observer()?;
+    let beta = mass.map(|m| 1.0 / m);
+    let mut discrete = design.observer()?;
+    let mut gpi = match cfg.observer {
+        ObserverKind::GpiPlus => Some(
+            GpiPlus::new(cfg.order, cfg.bandwidth, &beta, cfg.sample_time)
+                .map_err(SimError::ObserverDesign)?,
+        ),
+        _ => None,
+    };
+    let mut continuous = match cfg.observer {
+        ObserverKind::Continuous => Some(
+            ContinuousObserver::new(cfg.order, cfg.bandwidth, &beta)
+                .map_err(|e| SimError::ObserverDesign(e.to_string()))?,
+        ),
+        _ => None,
+    };
+    let mut joint = continuous.as_ref().map(|c| Joint::new(c.x.len()));
+    let res = [
+        p.sensor.resolution,
+        p.sensor.resolution,
+        p.sensor.resolution / p.sensor.yaw_baseline,
+    ];
     let mut stage = Stage::new(p.clone())?;
     stage.set_motion(cfg.initial_pose, [0.0; 3]);
     let limit_force = stage.allocator().thrust_limit();
@@ -232,14 +324,31 @@ pub fn run(
     for k in 0..steps {
         let t = k as f64 * cfg.sample_time;
         let y = stage.measure();
-        observer.correct(&y).expect("three axes");
+        let estimates: [(f64, f64, f64); 3] = match (&mut gpi, &continuous) {
+            (Some(g), _) => {
+                g.correct(y);
+                let o = &g.observer;
+                std::array::from_fn(|a| (o.position(a), o.velocity(a), o.disturbance(a, 0)))
+            }
+            (None, Some(c)) => std::array::from_fn(|a| c.estimate(a)),
+            (None, None) => {
+                discrete.correct(&y).expect("three axes");
+                std::array::from_fn(|a| {
+                    (
+                        discrete.position(a),
+                        discrete.velocity(a),
+                        discrete.disturbance(a, 0),
+                    )
+                })
+            }
+        };
         let r = traj.eval(t).d;
         // the held force acts over [t, t + T]: its acceleration feed-forward is taken at the
         // middle of the interval (the ZOH-consistent sample of q''^r)
         let r_ff = traj.eval(t + cfg.feedforward_lead).d[2];
-        let pos = std::array::from_fn(|a| observer.position(a));
-        let vel = std::array::from_fn(|a| observer.velocity(a));
-        let xi = std::array::from_fn(|a| observer.disturbance(a, 0));
+        let pos = estimates.map(|e| e.0);
+        let vel = estimates.map(|e| e.1);
+        let xi = estimates.map(|e| e.2);
         let tau_r = law.force(t, &[r[0], r[1], r_ff], pos, vel, xi);
         let alloc = match stage.command(tau_r, y) {
             Ok(a) => a,
@@ -250,7 +359,10 @@ pub fn run(
             }
         };
         let applied = alloc.achieved;
-        observer.predict(&applied).expect("three axes");
+        match &mut gpi {
+            Some(g) => g.observer.predict(&applied).expect("three axes"),
+            None => discrete.predict(&applied).expect("three axes"),
+        }
         let qdd = stage.acceleration();
         let q = stage.pose();
         let qd = stage.velocity();
@@ -297,7 +409,12 @@ pub fn run(
                 s.max_disturbance_error = s.max_disturbance_error.max((sample.f[a] - xi[a]).abs());
             }
         }
-        stage.advance(cfg.sample_time, cfg.substeps);
+        match (&mut continuous, &mut joint) {
+            (Some(c), Some(j)) => {
+                j.advance(&mut stage, c, applied, cfg.sample_time, cfg.substeps, res)
+            }
+            _ => stage.advance(cfg.sample_time, cfg.substeps),
+        }
     }
     let [x, yy, ph] = acc.map(|mut a| {
         a.s.rms_error = if a.n > 0 {

@@ -6,10 +6,12 @@
 //! |---|---|
 //! | [`control`] | the tracking law (10), PD+FF, saturation, smooth clutching |
 //! | [`closed_loop`] | controller at `T_s`, plant by RK4 substeps, sensor, signal log, summary |
+//! | [`observers`] | discrete ZOH GESO, GPI+ (integral injection), continuous-time (7) |
 //! | [`plots`] | PNG figures |
 //! | [`scenario`] | the reference scenarios (the paper's y-axis move, a scan, a circle) |
 
 pub mod closed_loop;
 pub mod control;
+pub mod observers;
 pub mod plots;
 pub mod scenario;

@@ -29,6 +29,17 @@ pub enum ControllerArg {
     Pdff,
 }
 
+/// Observer names on the command line.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum ObserverArg {
+    /// exact ZOH current observer (default)
+    Discrete,
+    /// GPI with integral injection (for noisy measurements)
+    GpiPlus,
+    /// continuous-time observer (7) integrated with the plant
+    Continuous,
+}
+
 /// Options shared by `simulate` and `sweep`.
 #[derive(Args, Debug, Clone)]
 pub struct LoopArgs {
@@ -41,6 +52,10 @@ pub struct LoopArgs {
     /// Control law.
     #[arg(long, value_enum, default_value_t = ControllerArg::Geso)]
     pub controller: ControllerArg,
+    /// Observer: exact ZOH current observer, GPI with integral injection, or the
+    /// continuous-time observer (7) integrated with the plant.
+    #[arg(long, value_enum, default_value_t = ObserverArg::Discrete)]
+    pub observer: ObserverArg,
     /// Observer bandwidth w_o in rad/s.
     #[arg(long, default_value_t = 300.0, allow_hyphen_values = true)]
     pub bandwidth: f64,
@@ -115,6 +130,11 @@ impl LoopArgs {
             controller: match self.controller {
                 ControllerArg::Geso => ControllerKind::Geso,
                 ControllerArg::Pdff => ControllerKind::Pdff,
+            },
+            observer: match self.observer {
+                ObserverArg::Discrete => apps::observers::ObserverKind::Discrete,
+                ObserverArg::GpiPlus => apps::observers::ObserverKind::GpiPlus,
+                ObserverArg::Continuous => apps::observers::ObserverKind::Continuous,
             },
             sample_time: self.sample_time,
             substeps: self.substeps,

@@ -114,3 +114,41 @@ fn a_diverging_run_stops_cleanly() {
         .chain(&x.f_hat)
         .all(|v| v.is_finite())));
 }
+
+#[test]
+fn gpi_plus_and_the_continuous_observer_also_work() {
+    use apps::observers::ObserverKind;
+    let (pdff, _) = simulate(&ClosedLoopConfig {
+        controller: ControllerKind::Pdff,
+        ..ClosedLoopConfig::default()
+    });
+    for kind in [ObserverKind::GpiPlus, ObserverKind::Continuous] {
+        let (s, _) = simulate(&ClosedLoopConfig {
+            observer: kind,
+            ..ClosedLoopConfig::default()
+        });
+        assert!(
+            pdff.y.rms_error / s.y.rms_error >= 100.0,
+            "{kind:?}: {}",
+            s.y.rms_error
+        );
+        assert!(s.y.max_velocity_error < 1e-5, "{kind:?}");
+    }
+    // with 0.1 um measurement noise, integral injection roughly halves the estimation errors
+    let noisy = |kind| {
+        let mut cfg = ClosedLoopConfig {
+            observer: kind,
+            ..ClosedLoopConfig::default()
+        };
+        cfg.params.sensor.noise = 1e-7;
+        simulate(&cfg).0.y
+    };
+    let (plain, gpi) = (noisy(ObserverKind::Discrete), noisy(ObserverKind::GpiPlus));
+    assert!(
+        gpi.max_disturbance_error < 0.7 * plain.max_disturbance_error,
+        "{} vs {}",
+        gpi.max_disturbance_error,
+        plain.max_disturbance_error
+    );
+    assert!(gpi.max_velocity_error < 0.7 * plain.max_velocity_error);
+}

@@ -61,8 +61,11 @@ pub struct DiscreteObserver {
     n: usize,
     /// `T^k / k!`, `k = 0..n`.
     phi: Vec<f64>,
-    /// `beta_a T^2 / 2`, `beta_a T` per axis.
-    gamma: Vec<[f64; 2]>,
+    /// ZOH input column per axis, flattened (`beta_a T^(j-i+1)/(j-i+1)!` for the input state
+    /// `j`).
+    gamma: Vec<f64>,
+    /// index of the position in each axis' state (0, or 1 with integral injection)
+    offset: usize,
     /// `L_c` per axis, flattened.
     gains: Vec<f64>,
     x: Vec<f64>,
@@ -73,13 +76,35 @@ impl DiscreteObserver {
     /// Builds an observer from per-axis current gains `L_c` (`m + 2` each), input gains and
     /// the sample time; the estimate starts at zero.
     pub fn new(gains: &[Vec<f64>], input_gain: &[f64], t: f64) -> Result<Self, ObserverError> {
+        Self::build(gains, input_gain, t, 0)
+    }
+
+    /// GPI with integral injection (GPI+, the paper's reference [14]): the measured output
+    /// is the running integral `z = int y dt` of the position, the model gets one more
+    /// integrator in front (`z, q, q', xi, ...`, `m + 3` states per axis, the input acting on
+    /// `q'`), and `gains` (`m + 3` per axis) are designed for that chain. Feed `correct` with
+    /// `z[k]`; the accessors read position, velocity and disturbance as usual.
+    pub fn integral_injection(
+        gains: &[Vec<f64>],
+        input_gain: &[f64],
+        t: f64,
+    ) -> Result<Self, ObserverError> {
+        Self::build(gains, input_gain, t, 1)
+    }
+
+    fn build(
+        gains: &[Vec<f64>],
+        input_gain: &[f64],
+        t: f64,
+        offset: usize,
+    ) -> Result<Self, ObserverError> {
         let invalid = |detail: String| Err(ObserverError::Invalid { detail });
         let axes = gains.len();
         if axes == 0 {
             return invalid("no axes".into());
         }
         let n = gains[0].len();
-        if n < 3 || gains.iter().any(|g| g.len() != n) {
+        if n < 3 + offset || gains.iter().any(|g| g.len() != n) {
             return invalid(format!(
                 "every axis needs the same number (>= 3) of gains, got {:?}",
                 gains.iter().map(Vec::len).collect::<Vec<_>>()
@@ -109,8 +134,19 @@ impl DiscreteObserver {
             phi,
             gamma: input_gain
                 .iter()
-                .map(|b| [b * t * t / 2.0, b * t])
+                .flat_map(|b| {
+                    // the input drives state `offset + 1`: entry i gets b T^(j-i+1)/(j-i+1)!
+                    let j = offset + 1;
+                    (0..n).map(move |i| {
+                        if i > j {
+                            return 0.0;
+                        }
+                        let p = j - i + 1;
+                        b * (1..=p).fold(1.0, |acc, k| acc * t / k as f64)
+                    })
+                })
                 .collect(),
+            offset,
             gains: gains.iter().flatten().copied().collect(),
             x: vec![0.0; axes * n],
             scratch: vec![0.0; n],
@@ -154,8 +190,9 @@ impl DiscreteObserver {
                 self.scratch[i] = s;
             }
             x.copy_from_slice(&self.scratch);
-            x[0] += self.gamma[a][0] * u[a];
-            x[1] += self.gamma[a][1] * u[a];
+            for (xi, g) in x.iter_mut().zip(&self.gamma[a * n..(a + 1) * n]) {
+                *xi += g * u[a];
+            }
         }
         Ok(())
     }
@@ -189,14 +226,14 @@ impl DiscreteObserver {
     }
     /// Position estimate of an axis.
     pub fn position(&self, axis: usize) -> f64 {
-        self.x[axis * self.n]
+        self.x[axis * self.n + self.offset]
     }
     /// Velocity estimate of an axis.
     pub fn velocity(&self, axis: usize) -> f64 {
-        self.x[axis * self.n + 1]
+        self.x[axis * self.n + self.offset + 1]
     }
     /// Estimate of `xi^(k)` of an axis (`k = 0` is the disturbance itself, `k < m`).
     pub fn disturbance(&self, axis: usize, k: usize) -> f64 {
-        self.x[axis * self.n + 2 + k]
+        self.x[axis * self.n + self.offset + 2 + k]
     }
 }

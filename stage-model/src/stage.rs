@@ -127,6 +127,19 @@ impl Stage {
         [self.state[3], self.state[4], self.state[5]]
     }
 
+    /// Replaces the whole state and the time (for integrators that advance the stage together
+    /// with other dynamics, see [`Stage::refresh_angle_base`]).
+    pub fn set_state(&mut self, x: State, t: f64) {
+        self.state = x;
+        self.t = t;
+    }
+
+    /// Re-centres the angle base of [`Stage::rhs_fast`] on the current state; call once per
+    /// sample before integrating with `rhs_fast` directly.
+    pub fn refresh_angle_base(&mut self) {
+        self.base = self.angle_base();
+    }
+
     /// Sets pose and velocity (currents keep their values).
     pub fn set_motion(&mut self, pose: [f64; 3], velocity: [f64; 3]) {
         for k in 0..3 {

@@ -476,3 +476,53 @@ fn bad_input_gives_errors_not_panics() {
         assert!(b.0 <= 0.0);
     }
 }
+
+#[test]
+fn gpi_plus_is_exact_on_polynomial_disturbances() {
+    // GPI with integral injection: the observer sees z = int q dt; the chain (z, q, q', xi,
+    // ...) simulated exactly by ZOH must be estimated exactly for a polynomial xi.
+    use observer_design::discrete::{axis_discrete, chain_phi};
+    use observer_design::observer::DiscreteObserver;
+    let (t, beta) = (1e-3, 0.5);
+    for m in 1..=5usize {
+        let n = m + 3;
+        let d = axis_discrete(&PoleSet::bandwidth(n, 150.0).unwrap(), t).unwrap();
+        let mut obs =
+            DiscreteObserver::integral_injection(std::slice::from_ref(&d.gains), &[beta], t)
+                .unwrap();
+        let phi = chain_phi(n, t);
+        let gamma = [beta * t.powi(3) / 6.0, beta * t * t / 2.0, beta * t];
+        let mut x = vec![0.0; n];
+        let mut f = 1.0;
+        for k in 0..m {
+            x[3 + k] = f * 0.2 / (k + 1) as f64; // xi^(k)(0) = k! c_k
+            f *= (k + 1) as f64;
+        }
+        x[1] = 0.003;
+        for k in 0..4000 {
+            obs.correct(&[x[0]]).unwrap();
+            let u = (k as f64 * 1e-3).cos();
+            obs.predict(&[u]).unwrap();
+            let mut next: Vec<f64> = (0..n)
+                .map(|i| (0..n).map(|j| phi[(i, j)] * x[j]).sum())
+                .collect();
+            for i in 0..3 {
+                next[i] += gamma[i] * u;
+            }
+            x = next;
+        }
+        obs.correct(&[x[0]]).unwrap();
+        assert!(
+            (obs.position(0) - x[1]).abs() <= 1e-9 * (1.0 + x[1].abs()),
+            "m={m}"
+        );
+        assert!(
+            (obs.velocity(0) - x[2]).abs() <= 1e-8 * (1.0 + x[2].abs()),
+            "m={m}"
+        );
+        assert!(
+            (obs.disturbance(0, 0) - x[3]).abs() <= 1e-7 * (1.0 + x[3].abs()),
+            "m={m}"
+        );
+    }
+}
