@@ -2,7 +2,7 @@
 //!
 //! * [`ObserverKind::Discrete`]: the exact ZOH current observer (7) of
 //!   `observer_design::discrete`, corrected with the sampled measurement;
-//! * [`ObserverKind::GpiPlus`]: GPI with integral injection (the paper's [14]): the
+//! * [`ObserverKind::GpiPlus`]: GPI with integral injection (the paper's \[14\]): the
 //!   observer is fed the running (trapezoidal) integral of the measured position, one more
 //!   integrator in its model, all `m + 3` poles at `-w_o`, which low-passes measurement noise;
 //! * [`ObserverKind::Continuous`]: the continuous-time observer (7),

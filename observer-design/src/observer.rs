@@ -79,7 +79,7 @@ impl DiscreteObserver {
         Self::build(gains, input_gain, t, 0)
     }
 
-    /// GPI with integral injection (GPI+, the paper's reference [14]): the measured output
+    /// GPI with integral injection (GPI+, the paper's reference \[14\]): the measured output
     /// is the running integral `z = int y dt` of the position, the model gets one more
     /// integrator in front (`z, q, q', xi, ...`, `m + 3` states per axis, the input acting on
     /// `q'`), and `gains` (`m + 3` per axis) are designed for that chain. Feed `correct` with

@@ -5,20 +5,14 @@
 //! precomputed, the motor geometry specialized to the cross arrangement and no
 //! intermediate structures. A test checks that both agree to rounding on random states.
 
-use crate::motors::{sin_cos_near, AngleBase};
+use crate::motors::{sin_cos_near, AngleBase, ForceLaw};
 use crate::params::StageParams;
 use crate::stage::{State, G};
 
 /// Precomputed constants of the right-hand side.
 #[derive(Clone, Debug)]
 pub struct Hot {
-    k: f64,
-    h3: f64,
-    offset: [[f64; 2]; 4],
-    gain_b: f64,
-    sp: f64,
-    cp: f64,
-    pwm: Option<(f64, f64)>,
+    law: ForceLaw,
     wavenumber: f64,
     d: f64,
     dirs: [[f64; 2]; 4],
@@ -39,21 +33,6 @@ impl Hot {
     /// Constants from the parameters (the same switches as the reference).
     pub fn new(p: &StageParams) -> Self {
         let d = &p.disturbances;
-        let k = p.motors.force_constant;
-        let o = if d.current_offset.enabled {
-            d.current_offset.force / k
-        } else {
-            0.0
-        };
-        let offset = std::array::from_fn(|m| {
-            let psi = m as f64 * std::f64::consts::FRAC_PI_3;
-            [o * psi.cos(), o * psi.sin()]
-        });
-        let (sp, cp) = if d.gain_mismatch.enabled {
-            d.gain_mismatch.phase.sin_cos()
-        } else {
-            (0.0, 1.0)
-        };
         let mis = if d.misalignment.enabled {
             d.misalignment.angle
         } else {
@@ -66,24 +45,7 @@ impl Hot {
             std::f64::consts::FRAC_PI_2,
         ];
         Self {
-            k,
-            h3: if d.field_distortion.enabled {
-                d.field_distortion.third_harmonic
-            } else {
-                0.0
-            },
-            offset,
-            gain_b: if d.gain_mismatch.enabled {
-                d.gain_mismatch.gain
-            } else {
-                0.0
-            },
-            sp,
-            cp,
-            pwm: d.pwm_ripple.enabled.then_some((
-                std::f64::consts::TAU * d.pwm_ripple.frequency,
-                d.pwm_ripple.amplitude,
-            )),
+            law: ForceLaw::new(p),
             wavenumber: std::f64::consts::TAU / p.motors.magnet_period,
             d: p.motors.lever_arm,
             dirs: std::array::from_fn(|m| [(axis[m] + mis).cos(), (axis[m] + mis).sin()]),
@@ -139,20 +101,12 @@ impl Hot {
         ];
         let (mut fx, mut fy, mut mz) = (0.0, 0.0, 0.0);
         let coil = [[0.0, d], [0.0, -d], [d, 0.0], [-d, 0.0]];
-        let pwm = self.pwm.map(|(w, a)| (w * t, a));
         for m in 0..4 {
             let theta = self.wavenumber * sigma[m];
             let (s1, c1) = sin_cos_near(theta, e[1 + m].0, e[1 + m].1, e[1 + m].2);
-            let (i0, i1) = (x[6 + 2 * m], x[7 + 2 * m]);
-            let mut ia = i0 + self.offset[m][0];
-            let mut ib = (1.0 + self.gain_b) * (i1 * self.cp + i0 * self.sp) + self.offset[m][1];
-            if let Some((wt, a)) = pwm {
-                let r = a * (wt + m as f64).sin();
-                ia += r;
-                ib += r;
-            }
-            let (s3, c3) = (s1 * (3.0 - 4.0 * s1 * s1), c1 * (4.0 * c1 * c1 - 3.0));
-            let f = self.k * (ia * (c1 + self.h3 * c3) + ib * (s1 - self.h3 * s3));
+            let f = self
+                .law
+                .thrust_sc(m, (s1, c1), [x[6 + 2 * m], x[7 + 2 * m]], t);
             let (ex, ey) = (f * self.dirs[m][0], f * self.dirs[m][1]);
             fx += ex;
             fy += ey;
