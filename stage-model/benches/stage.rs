@@ -3,7 +3,8 @@
 //! * `stage/sample_10khz_4_substeps`: one 100 us controller sample, commutation law and
 //!   four RK4 substeps (16 right-hand-side evaluations). Simulated seconds per wall-clock
 //!   second = 1e-4 s / (time per sample).
-//! * `stage/rhs`: one right-hand-side evaluation.
+//! * `stage/rhs`: one evaluation of the readable reference right-hand side;
+//! * `stage/rhs_fast`: one evaluation of the straight-line one the integrator uses.
 //!
 //! Run: `cargo bench -p stage-model --bench stage`.
 
@@ -31,6 +32,9 @@ fn bench(c: &mut Criterion) {
     let x = *stage.state();
     group.bench_function("rhs", |b| {
         b.iter(|| stage.rhs(black_box(0.1), black_box(&x)))
+    });
+    group.bench_function("rhs_fast", |b| {
+        b.iter(|| stage.rhs_fast(black_box(0.1), black_box(&x)))
     });
     group.finish();
 }
