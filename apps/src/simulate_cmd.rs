@@ -71,6 +71,10 @@ pub struct LoopArgs {
     /// Smooth-clutch time of the disturbance compensation in seconds (0 = off).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub clutch: f64,
+    /// True initial pose "x,y,phi" (m, m, rad); the observer starts from zero, so a
+    /// non-zero pose shows the initial peaking that --clutch removes.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub initial_pose: Option<Vec<f64>>,
     /// Output directory.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
@@ -115,6 +119,15 @@ impl LoopArgs {
                 self.substeps, h, lag.time_constant
             )));
         }
+        let initial_pose = match &self.initial_pose {
+            None => [0.0; 3],
+            Some(v) if v.len() == 3 && v.iter().all(|x| x.is_finite() && x.abs() <= 0.05) => {
+                [v[0], v[1], v[2]]
+            }
+            Some(v) => return Err(Failure::usage(format!(
+                "--initial-pose {v:?}: give three finite numbers x,y,phi within +-0.05 (m, m, rad)"
+            ))),
+        };
         if !(self.clutch.is_finite() && self.clutch >= 0.0) {
             return Err(Failure::usage(format!(
                 "--clutch {}: must be a finite number >= 0 (s)",
@@ -142,6 +155,7 @@ impl LoopArgs {
             bandwidth: self.bandwidth,
             clutch_time: self.clutch,
             feedforward_lead: 0.5 * self.sample_time,
+            initial_pose,
             params,
             ..ClosedLoopConfig::default()
         })
