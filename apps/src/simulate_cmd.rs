@@ -124,9 +124,11 @@ impl LoopArgs {
             Some(v) if v.len() == 3 && v.iter().all(|x| x.is_finite() && x.abs() <= 0.05) => {
                 [v[0], v[1], v[2]]
             }
-            Some(v) => return Err(Failure::usage(format!(
+            Some(v) => {
+                return Err(Failure::usage(format!(
                 "--initial-pose {v:?}: give three finite numbers x,y,phi within +-0.05 (m, m, rad)"
-            ))),
+            )))
+            }
         };
         if !(self.clutch.is_finite() && self.clutch >= 0.0) {
             return Err(Failure::usage(format!(

@@ -39,20 +39,21 @@ pub trait Trajectory: Send + Sync {
 /// Coefficients (ascending) of the degree-9 smoothstep.
 const S9: [f64; 10] = [0.0, 0.0, 0.0, 0.0, 0.0, 126.0, -420.0, 540.0, -315.0, 70.0];
 
-/// Derivatives `0..ORDERS` of the polynomial `c` (ascending) at `u`.
+/// Derivatives `0..ORDERS` of the polynomial `c` (ascending, at most 12 coefficients) at
+/// `u`, without allocation.
 fn poly_derivs(c: &[f64], u: f64) -> [f64; ORDERS] {
+    let mut coef = [0.0; 12];
+    let len = c.len().min(12);
+    coef[..len].copy_from_slice(&c[..len]);
     let mut out = [0.0; ORDERS];
-    let mut coef = c.to_vec();
-    for slot in out.iter_mut() {
-        *slot = coef.iter().rev().fold(0.0, |a, v| a * u + v);
-        coef = coef
-            .iter()
-            .enumerate()
-            .skip(1)
-            .map(|(i, v)| v * i as f64)
-            .collect();
-        if coef.is_empty() {
+    for (k, slot) in out.iter_mut().enumerate() {
+        if k >= len {
             break;
+        }
+        let live = &coef[..len - k];
+        *slot = live.iter().rev().fold(0.0, |a, v| a * u + v);
+        for i in 0..len - k - 1 {
+            coef[i] = coef[i + 1] * (i + 1) as f64;
         }
     }
     out
