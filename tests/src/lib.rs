@@ -124,3 +124,42 @@ pub fn rel_diff(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> f64 {
     let d = a.to_owned() - b;
     d.norm_max() / b.norm_max()
 }
+
+/// The designs of the golden code files in `tests/golden`: (file, type name, spec).
+/// Regenerate with `cargo run -p tests --example update_golden` and review the diff.
+pub fn golden_designs() -> Vec<(&'static str, &'static str, observer_design::DesignSpec)> {
+    use observer_design::DesignSpec;
+    vec![
+        (
+            "golden/paper_m5.rs",
+            "PaperObserver",
+            DesignSpec {
+                order: 5,
+                axes: 3,
+                bandwidth: Some(300.0),
+                input_gain: vec![0.125, 0.125, 10.0],
+                sample_time: Some(1e-4),
+                ..DesignSpec::default()
+            },
+        ),
+        (
+            "golden/eso_m1.rs",
+            "Eso",
+            DesignSpec {
+                order: 1,
+                axes: 1,
+                bandwidth: Some(100.0),
+                input_gain: vec![1.0],
+                sample_time: Some(1e-3),
+                ..DesignSpec::default()
+            },
+        ),
+    ]
+}
+
+/// The current generator output for a golden design.
+pub fn golden_source(spec: &observer_design::DesignSpec, name: &str) -> String {
+    let design = observer_design::Design::new(spec).expect("valid golden design");
+    let g = codegen::generate(&design, name).expect("generates");
+    codegen::to_source(&g).expect("formats")
+}
