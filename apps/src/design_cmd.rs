@@ -26,9 +26,9 @@ pub enum Format {
     Table,
 }
 
-/// Arguments of `geso design`.
+/// The observer specification, shared by `geso design` and `geso codegen`.
 #[derive(Args, Debug)]
-pub struct DesignArgs {
+pub struct SpecArgs {
     /// Disturbance model order m (>= 1): the observer estimates xi, xi', ..., xi^(m-1).
     #[arg(long, short = 'm', default_value_t = 5)]
     pub order: usize,
@@ -60,13 +60,20 @@ pub struct DesignArgs {
     /// Sample time T in seconds for the exact ZOH (current-observer) design.
     #[arg(long, short = 't', allow_hyphen_values = true)]
     pub sample_time: Option<f64>,
+}
+
+/// Arguments of `geso design`.
+#[derive(Args, Debug)]
+pub struct DesignArgs {
+    #[command(flatten)]
+    pub spec: SpecArgs,
     /// Output format.
     #[arg(long, short = 'f', value_enum, default_value_t = Format::Table)]
     pub format: Format,
 }
 
 /// Builds the spec from the arguments (errors name the flag).
-pub fn spec_from_args(args: &DesignArgs) -> Result<DesignSpec, Failure> {
+pub fn spec_from_args(args: &SpecArgs) -> Result<DesignSpec, Failure> {
     let poles = match &args.poles {
         None => None,
         Some(text) => Some(vec![PoleSet::parse_list(text)
@@ -130,7 +137,7 @@ pub fn design_failure(e: DesignError) -> Failure {
 
 /// `geso design`.
 pub fn run(args: &DesignArgs) -> Result<(), Failure> {
-    let spec = spec_from_args(args)?;
+    let spec = spec_from_args(&args.spec)?;
     let design = Design::new(&spec).map_err(design_failure)?;
     let text = match args.format {
         Format::Json => serde_json::to_string_pretty(&design).map_err(|e| Failure {

@@ -3,11 +3,13 @@
 //! * `geso design`: observer gains, poles and the bound (9) of the paper, as JSON, TOML or a
 //!   table (see `geso design --help`);
 //! * `geso simulate`: the closed loop of Section V with its summary, trace and figures;
-//! * `geso sweep`: parameter sweeps (eps, bandwidth, order, sample time, noise).
+//! * `geso sweep`: parameter sweeps (eps, bandwidth, order, sample time, noise);
+//! * `geso codegen`: the unrolled fixed-size observer as Rust source.
 //!
 //! Exit codes: 0 on success, 2 on bad input (one line on stderr naming the value and the
 //! rule it breaks), 1 on any other failure.
 
+mod codegen_cmd;
 mod design_cmd;
 mod report;
 mod simulate_cmd;
@@ -28,6 +30,8 @@ struct Cli {
 enum Command {
     /// Design a GESO: gains, poles, bound (9), exact worst-case errors, optional ZOH design.
     Design(design_cmd::DesignArgs),
+    /// Generate the unrolled fixed-size discrete observer of a design as Rust source.
+    Codegen(codegen_cmd::CodegenArgs),
     /// Simulate the closed loop on the stage model: summary.json, trace.csv, Figs. 3-5.
     Simulate(simulate_cmd::SimulateArgs),
     /// Sweep eps, bandwidth, order, sample time or noise in parallel: CSV, markdown, plot.
@@ -88,6 +92,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Design(args) => design_cmd::run(&args),
+        Command::Codegen(args) => codegen_cmd::run(&args),
         Command::Simulate(args) => simulate_cmd::run_simulate(&args),
         Command::Sweep(args) => sweep_cmd::run_sweep(&args),
     };

@@ -244,3 +244,50 @@ fn simulate_bad_config_exits_2() {
     assert!(err.contains("--sample-time 0"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn codegen_writes_the_golden_source() {
+    let dir = temp_dir("codegen");
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("observer.rs");
+    let (code, _, err) = geso(&[
+        "codegen",
+        "-m",
+        "5",
+        "-n",
+        "3",
+        "-t",
+        "1e-4",
+        "--name",
+        "PaperObserver",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("90 multiplications"), "{err}");
+    let golden = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../tests/golden/paper_m5.rs"
+    ))
+    .unwrap();
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), golden);
+    // bad input: nothing written, the old file stays
+    let (code, _, err) = geso(&[
+        "codegen",
+        "-m",
+        "5",
+        "--name",
+        "x y",
+        "-t",
+        "1e-4",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), golden);
+    let (code, _, err) = geso(&["codegen", "-m", "5"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--sample-time is required"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
