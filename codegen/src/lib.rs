@@ -21,6 +21,8 @@
 //! assert_eq!(g.ops.multiplications, 3 + 3 + 2); // L_c e, Phi x, Gamma u
 //! ```
 
+pub mod c;
+
 use observer_design::Design;
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
