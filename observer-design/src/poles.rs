@@ -312,7 +312,8 @@ mod tests {
         assert_eq!(parse_pole("-2").unwrap(), Complex64::new(-2.0, 0.0));
         assert_eq!(parse_pole("-i").unwrap(), Complex64::new(0.0, -1.0));
         assert!(parse_pole("abc").is_err());
-        assert!(parse_pole("-3+4").is_err() || parse_pole("-3+4").is_ok());
+        // a complex pole needs its `i`: "-3+4" is neither a real nor a complex number
+        assert!(matches!(parse_pole("-3+4"), Err(PoleError::Parse { .. })));
     }
 
     #[test]
