@@ -2,7 +2,7 @@
 //! with `correct` and `predict` unrolled over the non-zero terms. Plain `double`, no
 //! dependency beyond the header, no allocation.
 
-use crate::{CodegenError, OpCount};
+use crate::{op_count, CodegenError, OpCount};
 use observer_design::Design;
 use std::fmt::Write as _;
 
@@ -56,22 +56,19 @@ pub fn generate_c(design: &Design, name: &str) -> Result<CCode, CodegenError> {
     let p = snake_case(name);
     let up = p.to_ascii_uppercase();
     let (axes, n) = (design.axes, design.order + 2);
-    let mut ops = OpCount::default();
+    let ops = op_count(design)?;
     let mut correct = String::new();
     let mut predict = String::new();
     for a in 0..axes {
         let load: Vec<String> = (0..n).map(|i| format!("x{i} = o->x[{a}][{i}]")).collect();
         let _ = writeln!(correct, "    {{\n        const double {};", load.join(", "));
         let _ = writeln!(correct, "        const double e = y[{a}] - x0;");
-        ops.additions += 1;
         for i in 0..n {
             let _ = writeln!(
                 correct,
                 "        o->x[{a}][{i}] = x{i} + {} * e;",
                 num(d.gains[a][i])
             );
-            ops.multiplications += 1;
-            ops.additions += 1;
         }
         correct.push_str("    }\n");
         let _ = writeln!(predict, "    {{\n        const double {};", load.join(", "));
@@ -79,13 +76,9 @@ pub fn generate_c(design: &Design, name: &str) -> Result<CCode, CodegenError> {
             let mut row = format!("x{i}");
             for j in i + 1..n {
                 let _ = write!(row, " + {} * x{j}", num(d.phi[i][j]));
-                ops.multiplications += 1;
-                ops.additions += 1;
             }
             if d.gamma[a][i] != 0.0 {
                 let _ = write!(row, " + {} * u[{a}]", num(d.gamma[a][i]));
-                ops.multiplications += 1;
-                ops.additions += 1;
             }
             let _ = writeln!(predict, "        o->x[{a}][{i}] = {row};");
         }

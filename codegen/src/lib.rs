@@ -59,6 +59,21 @@ pub struct Generated {
     pub ops: OpCount,
 }
 
+/// Operations of one `correct` + `predict` step of the generated code: per axis one
+/// subtraction for the innovation, `n` multiply-adds for `L_c e`, the strictly upper
+/// Toeplitz terms of `Phi` and the non-zero entries of `Gamma`.
+pub fn op_count(design: &Design) -> Result<OpCount, CodegenError> {
+    let d = design.discrete.as_ref().ok_or(CodegenError::NoSampleTime)?;
+    let n = design.order + 2;
+    let mut ops = OpCount::default();
+    for a in 0..design.axes {
+        let terms = n + n * (n - 1) / 2 + d.gamma[a].iter().filter(|g| **g != 0.0).count();
+        ops.multiplications += terms;
+        ops.additions += terms + 1;
+    }
+    Ok(ops)
+}
+
 fn lit(v: f64) -> Literal {
     Literal::f64_suffixed(v)
 }
@@ -69,7 +84,7 @@ pub fn generate(design: &Design, name: &str) -> Result<Generated, CodegenError> 
     let ident: syn::Ident =
         syn::parse_str(name).map_err(|_| CodegenError::BadName(name.to_string()))?;
     let (axes, n) = (design.axes, design.order + 2);
-    let mut ops = OpCount::default();
+    let ops = op_count(design)?;
     let xs: Vec<_> = (0..n).map(|i| format_ident!("x{}", i)).collect();
     let mut correct = Vec::new();
     let mut predict = Vec::new();
@@ -79,12 +94,9 @@ pub fn generate(design: &Design, name: &str) -> Result<Generated, CodegenError> 
             .map(|i| {
                 let l = lit(d.gains[a][i]);
                 let x = &xs[i];
-                ops.multiplications += 1;
-                ops.additions += 1;
                 quote! { #x + #l * e }
             })
             .collect();
-        ops.additions += 1;
         let ai = Literal::usize_unsuffixed(a);
         correct.push(quote! {
             {
@@ -104,16 +116,12 @@ pub fn generate(design: &Design, name: &str) -> Result<Generated, CodegenError> 
                     let c = lit(d.phi[i][j]);
                     let x = &xs[j];
                     t = quote! { #t + #c * #x };
-                    ops.multiplications += 1;
-                    ops.additions += 1;
                 }
                 let g = d.gamma[a][i];
                 if g != 0.0 {
                     let g = lit(g);
                     let ai = Literal::usize_unsuffixed(a);
                     t = quote! { #t + #g * u[#ai] };
-                    ops.multiplications += 1;
-                    ops.additions += 1;
                 }
                 t
             })
