@@ -17,10 +17,32 @@ pub struct CodegenArgs {
     /// Language: Rust (prettyplease-formatted) or C99 (a header and a source file).
     #[arg(long, value_enum, default_value_t = Lang::Rust)]
     pub lang: Lang,
+    /// Float type: f64 in natural coordinates, or f32 with the state scaled by `T^i` (the
+    /// generated docs state its rounding bound).
+    #[arg(long, value_enum, default_value_t = FloatArg::F64)]
+    pub float: FloatArg,
     /// Output file (written atomically); for C the path without extension gets `.h` and
     /// `.c`. Standard output when absent.
     #[arg(long, short = 'o')]
     pub out: Option<PathBuf>,
+}
+
+/// Float types.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum FloatArg {
+    /// f64 (C: double)
+    F64,
+    /// f32 (C: float), scaled state
+    F32,
+}
+
+impl From<FloatArg> for codegen::Float {
+    fn from(f: FloatArg) -> Self {
+        match f {
+            FloatArg::F64 => codegen::Float::F64,
+            FloatArg::F32 => codegen::Float::F32,
+        }
+    }
 }
 
 /// Output languages.
@@ -43,6 +65,14 @@ fn write_atomic(path: &std::path::Path, text: &str) -> Result<(), Failure> {
     std::fs::rename(&tmp, path).map_err(io)
 }
 
+fn generate_failure(e: codegen::CodegenError) -> Failure {
+    match e {
+        codegen::CodegenError::BadName(_) => Failure::usage(format!("--name: {e}")),
+        codegen::CodegenError::F32Range { .. } => Failure::usage(format!("--float f32: {e}")),
+        _ => Failure::usage(e.to_string()),
+    }
+}
+
 /// `geso codegen`.
 pub fn run(args: &CodegenArgs) -> Result<(), Failure> {
     let spec = spec_from_args(&args.spec)?;
@@ -53,8 +83,8 @@ pub fn run(args: &CodegenArgs) -> Result<(), Failure> {
     }
     let design = Design::new(&spec).map_err(design_failure)?;
     if args.lang == Lang::C {
-        let c = codegen::c::generate_c(&design, &args.name)
-            .map_err(|e| Failure::usage(format!("--name: {e}")))?;
+        let c = codegen::c::generate_c_float(&design, &args.name, args.float.into())
+            .map_err(generate_failure)?;
         match &args.out {
             None => print!("{}\n{}", c.header, c.source),
             Some(path) => {
@@ -72,8 +102,8 @@ pub fn run(args: &CodegenArgs) -> Result<(), Failure> {
         }
         return Ok(());
     }
-    let generated = codegen::generate(&design, &args.name)
-        .map_err(|e| Failure::usage(format!("--name: {e}")))?;
+    let generated = codegen::generate_float(&design, &args.name, args.float.into())
+        .map_err(generate_failure)?;
     let source = codegen::to_source(&generated).map_err(|e| Failure {
         code: 1,
         message: e.to_string(),

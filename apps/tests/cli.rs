@@ -245,12 +245,23 @@ fn simulate_bad_config_exits_2() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The body of an insta snapshot of the tests crate (after its `---` header).
+fn snapshot(name: &str) -> String {
+    let text = std::fs::read_to_string(format!(
+        "{}/../tests/tests/snapshots/codegen_snapshots__{name}.snap",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap();
+    let body = text.splitn(3, "---\n").nth(2).unwrap();
+    body.to_string()
+}
+
 #[test]
-fn codegen_writes_the_golden_source() {
+fn codegen_writes_the_snapshot_source() {
     let dir = temp_dir("codegen");
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("observer.rs");
-    let (code, _, err) = geso(&[
+    let paper = [
         "codegen",
         "-m",
         "5",
@@ -260,17 +271,22 @@ fn codegen_writes_the_golden_source() {
         "1e-4",
         "--name",
         "PaperObserver",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    ];
+    let (code, _, err) = geso(&[&paper[..], &["-o", out.to_str().unwrap()]].concat());
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("90 multiplications"), "{err}");
-    let golden = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../tests/golden/paper_m5.rs"
-    ))
-    .unwrap();
-    assert_eq!(std::fs::read_to_string(&out).unwrap(), golden);
+    let golden = snapshot("paper_m5_f64");
+    assert_eq!(
+        std::fs::read_to_string(&out).unwrap().trim_end(),
+        golden.trim_end()
+    );
+    let (code, f32_src, err) = geso(&[&paper[..], &["--float", "f32"]].concat());
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(f32_src.trim_end(), snapshot("paper_m5_f32").trim_end());
+    // f32 out of range: T^i for T = 1e20 s cannot be written as f32 factors
+    let (code, _, err) = geso(&["codegen", "-m", "5", "-t", "1e20", "--float", "f32"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("outside the normal f32 range"), "{err}");
     // bad input: nothing written, the old file stays
     let (code, _, err) = geso(&[
         "codegen",
@@ -285,7 +301,10 @@ fn codegen_writes_the_golden_source() {
     ]);
     assert_eq!(code, 2);
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-    assert_eq!(std::fs::read_to_string(&out).unwrap(), golden);
+    assert_eq!(
+        std::fs::read_to_string(&out).unwrap().trim_end(),
+        golden.trim_end()
+    );
     let (code, _, err) = geso(&["codegen", "-m", "5"]);
     assert_eq!(code, 2);
     assert!(err.contains("--sample-time is required"), "{err}");

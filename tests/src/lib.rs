@@ -125,13 +125,16 @@ pub fn rel_diff(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> f64 {
     d.norm_max() / b.norm_max()
 }
 
-/// The designs of the golden code files in `tests/golden`: (file, type name, spec).
-/// Regenerate with `cargo run -p tests --example update_golden` and review the diff.
-pub fn golden_designs() -> Vec<(&'static str, &'static str, observer_design::DesignSpec)> {
+/// The designs whose generated code is pinned by insta snapshots
+/// (`tests/tests/snapshots/codegen_snapshots__*.snap`): (snapshot name, type name, spec).
+/// The derived observers of `tests/tests/codegen_equivalence.rs` use the same designs.
+/// Update the snapshots with `INSTA_UPDATE=always cargo test -p tests --test
+/// codegen_snapshots` (or `cargo insta review`) and review the diff.
+pub fn snapshot_designs() -> Vec<(&'static str, &'static str, observer_design::DesignSpec)> {
     use observer_design::DesignSpec;
     vec![
         (
-            "golden/paper_m5.rs",
+            "paper_m5",
             "PaperObserver",
             DesignSpec {
                 order: 5,
@@ -143,7 +146,7 @@ pub fn golden_designs() -> Vec<(&'static str, &'static str, observer_design::Des
             },
         ),
         (
-            "golden/eso_m1.rs",
+            "eso_m1",
             "Eso",
             DesignSpec {
                 order: 1,
@@ -157,9 +160,13 @@ pub fn golden_designs() -> Vec<(&'static str, &'static str, observer_design::Des
     ]
 }
 
-/// The current generator output for a golden design.
-pub fn golden_source(spec: &observer_design::DesignSpec, name: &str) -> String {
-    let design = observer_design::Design::new(spec).expect("valid golden design");
-    let g = codegen::generate(&design, name).expect("generates");
+/// The generator's formatted output for a design.
+pub fn generated_source(
+    spec: &observer_design::DesignSpec,
+    name: &str,
+    float: codegen::Float,
+) -> String {
+    let design = observer_design::Design::new(spec).expect("valid snapshot design");
+    let g = codegen::generate_float(&design, name, float).expect("generates");
     codegen::to_source(&g).expect("formats")
 }
