@@ -24,7 +24,7 @@
 //! ```
 
 use crate::control::{ControllerKind, TrackingLaw};
-use crate::observers::{ContinuousObserver, GpiPlus, ObserverKind};
+use crate::observers::{ContinuousObserver, GpiPlus, ObserverKind, SampledGeso};
 use crate::scenario::Scenario;
 use observer_design::{Design, DesignSpec};
 use serde::{Deserialize, Serialize};
@@ -87,6 +87,9 @@ pub struct ClosedLoopConfig {
     /// true initial pose of the mover; the observer starts from a zero estimate, so a
     /// non-zero pose produces the initial peaking of Fig. 5
     pub initial_pose: [f64; 3],
+    /// run the compile-time generated observer (`observers::PaperGeso`) when the design
+    /// equals its design (the default); `false` forces the runtime observer
+    pub generated_observer: bool,
     /// the plant
     pub params: StageParams,
 }
@@ -106,6 +109,7 @@ impl Default for ClosedLoopConfig {
             feedforward_lead: 0.5e-4,
             duration: None,
             initial_pose: [0.0; 3],
+            generated_observer: true,
             params: StageParams::default(),
         }
     }
@@ -180,6 +184,9 @@ pub struct Summary {
     pub samples: usize,
     /// samples with an active current limit
     pub saturated_samples: usize,
+    /// the discrete GESO ran as compile-time generated code (`observers::PaperGeso`)
+    #[serde(default)]
+    pub generated_observer: bool,
 }
 
 /// RK4 over the joint state of plant and continuous observer, buffers allocated once.
@@ -283,7 +290,7 @@ pub fn run(
         ..DesignSpec::default()
     })?;
     let beta = mass.map(|m| 1.0 / m);
-    let mut discrete = design.observer()?;
+    let mut discrete = SampledGeso::for_design(&design, cfg.generated_observer)?;
     let mut gpi = match cfg.observer {
         ObserverKind::GpiPlus => Some(
             GpiPlus::new(cfg.order, cfg.bandwidth, &beta, cfg.sample_time)
@@ -332,14 +339,8 @@ pub fn run(
             }
             (None, Some(c)) => std::array::from_fn(|a| c.estimate(a)),
             (None, None) => {
-                discrete.correct(&y).expect("three axes");
-                std::array::from_fn(|a| {
-                    (
-                        discrete.position(a),
-                        discrete.velocity(a),
-                        discrete.disturbance(a, 0),
-                    )
-                })
+                discrete.correct(y);
+                std::array::from_fn(|a| discrete.estimate(a))
             }
         };
         let r = traj.eval(t).d;
@@ -361,7 +362,7 @@ pub fn run(
         let applied = alloc.achieved;
         match &mut gpi {
             Some(g) => g.observer.predict(&applied).expect("three axes"),
-            None => discrete.predict(&applied).expect("three axes"),
+            None => discrete.predict(applied),
         }
         let qdd = stage.acceleration();
         let q = stage.pose();
@@ -434,5 +435,6 @@ pub fn run(
         message,
         samples,
         saturated_samples,
+        generated_observer: discrete.is_generated() && gpi.is_none() && continuous.is_none(),
     })
 }

@@ -1,7 +1,10 @@
 //! The three observer implementations of the closed loop.
 //!
 //! * [`ObserverKind::Discrete`]: the exact ZOH current observer (7) of
-//!   `observer_design::discrete`, corrected with the sampled measurement;
+//!   `observer_design::discrete`, corrected with the sampled measurement; for the paper's
+//!   design (m = 5, w_o = 300 rad/s, 10 kHz, the default stage's masses) the closed loop
+//!   runs the unrolled code of [`PaperGeso`], derived at compile time, and otherwise the
+//!   runtime observer ([`SampledGeso`] picks);
 //! * [`ObserverKind::GpiPlus`]: GPI with integral injection (the paper's \[14\]): the
 //!   observer is fed the running (trapezoidal) integral of the measured position, one more
 //!   integrator in its model, all `m + 3` poles at `-w_o`, which low-passes measurement noise;
@@ -9,7 +12,9 @@
 //!   `eta^' = A_e eta^ + B_e tau + L (y(t) - C_e eta^)`, integrated together with the plant by
 //!   the same RK4 substeps and fed the quantized position at every RK stage.
 
+use gpio_macros::Geso;
 use observer_design::discrete::axis_discrete;
+use observer_design::Design;
 use observer_design::observer::DiscreteObserver;
 use observer_design::placement::chain_gains;
 use observer_design::PoleSet;
@@ -25,6 +30,87 @@ pub enum ObserverKind {
     GpiPlus,
     /// continuous-time (7) integrated with the plant
     Continuous,
+}
+
+/// The paper's observer, generated at compile time by `#[derive(Geso)]`: m = 5, axes x, y
+/// and phi, all poles at -300 rad/s, 10 kHz, `beta = 1/8 kg, 1/8 kg, 1/0.1 kg m^2` (the
+/// default stage of `stage-model/params/default.toml`).
+#[derive(Clone, Copy, Debug, Geso)]
+#[geso(order = 5, axes = 3, bandwidth = 300.0, sample_time = 1e-4,
+       input_gain = [0.125, 0.125, 10.0])]
+pub struct PaperGeso {
+    x: [[f64; 7]; 3],
+}
+
+/// The discrete GESO of the closed loop: the generated [`PaperGeso`] when a design equals
+/// its compile-time design, the runtime observer otherwise. Both have the same contract:
+/// `correct(y)`, read the estimates, `predict(applied)`.
+#[derive(Clone, Debug)]
+pub enum SampledGeso {
+    /// unrolled code derived at compile time
+    Generated(PaperGeso),
+    /// `observer_design::observer::DiscreteObserver`
+    Runtime(DiscreteObserver),
+}
+
+impl SampledGeso {
+    /// The generated observer if `design` is its design (same order, axes, sample time,
+    /// input gains and current gains to 1e-12 relative) and `allow_generated`, else the
+    /// runtime observer of `design`.
+    pub fn for_design(
+        design: &Design,
+        allow_generated: bool,
+    ) -> Result<Self, observer_design::observer::ObserverError> {
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(f64::MIN_POSITIVE);
+        let same = design.discrete.as_ref().is_some_and(|d| {
+            design.order == PaperGeso::ORDER
+                && design.axes == PaperGeso::AXES
+                && close(d.sample_time, PaperGeso::SAMPLE_TIME)
+                && design
+                    .input_gain
+                    .iter()
+                    .zip(PaperGeso::INPUT_GAIN)
+                    .all(|(a, b)| close(*a, b))
+                && d.gains
+                    .iter()
+                    .zip(PaperGeso::GAINS)
+                    .all(|(la, lb)| la.iter().zip(lb).all(|(a, b)| close(*a, b)))
+        });
+        Ok(if same && allow_generated {
+            Self::Generated(PaperGeso::new([[0.0; 7]; 3]))
+        } else {
+            Self::Runtime(design.observer()?)
+        })
+    }
+
+    /// Whether this is the generated code.
+    pub fn is_generated(&self) -> bool {
+        matches!(self, Self::Generated(_))
+    }
+
+    /// Measurement update.
+    pub fn correct(&mut self, y: [f64; 3]) {
+        match self {
+            Self::Generated(g) => g.correct(y),
+            Self::Runtime(r) => r.correct(&y).expect("three axes"),
+        }
+    }
+
+    /// Time update with the applied input.
+    pub fn predict(&mut self, u: [f64; 3]) {
+        match self {
+            Self::Generated(g) => g.predict(u),
+            Self::Runtime(r) => r.predict(&u).expect("three axes"),
+        }
+    }
+
+    /// Position, velocity and disturbance estimates of `axis`.
+    pub fn estimate(&self, axis: usize) -> (f64, f64, f64) {
+        match self {
+            Self::Generated(g) => (g.position(axis), g.velocity(axis), g.disturbance(axis, 0)),
+            Self::Runtime(r) => (r.position(axis), r.velocity(axis), r.disturbance(axis, 0)),
+        }
+    }
 }
 
 /// The continuous-time observer (7) for `axes` chains of dimension `n = m + 2`, state in

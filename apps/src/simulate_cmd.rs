@@ -75,6 +75,10 @@ pub struct LoopArgs {
     /// non-zero pose shows the initial peaking that --clutch removes.
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub initial_pose: Option<Vec<f64>>,
+    /// Run the runtime observer even where the compile-time generated one (the paper's
+    /// design, `apps::observers::PaperGeso`) applies.
+    #[arg(long)]
+    pub runtime_observer: bool,
     /// Output directory.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
@@ -158,6 +162,7 @@ impl LoopArgs {
             clutch_time: self.clutch,
             feedforward_lead: 0.5 * self.sample_time,
             initial_pose,
+            generated_observer: !self.runtime_observer,
             params,
             ..ClosedLoopConfig::default()
         })
@@ -273,6 +278,14 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
     std::fs::write(out.join("summary.json"), text).map_err(|e| io(format!("summary.json: {e}")))?;
     let s = axis_of(&summary);
     println!("{:?} scenario, {:?} controller, axis {name}: RMS error {:.3e}, max {:.3e}, peak force {:.3}, max velocity error {:.3e}, max disturbance error {:.3e}", cfg.scenario, cfg.controller, s.rms_error, s.max_error, s.peak_force, s.max_velocity_error, s.max_disturbance_error);
+    println!(
+        "observer: {}",
+        if summary.generated_observer {
+            "generated at compile time (apps::observers::PaperGeso)"
+        } else {
+            "runtime"
+        }
+    );
     println!(
         "GESO vs PD+FF RMS error on {name}: {:.3e} vs {:.3e} ({ratio:.0}x)",
         axis_of(gs).rms_error,

@@ -152,3 +152,33 @@ fn gpi_plus_and_the_continuous_observer_also_work() {
     );
     assert!(gpi.max_velocity_error < 0.7 * plain.max_velocity_error);
 }
+
+#[test]
+fn the_paper_loop_runs_the_generated_observer_and_matches_the_runtime_one() {
+    let cfg = ClosedLoopConfig {
+        duration: Some(0.5),
+        ..ClosedLoopConfig::default()
+    };
+    let (generated, a) = simulate(&cfg);
+    let (runtime, b) = simulate(&ClosedLoopConfig {
+        generated_observer: false,
+        ..cfg.clone()
+    });
+    assert!(generated.generated_observer, "the paper's design uses PaperGeso");
+    assert!(!runtime.generated_observer);
+    // the same observer up to rounding: the position traces agree to far below the
+    // 2.44 nm sensor resolution (a quantization step flipped by rounding would show here)
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (0..3).map(|i| (x.q[i] - y.q[i]).abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    assert!(worst <= 1e-12, "largest position difference {worst:e} m");
+    // another bandwidth is not the compiled design: the runtime observer runs
+    let (other, _) = simulate(&ClosedLoopConfig {
+        bandwidth: 250.0,
+        duration: Some(0.01),
+        ..cfg
+    });
+    assert!(!other.generated_observer);
+}

@@ -5,6 +5,7 @@
 
 use crate::coefficients::{coefficients, Float};
 use crate::rounding::rounding_bound;
+use crate::sum::{pairwise, Sum};
 use crate::{CodegenError, OpCount};
 use observer_design::Design;
 use std::fmt::Write as _;
@@ -96,17 +97,18 @@ pub fn generate_c_float(design: &Design, name: &str, float: Float) -> Result<CCo
         correct.push_str("    }\n");
         let _ = writeln!(predict, "    {{\n        const {ct} {};", load.join(", "));
         for i in 0..n {
-            let mut row = format!("x{i}");
+            let mut terms = vec![format!("x{i}")];
             for j in i + 1..n {
-                if ax.phi[j - i] == 1.0 {
-                    let _ = write!(row, " + x{j}");
+                terms.push(if ax.phi[j - i] == 1.0 {
+                    format!("x{j}")
                 } else {
-                    let _ = write!(row, " + {} * x{j}", num(float, ax.phi[j - i]));
-                }
+                    format!("{} * x{j}", num(float, ax.phi[j - i]))
+                });
             }
             if ax.gamma[i] != 0.0 {
-                let _ = write!(row, " + {} * u[{a}]", num(float, ax.gamma[i]));
+                terms.push(format!("{} * u[{a}]", num(float, ax.gamma[i])));
             }
+            let row = pairwise(terms).map(Sum::text).unwrap_or_default();
             let _ = writeln!(predict, "        o->x[{a}][{i}] = {row};");
         }
         predict.push_str("    }\n");

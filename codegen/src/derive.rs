@@ -537,6 +537,8 @@ fn fallback(ident: &syn::Ident, f: &Field) -> TokenStream {
             pub const AXES: usize = #axes;
             pub const ORDER: usize = #n - 2;
             pub const SAMPLE_TIME: #ft = 0.0;
+            pub const GAINS: [[#ft; #n]; #axes] = [[0.0; #n]; #axes];
+            pub const INPUT_GAIN: [#ft; #axes] = [0.0; #axes];
             pub const fn new(x: [[#ft; #n]; #axes]) -> Self { loop {} }
             pub fn correct(&mut self, y: [#ft; #axes]) {}
             pub fn predict(&mut self, u: [#ft; #axes]) {}

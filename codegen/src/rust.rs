@@ -4,6 +4,7 @@
 
 use crate::coefficients::{coefficients, Coefficients, Float};
 use crate::rounding::{rounding_bound, RoundingBound};
+use crate::sum::{pairwise, Sum};
 use crate::{CodegenError, Generated, OpCount};
 use observer_design::Design;
 use proc_macro2::{Literal, TokenStream};
@@ -132,21 +133,21 @@ pub fn expand_impl(
         // predict: x_i' = sum_{j >= i} phi_(j-i) x_j + Gamma_i u
         let rows = (0..n).map(|i| {
             let x = &xs[i];
-            let mut t = quote! { #x };
+            let mut terms = vec![quote! { #x }];
             for j in i + 1..n {
                 let x = &xs[j];
-                if ax.phi[j - i] == 1.0 {
-                    t = quote! { #t + #x };
+                terms.push(if ax.phi[j - i] == 1.0 {
+                    quote! { #x }
                 } else {
                     let p = lit(f, ax.phi[j - i]);
-                    t = quote! { #t + #p * #x };
-                }
+                    quote! { #p * #x }
+                });
             }
             if ax.gamma[i] != 0.0 {
                 let g = lit(f, ax.gamma[i]);
-                t = quote! { #t + #g * u[#ai] };
+                terms.push(quote! { #g * u[#ai] });
             }
-            t
+            pairwise(terms).map(Sum::tokens).unwrap_or_default()
         });
         predict.push(quote! {
             {
@@ -245,6 +246,11 @@ pub fn expand_impl(
         Literal::usize_unsuffixed(n),
         Literal::usize_unsuffixed(axes),
     );
+    let gains_rows = c.axes.iter().map(|ax| {
+        let g = ax.gains.iter().map(|v| lit(f, *v));
+        quote! { [#(#g),*] }
+    });
+    let input_gain = design.input_gain.iter().map(|v| lit(f, *v));
     let reinit = (0..design.axes).map(|a| {
         let ai = Literal::usize_unsuffixed(a);
         quote! { #state[#ai][0] = y[#ai]; }
@@ -258,6 +264,10 @@ pub fn expand_impl(
             pub const ORDER: usize = #order;
             /// Sample time (s).
             pub const SAMPLE_TIME: #ft = #t;
+            /// Current-observer gains `L_c` per axis, in the stored coordinates.
+            pub const GAINS: [[#ft; #n]; #axes] = [#(#gains_rows),*];
+            /// Input gains `beta` per axis.
+            pub const INPUT_GAIN: [#ft; #axes] = [#(#input_gain),*];
 
             /// An observer starting at `x` (per axis `q, q', xi, ..., xi^(m-1)`).
             pub const fn new(x: [[#ft; #n]; #axes]) -> Self {

@@ -3,6 +3,8 @@
 //! method, `O(n^6)`, only for small `n`), random stable matrices, and an exact ZOH simulator
 //! of the error dynamics.
 
+pub mod observer_step;
+
 use faer::linalg::solvers::Solve;
 use faer::{Mat, MatRef};
 

@@ -277,3 +277,27 @@ fn bumpless_reinit_keeps_the_compensation() {
     o.correct([0.0, 0.25, 0.0]);
     assert_eq!(o.estimate(1), after);
 }
+
+/// The three benchmarked implementations compute the same observer.
+#[test]
+fn benchmarked_implementations_agree() {
+    use tests::observer_step::{inputs, paper_spec, DenseDynamic, Generated, GenericFixed, Step};
+    let design = Design::new(&paper_spec()).unwrap();
+    let mut g = Generated::new([[0.0; 7]; 3]);
+    let mut s = GenericFixed::<7, 3>::new(&design);
+    let mut d = DenseDynamic::new(&design);
+    for k in 0..5000 {
+        let (y, u) = inputs(k);
+        g.step(y, u);
+        s.step(y, u);
+        d.step(y, u);
+    }
+    let (gs, ss, ds) = (g.state(), s.state(), d.state());
+    for a in 0..3 {
+        for i in 0..7 {
+            let scale = gs[a][i].abs().max(1e-300);
+            assert!((gs[a][i] - ss[a][i]).abs() <= 1e-10 * scale, "smatrix {a} {i}");
+            assert!((gs[a][i] - ds[a][i]).abs() <= 1e-10 * scale, "dmatrix {a} {i}");
+        }
+    }
+}

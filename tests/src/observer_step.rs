@@ -1,0 +1,162 @@
+//! One step (`correct(y)` then `predict(u)`) of the paper's observer (m = 5, 3 axes,
+//! 10 kHz) in three implementations, for the benchmark `tests/benches/observer_step.rs` and
+//! the instruction counts of `scripts/callgrind-observer.sh`:
+//!
+//! * [`Generated`]: the unrolled code of `#[derive(Geso)]`;
+//! * [`DenseDynamic`]: nalgebra `DMatrix`/`DVector`, the 21-state model as one dense system,
+//!   allocation-free (`gemv` into buffers allocated once);
+//! * [`GenericFixed`]: nalgebra `SMatrix` per axis, generic over `N` and the axes: a dense
+//!   7x7 `Phi` times the state, what a generic fixed-size implementation does.
+
+use gpio_macros::Geso;
+use nalgebra::{DMatrix, DVector, SMatrix, SVector};
+use observer_design::{Design, DesignSpec};
+
+/// The design of all three.
+pub fn paper_spec() -> DesignSpec {
+    DesignSpec {
+        order: 5,
+        axes: 3,
+        bandwidth: Some(300.0),
+        input_gain: vec![0.125, 0.125, 10.0],
+        sample_time: Some(1e-4),
+        ..DesignSpec::default()
+    }
+}
+
+/// A step of an observer and its state (per axis, natural coordinates).
+pub trait Step {
+    /// `correct(y)`, then `predict(u)`.
+    fn step(&mut self, y: [f64; 3], u: [f64; 3]);
+    /// The estimate.
+    fn state(&self) -> [[f64; 7]; 3];
+}
+
+/// The generated code.
+#[derive(Geso)]
+#[geso(order = 5, axes = 3, bandwidth = 300.0, sample_time = 1e-4,
+       input_gain = [0.125, 0.125, 10.0])]
+pub struct Generated {
+    x: [[f64; 7]; 3],
+}
+
+impl Step for Generated {
+    #[inline]
+    fn step(&mut self, y: [f64; 3], u: [f64; 3]) {
+        self.correct(y);
+        self.predict(u);
+    }
+    fn state(&self) -> [[f64; 7]; 3] {
+        self.x
+    }
+}
+
+/// Dense dynamic matrices (21 states).
+pub struct DenseDynamic {
+    phi: DMatrix<f64>,
+    gamma: DMatrix<f64>,
+    l: DMatrix<f64>,
+    c: DMatrix<f64>,
+    x: DVector<f64>,
+    tmp: DVector<f64>,
+    e: DVector<f64>,
+    u: DVector<f64>,
+}
+
+impl DenseDynamic {
+    /// From a design with a sample time.
+    pub fn new(design: &Design) -> Self {
+        let d = design.discrete.as_ref().expect("a discrete design");
+        let (axes, n) = (design.axes, design.order + 2);
+        let dim = axes * n;
+        let mut phi = DMatrix::zeros(dim, dim);
+        let mut gamma = DMatrix::zeros(dim, axes);
+        let mut l = DMatrix::zeros(dim, axes);
+        let mut c = DMatrix::zeros(axes, dim);
+        for a in 0..axes {
+            c[(a, a * n)] = 1.0;
+            for i in 0..n {
+                gamma[(a * n + i, a)] = d.gamma[a][i];
+                l[(a * n + i, a)] = d.gains[a][i];
+                for j in 0..n {
+                    phi[(a * n + i, a * n + j)] = d.phi[i][j];
+                }
+            }
+        }
+        Self {
+            phi,
+            gamma,
+            l,
+            c,
+            x: DVector::zeros(dim),
+            tmp: DVector::zeros(dim),
+            e: DVector::zeros(axes),
+            u: DVector::zeros(axes),
+        }
+    }
+}
+
+impl Step for DenseDynamic {
+    #[inline]
+    fn step(&mut self, y: [f64; 3], u: [f64; 3]) {
+        self.e.copy_from_slice(&y);
+        self.e.gemv(-1.0, &self.c, &self.x, 1.0);
+        self.x.gemv(1.0, &self.l, &self.e, 1.0);
+        self.u.copy_from_slice(&u);
+        self.tmp.gemv(1.0, &self.phi, &self.x, 0.0);
+        self.tmp.gemv(1.0, &self.gamma, &self.u, 1.0);
+        std::mem::swap(&mut self.x, &mut self.tmp);
+    }
+    fn state(&self) -> [[f64; 7]; 3] {
+        std::array::from_fn(|a| std::array::from_fn(|i| self.x[a * 7 + i]))
+    }
+}
+
+/// Generic fixed-size matrices per axis.
+pub struct GenericFixed<const N: usize, const A: usize> {
+    phi: SMatrix<f64, N, N>,
+    gamma: [SVector<f64, N>; A],
+    l: [SVector<f64, N>; A],
+    x: [SVector<f64, N>; A],
+}
+
+impl<const N: usize, const A: usize> GenericFixed<N, A> {
+    /// From a design with `N = m + 2` and `A` axes.
+    pub fn new(design: &Design) -> Self {
+        let d = design.discrete.as_ref().expect("a discrete design");
+        assert_eq!((design.order + 2, design.axes), (N, A), "dimensions");
+        Self {
+            phi: SMatrix::from_fn(|i, j| d.phi[i][j]),
+            gamma: std::array::from_fn(|a| SVector::from_fn(|i, _| d.gamma[a][i])),
+            l: std::array::from_fn(|a| SVector::from_fn(|i, _| d.gains[a][i])),
+            x: [SVector::zeros(); A],
+        }
+    }
+
+    /// `correct(y)`, then `predict(u)`.
+    #[inline]
+    pub fn step_arrays(&mut self, y: [f64; A], u: [f64; A]) {
+        for a in 0..A {
+            let e = y[a] - self.x[a][0];
+            let corrected = self.x[a] + self.l[a] * e;
+            self.x[a] = self.phi * corrected + self.gamma[a] * u[a];
+        }
+    }
+}
+
+impl Step for GenericFixed<7, 3> {
+    #[inline]
+    fn step(&mut self, y: [f64; 3], u: [f64; 3]) {
+        self.step_arrays(y, u);
+    }
+    fn state(&self) -> [[f64; 7]; 3] {
+        std::array::from_fn(|a| std::array::from_fn(|i| self.x[a][i]))
+    }
+}
+
+/// The inputs of step `k` of the benchmark runs (deterministic, cheap).
+#[inline]
+pub fn inputs(k: usize) -> ([f64; 3], [f64; 3]) {
+    let s = (k % 1024) as f64 * 1e-6;
+    ([s, -s, 0.5 * s], [1.0 - s, s, -s])
+}
