@@ -14,9 +14,9 @@
 
 use gpio_macros::Geso;
 use observer_design::discrete::axis_discrete;
-use observer_design::Design;
 use observer_design::observer::DiscreteObserver;
 use observer_design::placement::chain_gains;
+use observer_design::Design;
 use observer_design::PoleSet;
 use serde::{Deserialize, Serialize};
 

@@ -164,7 +164,10 @@ fn the_paper_loop_runs_the_generated_observer_and_matches_the_runtime_one() {
         generated_observer: false,
         ..cfg.clone()
     });
-    assert!(generated.generated_observer, "the paper's design uses PaperGeso");
+    assert!(
+        generated.generated_observer,
+        "the paper's design uses PaperGeso"
+    );
     assert!(!runtime.generated_observer);
     // the same observer up to rounding: the position traces agree to far below the
     // 2.44 nm sensor resolution (a quantization step flipped by rounding would show here)

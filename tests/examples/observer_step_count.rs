@@ -19,8 +19,7 @@ fn run(o: &mut impl Step, steps: usize) -> f64 {
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let usage = "usage: observer_step_count generated|smatrix|dmatrix STEPS";
-    let (Some(which), Some(steps)) = (args.get(1), args.get(2).and_then(|s| s.parse().ok()))
-    else {
+    let (Some(which), Some(steps)) = (args.get(1), args.get(2).and_then(|s| s.parse().ok())) else {
         eprintln!("{usage}");
         std::process::exit(2);
     };

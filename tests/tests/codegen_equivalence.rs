@@ -296,8 +296,14 @@ fn benchmarked_implementations_agree() {
     for a in 0..3 {
         for i in 0..7 {
             let scale = gs[a][i].abs().max(1e-300);
-            assert!((gs[a][i] - ss[a][i]).abs() <= 1e-10 * scale, "smatrix {a} {i}");
-            assert!((gs[a][i] - ds[a][i]).abs() <= 1e-10 * scale, "dmatrix {a} {i}");
+            assert!(
+                (gs[a][i] - ss[a][i]).abs() <= 1e-10 * scale,
+                "smatrix {a} {i}"
+            );
+            assert!(
+                (gs[a][i] - ds[a][i]).abs() <= 1e-10 * scale,
+                "dmatrix {a} {i}"
+            );
         }
     }
 }
