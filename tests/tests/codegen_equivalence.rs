@@ -90,7 +90,7 @@ fn derived_f64_equals_the_runtime_observer() {
     let mut runtime = design.observer().unwrap();
     let mut small = Eso::new([[0.0; 3]; 1]);
     let mut next = signals(1, 1e-3, 5);
-    let mut worst = 0.0_f64;
+    let (mut diff, mut scale) = ([0.0_f64; 3], [0.0_f64; 3]);
     for k in 0..STEPS {
         let (y, u) = next(k);
         runtime.correct(&y).unwrap();
@@ -99,9 +99,11 @@ fn derived_f64_equals_the_runtime_observer() {
         small.predict([u[0]]);
         for i in 0..3 {
             let r = runtime.state()[i];
-            worst = worst.max((r - small.estimate(0)[i]).abs() / r.abs().max(1e-3));
+            scale[i] = scale[i].max(r.abs());
+            diff[i] = diff[i].max((r - small.estimate(0)[i]).abs());
         }
     }
+    let worst = (0..3).map(|i| diff[i] / scale[i]).fold(0.0, f64::max);
     assert!(worst <= 1e-12, "Eso: {worst:e}");
 }
 
@@ -286,24 +288,29 @@ fn benchmarked_implementations_agree() {
     let mut g = Generated::new([[0.0; 7]; 3]);
     let mut s = GenericFixed::<7, 3>::new(&design);
     let mut d = DenseDynamic::new(&design);
+    // differences relative to each component's largest magnitude over the run
+    let mut scale = [[0.0_f64; 7]; 3];
+    let mut diff = [[[0.0_f64; 7]; 3]; 2];
     for k in 0..5000 {
         let (y, u) = inputs(k);
         g.step(y, u);
         s.step(y, u);
         d.step(y, u);
+        let (gs, ss, ds) = (g.state(), s.state(), d.state());
+        for a in 0..3 {
+            for i in 0..7 {
+                scale[a][i] = scale[a][i].max(gs[a][i].abs());
+                diff[0][a][i] = diff[0][a][i].max((gs[a][i] - ss[a][i]).abs());
+                diff[1][a][i] = diff[1][a][i].max((gs[a][i] - ds[a][i]).abs());
+            }
+        }
     }
-    let (gs, ss, ds) = (g.state(), s.state(), d.state());
-    for a in 0..3 {
-        for i in 0..7 {
-            let scale = gs[a][i].abs().max(1e-300);
-            assert!(
-                (gs[a][i] - ss[a][i]).abs() <= 1e-10 * scale,
-                "smatrix {a} {i}"
-            );
-            assert!(
-                (gs[a][i] - ds[a][i]).abs() <= 1e-10 * scale,
-                "dmatrix {a} {i}"
-            );
+    for (name, diff) in ["smatrix", "dmatrix"].iter().zip(&diff) {
+        for a in 0..3 {
+            for i in 0..7 {
+                let rel = diff[a][i] / scale[a][i];
+                assert!(rel <= 1e-12, "{name} axis {a} state {i}: {rel:e}");
+            }
         }
     }
 }
