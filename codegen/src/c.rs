@@ -5,7 +5,6 @@
 
 use crate::coefficients::{coefficients, Float};
 use crate::rounding::rounding_bound;
-use crate::sum::{pairwise, Sum};
 use crate::{CodegenError, OpCount};
 use observer_design::Design;
 use std::fmt::Write as _;
@@ -108,7 +107,7 @@ pub fn generate_c_float(design: &Design, name: &str, float: Float) -> Result<CCo
             if ax.gamma[i] != 0.0 {
                 terms.push(format!("{} * u[{a}]", num(float, ax.gamma[i])));
             }
-            let row = pairwise(terms).map(Sum::text).unwrap_or_default();
+            let row = terms.join(" + ");
             let _ = writeln!(predict, "        o->x[{a}][{i}] = {row};");
         }
         predict.push_str("    }\n");

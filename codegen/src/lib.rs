@@ -26,7 +26,6 @@ pub mod coefficients;
 pub mod derive;
 pub mod rounding;
 pub mod rust;
-pub mod sum;
 
 pub use coefficients::Float;
 pub use rounding::RoundingBound;

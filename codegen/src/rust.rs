@@ -4,7 +4,6 @@
 
 use crate::coefficients::{coefficients, Coefficients, Float};
 use crate::rounding::{rounding_bound, RoundingBound};
-use crate::sum::{pairwise, Sum};
 use crate::{CodegenError, Generated, OpCount};
 use observer_design::Design;
 use proc_macro2::{Literal, TokenStream};
@@ -147,7 +146,11 @@ pub fn expand_impl(
                 let g = lit(f, ax.gamma[i]);
                 terms.push(quote! { #g * u[#ai] });
             }
-            pairwise(terms).map(Sum::tokens).unwrap_or_default()
+            // left to right: no measured speed-up from a pairwise tree (the step is bound by
+            // throughput, not by this chain), and the runtime observer sums in this order
+            let mut it = terms.into_iter();
+            let first = it.next().unwrap_or_default();
+            it.fold(first, |acc, t| quote! { #acc + #t })
         });
         predict.push(quote! {
             {
