@@ -10,7 +10,9 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use observer_design::Design;
 use std::hint::black_box;
-use tests::observer_step::{inputs, paper_spec, DenseDynamic, Generated, GenericFixed, Step};
+use tests::observer_step::{
+    inputs, paper_spec, DenseAllocating, DenseDynamic, Generated, GenericFixed, Step,
+};
 
 const STEPS: usize = 1000;
 
@@ -31,6 +33,10 @@ fn bench(c: &mut Criterion) {
     group.bench_function("nalgebra_smatrix", |b| b.iter(|| run(&mut fixed)));
     let mut dense = DenseDynamic::new(&design);
     group.bench_function("nalgebra_dmatrix", |b| b.iter(|| run(&mut dense)));
+    let mut allocating = DenseAllocating::new(&design);
+    group.bench_function("nalgebra_dmatrix_alloc", |b| {
+        b.iter(|| run(&mut allocating))
+    });
     group.finish();
 }
 

@@ -4,7 +4,9 @@
 //!
 //! * [`Generated`]: the unrolled code of `#[derive(Geso)]`;
 //! * [`DenseDynamic`]: nalgebra `DMatrix`/`DVector`, the 21-state model as one dense system,
-//!   allocation-free (`gemv` into buffers allocated once);
+//!   allocation-free (`gemv` into buffers allocated once), the fastest dense form;
+//! * [`DenseAllocating`]: the same matrices written as `x = &phi * (x + &l * e) + ...`, the
+//!   idiomatic dense form, which allocates its temporaries;
 //! * [`GenericFixed`]: nalgebra `SMatrix` per axis, generic over `N` and the axes: a dense
 //!   7x7 `Phi` times the state, what a generic fixed-size implementation does.
 
@@ -109,6 +111,29 @@ impl Step for DenseDynamic {
     }
     fn state(&self) -> [[f64; 7]; 3] {
         std::array::from_fn(|a| std::array::from_fn(|i| self.x[a * 7 + i]))
+    }
+}
+
+/// Dense dynamic matrices with operator expressions (temporaries allocated per step).
+pub struct DenseAllocating(DenseDynamic);
+
+impl DenseAllocating {
+    /// From a design with a sample time.
+    pub fn new(design: &Design) -> Self {
+        Self(DenseDynamic::new(design))
+    }
+}
+
+impl Step for DenseAllocating {
+    #[inline]
+    fn step(&mut self, y: [f64; 3], u: [f64; 3]) {
+        let d = &mut self.0;
+        let e = DVector::from_column_slice(&y) - &d.c * &d.x;
+        let corrected = &d.x + &d.l * e;
+        d.x = &d.phi * corrected + &d.gamma * DVector::from_column_slice(&u);
+    }
+    fn state(&self) -> [[f64; 7]; 3] {
+        self.0.state()
     }
 }
 
