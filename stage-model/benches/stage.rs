@@ -3,6 +3,8 @@
 //! * `stage/sample_10khz_4_substeps`: one 100 us controller sample, commutation law and
 //!   four RK4 substeps (16 right-hand-side evaluations). Simulated seconds per wall-clock
 //!   second = 1e-4 s / (time per sample).
+//! * `stage/command`: the commutation law alone (allocation, current references);
+//! * `stage/advance_4_substeps`: the four RK4 substeps alone;
 //! * `stage/rhs`: one evaluation of the readable reference right-hand side;
 //! * `stage/rhs_fast`: one evaluation of the straight-line one the integrator uses.
 //!
@@ -29,6 +31,29 @@ fn bench(c: &mut Criterion) {
             stage.advance(1e-4, 4);
         })
     });
+    group.bench_function("command", |b| {
+        b.iter(|| {
+            k += 1;
+            let f = (k as f64 * 1e-3).sin();
+            stage
+                .command(
+                    black_box([5.0 * f, -3.0 * f, 0.01 * f]),
+                    [0.01, -0.02, 1e-4],
+                )
+                .expect("allocation")
+        })
+    });
+    // from the same state every time (a free-running stage would speed up without bound)
+    stage.set_motion([0.01, -0.02, 1e-4], [0.1, 0.05, 0.0]);
+    let (x0, t0) = (*stage.state(), stage.time());
+    group.bench_function("advance_4_substeps", |b| {
+        b.iter(|| {
+            stage.set_state(x0, t0);
+            stage.advance(black_box(1e-4), 4)
+        })
+    });
+    stage.set_state(x0, t0);
+    stage.advance(1e-4, 4);
     let x = *stage.state();
     group.bench_function("rhs", |b| {
         b.iter(|| stage.rhs(black_box(0.1), black_box(&x)))

@@ -5,9 +5,12 @@
 //! precomputed, the motor geometry specialized to the cross arrangement and no
 //! intermediate structures. A test checks that both agree to rounding on random states.
 
-use crate::motors::{sin_cos_near, AngleBase, ForceLaw};
+use crate::motors::{sin_cos_near, sin_cos_near4, sin_near, AngleBase, ForceLaw};
 use crate::params::StageParams;
 use crate::stage::{State, G};
+
+/// The mechanical state `(x, y, phi, x', y', phi')`.
+pub type Mech = nalgebra::SVector<f64, 6>;
 
 /// Precomputed constants of the right-hand side.
 #[derive(Clone, Debug)]
@@ -88,6 +91,29 @@ impl Hot {
     /// `x' = f(t, x)` with the held current references `i_ref`, angles near `base`.
     #[inline]
     pub fn rhs(&self, t: f64, x: &State, i_ref: &[f64; 8], base: &AngleBase) -> State {
+        let q = Mech::from_fn(|k, _| x[k]);
+        let currents: [f64; 8] = std::array::from_fn(|k| x[6 + k]);
+        let dq = self.mech_rhs(t, &q, &currents, base);
+        let mut dx = State::zeros();
+        for k in 0..6 {
+            dx[k] = dq[k];
+        }
+        if let Some(rate) = self.lag_rate {
+            for k in 0..8 {
+                dx[6 + k] = (i_ref[k] - x[6 + k]) * rate;
+            }
+        }
+        dx
+    }
+
+    /// The current-loop rate `1 / tau_i`, `None` when the lag is off.
+    pub fn lag_rate(&self) -> Option<f64> {
+        self.lag_rate
+    }
+
+    /// The mechanical part `(q', q'')` of the right-hand side for the phase `currents`.
+    #[inline]
+    pub fn mech_rhs(&self, t: f64, x: &Mech, currents: &[f64; 8], base: &AngleBase) -> Mech {
         let (px, py, phi) = (x[0], x[1], x[2]);
         let e = &base.entries;
         let (s, c) = sin_cos_near(phi, e[0].0, e[0].1, e[0].2);
@@ -101,12 +127,11 @@ impl Hot {
         ];
         let (mut fx, mut fy, mut mz) = (0.0, 0.0, 0.0);
         let coil = [[0.0, d], [0.0, -d], [d, 0.0], [-d, 0.0]];
+        let theta = sigma.map(|s| self.wavenumber * s);
+        let (s1, c1) = sin_cos_near4(theta, &e[1..5]);
+        let thrust = self.law.thrust4(s1, c1, currents, t);
         for m in 0..4 {
-            let theta = self.wavenumber * sigma[m];
-            let (s1, c1) = sin_cos_near(theta, e[1 + m].0, e[1 + m].1, e[1 + m].2);
-            let f = self
-                .law
-                .thrust_sc(m, (s1, c1), [x[6 + 2 * m], x[7 + 2 * m]], t);
+            let f = thrust[m];
             let (ex, ey) = (f * self.dirs[m][0], f * self.dirs[m][1]);
             fx += ex;
             fy += ey;
@@ -121,8 +146,8 @@ impl Hot {
             + self.slope_f[1];
         let tz = self.eps[2] * mz - self.damping[2] * w;
         if let Some((force, k)) = self.cog {
-            tx += force * sin_cos_near(k * px, e[5].0, e[5].1, e[5].2).0;
-            ty += force * sin_cos_near(k * py + 1.0, e[6].0, e[6].1, e[6].2).0;
+            tx += force * sin_near(k * px, e[5]);
+            ty += force * sin_near(k * py + 1.0, e[6]);
         }
         // rigid body with centre-of-mass offset (see `dynamics`)
         let (cx, cy) = (
@@ -130,18 +155,13 @@ impl Hot {
             s * self.com[0] + c * self.com[1],
         );
         let alpha = (tz - (cx * ty - cy * tx)) * self.inv_inertia;
-        let mut dx = State::zeros();
-        dx[0] = vx;
-        dx[1] = vy;
-        dx[2] = w;
-        dx[3] = tx * self.inv_mass + cy * alpha + cx * w * w;
-        dx[4] = ty * self.inv_mass - cx * alpha + cy * w * w;
-        dx[5] = alpha;
-        if let Some(rate) = self.lag_rate {
-            for k in 0..8 {
-                dx[6 + k] = (i_ref[k] - x[6 + k]) * rate;
-            }
-        }
-        dx
+        Mech::new(
+            vx,
+            vy,
+            w,
+            tx * self.inv_mass + cy * alpha + cx * w * w,
+            ty * self.inv_mass - cx * alpha + cy * w * w,
+            alpha,
+        )
     }
 }

@@ -164,6 +164,42 @@ pub fn sin_cos_near(a: f64, a0: f64, s0: f64, c0: f64) -> (f64, f64) {
     (s0 * cd + c0 * sd, c0 * cd - s0 * sd)
 }
 
+/// The sine part of [`sin_cos_near`] with the base `(a0, sin a0, cos a0)`.
+#[inline]
+pub fn sin_near(a: f64, (a0, s0, c0): (f64, f64, f64)) -> f64 {
+    sin_cos_near(a, a0, s0, c0).0
+}
+
+/// [`sin_cos_near`] of four angles at once, written lane by lane without branches so that
+/// the compiler can vectorize it; if any increment exceeds the series range, every lane
+/// falls back to [`sin_cos_near`].
+#[inline]
+pub fn sin_cos_near4(a: [f64; 4], base: &[(f64, f64, f64)]) -> ([f64; 4], [f64; 4]) {
+    let d: [f64; 4] = std::array::from_fn(|m| a[m] - base[m].0);
+    if d.iter().any(|d| !(d.abs() <= 0.02)) {
+        let sc: [(f64, f64); 4] =
+            std::array::from_fn(|m| sin_cos_near(a[m], base[m].0, base[m].1, base[m].2));
+        return (sc.map(|p| p.0), sc.map(|p| p.1));
+    }
+    const S3: f64 = 1.0 / 6.0;
+    const S5: f64 = 1.0 / 20.0;
+    const S7: f64 = 1.0 / 42.0;
+    const C2: f64 = 0.5;
+    const C4: f64 = 1.0 / 12.0;
+    const C6: f64 = 1.0 / 30.0;
+    const C8: f64 = 1.0 / 56.0;
+    let mut s = [0.0; 4];
+    let mut c = [0.0; 4];
+    for m in 0..4 {
+        let d2 = d[m] * d[m];
+        let sd = d[m] * (1.0 - d2 * S3 * (1.0 - d2 * S5 * (1.0 - d2 * S7)));
+        let cd = 1.0 - d2 * C2 * (1.0 - d2 * C4 * (1.0 - d2 * C6 * (1.0 - d2 * C8)));
+        s[m] = base[m].1 * cd + base[m].2 * sd;
+        c[m] = base[m].2 * cd - base[m].1 * sd;
+    }
+    (s, c)
+}
+
 /// Reference angles of one controller sample with their sines and cosines, so that the
 /// right-hand side evaluates every angle by [`sin_cos_near`].
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -247,6 +283,28 @@ impl ForceLaw {
     /// time `t`.
     pub fn thrust(&self, m: usize, theta: f64, i: [f64; 2], t: f64) -> f64 {
         self.thrust_sc(m, theta.sin_cos(), i, t)
+    }
+
+    /// The thrusts of all four motors from `sin`, `cos` of their electrical angles and the
+    /// eight phase currents, lane by lane (the same arithmetic as [`ForceLaw::thrust_sc`]).
+    #[inline]
+    pub fn thrust4(&self, s1: [f64; 4], c1: [f64; 4], currents: &[f64; 8], t: f64) -> [f64; 4] {
+        let (sp, cp) = self.phase_b;
+        let mut f = [0.0; 4];
+        for m in 0..4 {
+            let (i0, i1) = (currents[2 * m], currents[2 * m + 1]);
+            let mut ia = i0 + self.offset[m][0];
+            let mut ib = (1.0 + self.gain_b) * (i1 * cp + i0 * sp) + self.offset[m][1];
+            if let Some((w, a)) = self.pwm {
+                let r = a * (w * t + m as f64).sin();
+                ia += r;
+                ib += r;
+            }
+            let (s, c) = (s1[m], c1[m]);
+            let (s3, c3) = (s * (3.0 - 4.0 * s * s), c * (4.0 * c * c - 3.0));
+            f[m] = self.k * (ia * (c + self.h3 * c3) + ib * (s - self.h3 * s3));
+        }
+        f
     }
 
     /// [`ForceLaw::thrust`] with `(sin theta, cos theta)` given.

@@ -21,8 +21,7 @@
 
 use crate::allocation::{Allocation, AllocationError, Allocator};
 use crate::dynamics::RigidBody;
-use crate::hot::Hot;
-use crate::integrator::rk4;
+use crate::hot::{Hot, Mech};
 use crate::motors::{AngleBase, ForceLaw, Geometry};
 use crate::params::{ParamError, StageParams};
 use crate::sensor::Sensor;
@@ -261,18 +260,48 @@ impl Stage {
     }
 
     /// Integrates over `span` seconds in `substeps` RK4 steps with the references held.
+    ///
+    /// The RK4 steps integrate the mechanical state (6 entries); the phase currents of the
+    /// held first-order current loop are linear and decoupled, so they are taken from their
+    /// exact solution `i(t0 + s) = i_ref + (i0 - i_ref) e^(-s / tau_i)` at every RK stage
+    /// (one `exp` per call). This equals RK4 over all 14 states up to RK4's error in the
+    /// currents, which it removes. Nothing is allocated.
     pub fn advance(&mut self, span: f64, substeps: u32) {
         self.base = self.angle_base();
-        let mut x = self.state;
-        let (hot, i_ref, base) = (&self.hot, &self.i_ref, &self.base);
-        self.t = rk4(
-            |t, x| hot.rhs(t, x, i_ref, base),
-            self.t,
-            &mut x,
-            span,
-            substeps,
-        );
-        self.state = x;
+        let steps = substeps.max(1);
+        let h = span / steps as f64;
+        let (hot, base) = (&self.hot, &self.base);
+        let i_ref = self.i_ref;
+        let i0: [f64; 8] = std::array::from_fn(|k| self.state[6 + k]);
+        // the held first-order lag in closed form: i(t0 + s) = i_ref + (i0 - i_ref) e^(-s/tau)
+        let half = hot.lag_rate().map_or(0.0, |rate| (-0.5 * h * rate).exp());
+        let gap: [f64; 8] = std::array::from_fn(|k| i0[k] - i_ref[k]);
+        let currents =
+            |decay: f64| -> [f64; 8] { std::array::from_fn(|k| i_ref[k] + gap[k] * decay) };
+        let mut q = Mech::from_fn(|k, _| self.state[k]);
+        let mut decay = 1.0;
+        for k in 0..steps {
+            let t = self.t + k as f64 * h;
+            let (i_0, i_half, i_1) = (
+                currents(decay),
+                currents(decay * half),
+                currents(decay * half * half),
+            );
+            let k1 = hot.mech_rhs(t, &q, &i_0, base);
+            let k2 = hot.mech_rhs(t + 0.5 * h, &(q + k1 * (0.5 * h)), &i_half, base);
+            let k3 = hot.mech_rhs(t + 0.5 * h, &(q + k2 * (0.5 * h)), &i_half, base);
+            let k4 = hot.mech_rhs(t + h, &(q + k3 * h), &i_1, base);
+            q += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
+            decay *= half * half;
+        }
+        let i_end = currents(decay);
+        for k in 0..6 {
+            self.state[k] = q[k];
+        }
+        for k in 0..8 {
+            self.state[6 + k] = i_end[k];
+        }
+        self.t += span;
     }
 
     /// Reads the sensor (quantization, noise, delay).

@@ -493,3 +493,55 @@ fn fast_right_hand_side_equals_the_reference() {
         }
     }
 }
+
+/// `advance` takes the held current loop from its exact solution and RK4 only for the
+/// mechanics. Against a fine RK4 over all 14 states (4096 substeps, a second method) it is
+/// at least as accurate as the plain 14-state RK4 with the same 4 substeps, and its currents
+/// are exact.
+#[test]
+fn exact_current_lag_beats_rk4_on_the_currents() {
+    use stage_model::integrator::rk4;
+    let p = StageParams::default();
+    let tau_i = p.disturbances.current_lag.time_constant;
+    let mut stage = Stage::new(p).unwrap();
+    stage.set_motion([0.01, -0.02, 1e-4], [0.1, 0.05, 0.01]);
+    stage
+        .command([20.0, -10.0, 0.5], [0.01, -0.02, 1e-4])
+        .unwrap();
+    stage.refresh_angle_base();
+    let (x0, t0) = (*stage.state(), stage.time());
+    let integrate = |steps: u32| {
+        let mut x = x0;
+        rk4(|t, x| stage.rhs_fast(t, x), t0, &mut x, 1e-4, steps);
+        x
+    };
+    let (fine, coarse) = (integrate(4096), integrate(4));
+    let i_ref: Vec<f64> = {
+        let mut s = stage.clone();
+        s.set_state(x0, t0);
+        // the references are the lag's target: after 100 time constants the currents sit there
+        s.advance(100.0 * tau_i, 64);
+        (6..14).map(|k| s.state()[k]).collect()
+    };
+    let mut s = stage.clone();
+    s.set_state(x0, t0);
+    s.advance(1e-4, 4);
+    let ours = *s.state();
+    for k in 0..8 {
+        let exact = i_ref[k] + (x0[6 + k] - i_ref[k]) * (-1e-4 / tau_i).exp();
+        assert!(
+            (ours[6 + k] - exact).abs() <= 1e-13 * exact.abs().max(1.0),
+            "current {k}: {} vs exact {exact}",
+            ours[6 + k]
+        );
+        assert!((fine[6 + k] - exact).abs() <= 1e-11 * exact.abs().max(1.0));
+    }
+    let err =
+        |x: &stage_model::stage::State| (0..6).map(|k| (x[k] - fine[k]).abs()).fold(0.0, f64::max);
+    assert!(
+        err(&ours) <= err(&coarse) * 1.01 + 1e-18,
+        "mechanics: ours {:e}, 14-state RK4 {:e}",
+        err(&ours),
+        err(&coarse)
+    );
+}
