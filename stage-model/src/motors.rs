@@ -206,6 +206,8 @@ pub fn sin_cos_near4(a: [f64; 4], base: &[(f64, f64, f64)]) -> ([f64; 4], [f64; 
 pub struct AngleBase {
     /// `(angle, sin, cos)` of yaw, the four electrical angles and the two cogging angles.
     pub entries: [(f64, f64, f64); 7],
+    /// samples since the sines and cosines were last taken from `sin_cos` itself
+    pub chained: u32,
 }
 
 impl AngleBase {
@@ -216,8 +218,29 @@ impl AngleBase {
                 let (s, c) = a.sin_cos();
                 (a, s, c)
             }),
+            chained: 0,
         }
     }
+
+    /// The base of the next sample: each entry by [`sin_cos_near`] from this one (the
+    /// angles move little in a sample), re-anchored on `sin_cos` every [`Self::ANCHOR`]
+    /// samples so that the rounding of the chained angle additions (a few ulps per sample)
+    /// cannot accumulate beyond about `1e-14`.
+    pub fn moved_to(&self, angles: [f64; 7]) -> Self {
+        if self.chained >= Self::ANCHOR {
+            return Self::new(angles);
+        }
+        let mut next = *self;
+        for (e, a) in next.entries.iter_mut().zip(angles) {
+            let (s, c) = sin_cos_near(a, e.0, e.1, e.2);
+            *e = (a, s, c);
+        }
+        next.chained += 1;
+        next
+    }
+
+    /// Samples between two re-anchorings of [`AngleBase::moved_to`].
+    pub const ANCHOR: u32 = 64;
 
     /// `(sin, cos)` of `a`, near entry `k`.
     #[inline]

@@ -242,7 +242,7 @@ impl Stage {
         let pose = self.pose();
         let theta = self.geometry.electrical_angles(pose);
         let w = std::f64::consts::TAU / self.params.disturbances.cogging.period;
-        AngleBase::new([
+        self.base.moved_to([
             pose[2],
             theta[0],
             theta[1],
@@ -255,8 +255,10 @@ impl Stage {
 
     /// The acceleration `q''` now.
     pub fn acceleration(&self) -> [f64; 3] {
-        let dx = self.rhs(self.t, &self.state);
-        [dx[3], dx[4], dx[5]]
+        let q = Mech::from_fn(|k, _| self.state[k]);
+        let currents: [f64; 8] = std::array::from_fn(|k| self.state[6 + k]);
+        let dq = self.hot.mech_rhs(self.t, &q, &currents, &self.base);
+        [dq[3], dq[4], dq[5]]
     }
 
     /// Integrates over `span` seconds in `substeps` RK4 steps with the references held.
