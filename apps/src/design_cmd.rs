@@ -181,16 +181,22 @@ pub fn table(d: &Design) -> String {
             .map(|p| format_pole(*p))
             .collect();
         let _ = writeln!(s, "  poles (rad/s): {}", poles.join(", "));
+        let ellipsoid =
+            observer_design::ellipsoid::axis_ellipsoid(&d.poles[a], &d.gains[a], d.bound.kappa)
+                .ok();
         let _ = writeln!(
             s,
-            "  {:<8} {:>24} {:>24}",
-            "state", "gain l (continuous)", "worst case |error|"
+            "  {:<8} {:>24} {:>20} {:>20}",
+            "state", "gain l (continuous)", "worst case |error|", "ellipsoid bound"
         );
         for (k, name) in names.iter().enumerate() {
+            let e = ellipsoid
+                .as_ref()
+                .map_or_else(|| "n/a".to_string(), |e| format!("{:.6e}", e.component[k]));
             let _ = writeln!(
                 s,
-                "  {:<8} {:>24.12e} {:>24.6e}",
-                name, d.gains[a][k], d.bound.component_worst_case[a][k]
+                "  {:<8} {:>24.12e} {:>20.6e} {:>20}",
+                name, d.gains[a][k], d.bound.component_worst_case[a][k], e
             );
         }
     }
@@ -228,8 +234,12 @@ pub fn table(d: &Design) -> String {
     );
     let _ = writeln!(
         s,
-        "  worst cases: exact (kappa * L1 norm), relative accuracy {:.1e}",
+        "  worst cases: exact (kappa * L1 norm), relative accuracy {:.1e}; ellipsoid bounds:",
         b.component_worst_case_accuracy
+    );
+    let _ = writeln!(
+        s,
+        "  invariant ellipsoids with the best decay rate per component (observer_design::ellipsoid)"
     );
     let _ = writeln!(
         s,

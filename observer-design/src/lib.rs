@@ -15,6 +15,8 @@
 //! | [`lyapunov`] | Bartels-Stewart for `A^T P + P A = -Q` and `Phi^T P Phi - P = -Q` |
 //! | [`bound`] | bound (9): `r_P`, `r_alpha`, the proven radius |
 //! | [`l1`] | exact worst-case error per component (impulse-response L1 norms) |
+//! | [`ellipsoid`] | invariant-ellipsoid ultimate bounds per component, decay-rate line search |
+//! | `lmi` (feature `lmi`) | LMIs by SDP on clarabel: min-trace Lyapunov, the ellipsoid LMI |
 //! | [`discrete`] | ZOH, current-observer gains, discrete bounds |
 //! | [`observer`] | the runtime discrete observer (no allocation per sample) |
 //! | [`design`] | [`DesignSpec`] to [`Design`] (serde) |
@@ -35,8 +37,11 @@ pub mod bound;
 pub mod dense;
 pub mod design;
 pub mod discrete;
+pub mod ellipsoid;
 pub mod householder;
 pub mod l1;
+#[cfg(feature = "lmi")]
+pub mod lmi;
 pub mod lyapunov;
 pub mod model;
 pub mod observer;

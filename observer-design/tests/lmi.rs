@@ -1,0 +1,110 @@
+//! The SDP path (feature `lmi`, clarabel with OpenBLAS) against the Lyapunov solver:
+//! the minimum-trace `P` of `A^T P + P A + Q <= 0` is the Lyapunov solution, and the SDP
+//! optimum of the invariant-ellipsoid LMI at a fixed decay rate is the Lyapunov-equation
+//! `X` of `observer_design::ellipsoid`. Every SDP solution's LMI is checked with faer's
+//! eigenvalues, independently of the solver. Run: `cargo test -p observer-design --features lmi`.
+#![cfg(feature = "lmi")]
+
+use faer::Mat;
+use observer_design::dense::sym_eigenvalues;
+use observer_design::ellipsoid::ellipsoid_x;
+use observer_design::lmi::min_trace_lyapunov;
+use observer_design::lmi::sdp::{sym_basis, sym_from, Sdp, SymAffine};
+use observer_design::lyapunov::solve_continuous;
+use observer_design::model::axis_error_matrix;
+use observer_design::placement::chain_gains;
+use observer_design::PoleSet;
+
+fn rng(seed: &mut u64) -> f64 {
+    *seed = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+}
+
+/// Largest entry difference relative to the largest entry of `b`.
+fn rel(a: &Mat<f64>, b: &Mat<f64>) -> f64 {
+    (a - b).norm_max() / b.norm_max()
+}
+
+fn eig_max(m: &Mat<f64>) -> f64 {
+    sym_eigenvalues(m.as_ref())
+        .unwrap()
+        .into_iter()
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+#[test]
+fn min_trace_lmi_solution_is_the_lyapunov_solution() {
+    let mut seed = 7;
+    for n in 2..=6 {
+        // stable: -2 I + a small random part
+        let a = Mat::from_fn(n, n, |i, j| {
+            0.4 * rng(&mut seed) - if i == j { 2.0 } else { 0.0 }
+        });
+        let q = Mat::<f64>::identity(n, n);
+        let p_sdp = min_trace_lyapunov(a.as_ref(), q.as_ref()).unwrap();
+        let p = solve_continuous(a.as_ref(), q.as_ref()).unwrap().p;
+        let d = rel(&p_sdp, &p);
+        println!("n = {n}: SDP vs Bartels-Stewart {d:.1e}");
+        assert!(d <= 1e-6, "n = {n}: SDP vs Bartels-Stewart {d:e}");
+        // the LMI holds (to the solver's tolerance), checked independently
+        let lmi = a.transpose() * &p_sdp + &p_sdp * &a + &q;
+        assert!(
+            eig_max(&lmi) <= 1e-6,
+            "n = {n}: LMI violated by {:e}",
+            eig_max(&lmi)
+        );
+    }
+}
+
+#[test]
+fn ellipsoid_lmi_by_sdp_matches_the_lyapunov_equation() {
+    for m in [1usize, 3, 5] {
+        let n = m + 2;
+        let poles = PoleSet::bandwidth(n, 1.0).unwrap(); // the scaled problem
+        let a = axis_error_matrix(&chain_gains(&poles));
+        let alpha = 0.6; // inside (0, 2 min |Re s|) = (0, 2)
+        let x_lyap = ellipsoid_x(&a, alpha).unwrap();
+        let mut bbt = Mat::<f64>::zeros(n, n);
+        bbt[(n - 1, n - 1)] = 1.0 / alpha;
+        let basis = sym_basis(n);
+        // -(A X + X A^T + alpha X) - b b^T / alpha >= 0
+        let lmi = SymAffine {
+            constant: -&bbt,
+            terms: basis
+                .iter()
+                .map(|e| -(&a * e + e * a.transpose() + e * faer::Scale(alpha)))
+                .collect(),
+        };
+        for j in [0, n - 1] {
+            let cost: Vec<f64> = basis.iter().map(|e| e[(j, j)]).collect();
+            let sol = Sdp {
+                cost,
+                lmis: vec![lmi.clone()],
+            }
+            .solve()
+            .unwrap();
+            let x = sym_from(&sol.x, n);
+            let d = (x[(j, j)] - x_lyap[(j, j)]).abs() / x_lyap[(j, j)];
+            println!(
+                "m = {m}, X_{j}{j}: SDP vs Lyapunov {d:.1e} ({} iterations)",
+                sol.iterations
+            );
+            assert!(
+                d <= 1e-5,
+                "m = {m}, X_{j}{j}: SDP {} vs Lyapunov {}",
+                x[(j, j)],
+                x_lyap[(j, j)]
+            );
+            let viol = eig_max(&(-lmi.eval(&sol.x)));
+            assert!(
+                viol <= 1e-6 * bbt.norm_max(),
+                "m = {m}: LMI violated by {viol:e}"
+            );
+        }
+        // the Lyapunov X meets the LMI with equality: A X + X A^T + alpha X = -b b^T / alpha
+        let res = &a * &x_lyap + &x_lyap * a.transpose() + &x_lyap * faer::Scale(alpha) + &bbt;
+        assert!(res.norm_max() <= 1e-12 * x_lyap.norm_max().max(1.0));
+    }
+}
