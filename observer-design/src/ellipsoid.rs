@@ -94,6 +94,61 @@ pub fn ellipsoid_x(a_bar: &Mat<f64>, alpha: f64) -> Result<Mat<f64>, LyapunovErr
     Ok(solve_continuous(shifted.as_ref(), q.as_ref())?.p)
 }
 
+/// `min over alpha of X(alpha)_jj` for the scaled problem by golden-section search over
+/// `u = alpha / alpha_max` in `(0, 1)`: `(X_jj, u, Lyapunov solves)`.
+fn scaled_component(
+    a_bar: &Mat<f64>,
+    alpha_max: f64,
+    j: usize,
+) -> Result<(f64, f64, usize), EllipsoidError> {
+    let mut solves = 0;
+    let golden = 0.5 * (5f64.sqrt() - 1.0);
+    let mut eval = |u: f64| -> Result<f64, EllipsoidError> {
+        solves += 1;
+        Ok(ellipsoid_x(a_bar, u * alpha_max)?[(j, j)])
+    };
+    let (mut lo, mut hi) = (1e-6, 1.0 - 1e-6);
+    let mut x1 = hi - golden * (hi - lo);
+    let mut x2 = lo + golden * (hi - lo);
+    let (mut f1, mut f2) = (eval(x1)?, eval(x2)?);
+    while hi - lo > 1e-7 {
+        if f1 <= f2 {
+            hi = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = hi - golden * (hi - lo);
+            f1 = eval(x1)?;
+        } else {
+            lo = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = lo + golden * (hi - lo);
+            f2 = eval(x2)?;
+        }
+    }
+    let (u, x) = if f1 <= f2 { (x1, f1) } else { (x2, f2) };
+    Ok((x, u, solves))
+}
+
+/// The ellipsoid bound of the single component `j` (see [`axis_ellipsoid`]).
+pub fn component_ellipsoid(
+    poles: &PoleSet,
+    gains: &[f64],
+    kappa: f64,
+    j: usize,
+) -> Result<f64, EllipsoidError> {
+    let n = gains.len();
+    if poles.len() != n || j >= n {
+        return Err(EllipsoidError::Shape {
+            gains: n,
+            poles: poles.len(),
+        });
+    }
+    let (a_bar, w, alpha_max) = scaled(poles, gains);
+    let (x, _, _) = scaled_component(&a_bar, alpha_max, j)?;
+    Ok(kappa * x.sqrt() * w.powi(j as i32 - n as i32))
+}
+
 /// Ellipsoid bounds of one axis with chain `gains` placing `poles` (see module docs).
 pub fn axis_ellipsoid(
     poles: &PoleSet,
@@ -114,33 +169,9 @@ pub fn axis_ellipsoid(
     let mut solves = 0;
     let mut component = Vec::with_capacity(n);
     let mut decay = Vec::with_capacity(n);
-    // golden-section search over u = alpha / alpha_max in (0, 1), per component
-    let golden = 0.5 * (5f64.sqrt() - 1.0);
     for j in 0..n {
-        let mut eval = |u: f64| -> Result<f64, EllipsoidError> {
-            solves += 1;
-            Ok(ellipsoid_x(&a_bar, u * alpha_max)?[(j, j)])
-        };
-        let (mut lo, mut hi) = (1e-6, 1.0 - 1e-6);
-        let mut x1 = hi - golden * (hi - lo);
-        let mut x2 = lo + golden * (hi - lo);
-        let (mut f1, mut f2) = (eval(x1)?, eval(x2)?);
-        while hi - lo > 1e-7 {
-            if f1 <= f2 {
-                hi = x2;
-                x2 = x1;
-                f2 = f1;
-                x1 = hi - golden * (hi - lo);
-                f1 = eval(x1)?;
-            } else {
-                lo = x1;
-                x1 = x2;
-                f1 = f2;
-                x2 = lo + golden * (hi - lo);
-                f2 = eval(x2)?;
-            }
-        }
-        let (u, x) = if f1 <= f2 { (x1, f1) } else { (x2, f2) };
+        let (x, u, s) = scaled_component(&a_bar, alpha_max, j)?;
+        solves += s;
         component.push(kappa * x.sqrt() * w.powi(j as i32 - n as i32));
         decay.push(u * alpha_max * w);
     }

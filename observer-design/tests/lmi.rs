@@ -108,3 +108,51 @@ fn ellipsoid_lmi_by_sdp_matches_the_lyapunov_equation() {
         assert!(res.norm_max() <= 1e-12 * x_lyap.norm_max().max(1.0));
     }
 }
+
+#[test]
+fn synthesized_gains_meet_the_region_and_their_certificate() {
+    use observer_design::design::axis_worst_case;
+    use observer_design::ellipsoid::axis_ellipsoid;
+    use observer_design::lmi::synthesis::synthesize;
+    // small orders only: from m = 3 on clarabel often stops with numerical errors on these
+    // LMIs (m = 3 with alpha_min = 100 rad/s already fails; see the synthesis module docs)
+    for (m, component, alpha_min) in [(1usize, 2usize, 100.0), (2, 2, 100.0), (3, 2, 50.0)] {
+        let r_max = 300.0;
+        let s = synthesize(m, alpha_min, r_max, component, 1.0).unwrap();
+        for p in s.poles.as_slice() {
+            assert!(p.re <= -alpha_min * (1.0 - 1e-6), "m = {m}: pole {p}");
+            assert!(p.norm() <= r_max * (1.0 + 1e-6), "m = {m}: pole {p}");
+        }
+        // the certificate dominates the best ellipsoid and the exact worst case of the gains
+        let ell = axis_ellipsoid(&s.poles, &s.gains, 1.0).unwrap().component[component];
+        let (exact, _) = axis_worst_case(&s.poles, &s.gains, 1.0).unwrap();
+        assert!(exact[component] <= ell * (1.0 + 1e-9), "m = {m}");
+        assert!(
+            (ell - s.bound).abs() <= 1e-9 * ell,
+            "m = {m}: {ell:e} vs {:e}",
+            s.bound
+        );
+        // a solved SDP satisfies its LMIs (faer's eigenvalues) and certifies a bound that the
+        // Lyapunov-optimal ellipsoid of the same gains can only improve
+        if s.sdp_status == "Solved" {
+            assert!(
+                s.lmi_min_relative_eigenvalue >= -1e-6,
+                "m = {m}: {:e}",
+                s.lmi_min_relative_eigenvalue
+            );
+            assert!(
+                s.bound <= s.sdp_bound * (1.0 + 1e-5),
+                "m = {m}: {:e} vs SDP {:e}",
+                s.bound,
+                s.sdp_bound
+            );
+        }
+        // against the bandwidth design at the disk's edge (inside the region too)
+        let bw = PoleSet::bandwidth(m + 2, r_max).unwrap();
+        let (bw_exact, _) = axis_worst_case(&bw, &chain_gains(&bw), 1.0).unwrap();
+        println!(
+            "m = {m}, component {component}, alpha_min {alpha_min}: certified {:.3e} (SDP {:.3e}, {}, LMI eig {:.1e}), exact {:.3e}; bandwidth design at -{r_max}: exact {:.3e} ({} SDPs)",
+            s.bound, s.sdp_bound, s.sdp_status, s.lmi_min_relative_eigenvalue, exact[component], bw_exact[component], s.sdp_solves
+        );
+    }
+}

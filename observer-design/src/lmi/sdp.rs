@@ -41,6 +41,28 @@ pub struct SymAffine {
 }
 
 impl SymAffine {
+    /// The size of the terms that make up `F(x)`: `||F_0|| + sum_k |x_k| ||F_k||` (max
+    /// norms), the scale against which a solver's feasibility error is judged.
+    pub fn magnitude(&self, x: &[f64]) -> f64 {
+        self.constant.norm_max()
+            + self
+                .terms
+                .iter()
+                .zip(x)
+                .map(|(t, v)| v.abs() * t.norm_max())
+                .sum::<f64>()
+    }
+
+    /// The smallest eigenvalue of `F(x)` relative to [`SymAffine::magnitude`] (faer's
+    /// symmetric eigenvalues, independent of the solver): `>= -1e-7` or so for a solution
+    /// of clarabel's default tolerances.
+    pub fn relative_min_eigenvalue(&self, x: &[f64]) -> Option<f64> {
+        let low = crate::dense::sym_eigenvalues(self.eval(x).as_ref())?
+            .into_iter()
+            .fold(f64::INFINITY, f64::min);
+        Some(low / self.magnitude(x).max(f64::MIN_POSITIVE))
+    }
+
     /// `F(x)`.
     pub fn eval(&self, x: &[f64]) -> Mat<f64> {
         let mut f = self.constant.clone();
@@ -63,6 +85,9 @@ pub struct Sdp {
 /// A solution.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SdpSolution {
+    /// clarabel's status (`Solved`, `AlmostSolved`, or with [`Sdp::solve_inexact`] also
+    /// `NumericalError`, `InsufficientProgress`, `MaxIterations`)
+    pub status: String,
     /// `x`
     pub x: Vec<f64>,
     /// `c^T x`
@@ -117,8 +142,25 @@ pub fn sym_from(x: &[f64], n: usize) -> Mat<f64> {
 }
 
 impl Sdp {
-    /// Solves the SDP with clarabel's default settings.
+    /// Solves the SDP with clarabel's default settings (chordal decomposition off); an
+    /// error unless clarabel reports `Solved` or `AlmostSolved`.
     pub fn solve(&self) -> Result<SdpSolution, SdpError> {
+        let sol = self.solve_inexact()?;
+        if matches!(sol.status.as_str(), "Solved" | "AlmostSolved") {
+            Ok(sol)
+        } else {
+            Err(SdpError::NotSolved {
+                status: sol.status,
+                iterations: sol.iterations,
+            })
+        }
+    }
+
+    /// Like [`Sdp::solve`], but also returns the last iterate when clarabel stops on a
+    /// numerical error, insufficient progress or the iteration limit: for callers that
+    /// verify what they use (the synthesis checks the poles and certifies the bound with
+    /// the Lyapunov solver). Infeasibility is still an error.
+    pub fn solve_inexact(&self) -> Result<SdpSolution, SdpError> {
         let nvars = self.cost.len();
         let mut rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); nvars]; // per column
         let mut b = Vec::new();
@@ -161,6 +203,13 @@ impl Sdp {
         let p = CscMatrix::<f64>::zeros((nvars, nvars));
         let settings = DefaultSettings {
             verbose: false,
+            // the LMIs here are dense: chordal decomposition only adds numerical trouble
+            // (clarabel stopped with NumericalError on the order-5 synthesis with it on)
+            chordal_decomposition_enable: false,
+            // tighter than the defaults (1e-8): the LMIs are re-checked with faer afterwards
+            tol_feas: 1e-10,
+            tol_gap_abs: 1e-10,
+            tol_gap_rel: 1e-10,
             ..DefaultSettings::default()
         };
         let mut solver = DefaultSolver::new(&p, &self.cost, &a, &b, &cones, settings)
@@ -168,14 +217,28 @@ impl Sdp {
         solver.solve();
         let status = solver.solution.status;
         let iterations = solver.solution.iterations;
-        if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+        if !matches!(
+            status,
+            SolverStatus::Solved
+                | SolverStatus::AlmostSolved
+                | SolverStatus::NumericalError
+                | SolverStatus::InsufficientProgress
+                | SolverStatus::MaxIterations
+        ) {
             return Err(SdpError::NotSolved {
                 status: format!("{status:?}"),
                 iterations,
             });
         }
         let x = solver.solution.x.clone();
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(SdpError::NotSolved {
+                status: format!("{status:?} (non-finite iterate)"),
+                iterations,
+            });
+        }
         Ok(SdpSolution {
+            status: format!("{status:?}"),
             objective: self.cost.iter().zip(&x).map(|(c, v)| c * v).sum(),
             x,
             iterations,

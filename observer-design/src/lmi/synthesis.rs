@@ -1,0 +1,370 @@
+//! Observer gain synthesis by LMIs in `(P, Y = P L)`.
+//!
+//! For one axis (the chain `e' = (A - L C) e + b xi^(m)`, `C = e_0^T`, `b = e_(n-1)`) find
+//! `L` that minimizes the invariant-ellipsoid bound of one error component `j`, subject to a
+//! pole region `{ Re s <= -alpha_min, |s| <= r_max }` (the disk limits bandwidth, hence
+//! noise gain and peaking). With `A_cl = A - L C` and `Y = P L` every condition is an LMI:
+//!
+//! ```text
+//! ellipsoid, decay beta:  [ P A + A^T P - Y C - C^T Y^T + beta P   P b ]
+//!                         [ b^T P                                 -beta ]  <= 0
+//! bound on component j:   [ gamma  e_j^T ]
+//!                         [ e_j    P     ]  >= 0      (gamma >= (P^-1)_jj)
+//! alpha region:           P A_cl + A_cl^T P + 2 alpha_min P <= 0
+//! disk |s| <= r_max:      [ -r P        P A_cl ]
+//!                         [ A_cl^T P   -r P    ]  <= 0
+//! ```
+//!
+//! (one `P` for all: the usual conservative D-stability formulation). Limitation: from
+//! `m = 3` on, clarabel often stops with numerical errors on these LMIs (even in the
+//! balanced coordinates used here) and for `m = 5` no iterate passes the checks below; the
+//! synthesis then returns an error rather than uncertified gains. Then
+//! `|e_j| <= kappa sqrt(gamma)` ultimately, and `L = P^-1 Y`. `beta` is line-searched
+//! (golden section over `(0, 2 alpha_min)`, one SDP per point).
+//!
+//! Everything is solved for the normalized problem `r_max = 1` (the time- and state-scaled
+//! coordinates of `DESIGN.md` note 2, where the data are O(1) at any bandwidth) and mapped
+//! back: `l_i = r_max^(i+1) l_bar_i`, bound of component `j` times `r_max^(j-n)`. The result
+//! is checked independently: the poles of the synthesized `A - L C` (eigenvalues of its
+//! companion matrix) must lie in the region, every LMI is re-checked with faer's
+//! eigenvalues, and the ellipsoid bound of `crate::ellipsoid` for the synthesized gains must
+//! not exceed the SDP's certificate.
+
+use super::sdp::{sym_basis, sym_from, Sdp, SdpError, SymAffine};
+use crate::ellipsoid::component_ellipsoid;
+use crate::poles::{PoleError, PoleSet};
+use faer::linalg::solvers::Solve;
+use faer::{Mat, Scale};
+use num_complex::Complex64;
+
+/// Errors of the synthesis.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SynthesisError {
+    /// The pole region is empty or not a region.
+    #[error("pole region: alpha_min = {alpha_min} and r_max = {r_max} need 0 < alpha_min < r_max (rad/s)")]
+    Region {
+        /// `alpha_min`
+        alpha_min: f64,
+        /// `r_max`
+        r_max: f64,
+    },
+    /// Order or component out of range.
+    #[error("component {component} does not exist for order m = {order} (0..{})", order + 2)]
+    Component {
+        /// requested component
+        component: usize,
+        /// order m
+        order: usize,
+    },
+    /// `kappa` is not a finite number >= 0.
+    #[error("kappa = {value} must be a finite number >= 0")]
+    Kappa {
+        /// the bad value
+        value: f64,
+    },
+    /// An SDP failed.
+    #[error(transparent)]
+    Sdp(#[from] SdpError),
+    /// The synthesized gains failed the independent check.
+    #[error("the synthesized gains fail the check: {0}")]
+    Check(String),
+    /// The synthesized poles are not a valid pole set.
+    #[error(transparent)]
+    Poles(#[from] PoleError),
+}
+
+/// A synthesized axis design.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Synthesis {
+    /// gains `l` (natural units, `m + 2` entries)
+    pub gains: Vec<f64>,
+    /// the poles of `A - L C` (rad/s)
+    pub poles: PoleSet,
+    /// the certified ultimate bound of the chosen component: the best invariant ellipsoid
+    /// of the synthesized gains (Lyapunov solver, [`crate::ellipsoid`])
+    pub bound: f64,
+    /// the SDP's own `kappa sqrt(gamma)` (>= `bound` when the SDP solved to tolerance)
+    pub sdp_bound: f64,
+    /// clarabel's status for the chosen SDP
+    pub sdp_status: String,
+    /// the smallest eigenvalue of the chosen SDP's LMIs relative to their magnitude
+    /// (faer; about `-1e-8` or above for a solved SDP)
+    pub lmi_min_relative_eigenvalue: f64,
+    /// the decay rate `beta` of the certificate (rad/s)
+    pub decay: f64,
+    /// SDPs solved in the line search
+    pub sdp_solves: usize,
+}
+
+/// The symmetric matrix `[tl, tr; tr^T, br]`.
+fn blocks2(tl: &Mat<f64>, tr: &Mat<f64>, br: &Mat<f64>) -> Mat<f64> {
+    let (p, q) = (tl.nrows(), br.nrows());
+    Mat::from_fn(p + q, p + q, |i, j| match (i < p, j < p) {
+        (true, true) => tl[(i, j)],
+        (true, false) => tr[(i, j - p)],
+        (false, true) => tr[(j, i - p)],
+        (false, false) => br[(i - p, j - p)],
+    })
+}
+
+/// `(gamma, x, lmis, status)` of one SDP.
+type Candidate = (f64, Vec<f64>, Vec<SymAffine>, String);
+
+/// The normalized problem in balanced coordinates `e = D e~` (`D` balances the closed
+/// loop of the bandwidth design at `-1`, which keeps `P` far better conditioned than in the
+/// chain's own coordinates): `A~ = D^-1 A D`, `C~ = C D`, `b~ = D^-1 b`, gains `L = D L~`,
+/// and component `j` of `e` is `d_j` times that of `e~`.
+struct Problem {
+    n: usize,
+    alpha: f64,
+    component: usize,
+    a: Mat<f64>,
+    c0: f64,
+    b_last: f64,
+    d: Vec<f64>,
+}
+
+impl Problem {
+    fn new(n: usize, alpha: f64, component: usize) -> Self {
+        let nominal = PoleSet::bandwidth(n, 1.0).expect("n >= 1");
+        let closed = crate::model::axis_error_matrix(&crate::placement::chain_gains(&nominal));
+        let d = crate::dense::balance(closed.as_ref()).scale;
+        let a = Mat::from_fn(n, n, |i, j| if j == i + 1 { d[j] / d[i] } else { 0.0 });
+        Self {
+            n,
+            alpha,
+            component,
+            a,
+            c0: d[0],
+            b_last: 1.0 / d[n - 1],
+            d,
+        }
+    }
+}
+
+impl Problem {
+    /// Variables: P (sym basis), then Y (n), then gamma.
+    fn lmis(&self, beta: f64) -> (Vec<SymAffine>, usize) {
+        let n = self.n;
+        let a = &self.a;
+        let basis = sym_basis(n);
+        let np = basis.len();
+        let nvars = np + n + 1;
+        let zero_n = Mat::<f64>::zeros(n, n);
+        let zero_col = Mat::<f64>::zeros(n, 1);
+        let zero_1 = Mat::<f64>::zeros(1, 1);
+        let mut b = Mat::<f64>::zeros(n, 1);
+        b[(n - 1, 0)] = self.b_last;
+        // Y C~ (n x n): column 0 is c0 y
+        let c0 = self.c0;
+        let yc = |k: usize| Mat::from_fn(n, n, |i, j| if i == k && j == 0 { c0 } else { 0.0 });
+        let mut ellipsoid = SymAffine {
+            constant: blocks2(&zero_n, &zero_col, &Mat::from_fn(1, 1, |_, _| beta)),
+            terms: Vec::with_capacity(nvars),
+        };
+        let mut region = SymAffine {
+            constant: Mat::zeros(n, n),
+            terms: Vec::with_capacity(nvars),
+        };
+        let mut disk = SymAffine {
+            constant: Mat::zeros(2 * n, 2 * n),
+            terms: Vec::with_capacity(nvars),
+        };
+        let mut e_j = Mat::<f64>::zeros(1, n);
+        e_j[(0, self.component)] = 1.0;
+        let mut schur = SymAffine {
+            constant: blocks2(&zero_1, &e_j, &zero_n),
+            terms: Vec::with_capacity(nvars),
+        };
+        for e in &basis {
+            let lyap = e * a + a.transpose() * e;
+            ellipsoid
+                .terms
+                .push(-blocks2(&(&lyap + e * Scale(beta)), &(e * &b), &zero_1));
+            region.terms.push(-(&lyap + e * Scale(2.0 * self.alpha)));
+            disk.terms.push(blocks2(e, &-(e * a), e));
+            schur.terms.push(blocks2(&zero_1, &Mat::zeros(1, n), e));
+        }
+        for k in 0..n {
+            let m = yc(k);
+            let sym = &m + m.transpose();
+            ellipsoid.terms.push(blocks2(&sym, &zero_col, &zero_1));
+            region.terms.push(sym.clone());
+            disk.terms.push(blocks2(&zero_n, &m, &zero_n));
+            schur.terms.push(Mat::zeros(n + 1, n + 1));
+        }
+        // gamma
+        ellipsoid.terms.push(Mat::zeros(n + 1, n + 1));
+        region.terms.push(Mat::zeros(n, n));
+        disk.terms.push(Mat::zeros(2 * n, 2 * n));
+        schur.terms.push(Mat::from_fn(n + 1, n + 1, |i, j| {
+            f64::from(u8::from(i == 0 && j == 0))
+        }));
+        (vec![ellipsoid, region, disk, schur], nvars)
+    }
+
+    /// `(gamma, x)` at decay `beta`.
+    fn solve(&self, beta: f64) -> Result<Candidate, SdpError> {
+        let (lmis, nvars) = self.lmis(beta);
+        let mut cost = vec![0.0; nvars];
+        cost[nvars - 1] = 1.0;
+        let sol = Sdp {
+            cost,
+            lmis: lmis.clone(),
+        }
+        .solve_inexact()?;
+        Ok((sol.x[nvars - 1], sol.x, lmis, sol.status))
+    }
+}
+
+fn companion_roots(l: &[f64]) -> Vec<Complex64> {
+    // s^n + l_0 s^(n-1) + ... + l_(n-1): the char. polynomial of the chain's A - L C
+    let n = l.len();
+    let c = nalgebra::DMatrix::from_fn(n, n, |i, j| {
+        if i == 0 {
+            -l[j]
+        } else if j + 1 == i {
+            1.0
+        } else {
+            0.0
+        }
+    });
+    c.complex_eigenvalues()
+        .iter()
+        .map(|z| Complex64::new(z.re, z.im))
+        .collect()
+}
+
+/// Synthesizes the gains of one axis of order `m` (see module docs) minimizing the ellipsoid
+/// bound of error component `component` for `|xi^(m)| <= kappa`.
+pub fn synthesize(
+    order: usize,
+    alpha_min: f64,
+    r_max: f64,
+    component: usize,
+    kappa: f64,
+) -> Result<Synthesis, SynthesisError> {
+    if !(alpha_min > 0.0 && r_max.is_finite() && alpha_min < r_max) {
+        return Err(SynthesisError::Region { alpha_min, r_max });
+    }
+    let n = order + 2;
+    if order == 0 || component >= n {
+        return Err(SynthesisError::Component { component, order });
+    }
+    if !(kappa.is_finite() && kappa >= 0.0) {
+        return Err(SynthesisError::Kappa { value: kappa });
+    }
+    let problem = Problem::new(n, alpha_min / r_max, component);
+    // Golden-section search over beta in (0, 2 alpha). Each SDP proposes gains; they are
+    // kept only if their poles lie in the region, and scored by their certified ellipsoid
+    // bound (Lyapunov solver, crate::ellipsoid), not by the SDP's own gamma. So an SDP that
+    // stops on a numerical error can still contribute, and nothing uncertified is reported.
+    let hi_beta = 2.0 * problem.alpha;
+    let golden = 0.5 * (5f64.sqrt() - 1.0);
+    let mut solves = 0;
+    let mut best: Option<(f64, f64, Vec<f64>, PoleSet, Candidate)> = None;
+    let mut last_error: Option<SynthesisError> = None;
+    let mut eval = |u: f64| -> f64 {
+        solves += 1;
+        let beta = u * hi_beta;
+        let scored = problem
+            .solve(beta)
+            .map_err(SynthesisError::from)
+            .and_then(|cand| {
+                let l_bar: Vec<f64> = gains_of(&cand.1, n)
+                    .iter()
+                    .zip(&problem.d)
+                    .map(|(l, d)| l * d)
+                    .collect();
+                let poles = region_poles(&l_bar, problem.alpha)?;
+                let bound = component_ellipsoid(&poles, &l_bar, 1.0, component)
+                    .map_err(|e| SynthesisError::Check(e.to_string()))?;
+                Ok((bound, l_bar, poles, cand))
+            });
+        match scored {
+            Ok((bound, l_bar, poles, cand)) => {
+                if best.as_ref().is_none_or(|b| bound < b.0) {
+                    best = Some((bound, beta, l_bar, poles, cand));
+                }
+                bound
+            }
+            Err(e) => {
+                last_error = Some(e);
+                f64::INFINITY
+            }
+        }
+    };
+    let (mut lo, mut hi) = (0.02, 0.98);
+    let mut u1 = hi - golden * (hi - lo);
+    let mut u2 = lo + golden * (hi - lo);
+    let (mut f1, mut f2) = (eval(u1), eval(u2));
+    while hi - lo > 2e-3 {
+        if f1 <= f2 {
+            hi = u2;
+            u2 = u1;
+            f2 = f1;
+            u1 = hi - golden * (hi - lo);
+            f1 = eval(u1);
+        } else {
+            lo = u1;
+            u1 = u2;
+            f1 = f2;
+            u2 = lo + golden * (hi - lo);
+            f2 = eval(u2);
+        }
+    }
+    let Some((bound, beta, l_bar, poles_bar, (gamma, x, lmis, status))) = best else {
+        return Err(last_error.unwrap_or_else(|| SynthesisError::Check("no SDP was solved".into())));
+    };
+    let lmi_min_relative_eigenvalue = lmis
+        .iter()
+        .map(|l| l.relative_min_eigenvalue(&x).unwrap_or(f64::NEG_INFINITY))
+        .fold(f64::INFINITY, f64::min);
+    let poles = PoleSet::new(poles_bar.as_slice().iter().map(|r| r * r_max).collect())?;
+    let mut wp = 1.0;
+    let gains = l_bar
+        .iter()
+        .map(|l| {
+            wp *= r_max;
+            l * wp
+        })
+        .collect();
+    let scale = r_max.powi(component as i32 - n as i32);
+    let sdp_scale = scale * problem.d[component];
+    Ok(Synthesis {
+        gains,
+        poles,
+        bound: kappa * bound * scale,
+        sdp_bound: kappa * gamma.max(0.0).sqrt() * sdp_scale,
+        sdp_status: status,
+        lmi_min_relative_eigenvalue,
+        decay: beta * r_max,
+        sdp_solves: solves,
+    })
+}
+
+/// `L_bar = P^-1 Y` from the SDP variables.
+fn gains_of(x: &[f64], n: usize) -> Vec<f64> {
+    let np = n * (n + 1) / 2;
+    let p = sym_from(&x[..np], n);
+    let y = Mat::from_fn(n, 1, |i, _| x[np + i]);
+    let l = p.partial_piv_lu().solve(&y);
+    (0..n).map(|i| l[(i, 0)]).collect()
+}
+
+/// The poles of the normalized chain with gains `l_bar`, if they lie in the region
+/// `Re s <= -alpha`, `|s| <= 1`.
+fn region_poles(l_bar: &[f64], alpha: f64) -> Result<PoleSet, SynthesisError> {
+    if l_bar.iter().any(|v| !v.is_finite()) {
+        return Err(SynthesisError::Check("non-finite gains".into()));
+    }
+    let roots = companion_roots(l_bar);
+    for r in &roots {
+        if !(r.re <= -alpha * (1.0 - 1e-6) && r.norm() <= 1.0 + 1e-6) {
+            return Err(SynthesisError::Check(format!(
+                "pole {r} (normalized) is outside the region Re s <= -{alpha} and |s| <= 1"
+            )));
+        }
+    }
+    Ok(PoleSet::new(roots)?)
+}
