@@ -86,7 +86,7 @@ pub fn run(args: &CodegenArgs) -> Result<(), Failure> {
         let c = codegen::c::generate_c_float(&design, &args.name, args.float.into())
             .map_err(generate_failure)?;
         match &args.out {
-            None => print!("{}\n{}", c.header, c.source),
+            None => crate::print_out(&format!("{}\n{}", c.header, c.source)),
             Some(path) => {
                 let (h, src) = (path.with_extension("h"), path.with_extension("c"));
                 write_atomic(&h, &c.header)?;
@@ -109,7 +109,7 @@ pub fn run(args: &CodegenArgs) -> Result<(), Failure> {
         message: e.to_string(),
     })?;
     match &args.out {
-        None => print!("{source}"),
+        None => crate::print_out(&source),
         Some(path) => {
             write_atomic(path, &source)?;
             eprintln!(

@@ -150,7 +150,7 @@ pub fn run(args: &DesignArgs) -> Result<(), Failure> {
         })?,
         Format::Table => table(&design),
     };
-    println!("{text}");
+    crate::print_out(&format!("{text}\n"));
     Ok(())
 }
 

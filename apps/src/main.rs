@@ -4,11 +4,13 @@
 //!   table (see `geso design --help`);
 //! * `geso simulate`: the closed loop of Section V with its summary, trace and figures;
 //! * `geso sweep`: parameter sweeps (eps, bandwidth, order, sample time, noise);
+//! * `geso bound`: every bound of a design side by side.
 //! * `geso codegen`: the unrolled fixed-size observer as Rust source.
 //!
 //! Exit codes: 0 on success, 2 on bad input (one line on stderr naming the value and the
 //! rule it breaks), 1 on any other failure.
 
+mod bound_cmd;
 mod codegen_cmd;
 mod design_cmd;
 mod report;
@@ -30,12 +32,22 @@ struct Cli {
 enum Command {
     /// Design a GESO: gains, poles, bound (9), exact worst-case errors, optional ZOH design.
     Design(design_cmd::DesignArgs),
+    /// Every bound of a design side by side: ellipsoid, exact worst case, simulated, bound (9), tracking.
+    Bound(bound_cmd::BoundArgs),
     /// Generate the unrolled fixed-size discrete observer of a design as Rust source.
     Codegen(codegen_cmd::CodegenArgs),
     /// Simulate the closed loop on the stage model: summary.json, trace.csv, Figs. 3-5.
     Simulate(simulate_cmd::SimulateArgs),
     /// Sweep eps, bandwidth, order, sample time or noise in parallel: CSV, markdown, plot.
     Sweep(sweep_cmd::SweepArgs),
+}
+
+/// Writes `text` to standard output; a closed pipe (`geso design | head`) ends the output
+/// quietly instead of panicking.
+pub fn print_out(text: &str) {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    let _ = out.write_all(text.as_bytes()).and_then(|()| out.flush());
 }
 
 /// A failure with its exit code.
@@ -93,6 +105,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Design(args) => design_cmd::run(&args),
         Command::Codegen(args) => codegen_cmd::run(&args),
+        Command::Bound(args) => bound_cmd::run(&args),
         Command::Simulate(args) => simulate_cmd::run_simulate(&args),
         Command::Sweep(args) => sweep_cmd::run_sweep(&args),
     };

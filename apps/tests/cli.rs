@@ -310,3 +310,51 @@ fn codegen_writes_the_snapshot_source() {
     assert!(err.contains("--sample-time is required"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn bound_reports_every_bound_in_order() {
+    let (code, out, err) = geso(&[
+        "bound",
+        "-m",
+        "3",
+        "-n",
+        "2",
+        "-p",
+        "-40,-30+20i,-30-20i,-60,-80",
+        "-f",
+        "json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(v["r_p"].as_f64().unwrap() >= v["r_alpha"].as_f64().unwrap());
+    for ax in v["axes"].as_array().unwrap() {
+        let get = |k: &str| -> Vec<f64> {
+            ax[k]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        };
+        let (ell, exact, sim) = (get("ellipsoid"), get("exact"), get("simulated"));
+        assert_eq!(ell.len(), 5);
+        for j in 0..5 {
+            // certified >= exact >= simulated, and the simulation nearly attains the exact value
+            assert!(ell[j] >= exact[j] * (1.0 - 1e-9), "component {j}");
+            assert!(exact[j] >= sim[j] * (1.0 - 1e-9), "component {j}");
+            assert!(
+                sim[j] >= 0.99 * exact[j],
+                "component {j}: {} vs {}",
+                sim[j],
+                exact[j]
+            );
+        }
+        assert!(ax["tracking_worst_case"].as_f64().unwrap() > 0.0);
+    }
+    let (code, out, _) = geso(&["bound", "-m", "2", "-n", "1"]);
+    assert_eq!(code, 0);
+    assert!(out.contains("ellip/exact") && out.contains("tracking error of law (10)"));
+    let (code, _, err) = geso(&["bound", "--kd", "0"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--kd 0"), "{err}");
+}

@@ -15,6 +15,8 @@
 //! | [`lyapunov`] | Bartels-Stewart for `A^T P + P A = -Q` and `Phi^T P Phi - P = -Q` |
 //! | [`bound`] | bound (9): `r_P`, `r_alpha`, the proven radius |
 //! | [`l1`] | exact worst-case error per component (impulse-response L1 norms) |
+//! | [`bang_bang`] | the simulated worst case: the bang-bang input aligned with the impulse response |
+//! | [`tracking`] | the closed-loop tracking-error worst case of law (10) with the observer errors |
 //! | [`ellipsoid`] | invariant-ellipsoid ultimate bounds per component, decay-rate line search |
 //! | `lmi` (feature `lmi`) | LMIs by SDP on clarabel: min-trace Lyapunov, the ellipsoid LMI |
 //! | [`discrete`] | ZOH, current-observer gains, discrete bounds |
@@ -33,6 +35,7 @@
 //! assert!(design.bound.component_worst_case[1][2] < design.bound.radius_ultimate);
 //! ```
 
+pub mod bang_bang;
 pub mod bound;
 pub mod dense;
 pub mod design;
@@ -48,6 +51,7 @@ pub mod observer;
 pub mod placement;
 pub mod poles;
 pub mod schur;
+pub mod tracking;
 
 pub use design::{Design, DesignError, DesignSpec};
 pub use observer::DiscreteObserver;

@@ -1,0 +1,202 @@
+//! `geso bound`: every bound of a design side by side, per axis and error component.
+//!
+//! | column | what it is |
+//! |---|---|
+//! | ellipsoid | invariant-ellipsoid ultimate bound, decay rate line-searched per component |
+//! | exact | `kappa ||h_j||_1`: the worst case over all `|xi^(m)| <= kappa` (tight) |
+//! | simulated | the bang-bang input aligned with the impulse response, simulated |
+//!
+//! plus bound (9) with `Q = I` (`r_P`, `r_alpha`, the proven radius) and the worst-case
+//! tracking error of law (10) with this observer for the given `kp`, `kd`.
+
+use crate::design_cmd::{design_failure, spec_from_args, SpecArgs};
+use crate::Failure;
+use clap::{Args, ValueEnum};
+use observer_design::bang_bang::aligned_bang_bang;
+use observer_design::ellipsoid::axis_ellipsoid;
+use observer_design::model::axis_error_matrix;
+use observer_design::tracking::tracking_worst_case;
+use observer_design::Design;
+use serde::Serialize;
+use std::fmt::Write as _;
+
+/// Output formats of `geso bound`.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum BoundFormat {
+    /// a table for people
+    Table,
+    /// JSON
+    Json,
+}
+
+/// Arguments of `geso bound`.
+#[derive(Args, Debug)]
+pub struct BoundArgs {
+    #[command(flatten)]
+    pub spec: SpecArgs,
+    /// Position gain kp of law (10) (1/s^2); default the paper's w0^2, w0 = 4 pi.
+    #[arg(long, allow_hyphen_values = true)]
+    pub kp: Option<f64>,
+    /// Velocity gain kd of law (10) (1/s); default the paper's 2 zeta w0, zeta = 0.7.
+    #[arg(long, allow_hyphen_values = true)]
+    pub kd: Option<f64>,
+    /// Output format.
+    #[arg(long, short = 'f', value_enum, default_value_t = BoundFormat::Table)]
+    pub format: BoundFormat,
+}
+
+/// The bounds of one axis.
+#[derive(Debug, Serialize)]
+pub struct AxisBounds {
+    /// axis index
+    pub axis: usize,
+    /// per component: invariant-ellipsoid bound
+    pub ellipsoid: Vec<f64>,
+    /// per component: exact worst case
+    pub exact: Vec<f64>,
+    /// per component: simulated aligned bang-bang
+    pub simulated: Vec<f64>,
+    /// worst-case tracking error of law (10)
+    pub tracking_worst_case: f64,
+}
+
+/// Everything `geso bound` reports.
+#[derive(Debug, Serialize)]
+pub struct Bounds {
+    /// `kappa_m`
+    pub kappa: f64,
+    /// `kp`, `kd` of the tracking bound
+    pub kp: f64,
+    /// see `kp`
+    pub kd: f64,
+    /// `r_P` with `Q = I`
+    pub r_p: f64,
+    /// `r_alpha`
+    pub r_alpha: f64,
+    /// the proven radius `r_P sqrt(lmax / lmin)`
+    pub proven_radius: f64,
+    /// per axis
+    pub axes: Vec<AxisBounds>,
+}
+
+/// Computes the bounds of `design` (see module docs).
+pub fn bounds(design: &Design, kp: f64, kd: f64) -> Result<Bounds, String> {
+    let kappa = design.bound.kappa;
+    let mut axes = Vec::with_capacity(design.axes);
+    for a in 0..design.axes {
+        let (poles, gains) = (&design.poles[a], &design.gains[a]);
+        let n = gains.len();
+        let ellipsoid = axis_ellipsoid(poles, gains, kappa)
+            .map_err(|e| e.to_string())?
+            .component;
+        // simulated in the scaled coordinates (w = max |s|), horizon 60 slowest time constants
+        let w = poles.max_modulus();
+        let mut wp = 1.0;
+        let scaled: Vec<f64> = gains
+            .iter()
+            .map(|g| {
+                wp *= w;
+                g / wp
+            })
+            .collect();
+        let a_bar = axis_error_matrix(&scaled);
+        let mut b = vec![0.0; n];
+        b[n - 1] = 1.0;
+        let horizon = 60.0 * w / poles.alpha();
+        let simulated = (0..n)
+            .map(|j| {
+                kappa
+                    * aligned_bang_bang(a_bar.as_ref(), &b, j, 1.0, horizon)
+                    * w.powi(j as i32 - n as i32)
+            })
+            .collect();
+        let tracking =
+            tracking_worst_case(poles, gains, kp, kd, kappa).map_err(|e| e.to_string())?;
+        axes.push(AxisBounds {
+            axis: a,
+            ellipsoid,
+            exact: design.bound.component_worst_case[a].clone(),
+            simulated,
+            tracking_worst_case: tracking,
+        });
+    }
+    Ok(Bounds {
+        kappa,
+        kp,
+        kd,
+        r_p: design.bound.radius_lyapunov,
+        r_alpha: design.bound.radius_alpha,
+        proven_radius: design.bound.radius_ultimate,
+        axes,
+    })
+}
+
+/// The table for people.
+pub fn table(b: &Bounds, order: usize) -> String {
+    let mut names = vec!["q".to_string(), "q'".to_string(), "xi".to_string()];
+    names.extend((1..order).map(|k| format!("xi^({k})")));
+    let mut s = String::new();
+    let _ = writeln!(s, "bounds for |xi^(m)| <= kappa_m = {}", b.kappa);
+    let _ = writeln!(
+        s,
+        "bound (9), Q = I (whole error vector): r_P = {:.4e}, r_alpha = {:.4e}, proven radius = {:.4e}",
+        b.r_p, b.r_alpha, b.proven_radius
+    );
+    for ax in &b.axes {
+        let _ = writeln!(s, "\naxis {}:", ax.axis);
+        let _ = writeln!(
+            s,
+            "  {:<8} {:>14} {:>14} {:>14} {:>12}",
+            "error", "ellipsoid", "exact (L1)", "simulated", "ellip/exact"
+        );
+        for (j, name) in names.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "  {:<8} {:>14.4e} {:>14.4e} {:>14.4e} {:>12.3}",
+                name,
+                ax.ellipsoid[j],
+                ax.exact[j],
+                ax.simulated[j],
+                ax.ellipsoid[j] / ax.exact[j]
+            );
+        }
+        let _ = writeln!(
+            s,
+            "  tracking error of law (10), kp = {:.4}, kd = {:.4}: worst case {:.4e}",
+            b.kp, b.kd, ax.tracking_worst_case
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nexact >= simulated always; ellipsoid >= exact always; r_P and the proven radius bound\nthe Euclidean norm of the whole (unscaled) error vector."
+    );
+    s
+}
+
+/// `geso bound`.
+pub fn run(args: &BoundArgs) -> Result<(), Failure> {
+    let w0 = 4.0 * std::f64::consts::PI;
+    let kp = args.kp.unwrap_or(w0 * w0);
+    let kd = args.kd.unwrap_or(1.4 * w0);
+    for (name, v) in [("--kp", kp), ("--kd", kd)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(Failure::usage(format!(
+                "{name} {v}: must be a finite number > 0"
+            )));
+        }
+    }
+    let spec = spec_from_args(&args.spec)?;
+    let design = Design::new(&spec).map_err(design_failure)?;
+    let b = bounds(&design, kp, kd).map_err(|message| Failure { code: 1, message })?;
+    match args.format {
+        BoundFormat::Table => crate::print_out(&table(&b, design.order)),
+        BoundFormat::Json => crate::print_out(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&b).map_err(|e| Failure {
+                code: 1,
+                message: e.to_string(),
+            })?
+        )),
+    }
+    Ok(())
+}
