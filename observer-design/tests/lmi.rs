@@ -156,3 +156,32 @@ fn synthesized_gains_meet_the_region_and_their_certificate() {
         );
     }
 }
+
+#[test]
+fn optimal_certificates_of_bound_9() {
+    use observer_design::design::axis_worst_case;
+    use observer_design::lmi::certificate::axis_certificates;
+    for m in 1..=5usize {
+        let poles = PoleSet::bandwidth(m + 2, 300.0).unwrap();
+        let gains = chain_gains(&poles);
+        let c = axis_certificates(&poles, &gains).unwrap();
+        println!(
+            "m = {m}: r_P: SDP {:.4e}, Q = I {:.4e}; proven radius: best {:.4e}, Q = I {:.4e} ({} SDPs)",
+            c.min_r_p.r_p, c.identity.r_p, c.min_proven.proven_radius, c.identity.proven_radius, c.sdp_solves
+        );
+        // P is monotone in Q: the SDP's min r_P is Q = I's, up to the solver's tolerance
+        let d = (c.min_r_p.r_p - c.identity.r_p).abs() / c.identity.r_p;
+        assert!(d <= 1e-5, "m = {m}: {d:e}");
+        // the search never does worse than Q = I on the proven radius
+        assert!(c.min_proven.proven_radius <= c.identity.proven_radius * (1.0 + 1e-12));
+        // r_P >= r_alpha = |B_xi| kappa / alpha (= 1 in scaled units)
+        assert!(c.min_proven.r_p >= 1.0 - 1e-6, "m = {m}");
+        // the proven radius bounds every scaled component's exact worst case
+        let (exact, _) = axis_worst_case(&poles, &gains, 1.0).unwrap();
+        let n = m + 2;
+        for j in 0..n {
+            let exact_bar = exact[j] / 300f64.powi(j as i32 - n as i32);
+            assert!(exact_bar <= c.min_proven.proven_radius, "m = {m}, j = {j}");
+        }
+    }
+}

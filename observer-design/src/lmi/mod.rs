@@ -6,11 +6,14 @@
 //!   eigenvalues with faer;
 //! * the invariant-ellipsoid LMI of [`crate::ellipsoid`] (whose optimum at a fixed decay
 //!   rate is a Lyapunov solution; `tests/lmi.rs` checks the SDP against it);
+//! * [`certificate`]: the optimal Lyapunov certificate of bound (9) (`min r_P`), beside
+//!   `Q = I`, in scaled coordinates;
 //! * [`synthesis`]: observer gains minimizing the ellipsoid bound of one error component
 //!   subject to a pole region, as LMIs in `(P, Y = P L)`;
 //! * [`min_trace_lyapunov`]: the minimum-trace `P` of `A^T P + P A + Q <= 0`, which is the
 //!   Lyapunov solution (a check of the SDP path against the Bartels-Stewart solver).
 
+pub mod certificate;
 pub mod sdp;
 pub mod synthesis;
 
