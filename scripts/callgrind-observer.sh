@@ -14,7 +14,7 @@ count() {
 fma=$(cargo run -q -p apps --bin geso -- codegen -m 5 -n 3 -t 1e-4 | sed -n 's/.*step (correct + predict): \([0-9]*\) multiplications.*/\1/p')
 echo "implementation   instructions/step   vs generated"
 gen=""
-for impl in generated smatrix dmatrix dmatrix-alloc; do
+for impl in generated smatrix dmatrix dmatrix-alloc faer; do
     a=$(count "$impl" 1000)
     b=$(count "$impl" 11000)
     per=$(( (b - a) / 10000 ))

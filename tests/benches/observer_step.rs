@@ -11,7 +11,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use observer_design::Design;
 use std::hint::black_box;
 use tests::observer_step::{
-    inputs, paper_spec, DenseAllocating, DenseDynamic, Generated, GenericFixed, Step,
+    inputs, paper_spec, DenseAllocating, DenseDynamic, DenseFaer, Generated, GenericFixed, Step,
 };
 
 const STEPS: usize = 1000;
@@ -33,6 +33,8 @@ fn bench(c: &mut Criterion) {
     group.bench_function("nalgebra_smatrix", |b| b.iter(|| run(&mut fixed)));
     let mut dense = DenseDynamic::new(&design);
     group.bench_function("nalgebra_dmatrix", |b| b.iter(|| run(&mut dense)));
+    let mut faer_dense = DenseFaer::new(&design);
+    group.bench_function("faer_dense", |b| b.iter(|| run(&mut faer_dense)));
     let mut allocating = DenseAllocating::new(&design);
     group.bench_function("nalgebra_dmatrix_alloc", |b| {
         b.iter(|| run(&mut allocating))

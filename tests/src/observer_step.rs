@@ -5,6 +5,8 @@
 //! * [`Generated`]: the unrolled code of `#[derive(Geso)]`;
 //! * [`DenseDynamic`]: nalgebra `DMatrix`/`DVector`, the 21-state model as one dense system,
 //!   allocation-free (`gemv` into buffers allocated once), the fastest dense form;
+//! * [`DenseFaer`]: the same dense system with faer `Mat`s and `matmul` into buffers
+//!   allocated once;
 //! * [`DenseAllocating`]: the same matrices written as `x = &phi * (x + &l * e) + ...`, the
 //!   idiomatic dense form, which allocates its temporaries;
 //! * [`GenericFixed`]: nalgebra `SMatrix` per axis, generic over `N` and the axes: a dense
@@ -111,6 +113,72 @@ impl Step for DenseDynamic {
     }
     fn state(&self) -> [[f64; 7]; 3] {
         std::array::from_fn(|a| std::array::from_fn(|i| self.x[a * 7 + i]))
+    }
+}
+
+/// Dense dynamic matrices in faer, allocation-free (`matmul` into buffers).
+pub struct DenseFaer {
+    phi: faer::Mat<f64>,
+    gamma: faer::Mat<f64>,
+    l: faer::Mat<f64>,
+    c: faer::Mat<f64>,
+    x: faer::Mat<f64>,
+    tmp: faer::Mat<f64>,
+    e: faer::Mat<f64>,
+    u: faer::Mat<f64>,
+}
+
+impl DenseFaer {
+    /// From a design with a sample time.
+    pub fn new(design: &Design) -> Self {
+        let d = DenseDynamic::new(design);
+        let conv = |m: &DMatrix<f64>| faer::Mat::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)]);
+        let dim = d.phi.nrows();
+        let axes = d.gamma.ncols();
+        Self {
+            phi: conv(&d.phi),
+            gamma: conv(&d.gamma),
+            l: conv(&d.l),
+            c: conv(&d.c),
+            x: faer::Mat::zeros(dim, 1),
+            tmp: faer::Mat::zeros(dim, 1),
+            e: faer::Mat::zeros(axes, 1),
+            u: faer::Mat::zeros(axes, 1),
+        }
+    }
+}
+
+impl Step for DenseFaer {
+    #[inline]
+    fn step(&mut self, y: [f64; 3], u: [f64; 3]) {
+        use faer::linalg::matmul::matmul;
+        use faer::{Accum, Par};
+        for a in 0..3 {
+            self.e[(a, 0)] = y[a];
+            self.u[(a, 0)] = u[a];
+        }
+        matmul(&mut self.e, Accum::Add, &self.c, &self.x, -1.0, Par::Seq);
+        matmul(&mut self.x, Accum::Add, &self.l, &self.e, 1.0, Par::Seq);
+        matmul(
+            &mut self.tmp,
+            Accum::Replace,
+            &self.phi,
+            &self.x,
+            1.0,
+            Par::Seq,
+        );
+        matmul(
+            &mut self.tmp,
+            Accum::Add,
+            &self.gamma,
+            &self.u,
+            1.0,
+            Par::Seq,
+        );
+        std::mem::swap(&mut self.x, &mut self.tmp);
+    }
+    fn state(&self) -> [[f64; 7]; 3] {
+        std::array::from_fn(|a| std::array::from_fn(|i| self.x[(a * 7 + i, 0)]))
     }
 }
 

@@ -284,33 +284,39 @@ fn bumpless_reinit_keeps_the_compensation() {
 #[test]
 fn benchmarked_implementations_agree() {
     use tests::observer_step::{
-        inputs, paper_spec, DenseAllocating, DenseDynamic, Generated, GenericFixed, Step,
+        inputs, paper_spec, DenseAllocating, DenseDynamic, DenseFaer, Generated, GenericFixed, Step,
     };
     let design = Design::new(&paper_spec()).unwrap();
     let mut g = Generated::new([[0.0; 7]; 3]);
     let mut s = GenericFixed::<7, 3>::new(&design);
     let mut d = DenseDynamic::new(&design);
     let mut n = DenseAllocating::new(&design);
+    let mut f = DenseFaer::new(&design);
     // differences relative to each component's largest magnitude over the run
     let mut scale = [[0.0_f64; 7]; 3];
-    let mut diff = [[[0.0_f64; 7]; 3]; 3];
+    let mut diff = [[[0.0_f64; 7]; 3]; 4];
     for k in 0..5000 {
         let (y, u) = inputs(k);
         g.step(y, u);
         s.step(y, u);
         d.step(y, u);
         n.step(y, u);
-        let (gs, ss, ds, ns) = (g.state(), s.state(), d.state(), n.state());
+        f.step(y, u);
+        let (gs, ss, ds, ns, fs) = (g.state(), s.state(), d.state(), n.state(), f.state());
         for a in 0..3 {
             for i in 0..7 {
                 scale[a][i] = scale[a][i].max(gs[a][i].abs());
                 diff[0][a][i] = diff[0][a][i].max((gs[a][i] - ss[a][i]).abs());
                 diff[1][a][i] = diff[1][a][i].max((gs[a][i] - ds[a][i]).abs());
                 diff[2][a][i] = diff[2][a][i].max((gs[a][i] - ns[a][i]).abs());
+                diff[3][a][i] = diff[3][a][i].max((gs[a][i] - fs[a][i]).abs());
             }
         }
     }
-    for (name, diff) in ["smatrix", "dmatrix", "dmatrix-alloc"].iter().zip(&diff) {
+    for (name, diff) in ["smatrix", "dmatrix", "dmatrix-alloc", "faer"]
+        .iter()
+        .zip(&diff)
+    {
         for a in 0..3 {
             for i in 0..7 {
                 let rel = diff[a][i] / scale[a][i];
