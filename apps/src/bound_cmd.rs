@@ -58,6 +58,46 @@ pub struct AxisBounds {
     pub simulated: Vec<f64>,
     /// worst-case tracking error of law (10)
     pub tracking_worst_case: f64,
+    /// bound (9) in scaled units (`e_j = kappa w^(j-n) e_bar_j`): `Q = I` and the best
+    /// certificates found by SDP; only with the `lmi` feature
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub certificates: Option<Certificates>,
+}
+
+/// Bound (9) in scaled units, `Q = I` beside the SDP's best `P` (feature `lmi`).
+#[derive(Debug, Serialize)]
+pub struct Certificates {
+    /// `r_P` with `Q = I`
+    pub r_p_identity: f64,
+    /// the SDP's `min r_P` (equal to `Q = I`: `P` is monotone in `Q`)
+    pub r_p_min: f64,
+    /// proven radius with `Q = I`
+    pub proven_identity: f64,
+    /// the smallest proven radius found
+    pub proven_min: f64,
+}
+
+#[cfg(feature = "lmi")]
+fn certificates(
+    poles: &observer_design::PoleSet,
+    gains: &[f64],
+) -> Result<Option<Certificates>, String> {
+    let c = observer_design::lmi::certificate::axis_certificates(poles, gains)
+        .map_err(|e| e.to_string())?;
+    Ok(Some(Certificates {
+        r_p_identity: c.identity.r_p,
+        r_p_min: c.min_r_p.r_p,
+        proven_identity: c.identity.proven_radius,
+        proven_min: c.min_proven.proven_radius,
+    }))
+}
+
+#[cfg(not(feature = "lmi"))]
+fn certificates(
+    _poles: &observer_design::PoleSet,
+    _gains: &[f64],
+) -> Result<Option<Certificates>, String> {
+    Ok(None)
 }
 
 /// Everything `geso bound` reports.
@@ -118,6 +158,7 @@ pub fn bounds(design: &Design, kp: f64, kd: f64) -> Result<Bounds, String> {
             exact: design.bound.component_worst_case[a].clone(),
             simulated,
             tracking_worst_case: tracking,
+            certificates: certificates(poles, gains)?,
         });
     }
     Ok(Bounds {
@@ -165,6 +206,21 @@ pub fn table(b: &Bounds, order: usize) -> String {
             "  tracking error of law (10), kp = {:.4}, kd = {:.4}: worst case {:.4e}",
             b.kp, b.kd, ax.tracking_worst_case
         );
+        match &ax.certificates {
+            Some(c) => {
+                let _ = writeln!(
+                    s,
+                    "  bound (9) in scaled units (|e_bar_j| <= radius): r_P {:.4e} with Q = I, {:.4e} by SDP;\n  proven radius {:.4e} with Q = I, {:.4e} with the best P found",
+                    c.r_p_identity, c.r_p_min, c.proven_identity, c.proven_min
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "  (the SDP-optimal certificates of bound (9) need `--features lmi`)"
+                );
+            }
+        }
     }
     let _ = writeln!(
         s,

@@ -358,3 +358,16 @@ fn bound_reports_every_bound_in_order() {
     assert_eq!(code, 2);
     assert!(err.contains("--kd 0"), "{err}");
 }
+
+#[cfg(feature = "lmi")]
+#[test]
+fn bound_with_lmi_adds_the_optimal_certificates() {
+    let (code, out, err) = geso(&["bound", "-m", "5", "-n", "1", "-f", "json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let c = &v["axes"][0]["certificates"];
+    let f = |k: &str| c[k].as_f64().unwrap();
+    assert!((f("r_p_min") - f("r_p_identity")).abs() <= 1e-5 * f("r_p_identity"));
+    assert!(f("proven_min") <= f("proven_identity"));
+    assert!(f("proven_min") < 0.5 * f("proven_identity"), "{}", c);
+}
