@@ -14,7 +14,7 @@ use crate::Failure;
 use clap::{Args, ValueEnum};
 use observer_design::bang_bang::aligned_bang_bang;
 use observer_design::ellipsoid::axis_ellipsoid;
-use observer_design::model::axis_error_matrix;
+use observer_design::model::scaled_axis_error_matrix;
 use observer_design::tracking::tracking_worst_case;
 use observer_design::Design;
 use serde::Serialize;
@@ -130,16 +130,7 @@ pub fn bounds(design: &Design, kp: f64, kd: f64) -> Result<Bounds, String> {
             .map_err(|e| e.to_string())?
             .component;
         // simulated in the scaled coordinates (w = max |s|), horizon 60 slowest time constants
-        let w = poles.max_modulus();
-        let mut wp = 1.0;
-        let scaled: Vec<f64> = gains
-            .iter()
-            .map(|g| {
-                wp *= w;
-                g / wp
-            })
-            .collect();
-        let a_bar = axis_error_matrix(&scaled);
+        let (a_bar, w) = scaled_axis_error_matrix(poles, gains);
         let mut b = vec![0.0; n];
         b[n - 1] = 1.0;
         let horizon = 60.0 * w / poles.alpha();

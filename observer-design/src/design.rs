@@ -381,16 +381,7 @@ pub fn axis_worst_case(
     kappa: f64,
 ) -> Result<(Vec<f64>, f64), L1Error> {
     let n = gains.len();
-    let w = poles.max_modulus();
-    let mut wp = 1.0;
-    let scaled: Vec<f64> = gains
-        .iter()
-        .map(|g| {
-            wp *= w;
-            g / wp
-        })
-        .collect();
-    let a_bar = axis_error_matrix(&scaled);
+    let (a_bar, w) = crate::model::scaled_axis_error_matrix(poles, gains);
     let mut b = vec![0.0; n];
     b[n - 1] = 1.0;
     let r = impulse_l1(a_bar.as_ref(), &b)?;

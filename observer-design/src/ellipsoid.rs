@@ -30,7 +30,7 @@
 //! ```
 
 use crate::lyapunov::{solve_continuous, LyapunovError};
-use crate::model::axis_error_matrix;
+use crate::model::scaled_axis_error_matrix;
 use crate::poles::PoleSet;
 use faer::Mat;
 use serde::{Deserialize, Serialize};
@@ -70,17 +70,8 @@ pub struct EllipsoidBound {
 
 /// The scaled problem: `A_bar`, `w`, `alpha_max` (scaled).
 fn scaled(poles: &PoleSet, gains: &[f64]) -> (Mat<f64>, f64, f64) {
-    let w = poles.max_modulus();
-    let mut wp = 1.0;
-    let g: Vec<f64> = gains
-        .iter()
-        .map(|l| {
-            wp *= w;
-            l / wp
-        })
-        .collect();
-    let alpha_max = 2.0 * poles.alpha() / w;
-    (axis_error_matrix(&g), w, alpha_max)
+    let (a_bar, w) = scaled_axis_error_matrix(poles, gains);
+    (a_bar, w, 2.0 * poles.alpha() / w)
 }
 
 /// `X(alpha)` of the scaled problem: `(A + alpha/2) X + X (A + alpha/2)^T = -b b^T / alpha`.
@@ -102,31 +93,15 @@ fn scaled_component(
     j: usize,
 ) -> Result<(f64, f64, usize), EllipsoidError> {
     let mut solves = 0;
-    let golden = 0.5 * (5f64.sqrt() - 1.0);
-    let mut eval = |u: f64| -> Result<f64, EllipsoidError> {
-        solves += 1;
-        Ok(ellipsoid_x(a_bar, u * alpha_max)?[(j, j)])
-    };
-    let (mut lo, mut hi) = (1e-6, 1.0 - 1e-6);
-    let mut x1 = hi - golden * (hi - lo);
-    let mut x2 = lo + golden * (hi - lo);
-    let (mut f1, mut f2) = (eval(x1)?, eval(x2)?);
-    while hi - lo > 1e-7 {
-        if f1 <= f2 {
-            hi = x2;
-            x2 = x1;
-            f2 = f1;
-            x1 = hi - golden * (hi - lo);
-            f1 = eval(x1)?;
-        } else {
-            lo = x1;
-            x1 = x2;
-            f1 = f2;
-            x2 = lo + golden * (hi - lo);
-            f2 = eval(x2)?;
-        }
-    }
-    let (u, x) = if f1 <= f2 { (x1, f1) } else { (x2, f2) };
+    let (u, x) = crate::search::golden_min(
+        |u| {
+            solves += 1;
+            Ok::<_, EllipsoidError>(ellipsoid_x(a_bar, u * alpha_max)?[(j, j)])
+        },
+        1e-6,
+        1.0 - 1e-6,
+        1e-7,
+    )?;
     Ok((x, u, solves))
 }
 

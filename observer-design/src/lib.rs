@@ -22,7 +22,7 @@
 //! | [`discrete`] | ZOH, current-observer gains, discrete bounds |
 //! | [`observer`] | the runtime discrete observer (no allocation per sample) |
 //! | [`design`] | [`DesignSpec`] to [`Design`] (serde) |
-//! | [`schur`], [`dense`], [`householder`] | numerical building blocks |
+//! | [`schur`], [`dense`], [`householder`], [`search`] | numerical building blocks |
 //!
 //! ```
 //! use observer_design::{Design, DesignSpec};
@@ -51,6 +51,7 @@ pub mod observer;
 pub mod placement;
 pub mod poles;
 pub mod schur;
+pub mod search;
 pub mod tracking;
 
 pub use design::{Design, DesignError, DesignSpec};

@@ -202,6 +202,23 @@ pub fn axis_error_matrix(gains: &[f64]) -> Mat<f64> {
     })
 }
 
+/// The time- and state-scaled error matrix of `DESIGN.md` note 2: with `w = max |s_i|` of
+/// `poles`, `A~ = w S A_bar S^-1`, `S = diag(w^k)`, `A_bar` the error matrix of the gains
+/// `l_k / w^(k+1)` (poles `s_i / w`, all within the unit disk). Returns `(A_bar, w)`; a
+/// quantity of component `j` (0-based) driven by `xi^(m)` maps back with `w^(j - n)`.
+pub fn scaled_axis_error_matrix(poles: &crate::poles::PoleSet, gains: &[f64]) -> (Mat<f64>, f64) {
+    let w = poles.max_modulus();
+    let mut wp = 1.0;
+    let scaled: Vec<f64> = gains
+        .iter()
+        .map(|g| {
+            wp *= w;
+            g / wp
+        })
+        .collect();
+    (axis_error_matrix(&scaled), w)
+}
+
 /// Permutes a matrix from the paper's state ordering (block `k` holds `eta_{k+1}` of all
 /// `axes` axes) to axis blocks (block `a` holds `eta_1..eta_n` of axis `a`).
 pub fn paper_to_axis_blocks(m: MatRef<'_, f64>, axes: usize, n: usize) -> Mat<f64> {

@@ -24,23 +24,14 @@
 //! ```
 
 use crate::l1::{impulse_l1, L1Error};
-use crate::model::axis_error_matrix;
+use crate::model::scaled_axis_error_matrix;
 use crate::poles::PoleSet;
 use faer::Mat;
 
 /// The cascade `(A, b)` of the module docs; the tracking error is state `m + 2`.
 pub fn cascade(poles: &PoleSet, gains: &[f64], kp: f64, kd: f64) -> (Mat<f64>, Vec<f64>) {
     let n = gains.len();
-    let w = poles.max_modulus();
-    let mut wp = 1.0;
-    let scaled: Vec<f64> = gains
-        .iter()
-        .map(|g| {
-            wp *= w;
-            g / wp
-        })
-        .collect();
-    let a_bar = axis_error_matrix(&scaled);
+    let (a_bar, w) = scaled_axis_error_matrix(poles, gains);
     // states: e_bar (n), eps, eps'; e_k = w^k e_bar_k, e_bar' = w A_bar e_bar + w^-(n-1) b xi
     let dim = n + 2;
     let mut a = Mat::<f64>::zeros(dim, dim);

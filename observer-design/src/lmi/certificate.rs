@@ -27,7 +27,7 @@
 use super::sdp::{sym_basis, sym_from, Sdp, SdpError, SymAffine};
 use crate::dense::sym_eigenvalues;
 use crate::lyapunov::solve_continuous;
-use crate::model::axis_error_matrix;
+use crate::model::scaled_axis_error_matrix;
 use crate::poles::PoleSet;
 use faer::{Mat, MatRef};
 
@@ -118,16 +118,7 @@ fn min_lambda_max(a: &Mat<f64>, mu: f64) -> Result<Certificate, SdpError> {
 /// The `Q = I`, `min r_P` and `min proven radius` certificates of one axis (module docs).
 pub fn axis_certificates(poles: &PoleSet, gains: &[f64]) -> Result<AxisCertificates, SdpError> {
     let n = gains.len();
-    let w = poles.max_modulus();
-    let mut wp = 1.0;
-    let scaled: Vec<f64> = gains
-        .iter()
-        .map(|g| {
-            wp *= w;
-            g / wp
-        })
-        .collect();
-    let a = axis_error_matrix(&scaled);
+    let (a, _) = scaled_axis_error_matrix(poles, gains);
     let min_r_p = min_lambda_max(&a, 0.0)?;
     let mut solves = 1;
     let p_i = solve_continuous(a.as_ref(), Mat::<f64>::identity(n, n).as_ref())
@@ -139,8 +130,7 @@ pub fn axis_certificates(poles: &PoleSet, gains: &[f64]) -> Result<AxisCertifica
     })?;
     // golden-section search of the proven radius over log mu in
     // [log lambda_min(P_I), log lambda_max(P_I)]
-    let (mut lo, mut hi) = (identity.lambda_min_p.ln(), identity.lambda_max_p.ln());
-    let golden = 0.5 * (5f64.sqrt() - 1.0);
+    let (lo, hi) = (identity.lambda_min_p.ln(), identity.lambda_max_p.ln());
     let mut best = identity.clone();
     let mut eval = |log_mu: f64| -> f64 {
         solves += 1;
@@ -155,24 +145,7 @@ pub fn axis_certificates(poles: &PoleSet, gains: &[f64]) -> Result<AxisCertifica
             Err(_) => f64::INFINITY,
         }
     };
-    let mut x1 = hi - golden * (hi - lo);
-    let mut x2 = lo + golden * (hi - lo);
-    let (mut f1, mut f2) = (eval(x1), eval(x2));
-    while hi - lo > 1e-3 {
-        if f1 <= f2 {
-            hi = x2;
-            x2 = x1;
-            f2 = f1;
-            x1 = hi - golden * (hi - lo);
-            f1 = eval(x1);
-        } else {
-            lo = x1;
-            x1 = x2;
-            f1 = f2;
-            x2 = lo + golden * (hi - lo);
-            f2 = eval(x2);
-        }
-    }
+    let _ = crate::search::golden_min(|log_mu| Ok::<_, ()>(eval(log_mu)), lo, hi, 1e-3);
     Ok(AxisCertificates {
         identity,
         min_r_p,

@@ -260,7 +260,6 @@ pub fn synthesize(
     // bound (Lyapunov solver, crate::ellipsoid), not by the SDP's own gamma. So an SDP that
     // stops on a numerical error can still contribute, and nothing uncertified is reported.
     let hi_beta = 2.0 * problem.alpha;
-    let golden = 0.5 * (5f64.sqrt() - 1.0);
     let mut solves = 0;
     let mut best: Option<(f64, f64, Vec<f64>, PoleSet, Candidate)> = None;
     let mut last_error: Option<SynthesisError> = None;
@@ -294,25 +293,7 @@ pub fn synthesize(
             }
         }
     };
-    let (mut lo, mut hi) = (0.02, 0.98);
-    let mut u1 = hi - golden * (hi - lo);
-    let mut u2 = lo + golden * (hi - lo);
-    let (mut f1, mut f2) = (eval(u1), eval(u2));
-    while hi - lo > 2e-3 {
-        if f1 <= f2 {
-            hi = u2;
-            u2 = u1;
-            f2 = f1;
-            u1 = hi - golden * (hi - lo);
-            f1 = eval(u1);
-        } else {
-            lo = u1;
-            u1 = u2;
-            f1 = f2;
-            u2 = lo + golden * (hi - lo);
-            f2 = eval(u2);
-        }
-    }
+    let _ = crate::search::golden_min(|u| Ok::<_, ()>(eval(u)), 0.02, 0.98, 2e-3);
     let Some((bound, beta, l_bar, poles_bar, (gamma, x, lmis, status))) = best else {
         return Err(last_error.unwrap_or_else(|| SynthesisError::Check("no SDP was solved".into())));
     };
