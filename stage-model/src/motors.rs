@@ -150,8 +150,14 @@ pub fn sin_cos_near(a: f64, a0: f64, s0: f64, c0: f64) -> (f64, f64) {
     if d.abs() > 0.02 {
         return a.sin_cos();
     }
-    let d2 = d * d;
-    // Horner form of the series with the reciprocals as constants (no division)
+    let (sd, cd) = sin_cos_series(d);
+    (s0 * cd + c0 * sd, c0 * cd - s0 * sd)
+}
+
+/// `(sin d, cos d)` for `|d| <= 0.02` from their Taylor series to `d^7` and `d^8`, in Horner
+/// form with the reciprocals as constants (no division).
+#[inline]
+fn sin_cos_series(d: f64) -> (f64, f64) {
     const S3: f64 = 1.0 / 6.0;
     const S5: f64 = 1.0 / 20.0;
     const S7: f64 = 1.0 / 42.0;
@@ -159,9 +165,10 @@ pub fn sin_cos_near(a: f64, a0: f64, s0: f64, c0: f64) -> (f64, f64) {
     const C4: f64 = 1.0 / 12.0;
     const C6: f64 = 1.0 / 30.0;
     const C8: f64 = 1.0 / 56.0;
+    let d2 = d * d;
     let sd = d * (1.0 - d2 * S3 * (1.0 - d2 * S5 * (1.0 - d2 * S7)));
     let cd = 1.0 - d2 * C2 * (1.0 - d2 * C4 * (1.0 - d2 * C6 * (1.0 - d2 * C8)));
-    (s0 * cd + c0 * sd, c0 * cd - s0 * sd)
+    (sd, cd)
 }
 
 /// The sine part of [`sin_cos_near`] with the base `(a0, sin a0, cos a0)`.
@@ -181,19 +188,10 @@ pub fn sin_cos_near4(a: [f64; 4], base: &[(f64, f64, f64)]) -> ([f64; 4], [f64; 
             std::array::from_fn(|m| sin_cos_near(a[m], base[m].0, base[m].1, base[m].2));
         return (sc.map(|p| p.0), sc.map(|p| p.1));
     }
-    const S3: f64 = 1.0 / 6.0;
-    const S5: f64 = 1.0 / 20.0;
-    const S7: f64 = 1.0 / 42.0;
-    const C2: f64 = 0.5;
-    const C4: f64 = 1.0 / 12.0;
-    const C6: f64 = 1.0 / 30.0;
-    const C8: f64 = 1.0 / 56.0;
     let mut s = [0.0; 4];
     let mut c = [0.0; 4];
     for m in 0..4 {
-        let d2 = d[m] * d[m];
-        let sd = d[m] * (1.0 - d2 * S3 * (1.0 - d2 * S5 * (1.0 - d2 * S7)));
-        let cd = 1.0 - d2 * C2 * (1.0 - d2 * C4 * (1.0 - d2 * C6 * (1.0 - d2 * C8)));
+        let (sd, cd) = sin_cos_series(d[m]);
         s[m] = base[m].1 * cd + base[m].2 * sd;
         c[m] = base[m].2 * cd - base[m].1 * sd;
     }

@@ -16,16 +16,10 @@ use gpio_macros::Geso;
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use observer_design::{Design, DesignSpec};
 
-/// The design of all three.
+/// The design of all implementations: the paper's snapshot design of
+/// [`crate::snapshot_designs`].
 pub fn paper_spec() -> DesignSpec {
-    DesignSpec {
-        order: 5,
-        axes: 3,
-        bandwidth: Some(300.0),
-        input_gain: vec![0.125, 0.125, 10.0],
-        sample_time: Some(1e-4),
-        ..DesignSpec::default()
-    }
+    crate::snapshot_designs().remove(0).2
 }
 
 /// A step of an observer and its state (per axis, natural coordinates).
