@@ -277,24 +277,24 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
     let text = serde_json::to_string_pretty(&json).map_err(|e| io(e.to_string()))?;
     std::fs::write(out.join("summary.json"), text).map_err(|e| io(format!("summary.json: {e}")))?;
     let s = axis_of(&summary);
-    println!("{:?} scenario, {:?} controller, axis {name}: RMS error {:.3e}, max {:.3e}, peak force {:.3}, max velocity error {:.3e}, max disturbance error {:.3e}", cfg.scenario, cfg.controller, s.rms_error, s.max_error, s.peak_force, s.max_velocity_error, s.max_disturbance_error);
-    println!(
-        "observer: {}",
+    crate::print_out(&format!("{:?} scenario, {:?} controller, axis {name}: RMS error {:.3e}, max {:.3e}, peak force {:.3}, max velocity error {:.3e}, max disturbance error {:.3e}\n", cfg.scenario, cfg.controller, s.rms_error, s.max_error, s.peak_force, s.max_velocity_error, s.max_disturbance_error));
+    crate::print_out(&format!(
+        "observer: {}\n",
         if summary.generated_observer {
             "generated at compile time (apps::observers::PaperGeso)"
         } else {
             "runtime"
         }
-    );
-    println!(
-        "GESO vs PD+FF RMS error on {name}: {:.3e} vs {:.3e} ({ratio:.0}x)",
+    ));
+    crate::print_out(&format!(
+        "GESO vs PD+FF RMS error on {name}: {:.3e} vs {:.3e} ({ratio:.0}x)\n",
         axis_of(gs).rms_error,
         axis_of(ps).rms_error
-    );
-    println!(
-        "wrote {}/summary.json, trace.csv, fig3_eps.png, fig4_geso_vs_pdff.png, fig5_signals.png",
+    ));
+    crate::print_out(&format!(
+        "wrote {}/summary.json, trace.csv, fig3_eps.png, fig4_geso_vs_pdff.png, fig5_signals.png\n",
         out.display()
-    );
+    ));
     if summary.diverged {
         return Err(Failure {
             code: 1,

@@ -177,7 +177,9 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
         axis,
     )
     .map_err(io)?;
-    print!("{md}");
-    println!("wrote {}/sweep_{name}.csv, .md, .png", out.display());
+    crate::print_out(&format!(
+        "{md}wrote {}/sweep_{name}.csv, .md, .png\n",
+        out.display()
+    ));
     Ok(())
 }
