@@ -12,7 +12,7 @@
 use crate::design_cmd::{design_failure, spec_from_args, SpecArgs};
 use crate::Failure;
 use clap::{Args, ValueEnum};
-use observer_design::bang_bang::aligned_bang_bang;
+use observer_design::bang_bang::aligned_bang_bang_all;
 use observer_design::ellipsoid::axis_ellipsoid;
 use observer_design::model::scaled_axis_error_matrix;
 use observer_design::tracking::tracking_worst_case;
@@ -46,7 +46,7 @@ pub struct BoundArgs {
 }
 
 /// The bounds of one axis.
-#[derive(Debug, Serialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct AxisBounds {
     /// axis index
     pub axis: usize,
@@ -65,7 +65,7 @@ pub struct AxisBounds {
 }
 
 /// Bound (9) in scaled units, `Q = I` beside the SDP's best `P` (feature `lmi`).
-#[derive(Debug, Serialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct Certificates {
     /// `r_P` with `Q = I`
     pub r_p_identity: f64,
@@ -122,9 +122,18 @@ pub struct Bounds {
 /// Computes the bounds of `design` (see module docs).
 pub fn bounds(design: &Design, kp: f64, kd: f64) -> Result<Bounds, String> {
     let kappa = design.bound.kappa;
-    let mut axes = Vec::with_capacity(design.axes);
+    let mut axes: Vec<AxisBounds> = Vec::with_capacity(design.axes);
     for a in 0..design.axes {
         let (poles, gains) = (&design.poles[a], &design.gains[a]);
+        // axes with the same poles have the same gains and bounds: computed once
+        if let Some(prev) = (0..a).find(|&p| design.poles[p] == *poles) {
+            let same = AxisBounds {
+                axis: a,
+                ..axes[prev].clone()
+            };
+            axes.push(same);
+            continue;
+        }
         let n = gains.len();
         let ellipsoid = axis_ellipsoid(poles, gains, kappa)
             .map_err(|e| e.to_string())?
@@ -134,12 +143,10 @@ pub fn bounds(design: &Design, kp: f64, kd: f64) -> Result<Bounds, String> {
         let mut b = vec![0.0; n];
         b[n - 1] = 1.0;
         let horizon = 60.0 * w / poles.alpha();
-        let simulated = (0..n)
-            .map(|j| {
-                kappa
-                    * aligned_bang_bang(a_bar.as_ref(), &b, j, 1.0, horizon)
-                    * w.powi(j as i32 - n as i32)
-            })
+        let simulated = aligned_bang_bang_all(a_bar.as_ref(), &b, 1.0, horizon)
+            .iter()
+            .enumerate()
+            .map(|(j, v)| kappa * v * w.powi(j as i32 - n as i32))
             .collect();
         let tracking =
             tracking_worst_case(poles, gains, kp, kd, kappa).map_err(|e| e.to_string())?;

@@ -60,18 +60,25 @@ pub struct Coefficients {
     pub n: usize,
     /// per axis
     pub axes: Vec<AxisCoefficients>,
-    /// `z_i = scale[i] * x_i`
-    pub scale: Vec<f64>,
-    /// `x_i = inv_scale[i] * z_i`
-    pub inv_scale: Vec<f64>,
-    /// `scale[i] = scale_parts[i][0] * scale_parts[i][1]`, each part a normal `f32` even
-    /// where the product is not (`T^i` underflows `f32` for `T = 1e-5`, `i >= 8`)
+    /// `z_i = scale_parts[i][0] * scale_parts[i][1] * x_i`: the scale in two factors, each
+    /// a normal `f32` even where the product is not (`T^i` underflows `f32` for
+    /// `T = 1e-5`, `i >= 8`)
     pub scale_parts: Vec<[f64; 2]>,
-    /// the same split of `inv_scale`
+    /// the same split of the inverse scale, `x_i = inv_scale_parts[i][0] * inv_scale_parts[i][1] * z_i`
     pub inv_scale_parts: Vec<[f64; 2]>,
 }
 
 impl Coefficients {
+    /// `z_i = scale(i) * x_i` (in `f64`).
+    pub fn scale(&self, i: usize) -> f64 {
+        self.scale_parts[i][0] * self.scale_parts[i][1]
+    }
+
+    /// `x_i = inv_scale(i) * z_i` (in `f64`).
+    pub fn inv_scale(&self, i: usize) -> f64 {
+        self.inv_scale_parts[i][0] * self.inv_scale_parts[i][1]
+    }
+
     /// Operations of one `correct` + `predict` step: per axis one subtraction for the
     /// innovation, `n` multiply-adds for `L_c e`, the strictly upper Toeplitz terms of `Phi`
     /// and the non-zero entries of `Gamma`; a coefficient equal to one costs an addition only.
@@ -111,14 +118,6 @@ pub fn coefficients(design: &Design, float: Float) -> Result<Coefficients, Codeg
     let d = design.discrete.as_ref().ok_or(CodegenError::NoSampleTime)?;
     let n = design.order + 2;
     let t = d.sample_time;
-    let scale: Vec<f64> = match float {
-        Float::F64 => vec![1.0; n],
-        Float::F32 => (0..n).map(|i| t.powi(i as i32)).collect(),
-    };
-    let inv_scale: Vec<f64> = match float {
-        Float::F64 => vec![1.0; n],
-        Float::F32 => (0..n).map(|i| t.powi(-(i as i32))).collect(),
-    };
     let split = |h: f64| -> Vec<[f64; 2]> {
         (0..n)
             .map(|i| match float {
@@ -128,6 +127,7 @@ pub fn coefficients(design: &Design, float: Float) -> Result<Coefficients, Codeg
             .collect()
     };
     let (scale_parts, inv_scale_parts) = (split(t), split(1.0 / t));
+    let scale: Vec<f64> = scale_parts.iter().map(|[a, b]| a * b).collect();
     // Phi in scaled coordinates: T^i * T^(j-i)/(j-i)! * T^-j = 1/(j-i)!
     let phi: Vec<f64> = match float {
         Float::F64 => (0..n).map(|k| d.phi[0][k]).collect(),
@@ -169,8 +169,6 @@ pub fn coefficients(design: &Design, float: Float) -> Result<Coefficients, Codeg
         float,
         n,
         axes,
-        scale,
-        inv_scale,
         scale_parts,
         inv_scale_parts,
     })

@@ -212,7 +212,7 @@ pub fn expand_impl(
             let (a, b) = (lit(f, *a), lit(f, *b));
             quote! { [#a, #b] }
         });
-        let inv_t = lit(f, c.inv_scale[1]);
+        let inv_t = lit(f, c.inv_scale(1));
         let n_lit = Literal::usize_unsuffixed(n);
         quote! {
             /// `x_i = x[a][i] * INV_SCALE[i][0] * INV_SCALE[i][1]`: natural units from the

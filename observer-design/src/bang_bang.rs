@@ -40,6 +40,12 @@ fn zoh(a: MatRef<'_, f64>, b: &[f64], h: f64) -> (Mat<f64>, Vec<f64>) {
 /// `|e_j(T)|` under the aligned bang-bang input of amplitude `kappa` over the horizon `T`
 /// (in the time unit of `A`), from `e(0) = 0`.
 pub fn aligned_bang_bang(a: MatRef<'_, f64>, b: &[f64], j: usize, kappa: f64, horizon: f64) -> f64 {
+    aligned_bang_bang_all(a, b, kappa, horizon)[j]
+}
+
+/// [`aligned_bang_bang`] for every component `j` (each with its own aligned input), with
+/// one ZOH and one impulse-response propagation shared by all.
+pub fn aligned_bang_bang_all(a: MatRef<'_, f64>, b: &[f64], kappa: f64, horizon: f64) -> Vec<f64> {
     let n = a.nrows();
     let norm1 = (0..n)
         .map(|c| (0..n).map(|r| a[(r, c)].abs()).sum::<f64>())
@@ -48,17 +54,21 @@ pub fn aligned_bang_bang(a: MatRef<'_, f64>, b: &[f64], j: usize, kappa: f64, ho
     let h = horizon / steps as f64;
     let (phi, gamma) = zoh(a, b, h);
     let (half, _) = zoh(a, b, 0.5 * h);
-    // h_j at the midpoints t_k + h/2
+    // the impulse response at the midpoints t_k + h/2, all components: signs[k * n + j]
     let mut x = &half * Mat::from_fn(n, 1, |i, _| b[i]);
-    let mut signs = Vec::with_capacity(steps);
+    let mut signs = Vec::with_capacity(steps * n);
     for _ in 0..steps {
-        signs.push(x[(j, 0)].signum());
+        signs.extend((0..n).map(|j| x[(j, 0)].signum()));
         x = &phi * &x;
     }
-    let mut s = Mat::<f64>::zeros(n, 1);
-    for k in 0..steps {
-        let u = kappa * signs[steps - 1 - k];
-        s = &phi * &s + Mat::from_fn(n, 1, |i, _| gamma[i] * u);
-    }
-    s[(j, 0)].abs()
+    (0..n)
+        .map(|j| {
+            let mut s = Mat::<f64>::zeros(n, 1);
+            for k in 0..steps {
+                let u = kappa * signs[(steps - 1 - k) * n + j];
+                s = &phi * &s + Mat::from_fn(n, 1, |i, _| gamma[i] * u);
+            }
+            s[(j, 0)].abs()
+        })
+        .collect()
 }

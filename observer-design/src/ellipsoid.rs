@@ -52,6 +52,14 @@ pub enum EllipsoidError {
         /// poles
         poles: usize,
     },
+    /// The component does not exist.
+    #[error("component {component} does not exist: the axis has {n} error components")]
+    Component {
+        /// requested component
+        component: usize,
+        /// components of the axis
+        n: usize,
+    },
     /// A Lyapunov solve failed.
     #[error(transparent)]
     Lyapunov(#[from] LyapunovError),
@@ -113,11 +121,14 @@ pub fn component_ellipsoid(
     j: usize,
 ) -> Result<f64, EllipsoidError> {
     let n = gains.len();
-    if poles.len() != n || j >= n {
+    if poles.len() != n {
         return Err(EllipsoidError::Shape {
             gains: n,
             poles: poles.len(),
         });
+    }
+    if j >= n {
+        return Err(EllipsoidError::Component { component: j, n });
     }
     let (a_bar, w, alpha_max) = scaled(poles, gains);
     let (x, _, _) = scaled_component(&a_bar, alpha_max, j)?;

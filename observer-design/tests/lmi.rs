@@ -116,6 +116,7 @@ fn synthesized_gains_meet_the_region_and_their_certificate() {
     use observer_design::lmi::synthesis::synthesize;
     // small orders only: from m = 3 on clarabel often stops with numerical errors on these
     // LMIs (m = 3 with alpha_min = 100 rad/s already fails; see the synthesis module docs)
+    let mut solved = 0;
     for (m, component, alpha_min) in [(1usize, 2usize, 100.0), (2, 2, 100.0), (3, 2, 50.0)] {
         let r_max = 300.0;
         let s = synthesize(m, alpha_min, r_max, component, 1.0).unwrap();
@@ -135,6 +136,7 @@ fn synthesized_gains_meet_the_region_and_their_certificate() {
         // a solved SDP satisfies its LMIs (faer's eigenvalues) and certifies a bound that the
         // Lyapunov-optimal ellipsoid of the same gains can only improve
         if s.sdp_status == "Solved" {
+            solved += 1;
             assert!(
                 s.lmi_min_relative_eigenvalue >= -1e-6,
                 "m = {m}: {:e}",
@@ -155,6 +157,8 @@ fn synthesized_gains_meet_the_region_and_their_certificate() {
             s.bound, s.sdp_bound, s.sdp_status, s.lmi_min_relative_eigenvalue, exact[component], bw_exact[component], s.sdp_solves
         );
     }
+    // the LMI checks above must have run at least once
+    assert!(solved >= 1, "no synthesis SDP reached Solved")
 }
 
 #[test]

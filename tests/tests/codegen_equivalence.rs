@@ -139,7 +139,7 @@ fn f32_against_bound<const N: usize, const A: usize>(
             m.e = m.e.max((y[a] - runtime.state()[a * N]).abs());
             m.u = m.u.max(u[a].abs());
             for j in 0..N {
-                m.z[j] = m.z[j].max((c.scale[j] * runtime.state()[a * N + j]).abs());
+                m.z[j] = m.z[j].max((c.scale(j) * runtime.state()[a * N + j]).abs());
             }
         }
         runtime.correct(&y).unwrap();
@@ -147,7 +147,7 @@ fn f32_against_bound<const N: usize, const A: usize>(
         let z32 = step(&y, &u);
         for a in 0..A {
             for i in 0..N {
-                let z = c.scale[i] * runtime.state()[a * N + i];
+                let z = c.scale(i) * runtime.state()[a * N + i];
                 err[a][i] = err[a][i].max((z32[a][i] as f64 - z).abs());
                 size[a][i] = size[a][i].max(z.abs());
             }
