@@ -62,6 +62,14 @@ pub struct SpecArgs {
     pub sample_time: Option<f64>,
 }
 
+/// Gain synthesis methods of `geso design --synthesize`.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum Synthesizer {
+    /// LMIs in (P, Y = P L) solved by clarabel: minimize the invariant-ellipsoid bound of
+    /// one error component inside the pole region (needs the `lmi` feature).
+    Lmi,
+}
+
 /// Arguments of `geso design`.
 #[derive(Args, Debug)]
 pub struct DesignArgs {
@@ -70,6 +78,23 @@ pub struct DesignArgs {
     /// Output format.
     #[arg(long, short = 'f', value_enum, default_value_t = Format::Table)]
     pub format: Format,
+    /// Synthesize the poles instead of placing them at -w_o: `lmi` minimizes the certified
+    /// invariant-ellipsoid bound of --component subject to Re s <= -alpha_min and
+    /// |s| <= --disk (needs `--features lmi`).
+    #[arg(long, value_enum, conflicts_with = "poles")]
+    pub synthesize: Option<Synthesizer>,
+    /// With --synthesize: the half-plane Re s <= -alpha_min of the pole region, in rad/s
+    /// (default: a third of --disk).
+    #[arg(long, requires = "synthesize", allow_hyphen_values = true)]
+    pub alpha_min: Option<f64>,
+    /// With --synthesize: the disk |s| <= radius of the pole region, in rad/s, which limits
+    /// noise gain and peaking (default: --bandwidth, else 300 rad/s).
+    #[arg(long, requires = "synthesize", allow_hyphen_values = true)]
+    pub disk: Option<f64>,
+    /// With --synthesize: the error component whose bound is minimized
+    /// (0 = q, 1 = q', 2 = xi, 3 = xi', ...).
+    #[arg(long, requires = "synthesize", default_value_t = 2)]
+    pub component: usize,
 }
 
 /// Builds the spec from the arguments (errors name the flag).
@@ -137,8 +162,41 @@ pub fn design_failure(e: DesignError) -> Failure {
 
 /// `geso design`.
 pub fn run(args: &DesignArgs) -> Result<(), Failure> {
-    let spec = spec_from_args(&args.spec)?;
+    let mut spec = spec_from_args(&args.spec)?;
+    let synthesis = match args.synthesize {
+        None => None,
+        Some(Synthesizer::Lmi) => {
+            let disk = args
+                .disk
+                .or(args.spec.bandwidth)
+                .unwrap_or(DEFAULT_BANDWIDTH);
+            let alpha_min = args.alpha_min.unwrap_or(disk / 3.0);
+            let s = crate::synthesis::synthesize(
+                spec.order,
+                alpha_min,
+                disk,
+                args.component,
+                spec.kappa,
+            )?;
+            spec.bandwidth = None;
+            spec.poles = Some(vec![s.poles.clone()]);
+            Some(s)
+        }
+    };
     let design = Design::new(&spec).map_err(design_failure)?;
+    if let Some(s) = &synthesis {
+        let summary = s.report(&design, args.component);
+        match args.format {
+            // stdout stays a design file; the summary goes to stderr
+            Format::Json | Format::Toml => eprint!("{summary}"),
+            Format::Table => {}
+        }
+        if args.format == Format::Table {
+            let text = format!("{}\n{summary}", table(&design));
+            crate::print_out(&text);
+            return Ok(());
+        }
+    }
     let text = match args.format {
         Format::Json => serde_json::to_string_pretty(&design).map_err(|e| Failure {
             code: 1,

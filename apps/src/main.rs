@@ -16,6 +16,7 @@ mod design_cmd;
 mod report;
 mod simulate_cmd;
 mod sweep_cmd;
+mod synthesis;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

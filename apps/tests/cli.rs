@@ -371,3 +371,47 @@ fn bound_with_lmi_adds_the_optimal_certificates() {
     assert!(f("proven_min") <= f("proven_identity"));
     assert!(f("proven_min") < 0.5 * f("proven_identity"), "{}", c);
 }
+
+#[cfg(feature = "lmi")]
+#[test]
+fn design_synthesize_lmi_gives_a_design_in_the_region() {
+    let (code, out, err) = geso(&[
+        "design",
+        "--synthesize",
+        "lmi",
+        "--alpha-min",
+        "100",
+        "--disk",
+        "300",
+        "-t",
+        "1e-4",
+        "-f",
+        "json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let d: observer_design::Design = serde_json::from_str(&out).unwrap();
+    assert_eq!((d.order, d.axes), (5, 3));
+    assert!(d.discrete.is_some());
+    for p in d.poles[0].as_slice() {
+        assert!(
+            p.re <= -100.0 * (1.0 - 1e-6) && p.norm() <= 300.0 * (1.0 + 1e-6),
+            "{p}"
+        );
+    }
+    assert!(err.contains("certified bound"), "{err}");
+    // bad region: exit 2 naming the flags, nothing on stdout
+    let (code, out, err) = geso(&["design", "--synthesize", "lmi", "--alpha-min", "400"]);
+    assert_eq!((code, out.as_str()), (2, ""));
+    assert!(
+        err.contains("--alpha-min/--disk") && err.contains("400"),
+        "{err}"
+    );
+}
+
+#[cfg(not(feature = "lmi"))]
+#[test]
+fn design_synthesize_lmi_without_the_feature_says_how_to_get_it() {
+    let (code, out, err) = geso(&["design", "--synthesize", "lmi"]);
+    assert_eq!((code, out.as_str()), (2, ""));
+    assert!(err.contains("--features lmi"), "{err}");
+}

@@ -114,10 +114,16 @@ fn synthesized_gains_meet_the_region_and_their_certificate() {
     use observer_design::design::axis_worst_case;
     use observer_design::ellipsoid::axis_ellipsoid;
     use observer_design::lmi::synthesis::synthesize;
-    // small orders only: from m = 3 on clarabel often stops with numerical errors on these
-    // LMIs (m = 3 with alpha_min = 100 rad/s already fails; see the synthesis module docs)
+    // up to the paper's m = 5 (the Jordan-coordinate start and the re-centring rounds of
+    // the synthesis module make these solvable; the chain's own coordinates were not)
     let mut solved = 0;
-    for (m, component, alpha_min) in [(1usize, 2usize, 100.0), (2, 2, 100.0), (3, 2, 50.0)] {
+    for (m, component, alpha_min) in [
+        (1usize, 2usize, 100.0),
+        (2, 2, 100.0),
+        (3, 2, 100.0),
+        (4, 1, 100.0),
+        (5, 2, 100.0),
+    ] {
         let r_max = 300.0;
         let s = synthesize(m, alpha_min, r_max, component, 1.0).unwrap();
         for p in s.poles.as_slice() {
@@ -148,6 +154,11 @@ fn synthesized_gains_meet_the_region_and_their_certificate() {
                 s.bound,
                 s.sdp_bound
             );
+        }
+        // the synthesized poles give the same design through the foundation's pole placement
+        let placed = chain_gains(&s.poles);
+        for (a, b) in placed.iter().zip(&s.gains) {
+            assert!((a - b).abs() <= 1e-8 * b.abs(), "m = {m}: {a:e} vs {b:e}");
         }
         // against the bandwidth design at the disk's edge (inside the region too)
         let bw = PoleSet::bandwidth(m + 2, r_max).unwrap();

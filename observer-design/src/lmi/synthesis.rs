@@ -15,12 +15,19 @@
 //!                         [ A_cl^T P   -r P    ]  <= 0
 //! ```
 //!
-//! (one `P` for all: the usual conservative D-stability formulation). Limitation: from
-//! `m = 3` on, clarabel often stops with numerical errors on these LMIs (even in the
-//! balanced coordinates used here) and for `m = 5` no iterate passes the checks below; the
-//! synthesis then returns an error rather than uncertified gains. Then
+//! (one `P` for all: the usual conservative D-stability formulation). Then
 //! `|e_j| <= kappa sqrt(gamma)` ultimately, and `L = P^-1 Y`. `beta` is line-searched
 //! (golden section over `(0, 2 alpha_min)`, one SDP per point).
+//!
+//! Conditioning: in the chain's own coordinates the optimal `P` spans many decades from
+//! `m = 3` on and clarabel stops with numerical errors. The SDPs are therefore solved in
+//! coordinates where a known feasible `P` is `I` (the Jordan basis of a bandwidth design
+//! inside the region, see `Problem::jordan`), and each further round re-centres on the best
+//! solution so far. With that, `m = 1..5` solve (test `synthesized_gains_meet_the_region_and_
+//! their_certificate`). What remains is the conservatism of the common `P`: from `m = 3` on,
+//! the certified bound of the synthesized gains can exceed that of the bandwidth design at
+//! the disk's edge (m = 5, region `[-100, 300]` rad/s: 1.5e-11 vs 1.2e-11), which
+//! `geso design --synthesize lmi` prints beside it.
 //!
 //! Everything is solved for the normalized problem `r_max = 1` (the time- and state-scaled
 //! coordinates of `DESIGN.md` note 2, where the data are O(1) at any bandwidth) and mapped
@@ -110,54 +117,131 @@ fn blocks2(tl: &Mat<f64>, tr: &Mat<f64>, br: &Mat<f64>) -> Mat<f64> {
 /// `(gamma, x, lmis, status)` of one SDP.
 type Candidate = (f64, Vec<f64>, Vec<SymAffine>, String);
 
-/// The normalized problem in balanced coordinates `e = D e~` (`D` balances the closed
-/// loop of the bandwidth design at `-1`, which keeps `P` far better conditioned than in the
-/// chain's own coordinates): `A~ = D^-1 A D`, `C~ = C D`, `b~ = D^-1 b`, gains `L = D L~`,
-/// and component `j` of `e` is `d_j` times that of `e~`.
+/// The normalized problem in coordinates `e = T e~`: `A~ = T^-1 A T`, `C~ = C T`,
+/// `b~ = T^-1 b`, gains `L = T L~`, and component `j` of `e` is `t_j^T e~` (row `j` of `T`),
+/// so the Schur block `[gamma, t_j^T; t_j, P~] >= 0` bounds `e_j` itself. The LMIs are
+/// invariant under the change of coordinates; the numerics are not: the SDP is well posed
+/// only where its optimal `P~` is not far from a multiple of `I`. The first coordinates
+/// balance the closed loop of a bandwidth design inside the region; each later round
+/// re-centres on the best round so far (`T <- T R^-1` with `P~ = s R^T R`), which keeps the
+/// interior-point iterates well conditioned from `m = 3` on, where the chain's own
+/// coordinates make `P` span many decades.
 struct Problem {
     n: usize,
     alpha: f64,
     component: usize,
     a: Mat<f64>,
-    c0: f64,
-    b_last: f64,
-    d: Vec<f64>,
+    c: Mat<f64>,
+    b: Mat<f64>,
+    t: Mat<f64>,
 }
 
 impl Problem {
-    fn new(n: usize, alpha: f64, component: usize) -> Self {
-        let nominal = PoleSet::bandwidth(n, 1.0).expect("n >= 1");
+    /// Coordinates `T = diag(d)` that balance `A - L C` of the bandwidth design at `w`.
+    fn balanced(n: usize, alpha: f64, component: usize, w: f64) -> Self {
+        let nominal = PoleSet::bandwidth(n, w).expect("n >= 1");
         let closed = crate::model::axis_error_matrix(&crate::placement::chain_gains(&nominal));
         let d = crate::dense::balance(closed.as_ref()).scale;
-        let a = Mat::from_fn(n, n, |i, j| if j == i + 1 { d[j] / d[i] } else { 0.0 });
+        Self::with_coordinates(
+            n,
+            alpha,
+            component,
+            Mat::from_fn(n, n, |i, j| if i == j { d[i] } else { 0.0 }),
+        )
+    }
+
+    /// Jordan coordinates of the bandwidth design at `w` (normalized, `alpha < w < 1`): the
+    /// Krylov basis `u_k = (A0 + w)^k b / eps^k` of its closed loop `A0`, in which
+    /// `A0 = -w I + eps S` (`S` the lower shift). With `eps = min(1 - w, w - alpha) / 2`,
+    /// `P~ = I` satisfies both region LMIs strictly, so the SDP starts next to a well
+    /// conditioned feasible point even for a 7-fold pole, where the chain's coordinates
+    /// need a `P` spanning many decades.
+    fn jordan(n: usize, alpha: f64, component: usize, w: f64) -> Self {
+        let nominal = PoleSet::bandwidth(n, w).expect("n >= 1");
+        let closed = crate::model::axis_error_matrix(&crate::placement::chain_gains(&nominal));
+        let eps = 0.5 * (1.0 - w).min(w - alpha);
+        let mut t = Mat::<f64>::zeros(n, n);
+        let mut v = vec![0.0; n];
+        v[n - 1] = 1.0;
+        for k in 0..n {
+            let scale = eps.powi(-(k as i32));
+            for i in 0..n {
+                t[(i, k)] = v[i] * scale;
+            }
+            v = (0..n)
+                .map(|i| (0..n).map(|j| closed[(i, j)] * v[j]).sum::<f64>() + w * v[i])
+                .collect();
+        }
+        Self::with_coordinates(n, alpha, component, t)
+    }
+
+    /// Coordinates centred on the bandwidth design at `w` (normalized): `T` with
+    /// `T T^T = X0`, the best ellipsoid of that design at decay `w` (`crate::ellipsoid`),
+    /// so that its `P0 = X0^-1` becomes `I`. Balanced coordinates if that fails.
+    fn centred(n: usize, alpha: f64, component: usize, w: f64) -> Self {
+        let nominal = PoleSet::bandwidth(n, w).expect("n >= 1");
+        let closed = crate::model::axis_error_matrix(&crate::placement::chain_gains(&nominal));
+        let factor = crate::ellipsoid::ellipsoid_x(&closed, w)
+            .ok()
+            .and_then(|x0| x0.llt(faer::Side::Lower).ok().map(|l| l.L().to_owned()));
+        match factor {
+            Some(t) if t.norm_max().is_finite() => Self::with_coordinates(n, alpha, component, t),
+            _ => Self::balanced(n, alpha, component, w),
+        }
+    }
+
+    /// The problem in coordinates `e = t e~` (`t` invertible).
+    fn with_coordinates(n: usize, alpha: f64, component: usize, t: Mat<f64>) -> Self {
+        let t_inv = t.partial_piv_lu().solve(Mat::<f64>::identity(n, n));
+        let chain = Mat::from_fn(n, n, |i, j| f64::from(u8::from(j == i + 1)));
+        let a = &t_inv * &chain * &t;
+        let c = Mat::from_fn(1, n, |_, j| t[(0, j)]);
+        let b = Mat::from_fn(n, 1, |i, _| t_inv[(i, n - 1)]);
         Self {
             n,
             alpha,
             component,
             a,
-            c0: d[0],
-            b_last: 1.0 / d[n - 1],
-            d,
+            c,
+            b,
+            t,
         }
     }
-}
 
-impl Problem {
+    /// The problem re-centred on the SDP solution `x` of this one: coordinates in which its
+    /// `P~` is a multiple of `I`. `None` if that `P~` is not positive definite.
+    fn recentred(&self, x: &[f64]) -> Option<Self> {
+        let n = self.n;
+        let p = sym_from(&x[..n * (n + 1) / 2], n);
+        let s = (0..n).map(|i| p[(i, i)]).sum::<f64>() / n as f64;
+        if !(s.is_finite() && s > 0.0) {
+            return None;
+        }
+        let llt = (&p * Scale(1.0 / s)).llt(faer::Side::Lower).ok()?;
+        // P~ / s = R^T R with R = L^T: new coordinates e~_new = R e~, so T_new = T R^-1
+        let r = llt.L().transpose().to_owned();
+        let r_inv = r.partial_piv_lu().solve(Mat::<f64>::identity(n, n));
+        let t = &self.t * r_inv;
+        if t.norm_max().is_finite() {
+            Some(Self::with_coordinates(n, self.alpha, self.component, t))
+        } else {
+            None
+        }
+    }
+
     /// Variables: P (sym basis), then Y (n), then gamma.
     fn lmis(&self, beta: f64) -> (Vec<SymAffine>, usize) {
         let n = self.n;
         let a = &self.a;
+        let b = &self.b;
         let basis = sym_basis(n);
         let np = basis.len();
         let nvars = np + n + 1;
         let zero_n = Mat::<f64>::zeros(n, n);
         let zero_col = Mat::<f64>::zeros(n, 1);
         let zero_1 = Mat::<f64>::zeros(1, 1);
-        let mut b = Mat::<f64>::zeros(n, 1);
-        b[(n - 1, 0)] = self.b_last;
-        // Y C~ (n x n): column 0 is c0 y
-        let c0 = self.c0;
-        let yc = |k: usize| Mat::from_fn(n, n, |i, j| if i == k && j == 0 { c0 } else { 0.0 });
+        // Y C~ (n x n): the term of y_k is e_k C~
+        let yc = |k: usize| Mat::from_fn(n, n, |i, j| if i == k { self.c[(0, j)] } else { 0.0 });
         let mut ellipsoid = SymAffine {
             constant: blocks2(&zero_n, &zero_col, &Mat::from_fn(1, 1, |_, _| beta)),
             terms: Vec::with_capacity(nvars),
@@ -170,17 +254,16 @@ impl Problem {
             constant: Mat::zeros(2 * n, 2 * n),
             terms: Vec::with_capacity(nvars),
         };
-        let mut e_j = Mat::<f64>::zeros(1, n);
-        e_j[(0, self.component)] = 1.0;
+        let t_j = Mat::from_fn(1, n, |_, k| self.t[(self.component, k)]);
         let mut schur = SymAffine {
-            constant: blocks2(&zero_1, &e_j, &zero_n),
+            constant: blocks2(&zero_1, &t_j, &zero_n),
             terms: Vec::with_capacity(nvars),
         };
         for e in &basis {
             let lyap = e * a + a.transpose() * e;
             ellipsoid
                 .terms
-                .push(-blocks2(&(&lyap + e * Scale(beta)), &(e * &b), &zero_1));
+                .push(-blocks2(&(&lyap + e * Scale(beta)), &(e * b), &zero_1));
             region.terms.push(-(&lyap + e * Scale(2.0 * self.alpha)));
             disk.terms.push(blocks2(e, &-(e * a), e));
             schur.terms.push(blocks2(&zero_1, &Mat::zeros(1, n), e));
@@ -215,6 +298,14 @@ impl Problem {
         .solve_inexact()?;
         Ok((sol.x[nvars - 1], sol.x, lmis, sol.status))
     }
+
+    /// The normalized gains `L = T L~` of an SDP solution.
+    fn gains(&self, x: &[f64]) -> Vec<f64> {
+        let l = gains_of(x, self.n);
+        (0..self.n)
+            .map(|i| (0..self.n).map(|k| self.t[(i, k)] * l[k]).sum())
+            .collect()
+    }
 }
 
 fn companion_roots(l: &[f64]) -> Vec<Complex64> {
@@ -233,6 +324,18 @@ fn companion_roots(l: &[f64]) -> Vec<Complex64> {
         .iter()
         .map(|z| Complex64::new(z.re, z.im))
         .collect()
+}
+
+/// Re-centring rounds of the synthesis (each a golden-section search over the decay rate).
+const ROUNDS: usize = 6;
+
+/// The best certified proposal so far.
+struct Best {
+    bound: f64,
+    beta: f64,
+    l_bar: Vec<f64>,
+    poles: PoleSet,
+    candidate: Candidate,
 }
 
 /// Synthesizes the gains of one axis of order `m` (see module docs) minimizing the ellipsoid
@@ -254,47 +357,91 @@ pub fn synthesize(
     if !(kappa.is_finite() && kappa >= 0.0) {
         return Err(SynthesisError::Kappa { value: kappa });
     }
-    let problem = Problem::new(n, alpha_min / r_max, component);
-    // Golden-section search over beta in (0, 2 alpha). Each SDP proposes gains; they are
-    // kept only if their poles lie in the region, and scored by their certified ellipsoid
-    // bound (Lyapunov solver, crate::ellipsoid), not by the SDP's own gamma. So an SDP that
-    // stops on a numerical error can still contribute, and nothing uncertified is reported.
-    let hi_beta = 2.0 * problem.alpha;
+    let alpha = alpha_min / r_max;
+    // Golden-section search over beta in (0, 2 alpha), one SDP per point, in rounds: each
+    // round re-centres the coordinates on the previous round's best SDP solution (see
+    // `Problem`). Each SDP only proposes gains; they are kept only if their poles lie in
+    // the region, and scored by their certified ellipsoid bound (Lyapunov solver,
+    // crate::ellipsoid), not by the SDP's own gamma. So an SDP that stops on a numerical
+    // error can still contribute, and nothing uncertified is reported.
+    let w0 = 0.5 * (1.0 + alpha);
+    let starts = [
+        Problem::jordan(n, alpha, component, w0),
+        Problem::centred(n, alpha, component, w0),
+        Problem::balanced(n, alpha, component, w0),
+    ];
+    let hi_beta = 2.0 * alpha;
     let mut solves = 0;
-    let mut best: Option<(f64, f64, Vec<f64>, PoleSet, Candidate)> = None;
+    let mut best: Option<Best> = None;
     let mut last_error: Option<SynthesisError> = None;
-    let mut eval = |u: f64| -> f64 {
-        solves += 1;
-        let beta = u * hi_beta;
-        let scored = problem
-            .solve(beta)
-            .map_err(SynthesisError::from)
-            .and_then(|cand| {
-                let l_bar: Vec<f64> = gains_of(&cand.1, n)
-                    .iter()
-                    .zip(&problem.d)
-                    .map(|(l, d)| l * d)
-                    .collect();
-                let poles = region_poles(&l_bar, problem.alpha)?;
-                let bound = component_ellipsoid(&poles, &l_bar, 1.0, component)
-                    .map_err(|e| SynthesisError::Check(e.to_string()))?;
-                Ok((bound, l_bar, poles, cand))
-            });
-        match scored {
-            Ok((bound, l_bar, poles, cand)) => {
-                if best.as_ref().is_none_or(|b| bound < b.0) {
-                    best = Some((bound, beta, l_bar, poles, cand));
-                }
-                bound
-            }
-            Err(e) => {
-                last_error = Some(e);
-                f64::INFINITY
-            }
+    for mut problem in starts {
+        if best.is_some() {
+            break;
         }
-    };
-    let _ = crate::search::golden_min(|u| Ok::<_, ()>(eval(u)), 0.02, 0.98, 2e-3);
-    let Some((bound, beta, l_bar, poles_bar, (gamma, x, lmis, status))) = best else {
+        for _round in 0..ROUNDS {
+            let before = best.as_ref().map_or(f64::INFINITY, |b| b.bound);
+            // the SDP solution with the smallest gamma, valid or not: the centre of the next
+            // round when no proposal of this one passed the checks
+            let mut fallback: Option<(f64, Vec<f64>)> = None;
+            let mut round_best: Option<Vec<f64>> = None;
+            let mut eval = |u: f64| -> f64 {
+                solves += 1;
+                let beta = u * hi_beta;
+                let scored = problem
+                    .solve(beta)
+                    .map_err(SynthesisError::from)
+                    .and_then(|cand| {
+                        if fallback.as_ref().is_none_or(|f| cand.0 < f.0) {
+                            fallback = Some((cand.0, cand.1.clone()));
+                        }
+                        let l_bar = problem.gains(&cand.1);
+                        let poles = region_poles(&l_bar, alpha)?;
+                        let bound = component_ellipsoid(&poles, &l_bar, 1.0, component)
+                            .map_err(|e| SynthesisError::Check(e.to_string()))?;
+                        Ok((bound, l_bar, poles, cand))
+                    });
+                match scored {
+                    Ok((bound, l_bar, poles, cand)) => {
+                        if best.as_ref().is_none_or(|b| bound < b.bound) {
+                            round_best = Some(cand.1.clone());
+                            best = Some(Best {
+                                bound,
+                                beta,
+                                l_bar,
+                                poles,
+                                candidate: cand,
+                            });
+                        }
+                        bound
+                    }
+                    Err(e) => {
+                        last_error = Some(e);
+                        f64::INFINITY
+                    }
+                }
+            };
+            let _ = crate::search::golden_min(|u| Ok::<_, ()>(eval(u)), 0.02, 0.98, 2e-3);
+            let after = best.as_ref().map_or(f64::INFINITY, |b| b.bound);
+            if after.is_finite() && after > before * (1.0 - 1e-3) {
+                break; // converged: the last round gained less than 0.1 %
+            }
+            let Some(next) = round_best
+                .or(fallback.map(|f| f.1))
+                .and_then(|x| problem.recentred(&x))
+            else {
+                break;
+            };
+            problem = next;
+        }
+    }
+    let Some(Best {
+        bound,
+        beta,
+        l_bar,
+        poles: poles_bar,
+        candidate: (gamma, x, lmis, status),
+    }) = best
+    else {
         return Err(last_error.unwrap_or_else(|| SynthesisError::Check("no SDP was solved".into())));
     };
     let lmi_min_relative_eigenvalue = lmis
@@ -311,7 +458,7 @@ pub fn synthesize(
         })
         .collect();
     let scale = r_max.powi(component as i32 - n as i32);
-    let sdp_scale = scale * problem.d[component];
+    let sdp_scale = scale;
     Ok(Synthesis {
         gains,
         poles,
