@@ -118,10 +118,20 @@ impl LoopArgs {
         let h = self.sample_time / self.substeps as f64;
         if lag.enabled && h > 2.0 * lag.time_constant {
             let need = (self.sample_time / (2.0 * lag.time_constant)).ceil();
-            return Err(Failure::usage(format!(
-                "--substeps {}: the RK4 step {:.3e} s exceeds twice the current-loop time constant ({:.3e} s), where RK4 goes unstable; use --substeps >= {need}",
+            if self.observer == ObserverArg::Continuous {
+                // the joint RK4 of plant and continuous observer integrates the current
+                // loops too, and RK4 on -1/tau goes unstable beyond h = 2.79 tau
+                return Err(Failure::usage(format!(
+                    "--substeps {}: the RK4 step {:.3e} s exceeds twice the current-loop time constant ({:.3e} s); --observer continuous integrates the current loops by RK4, which goes unstable there; use --substeps >= {need}",
+                    self.substeps, h, lag.time_constant
+                )));
+            }
+            // otherwise the currents are exact (closed form): not a stability limit, but
+            // RK4 samples the force of their exponential transients too coarsely
+            eprintln!(
+                "warning: --substeps {}: the RK4 step {:.3e} s exceeds twice the current-loop time constant ({:.3e} s); the currents are exact, but RK4 under-resolves the force of their transients. --substeps >= {need} resolves them",
                 self.substeps, h, lag.time_constant
-            )));
+            );
         }
         let initial_pose = match &self.initial_pose {
             None => [0.0; 3],

@@ -415,3 +415,52 @@ fn design_synthesize_lmi_without_the_feature_says_how_to_get_it() {
     assert_eq!((code, out.as_str()), (2, ""));
     assert!(err.contains("--features lmi"), "{err}");
 }
+
+#[test]
+fn simulate_warns_when_the_rk4_step_exceeds_twice_the_current_lag() {
+    // the currents are exact, so a coarse step is an accuracy warning, not an error
+    let dir = temp_dir("lag");
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("fast_lag.toml");
+    std::fs::write(
+        &config,
+        "[disturbances.current_lag]\ntime_constant = 5e-6\n",
+    )
+    .unwrap();
+    let out_dir = dir.join("out");
+    let (code, _, err) = geso(&[
+        "simulate",
+        "--config",
+        config.to_str().unwrap(),
+        "--substeps",
+        "1",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("warning: --substeps 1") && err.contains("--substeps >= 10"),
+        "{err}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(v["diverged"], false);
+    // the continuous observer integrates the current loops by RK4: refused, nothing written
+    let out_dir = dir.join("continuous");
+    let (code, _, err) = geso(&[
+        "simulate",
+        "--config",
+        config.to_str().unwrap(),
+        "--substeps",
+        "1",
+        "--observer",
+        "continuous",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--observer continuous"), "{err}");
+    assert!(!out_dir.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
