@@ -114,16 +114,6 @@ impl Hot {
     /// The mechanical part `(q', q'')` of the right-hand side for the phase `currents`.
     #[inline]
     pub fn mech_rhs(&self, t: f64, x: &Mech, currents: &[f64; 8], base: &AngleBase) -> Mech {
-        self.mech_rhs_shaped(t, x, currents, &self.shape(x, base))
-    }
-
-    /// The part of the right-hand side that depends on the pose alone: the yaw's sine and
-    /// cosine, the motors' shape functions and the cogging forces. The RK4 stages' poses are
-    /// known one stage ahead of their velocities (`q + h/2 k1` needs only `q'` in its pose
-    /// part), so [`crate::stage::Stage::advance`] evaluates this for the next stage before it
-    /// finishes the current one, and the two chains of dependent operations overlap.
-    #[inline]
-    pub fn shape(&self, x: &Mech, base: &AngleBase) -> Shape {
         let (px, py, phi) = (x[0], x[1], x[2]);
         let e = &base.entries;
         let (s, c) = sin_cos_near(phi, e[0].0, e[0].1, e[0].2);
@@ -135,31 +125,11 @@ impl Hot {
             s * (d - px) + c * py,
             s * (-d - px) + c * py,
         ];
-        let theta = sigma.map(|s| self.wavenumber * s);
-        let (s1, c1) = sin_cos_near4(theta, &e[1..5]);
-        let cog = match self.cog {
-            Some((force, k)) => [
-                force * sin_near(k * px, e[5]),
-                force * sin_near(k * py + 1.0, e[6]),
-            ],
-            None => [0.0; 2],
-        };
-        Shape {
-            yaw: (s, c),
-            motors: self.law.shape4(s1, c1),
-            cog,
-        }
-    }
-
-    /// [`Hot::mech_rhs`] with the pose part given ([`Hot::shape`] of the same `x`).
-    #[inline]
-    pub fn mech_rhs_shaped(&self, t: f64, x: &Mech, currents: &[f64; 8], shape: &Shape) -> Mech {
-        let (px, py) = (x[0], x[1]);
-        let (s, c) = shape.yaw;
-        let d = self.d;
         let (mut fx, mut fy, mut mz) = (0.0, 0.0, 0.0);
         let coil = [[0.0, d], [0.0, -d], [d, 0.0], [-d, 0.0]];
-        let thrust = self.law.thrust4_shaped(&shape.motors, currents, t);
+        let theta = sigma.map(|s| self.wavenumber * s);
+        let (s1, c1) = sin_cos_near4(theta, &e[1..5]);
+        let thrust = self.law.thrust4(s1, c1, currents, t);
         for m in 0..4 {
             let f = thrust[m];
             let (ex, ey) = (f * self.dirs[m][0], f * self.dirs[m][1]);
@@ -175,9 +145,9 @@ impl Hot {
             - self.hose_k * py
             + self.slope_f[1];
         let tz = self.eps[2] * mz - self.damping[2] * w;
-        if self.cog.is_some() {
-            tx += shape.cog[0];
-            ty += shape.cog[1];
+        if let Some((force, k)) = self.cog {
+            tx += force * sin_near(k * px, e[5]);
+            ty += force * sin_near(k * py + 1.0, e[6]);
         }
         // rigid body with centre-of-mass offset (see `dynamics`)
         let (cx, cy) = (
@@ -194,15 +164,4 @@ impl Hot {
             alpha,
         )
     }
-}
-
-/// The pose-dependent part of the right-hand side ([`Hot::shape`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Shape {
-    /// `(sin phi, cos phi)`
-    pub yaw: (f64, f64),
-    /// per motor, the phase-a and phase-b shape functions ([`ForceLaw::shape4`])
-    pub motors: [[f64; 2]; 4],
-    /// the cogging forces in x and y (N)
-    pub cog: [f64; 2],
 }

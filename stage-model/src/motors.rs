@@ -310,24 +310,6 @@ impl ForceLaw {
     /// eight phase currents, lane by lane (the same arithmetic as [`ForceLaw::thrust_sc`]).
     #[inline]
     pub fn thrust4(&self, s1: [f64; 4], c1: [f64; 4], currents: &[f64; 8], t: f64) -> [f64; 4] {
-        self.thrust4_shaped(&self.shape4(s1, c1), currents, t)
-    }
-
-    /// The position-dependent factors of [`ForceLaw::thrust4`]: per motor
-    /// `(cos theta + h3 cos 3 theta, sin theta - h3 sin 3 theta)`, the phase-a and phase-b
-    /// shape functions that the (current-dependent) loop currents multiply.
-    #[inline]
-    pub fn shape4(&self, s1: [f64; 4], c1: [f64; 4]) -> [[f64; 2]; 4] {
-        std::array::from_fn(|m| {
-            let (s, c) = (s1[m], c1[m]);
-            let (s3, c3) = (s * (3.0 - 4.0 * s * s), c * (4.0 * c * c - 3.0));
-            [c + self.h3 * c3, s - self.h3 * s3]
-        })
-    }
-
-    /// [`ForceLaw::thrust4`] from the shape functions of [`ForceLaw::shape4`].
-    #[inline]
-    pub fn thrust4_shaped(&self, shape: &[[f64; 2]; 4], currents: &[f64; 8], t: f64) -> [f64; 4] {
         let (sp, cp) = self.phase_b;
         let mut f = [0.0; 4];
         for m in 0..4 {
@@ -339,7 +321,9 @@ impl ForceLaw {
                 ia += r;
                 ib += r;
             }
-            f[m] = self.k * (ia * shape[m][0] + ib * shape[m][1]);
+            let (s, c) = (s1[m], c1[m]);
+            let (s3, c3) = (s * (3.0 - 4.0 * s * s), c * (4.0 * c * c - 3.0));
+            f[m] = self.k * (ia * (c + self.h3 * c3) + ib * (s - self.h3 * s3));
         }
         f
     }

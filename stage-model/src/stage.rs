@@ -289,31 +289,10 @@ impl Stage {
                 currents(decay * half),
                 currents(decay * half * half),
             );
-            // Each stage's pose is known before the previous stage's acceleration (the pose
-            // of q + c k_j needs only k_j's velocity part, which is the previous stage's
-            // state), so the pose part of stage j + 1 is evaluated before stage j is
-            // finished: the two chains of dependent operations overlap. Same arithmetic as
-            // four `mech_rhs` calls, bit for bit.
-            let pose_ahead = |x: &Mech, v: &Mech, c: f64| {
-                Mech::new(
-                    x[0] + v[3] * c,
-                    x[1] + v[4] * c,
-                    x[2] + v[5] * c,
-                    0.0,
-                    0.0,
-                    0.0,
-                )
-            };
-            let s1 = hot.shape(&q, base);
-            let s2 = hot.shape(&pose_ahead(&q, &q, 0.5 * h), base);
-            let k1 = hot.mech_rhs_shaped(t, &q, &i_0, &s1);
-            let x2 = q + k1 * (0.5 * h);
-            let s3 = hot.shape(&pose_ahead(&q, &x2, 0.5 * h), base);
-            let k2 = hot.mech_rhs_shaped(t + 0.5 * h, &x2, &i_half, &s2);
-            let x3 = q + k2 * (0.5 * h);
-            let s4 = hot.shape(&pose_ahead(&q, &x3, h), base);
-            let k3 = hot.mech_rhs_shaped(t + 0.5 * h, &x3, &i_half, &s3);
-            let k4 = hot.mech_rhs_shaped(t + h, &(q + k3 * h), &i_1, &s4);
+            let k1 = hot.mech_rhs(t, &q, &i_0, base);
+            let k2 = hot.mech_rhs(t + 0.5 * h, &(q + k1 * (0.5 * h)), &i_half, base);
+            let k3 = hot.mech_rhs(t + 0.5 * h, &(q + k2 * (0.5 * h)), &i_half, base);
+            let k4 = hot.mech_rhs(t + h, &(q + k3 * h), &i_1, base);
             q += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
             decay *= half * half;
         }
