@@ -74,10 +74,11 @@ fn apply(base: &ClosedLoopConfig, p: Parameter, v: f64) -> Result<ClosedLoopConf
             }
             c.sample_time = v;
             c.feedforward_lead = 0.5 * v;
-            // keep the RK4 step at most that of the base configuration (25 us by default):
-            // the current loop (50 us) makes larger steps unstable
+            // keep the RK4 step at most that of the base configuration (25 us by default), so
+            // that the sweep changes the controller's sample time and not the plant's accuracy
+            // (and the continuous observer's joint RK4 of the 50 us current loop stays stable)
             let h = base.sample_time / base.substeps as f64;
-            c.substeps = base.substeps.max((v / h).ceil() as u32);
+            c.substeps = base.substeps.max(substeps_for(v, h));
         }
         Parameter::Noise => {
             if !(v.is_finite() && v >= 0.0) {
@@ -182,4 +183,31 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
         out.display()
     ));
     Ok(())
+}
+
+/// The fewest RK4 substeps of `span` with a step of at most `h`. A ratio within rounding of
+/// an integer counts as that integer (a plain `ceil` of `7e-4 / 2.5e-5 = 28.000000000000004`
+/// would take a 29th substep, the pitfall of `DESIGN.md`'s note on fixed-step integration).
+fn substeps_for(span: f64, h: f64) -> u32 {
+    let r = span / h;
+    let nearest = r.round();
+    let n = if (r - nearest).abs() <= 1e-9 * nearest.max(1.0) {
+        nearest
+    } else {
+        r.ceil()
+    };
+    n.max(1.0) as u32
+}
+
+#[cfg(test)]
+mod substep_tests {
+    use super::substeps_for;
+
+    #[test]
+    fn substeps_round_ratios_within_rounding_of_an_integer() {
+        assert_eq!(substeps_for(0.0007000000000000001, 2.5e-5), 28);
+        assert_eq!(substeps_for(3e-4, 2.5e-5), 12);
+        assert_eq!(substeps_for(7e-5, 2.5e-5), 3);
+        assert_eq!(substeps_for(1e-5, 2.5e-5), 1);
+    }
 }
