@@ -1,17 +1,14 @@
 //! Speed of the full closed loop (stage model with every default disturbance, commutation
 //! law, discrete GESO m = 5, law (10)) at 10 kHz with 4 RK4 substeps.
 //!
-//! `closed_loop/paper_1s`: 1 simulated second (10 000 samples, plus the observer design at start-up) of the paper scenario;
-//! simulated seconds per wall-clock second = 1 s / (reported time).
-//! `closed_loop/design`: the observer design alone (`Design::new` with its bounds), which
-//! `run` computes once at start-up; `paper_1s - design` is the cost of one simulated second
-//! in a long run.
+//! `closed_loop/paper_1s`: 1 simulated second (10 000 samples, plus the observer gains at
+//! start-up) of the paper scenario; simulated seconds per wall-clock second = 1 s / (reported
+//! time).
 //!
 //! Run: `cargo bench -p apps --bench closed_loop`.
 
 use apps::closed_loop::{run, ClosedLoopConfig};
 use criterion::{criterion_group, criterion_main, Criterion};
-use observer_design::{Design, DesignSpec};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
@@ -28,21 +25,6 @@ fn bench(c: &mut Criterion) {
             })
             .expect("runs")
         })
-    });
-    let spec = DesignSpec {
-        order: cfg.order,
-        axes: 3,
-        bandwidth: Some(cfg.bandwidth),
-        input_gain: vec![
-            1.0 / cfg.params.mover.mass,
-            1.0 / cfg.params.mover.mass,
-            1.0 / cfg.params.mover.inertia,
-        ],
-        sample_time: Some(cfg.sample_time),
-        ..DesignSpec::default()
-    };
-    group.bench_function("design", |b| {
-        b.iter(|| Design::new(black_box(&spec)).expect("the paper design"))
     });
     group.finish();
 }

@@ -26,7 +26,9 @@
 use crate::control::{ControllerKind, TrackingLaw};
 use crate::observers::{ContinuousObserver, GpiPlus, ObserverKind, SampledGeso};
 use crate::scenario::Scenario;
-use observer_design::{Design, DesignSpec};
+use observer_design::discrete::axis_discrete;
+use observer_design::model::ExtendedModel;
+use observer_design::{DesignError, PoleSet};
 use serde::{Deserialize, Serialize};
 use stage_model::params::StageParams;
 use stage_model::stage::Stage;
@@ -281,16 +283,21 @@ pub fn run(
     }
     let p = &cfg.params;
     let mass = [p.mover.mass, p.mover.mass, p.mover.inertia];
-    let design = Design::new(&DesignSpec {
-        order: cfg.order,
-        axes: 3,
-        bandwidth: Some(cfg.bandwidth),
-        input_gain: mass.map(|m| 1.0 / m).to_vec(),
-        sample_time: Some(cfg.sample_time),
-        ..DesignSpec::default()
-    })?;
     let beta = mass.map(|m| 1.0 / m);
-    let mut discrete = SampledGeso::for_design(&design, cfg.generated_observer)?;
+    // the bandwidth design's discrete gains, without the bounds of `Design::new` (which
+    // computes the same gains with `axis_discrete`, plus 3-4 ms of bounds per run)
+    ExtendedModel::new(3, cfg.order, beta.to_vec()).map_err(DesignError::from)?;
+    let poles = PoleSet::bandwidth(cfg.order + 2, cfg.bandwidth).map_err(DesignError::from)?;
+    let l_c = axis_discrete(&poles, cfg.sample_time)
+        .map_err(DesignError::from)?
+        .gains;
+    let mut discrete = SampledGeso::for_gains(
+        cfg.order,
+        &[l_c.clone(), l_c.clone(), l_c],
+        &beta,
+        cfg.sample_time,
+        cfg.generated_observer,
+    )?;
     let mut gpi = match cfg.observer {
         ObserverKind::GpiPlus => Some(
             GpiPlus::new(cfg.order, cfg.bandwidth, &beta, cfg.sample_time)

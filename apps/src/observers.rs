@@ -61,25 +61,45 @@ impl SampledGeso {
         design: &Design,
         allow_generated: bool,
     ) -> Result<Self, observer_design::observer::ObserverError> {
+        let d = design
+            .discrete
+            .as_ref()
+            .ok_or(observer_design::observer::ObserverError::NoSampleTime)?;
+        Self::for_gains(
+            design.order,
+            &d.gains,
+            &design.input_gain,
+            d.sample_time,
+            allow_generated,
+        )
+    }
+
+    /// [`SampledGeso::for_design`] from the current-observer gains `L_c` per axis alone
+    /// (what `observer_design::discrete::axis_discrete` gives), without the bounds that
+    /// `Design::new` computes: the closed loop needs only the gains.
+    pub fn for_gains(
+        order: usize,
+        gains: &[Vec<f64>],
+        input_gain: &[f64],
+        sample_time: f64,
+        allow_generated: bool,
+    ) -> Result<Self, observer_design::observer::ObserverError> {
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(f64::MIN_POSITIVE);
-        let same = design.discrete.as_ref().is_some_and(|d| {
-            design.order == PaperGeso::ORDER
-                && design.axes == PaperGeso::AXES
-                && close(d.sample_time, PaperGeso::SAMPLE_TIME)
-                && design
-                    .input_gain
-                    .iter()
-                    .zip(PaperGeso::INPUT_GAIN)
-                    .all(|(a, b)| close(*a, b))
-                && d.gains
-                    .iter()
-                    .zip(PaperGeso::GAINS)
-                    .all(|(la, lb)| la.iter().zip(lb).all(|(a, b)| close(*a, b)))
-        });
+        let same = order == PaperGeso::ORDER
+            && gains.len() == PaperGeso::AXES
+            && input_gain.len() == PaperGeso::AXES
+            && close(sample_time, PaperGeso::SAMPLE_TIME)
+            && input_gain
+                .iter()
+                .zip(PaperGeso::INPUT_GAIN)
+                .all(|(a, b)| close(*a, b))
+            && gains.iter().zip(PaperGeso::GAINS).all(|(la, lb)| {
+                la.len() == lb.len() && la.iter().zip(lb).all(|(a, b)| close(*a, b))
+            });
         Ok(if same && allow_generated {
             Self::Generated(PaperGeso::new([[0.0; 7]; 3]))
         } else {
-            Self::Runtime(design.observer()?)
+            Self::Runtime(DiscreteObserver::new(gains, input_gain, sample_time)?)
         })
     }
 
