@@ -185,3 +185,34 @@ fn the_paper_loop_runs_the_generated_observer_and_matches_the_runtime_one() {
     });
     assert!(!other.generated_observer);
 }
+
+#[test]
+fn the_default_substeps_are_converged_in_closed_loop() {
+    // A second method as the reference: the same run with 16 RK4 substeps. The sensor is
+    // made fine (1e-15 m) so that a quantization level flipped by a rounding difference
+    // cannot send the runs apart; what remains is the integration error.
+    let fine = |substeps: u32| {
+        let mut cfg = ClosedLoopConfig {
+            substeps,
+            duration: Some(1.0),
+            ..ClosedLoopConfig::default()
+        };
+        cfg.params.sensor.resolution = 1e-15;
+        simulate(&cfg).1
+    };
+    let reference = fine(16);
+    let max_dev = |run: &[Sample]| {
+        run.iter()
+            .zip(&reference)
+            .flat_map(|(a, b)| (0..2).map(move |k| (a.q[k] - b.q[k]).abs()))
+            .fold(0.0, f64::max)
+    };
+    let (d1, d2, d4) = (max_dev(&fine(1)), max_dev(&fine(2)), max_dev(&fine(4)));
+    println!(
+        "max |q - q_16| over 1 s: 1 substep {d1:.2e} m, 2: {d2:.2e} m, 4 (default): {d4:.2e} m"
+    );
+    // the default (4) is far below the 2.44 nm quantum, and the error shrinks with the step
+    assert!(d4 < 1e-12, "{d4:e}");
+    assert!(d4 <= d2 && d2 <= d1, "{d1:e} {d2:e} {d4:e}");
+    assert!(d1 < 0.1 * 2.44e-9, "{d1:e}");
+}
