@@ -1,6 +1,6 @@
 //! `geso codegen`: the unrolled fixed-size observer of a design as a Rust source file.
 
-use crate::design_cmd::{design_failure, spec_from_args, SpecArgs};
+use crate::design_cmd::{design_failure, spec_from_args, SpecArgs, SynthesisArgs};
 use crate::Failure;
 use clap::{Args, ValueEnum};
 use observer_design::Design;
@@ -11,6 +11,8 @@ use std::path::PathBuf;
 pub struct CodegenArgs {
     #[command(flatten)]
     pub spec: SpecArgs,
+    #[command(flatten)]
+    pub synthesis: SynthesisArgs,
     /// Name of the generated type.
     #[arg(long, default_value = "StageObserver")]
     pub name: String,
@@ -75,13 +77,18 @@ fn generate_failure(e: codegen::CodegenError) -> Failure {
 
 /// `geso codegen`.
 pub fn run(args: &CodegenArgs) -> Result<(), Failure> {
-    let spec = spec_from_args(&args.spec)?;
+    let mut spec = spec_from_args(&args.spec)?;
     if spec.sample_time.is_none() {
         return Err(Failure::usage(
             "--sample-time is required: code is generated for the discrete observer",
         ));
     }
+    let synthesis = args.synthesis.apply(&mut spec, args.spec.bandwidth)?;
     let design = Design::new(&spec).map_err(design_failure)?;
+    if let Some(s) = &synthesis {
+        // stdout (or --out) stays the code; the certificate goes to stderr
+        eprint!("{}", s.report(&design, args.synthesis.component));
+    }
     if args.lang == Lang::C {
         let c = codegen::c::generate_c_float(&design, &args.name, args.float.into())
             .map_err(generate_failure)?;

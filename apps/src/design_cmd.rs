@@ -70,14 +70,9 @@ pub enum Synthesizer {
     Lmi,
 }
 
-/// Arguments of `geso design`.
+/// The optional gain synthesis, shared by `geso design` and `geso codegen`.
 #[derive(Args, Debug)]
-pub struct DesignArgs {
-    #[command(flatten)]
-    pub spec: SpecArgs,
-    /// Output format.
-    #[arg(long, short = 'f', value_enum, default_value_t = Format::Table)]
-    pub format: Format,
+pub struct SynthesisArgs {
     /// Synthesize the poles instead of placing them at -w_o: `lmi` minimizes the certified
     /// invariant-ellipsoid bound of --component subject to Re s <= -alpha_min and
     /// |s| <= --disk (needs `--features lmi`).
@@ -95,6 +90,38 @@ pub struct DesignArgs {
     /// (0 = q, 1 = q', 2 = xi, 3 = xi', ...).
     #[arg(long, requires = "synthesize", default_value_t = 2)]
     pub component: usize,
+}
+
+impl SynthesisArgs {
+    /// Runs the synthesis when asked for and puts its poles into `spec` (for every axis).
+    pub fn apply(
+        &self,
+        spec: &mut DesignSpec,
+        bandwidth: Option<f64>,
+    ) -> Result<Option<crate::synthesis::Synthesized>, Failure> {
+        let Some(Synthesizer::Lmi) = self.synthesize else {
+            return Ok(None);
+        };
+        let disk = self.disk.or(bandwidth).unwrap_or(DEFAULT_BANDWIDTH);
+        let alpha_min = self.alpha_min.unwrap_or(disk / 3.0);
+        let s =
+            crate::synthesis::synthesize(spec.order, alpha_min, disk, self.component, spec.kappa)?;
+        spec.bandwidth = None;
+        spec.poles = Some(vec![s.poles.clone()]);
+        Ok(Some(s))
+    }
+}
+
+/// Arguments of `geso design`.
+#[derive(Args, Debug)]
+pub struct DesignArgs {
+    #[command(flatten)]
+    pub spec: SpecArgs,
+    /// Output format.
+    #[arg(long, short = 'f', value_enum, default_value_t = Format::Table)]
+    pub format: Format,
+    #[command(flatten)]
+    pub synthesis: SynthesisArgs,
 }
 
 /// Builds the spec from the arguments (errors name the flag).
@@ -163,29 +190,10 @@ pub fn design_failure(e: DesignError) -> Failure {
 /// `geso design`.
 pub fn run(args: &DesignArgs) -> Result<(), Failure> {
     let mut spec = spec_from_args(&args.spec)?;
-    let synthesis = match args.synthesize {
-        None => None,
-        Some(Synthesizer::Lmi) => {
-            let disk = args
-                .disk
-                .or(args.spec.bandwidth)
-                .unwrap_or(DEFAULT_BANDWIDTH);
-            let alpha_min = args.alpha_min.unwrap_or(disk / 3.0);
-            let s = crate::synthesis::synthesize(
-                spec.order,
-                alpha_min,
-                disk,
-                args.component,
-                spec.kappa,
-            )?;
-            spec.bandwidth = None;
-            spec.poles = Some(vec![s.poles.clone()]);
-            Some(s)
-        }
-    };
+    let synthesis = args.synthesis.apply(&mut spec, args.spec.bandwidth)?;
     let design = Design::new(&spec).map_err(design_failure)?;
     if let Some(s) = &synthesis {
-        let summary = s.report(&design, args.component);
+        let summary = s.report(&design, args.synthesis.component);
         match args.format {
             // stdout stays a design file; the summary goes to stderr
             Format::Json | Format::Toml => eprint!("{summary}"),

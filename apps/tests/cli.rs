@@ -399,6 +399,22 @@ fn design_synthesize_lmi_gives_a_design_in_the_region() {
         );
     }
     assert!(err.contains("certified bound"), "{err}");
+    // the same synthesis straight into generated code: stdout is the code, the
+    // certificate goes to stderr
+    let (code, out, err) = geso(&[
+        "codegen",
+        "--synthesize",
+        "lmi",
+        "--alpha-min",
+        "100",
+        "-n",
+        "1",
+        "-t",
+        "1e-4",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("pub struct StageObserver") && !out.contains("certified"));
+    assert!(err.contains("certified bound"), "{err}");
     // bad region: exit 2 naming the flags, nothing on stdout
     let (code, out, err) = geso(&["design", "--synthesize", "lmi", "--alpha-min", "400"]);
     assert_eq!((code, out.as_str()), (2, ""));
