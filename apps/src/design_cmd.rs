@@ -194,16 +194,12 @@ pub fn run(args: &DesignArgs) -> Result<(), Failure> {
     let design = Design::new(&spec).map_err(design_failure)?;
     if let Some(s) = &synthesis {
         let summary = s.report(&design, args.synthesis.component);
-        match args.format {
-            // stdout stays a design file; the summary goes to stderr
-            Format::Json | Format::Toml => eprint!("{summary}"),
-            Format::Table => {}
-        }
         if args.format == Format::Table {
-            let text = format!("{}\n{summary}", table(&design));
-            crate::print_out(&text);
+            crate::print_out(&format!("{}\n{summary}", table(&design)));
             return Ok(());
         }
+        // stdout stays a design file; the summary goes to stderr
+        eprint!("{summary}");
     }
     let text = match args.format {
         Format::Json => serde_json::to_string_pretty(&design).map_err(|e| Failure {

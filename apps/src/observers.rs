@@ -16,7 +16,6 @@ use gpio_macros::Geso;
 use observer_design::discrete::axis_discrete;
 use observer_design::observer::DiscreteObserver;
 use observer_design::placement::chain_gains;
-use observer_design::Design;
 use observer_design::PoleSet;
 use serde::{Deserialize, Serialize};
 
@@ -54,29 +53,10 @@ pub enum SampledGeso {
 }
 
 impl SampledGeso {
-    /// The generated observer if `design` is its design (same order, axes, sample time,
-    /// input gains and current gains to 1e-12 relative) and `allow_generated`, else the
-    /// runtime observer of `design`.
-    pub fn for_design(
-        design: &Design,
-        allow_generated: bool,
-    ) -> Result<Self, observer_design::observer::ObserverError> {
-        let d = design
-            .discrete
-            .as_ref()
-            .ok_or(observer_design::observer::ObserverError::NoSampleTime)?;
-        Self::for_gains(
-            design.order,
-            &d.gains,
-            &design.input_gain,
-            d.sample_time,
-            allow_generated,
-        )
-    }
-
-    /// [`SampledGeso::for_design`] from the current-observer gains `L_c` per axis alone
-    /// (what `observer_design::discrete::axis_discrete` gives), without the bounds that
-    /// `Design::new` computes: the closed loop needs only the gains.
+    /// The generated observer if the design given by its current-observer gains `L_c` per
+    /// axis (what `observer_design::discrete::axis_discrete` gives), input gains and sample
+    /// time is the compile-time one (same order, axes, sample time, input gains and gains to
+    /// 1e-12 relative) and `allow_generated`, else the runtime observer of those gains.
     pub fn for_gains(
         order: usize,
         gains: &[Vec<f64>],

@@ -137,17 +137,17 @@ struct Problem {
 }
 
 impl Problem {
-    /// Coordinates `T = diag(d)` that balance `A - L C` of the bandwidth design at `w`.
-    fn balanced(n: usize, alpha: f64, component: usize, w: f64) -> Self {
-        let nominal = PoleSet::bandwidth(n, w).expect("n >= 1");
-        let closed = crate::model::axis_error_matrix(&crate::placement::chain_gains(&nominal));
+    /// Coordinates `T = diag(d)` that balance `closed`, the closed loop `A - L C` of the
+    /// bandwidth design.
+    fn balanced(closed: &Mat<f64>, alpha: f64, component: usize, _w: f64) -> Option<Self> {
+        let n = closed.nrows();
         let d = crate::dense::balance(closed.as_ref()).scale;
-        Self::with_coordinates(
+        Some(Self::with_coordinates(
             n,
             alpha,
             component,
             Mat::from_fn(n, n, |i, j| if i == j { d[i] } else { 0.0 }),
-        )
+        ))
     }
 
     /// Jordan coordinates of the bandwidth design at `w` (normalized, `alpha < w < 1`): the
@@ -156,9 +156,8 @@ impl Problem {
     /// `P~ = I` satisfies both region LMIs strictly, so the SDP starts next to a well
     /// conditioned feasible point even for a 7-fold pole, where the chain's coordinates
     /// need a `P` spanning many decades.
-    fn jordan(n: usize, alpha: f64, component: usize, w: f64) -> Self {
-        let nominal = PoleSet::bandwidth(n, w).expect("n >= 1");
-        let closed = crate::model::axis_error_matrix(&crate::placement::chain_gains(&nominal));
+    fn jordan(closed: &Mat<f64>, alpha: f64, component: usize, w: f64) -> Option<Self> {
+        let n = closed.nrows();
         let eps = 0.5 * (1.0 - w).min(w - alpha);
         let mut t = Mat::<f64>::zeros(n, n);
         let mut v = vec![0.0; n];
@@ -172,22 +171,20 @@ impl Problem {
                 .map(|i| (0..n).map(|j| closed[(i, j)] * v[j]).sum::<f64>() + w * v[i])
                 .collect();
         }
-        Self::with_coordinates(n, alpha, component, t)
+        Some(Self::with_coordinates(n, alpha, component, t))
     }
 
     /// Coordinates centred on the bandwidth design at `w` (normalized): `T` with
     /// `T T^T = X0`, the best ellipsoid of that design at decay `w` (`crate::ellipsoid`),
-    /// so that its `P0 = X0^-1` becomes `I`. Balanced coordinates if that fails.
-    fn centred(n: usize, alpha: f64, component: usize, w: f64) -> Self {
-        let nominal = PoleSet::bandwidth(n, w).expect("n >= 1");
-        let closed = crate::model::axis_error_matrix(&crate::placement::chain_gains(&nominal));
-        let factor = crate::ellipsoid::ellipsoid_x(&closed, w)
-            .ok()
-            .and_then(|x0| x0.llt(faer::Side::Lower).ok().map(|l| l.L().to_owned()));
-        match factor {
-            Some(t) if t.norm_max().is_finite() => Self::with_coordinates(n, alpha, component, t),
-            _ => Self::balanced(n, alpha, component, w),
-        }
+    /// so that its `P0 = X0^-1` becomes `I`. `None` if that Lyapunov solve or factorization
+    /// fails.
+    fn centred(closed: &Mat<f64>, alpha: f64, component: usize, w: f64) -> Option<Self> {
+        let n = closed.nrows();
+        let x0 = crate::ellipsoid::ellipsoid_x(closed, w).ok()?;
+        let t = x0.llt(faer::Side::Lower).ok()?.L().to_owned();
+        t.norm_max()
+            .is_finite()
+            .then(|| Self::with_coordinates(n, alpha, component, t))
     }
 
     /// The problem in coordinates `e = t e~` (`t` invertible).
@@ -364,20 +361,24 @@ pub fn synthesize(
     // the region, and scored by their certified ellipsoid bound (Lyapunov solver,
     // crate::ellipsoid), not by the SDP's own gamma. So an SDP that stops on a numerical
     // error can still contribute, and nothing uncertified is reported.
+    // the starting coordinates, tried in order until one yields a certified proposal; all
+    // come from the bandwidth design at w0 inside the region
     let w0 = 0.5 * (1.0 + alpha);
-    let starts = [
-        Problem::jordan(n, alpha, component, w0),
-        Problem::centred(n, alpha, component, w0),
-        Problem::balanced(n, alpha, component, w0),
-    ];
+    let nominal = PoleSet::bandwidth(n, w0).expect("n >= 1");
+    let closed = crate::model::axis_error_matrix(&crate::placement::chain_gains(&nominal));
+    type Start = fn(&Mat<f64>, f64, usize, f64) -> Option<Problem>;
+    let starts: [Start; 3] = [Problem::jordan, Problem::centred, Problem::balanced];
     let hi_beta = 2.0 * alpha;
     let mut solves = 0;
     let mut best: Option<Best> = None;
     let mut last_error: Option<SynthesisError> = None;
-    for mut problem in starts {
+    for start in starts {
         if best.is_some() {
             break;
         }
+        let Some(mut problem) = start(&closed, alpha, component, w0) else {
+            continue;
+        };
         for _round in 0..ROUNDS {
             let before = best.as_ref().map_or(f64::INFINITY, |b| b.bound);
             // the SDP solution with the smallest gamma, valid or not: the centre of the next
