@@ -14,6 +14,7 @@ use crate::Failure;
 use clap::{Args, ValueEnum};
 use observer_design::bang_bang::aligned_bang_bang_all;
 use observer_design::ellipsoid::axis_ellipsoid;
+use observer_design::limits::num;
 use observer_design::model::scaled_axis_error_matrix;
 use observer_design::tracking::tracking_worst_case;
 use observer_design::Design;
@@ -34,10 +35,13 @@ pub enum BoundFormat {
 pub struct BoundArgs {
     #[command(flatten)]
     pub spec: SpecArgs,
-    /// Position gain kp of law (10) (1/s^2); default the paper's w0^2, w0 = 4 pi.
+    /// Position gain kp of law (10) (1/s^2), in (0, 1e8]; default the paper's w0^2,
+    /// w0 = 4 pi. Observer and controller poles together must spread at most 1e3
+    /// (max|s| / min|Re s|).
     #[arg(long, allow_hyphen_values = true)]
     pub kp: Option<f64>,
-    /// Velocity gain kd of law (10) (1/s); default the paper's 2 zeta w0, zeta = 0.7.
+    /// Velocity gain kd of law (10) (1/s), in (0, 1e4]; default the paper's 2 zeta w0,
+    /// zeta = 0.7.
     #[arg(long, allow_hyphen_values = true)]
     pub kd: Option<f64>,
     /// Output format.
@@ -170,6 +174,32 @@ pub fn bounds(design: &Design, kp: f64, kd: f64) -> Result<Bounds, String> {
     })
 }
 
+/// The tracking worst case integrates the cascade of observer and law (10): the spread of
+/// all its poles, observer and `s^2 + kd s + kp`, must stay within
+/// `observer_design::limits::MAX_SPREAD` (it sets the number of integration steps).
+fn check_tracking_spread(design: &Design, kp: f64, kd: f64) -> Result<(), Failure> {
+    use observer_design::limits::MAX_SPREAD;
+    let disc = kd * kd - 4.0 * kp;
+    // the controller's poles: modulus sqrt(kp), slowest decay rate
+    let (modulus, alpha) = if disc >= 0.0 {
+        let r = disc.sqrt();
+        ((kd + r) / 2.0, 2.0 * kp / (kd + r))
+    } else {
+        (kp.sqrt(), kd / 2.0)
+    };
+    for p in &design.poles {
+        let spread = p.max_modulus().max(modulus) / p.alpha().min(alpha);
+        if !(spread <= MAX_SPREAD) {
+            return Err(Failure::usage(format!(
+                "--kp {} --kd {}: the poles of observer and law (10) together spread max|s| / min|Re s| = {spread:.3e}, more than {MAX_SPREAD:e} (the tracking worst case integrates the cascade over its slowest decay at the step of its fastest mode)",
+                num(kp),
+                num(kd)
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// The table for people.
 pub fn table(b: &Bounds, order: usize) -> String {
     let mut names = vec!["q".to_string(), "q'".to_string(), "xi".to_string()];
@@ -232,16 +262,23 @@ pub fn run(args: &BoundArgs) -> Result<(), Failure> {
     let w0 = 4.0 * std::f64::consts::PI;
     let kp = args.kp.unwrap_or(w0 * w0);
     let kd = args.kd.unwrap_or(1.4 * w0);
-    for (name, v) in [("--kp", kp), ("--kd", kd)] {
-        if !(v.is_finite() && v > 0.0) {
+    for (name, v, hi) in [("--kp", kp, 1e8), ("--kd", kd, 1e4)] {
+        if !(v > 0.0 && v <= hi) {
             return Err(Failure::usage(format!(
-                "{name} {v}: must be a finite number > 0"
+                "{name} {}: must be in (0, {hi:e}]",
+                num(v)
             )));
         }
     }
     let spec = spec_from_args(&args.spec)?;
     let design = Design::new(&spec).map_err(design_failure)?;
+    check_tracking_spread(&design, kp, kd)?;
     let b = bounds(&design, kp, kd).map_err(|message| Failure { code: 1, message })?;
+    let value = serde_json::to_value(&b).map_err(|e| Failure {
+        code: 1,
+        message: e.to_string(),
+    })?;
+    crate::honest::check_json(&value, "the bounds", &[])?;
     match args.format {
         BoundFormat::Table => crate::print_out(&table(&b, design.order)),
         BoundFormat::Json => crate::print_out(&format!(

@@ -191,6 +191,39 @@ pub struct Summary {
     pub generated_observer: bool,
 }
 
+/// How a run ended, as reported in summaries and sweep tables.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RunStatus {
+    /// finished, the current limit active in at most [`SATURATION_LIMIT`] of the samples
+    Ok,
+    /// finished, but the current limit was active in more than [`SATURATION_LIMIT`] of the
+    /// samples: a force-limited run or a saturated limit cycle, not a tracking result
+    Saturated,
+    /// stopped early (see `message`): its errors are not a tracking result
+    Diverged,
+}
+
+/// The largest share of saturated samples of a run reported as [`RunStatus::Ok`].
+pub const SATURATION_LIMIT: f64 = 0.01;
+
+impl Summary {
+    /// How the run ended (see [`RunStatus`]).
+    pub fn status(&self) -> RunStatus {
+        if self.diverged {
+            RunStatus::Diverged
+        } else if self.saturated_samples as f64 > SATURATION_LIMIT * self.samples.max(1) as f64 {
+            RunStatus::Saturated
+        } else {
+            RunStatus::Ok
+        }
+    }
+}
+
+/// The most RK4 steps (samples times substeps) one run may take: with the 10 s budget of a
+/// command (seven runs for `geso simulate`) at about 0.5 us per step on a 2-core machine.
+pub const MAX_RK4_STEPS: f64 = 6e5;
+
 /// RK4 over the joint state of plant and continuous observer, buffers allocated once.
 struct Joint {
     k: [Vec<f64>; 4],
@@ -390,6 +423,24 @@ pub fn run(
             y,
             saturated: alloc.saturated,
         };
+        let finite = [
+            &sample.qdd,
+            &sample.tau_r,
+            &sample.tau_applied,
+            &sample.f,
+            &sample.f_hat,
+            &sample.qd_hat,
+            &sample.y,
+        ]
+        .iter()
+        .all(|v| v.iter().all(|x| x.is_finite()));
+        if !finite {
+            diverged = true;
+            message = Some(format!(
+                "diverged at t = {t:.4} s: a force, acceleration or estimate is not finite"
+            ));
+            break;
+        }
         if sample
             .q
             .iter()

@@ -1,10 +1,11 @@
 //! `geso codegen`: the unrolled fixed-size observer of a design as a Rust source file.
 
 use crate::design_cmd::{design_failure, spec_from_args, SpecArgs, SynthesisArgs};
+use crate::output::{check_file, Output};
 use crate::Failure;
 use clap::{Args, ValueEnum};
 use observer_design::Design;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Arguments of `geso codegen`.
 #[derive(Args, Debug)]
@@ -23,8 +24,10 @@ pub struct CodegenArgs {
     /// generated docs state its rounding bound).
     #[arg(long, value_enum, default_value_t = FloatArg::F64)]
     pub float: FloatArg,
-    /// Output file (written atomically); for C the path without extension gets `.h` and
-    /// `.c`. Standard output when absent.
+    /// Output file, written through a temporary file and renamed (only a regular file is
+    /// replaced; a link, device, FIFO or folder is refused). For C, `x`, `x.c` or `x.h`
+    /// all write `x.h` and `x.c` (the source includes that header). Standard output when
+    /// absent.
     #[arg(long, short = 'o')]
     pub out: Option<PathBuf>,
 }
@@ -56,15 +59,20 @@ pub enum Lang {
     C,
 }
 
-fn write_atomic(path: &std::path::Path, text: &str) -> Result<(), Failure> {
-    // write next to the target, then rename: a failure leaves the old file intact
-    let tmp = path.with_extension("tmp");
-    let io = |e: std::io::Error| Failure {
-        code: 1,
-        message: format!("{}: {e}", path.display()),
+/// The header and source paths of `--out` for C: `DIR/x.c`, `DIR/x.h` and `DIR/x` all mean
+/// `DIR/x.h` + `DIR/x.c`; any other name gets `.h` and `.c` appended (`obs.v2` ->
+/// `obs.v2.h`, `obs.v2.c`).
+pub fn c_paths(out: &Path) -> (PathBuf, PathBuf) {
+    let base = match out.extension().and_then(|e| e.to_str()) {
+        Some("c" | "h") => out.with_extension(""),
+        _ => out.to_path_buf(),
     };
-    std::fs::write(&tmp, text).map_err(io)?;
-    std::fs::rename(&tmp, path).map_err(io)
+    let with = |ext: &str| {
+        let mut s = base.clone().into_os_string();
+        s.push(ext);
+        PathBuf::from(s)
+    };
+    (with(".h"), with(".c"))
 }
 
 fn generate_failure(e: codegen::CodegenError) -> Failure {
@@ -83,6 +91,23 @@ pub fn run(args: &CodegenArgs) -> Result<(), Failure> {
             "--sample-time is required: code is generated for the discrete observer",
         ));
     }
+    // every output path is checked before any computation or write
+    match (&args.out, args.lang) {
+        (Some(out), Lang::C) => {
+            let (h, c) = c_paths(out);
+            check_file(&h, "--out")?;
+            check_file(&c, "--out")?;
+            let file = h.file_name().map(|f| f.to_string_lossy().into_owned());
+            if file.is_none_or(|f| f.contains(['"', '\\']) || f.chars().any(char::is_control)) {
+                return Err(Failure::usage(format!(
+                    "--out {}: the header's file name must not hold quotes, backslashes or control characters (the source #includes it)",
+                    out.display()
+                )));
+            }
+        }
+        (Some(out), Lang::Rust) => check_file(out, "--out")?,
+        (None, _) => {}
+    }
     let synthesis = args.synthesis.apply(&mut spec, args.spec.bandwidth)?;
     let design = Design::new(&spec).map_err(design_failure)?;
     if let Some(s) = &synthesis {
@@ -90,23 +115,32 @@ pub fn run(args: &CodegenArgs) -> Result<(), Failure> {
         eprint!("{}", s.report(&design, args.synthesis.component));
     }
     if args.lang == Lang::C {
-        let c = codegen::c::generate_c_float(&design, &args.name, args.float.into())
+        let Some(out) = &args.out else {
+            let c = codegen::c::generate_c_float(&design, &args.name, args.float.into())
+                .map_err(generate_failure)?;
+            crate::print_out(&format!("{}\n{}", c.header, c.source));
+            return Ok(());
+        };
+        let (h, src) = c_paths(out);
+        let header_file = h
+            .file_name()
+            .map(|f| f.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let c = codegen::c::generate_c_files(&design, &args.name, args.float.into(), &header_file)
             .map_err(generate_failure)?;
-        match &args.out {
-            None => crate::print_out(&format!("{}\n{}", c.header, c.source)),
-            Some(path) => {
-                let (h, src) = (path.with_extension("h"), path.with_extension("c"));
-                write_atomic(&h, &c.header)?;
-                write_atomic(&src, &c.source)?;
-                eprintln!(
-                    "wrote {} and {} ({} multiplications, {} additions per step)",
-                    h.display(),
-                    src.display(),
-                    c.ops.multiplications,
-                    c.ops.additions
-                );
-            }
-        }
+        let (oh, oc) = (
+            Output::reserve(&h, "--out")?,
+            Output::reserve(&src, "--out")?,
+        );
+        oh.write(c.header.as_bytes())?;
+        oc.write(c.source.as_bytes())?;
+        eprintln!(
+            "wrote {} and {} ({} multiplications, {} additions per step)",
+            h.display(),
+            src.display(),
+            c.ops.multiplications,
+            c.ops.additions
+        );
         return Ok(());
     }
     let generated = codegen::generate_float(&design, &args.name, args.float.into())
@@ -118,7 +152,7 @@ pub fn run(args: &CodegenArgs) -> Result<(), Failure> {
     match &args.out {
         None => crate::print_out(&source),
         Some(path) => {
-            write_atomic(path, &source)?;
+            Output::reserve(path, "--out")?.write(source.as_bytes())?;
             eprintln!(
                 "wrote {} ({} multiplications, {} additions per step)",
                 path.display(),
@@ -128,4 +162,19 @@ pub fn run(args: &CodegenArgs) -> Result<(), Failure> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::c_paths;
+    use std::path::{Path, PathBuf};
+
+    #[test]
+    fn c_paths_keep_the_folder_and_the_stem() {
+        let p = |s: &str| PathBuf::from(s);
+        for out in ["d/x.c", "d/x.h", "d/x"] {
+            assert_eq!(c_paths(Path::new(out)), (p("d/x.h"), p("d/x.c")), "{out}");
+        }
+        assert_eq!(c_paths(Path::new("obs.v2")), (p("obs.v2.h"), p("obs.v2.c")));
+    }
 }

@@ -29,14 +29,14 @@ pub enum Format {
 /// The observer specification, shared by `geso design` and `geso codegen`.
 #[derive(Args, Debug)]
 pub struct SpecArgs {
-    /// Disturbance model order m (>= 1): the observer estimates xi, xi', ..., xi^(m-1).
+    /// Disturbance model order m, in 1..=12: the observer estimates xi, xi', ..., xi^(m-1).
     #[arg(long, short = 'm', default_value_t = 5)]
     pub order: usize,
-    /// Number of axes (>= 1); the stage has 3 (x, y, phi).
+    /// Number of axes, in 1..=16; the stage has 3 (x, y, phi).
     #[arg(long, short = 'n', default_value_t = 3)]
     pub axes: usize,
-    /// Observer bandwidth w_o in rad/s: all m + 2 poles of every axis at -w_o.
-    /// Default 300 rad/s when --poles is not given.
+    /// Observer bandwidth w_o in rad/s, in [1e-3, 1e6]: all m + 2 poles of every axis at
+    /// -w_o. Default 300 rad/s when --poles is not given.
     #[arg(
         long,
         short = 'w',
@@ -45,19 +45,23 @@ pub struct SpecArgs {
     )]
     pub bandwidth: Option<f64>,
     /// Explicit observer poles in rad/s, the same list for every axis, comma separated,
-    /// m + 2 of them, complex ones as conjugate pairs: "-300,-300,-400+100i,-400-100i,...".
+    /// m + 2 of them, complex ones as conjugate pairs: "-300,-300,-400+100i,-400-100i,...";
+    /// every |s| in [1e-3, 1e6] rad/s, spread max|s| / min|Re s| <= 1e3.
     #[arg(long, short = 'p', allow_hyphen_values = true)]
     pub poles: Option<String>,
     /// Input gains beta per axis (1/kg for translation, 1/(kg m^2) for yaw), comma
     /// separated; one value applies to every axis. Default: the nominal stage, 1/8 kg^-1 for
     /// x and y and 10 (kg m^2)^-1 for the yaw axis (8 kg mover, 0.1 kg m^2); 1/8 for every
-    /// axis when --axes is not 3.
+    /// axis when --axes is not 3. Each |beta| in [1e-6, 1e6].
     #[arg(long, short = 'b', value_delimiter = ',', allow_hyphen_values = true)]
     pub input_gain: Option<Vec<f64>>,
-    /// kappa_m: bound on |xi^(m)| (units of xi per s^m, xi in m/s^2 or rad/s^2).
+    /// kappa_m: bound on |xi^(m)| (units of xi per s^m, xi in m/s^2 or rad/s^2), in
+    /// (0, 1e12].
     #[arg(long, short = 'k', default_value_t = 1.0, allow_hyphen_values = true)]
     pub kappa: f64,
-    /// Sample time T in seconds for the exact ZOH (current-observer) design.
+    /// Sample time T in seconds for the exact ZOH (current-observer) design, in
+    /// [1e-7, 1e-2], with max|s| T <= 10 and alpha T >= 5e-3 (alpha = min|Re s|: the
+    /// discrete worst cases sum about 1/(alpha T) samples).
     #[arg(long, short = 't', allow_hyphen_values = true)]
     pub sample_time: Option<f64>,
 }
@@ -127,6 +131,12 @@ pub struct DesignArgs {
 /// Builds the spec from the arguments (errors name the flag).
 pub fn spec_from_args(args: &SpecArgs) -> Result<DesignSpec, Failure> {
     let poles = match &args.poles {
+        Some(text) if text.len() > 4096 => {
+            return Err(Failure::usage(format!(
+                "--poles: the list is {} characters long; at most 4096 (14 poles)",
+                text.len()
+            )))
+        }
         None => None,
         Some(text) => Some(vec![PoleSet::parse_list(text)
             .map_err(|e| Failure::usage(format!("--poles {text:?}: {e}")))?]),
@@ -152,37 +162,37 @@ pub fn spec_from_args(args: &SpecArgs) -> Result<DesignSpec, Failure> {
     })
 }
 
-/// Maps a design error to the flag it comes from.
+/// Maps a design error to the flag it comes from. Errors of the inputs (a value outside its
+/// documented range, a malformed pole list) are bad input, exit 2; everything the numerics
+/// report for inputs inside the ranges is a valid request that cannot be carried out, exit 1.
 pub fn design_failure(e: DesignError) -> Failure {
     use observer_design::bound::BoundError;
     use observer_design::discrete::DiscretizeError;
     use observer_design::model::ModelError;
-    let flag = match &e {
-        DesignError::Model(ModelError::Order { .. }) => "--order",
-        DesignError::Model(ModelError::Axes { .. }) => "--axes",
+    let flag: String = match &e {
+        DesignError::Range(r) => format!("--{}", r.name.replace('_', "-")),
+        DesignError::Model(ModelError::Order { .. }) => "--order".into(),
+        DesignError::Model(ModelError::Axes { .. }) => "--axes".into(),
         DesignError::Model(ModelError::InputGain { .. } | ModelError::InputGainCount { .. }) => {
-            "--input-gain"
+            "--input-gain".into()
         }
-        DesignError::Poles(PoleError::Bandwidth { .. }) => "--bandwidth",
-        DesignError::Poles(PoleError::Count { .. }) => "--poles",
+        DesignError::Poles(PoleError::Bandwidth { .. }) => "--bandwidth".into(),
         DesignError::Poles(_) | DesignError::PoleListCount { .. } | DesignError::PoleSpec => {
-            "--poles"
+            "--poles".into()
         }
-        DesignError::Bound(BoundError::Kappa { .. }) => "--kappa",
-        DesignError::Discretize(DiscretizeError::SampleTime { .. }) => "--sample-time",
-        _ => "",
+        DesignError::Bound(BoundError::Kappa { .. }) => "--kappa".into(),
+        DesignError::Discretize(DiscretizeError::SampleTime { .. }) => "--sample-time".into(),
+        _ => String::new(),
     };
-    let usage = !matches!(
-        e,
-        DesignError::L1(_) | DesignError::Bound(BoundError::Eigen | BoundError::Lyapunov(_))
-    );
-    let message = if flag.is_empty() {
-        e.to_string()
+    let message = if let DesignError::Range(r) = &e {
+        format!("{flag} {}: {}", r.value, r.rule)
+    } else if flag.is_empty() {
+        format!("the design cannot be computed: {e}")
     } else {
         format!("{flag}: {e}")
     };
     Failure {
-        code: if usage { 2 } else { 1 },
+        code: if flag.is_empty() { 1 } else { 2 },
         message,
     }
 }
@@ -192,6 +202,7 @@ pub fn run(args: &DesignArgs) -> Result<(), Failure> {
     let mut spec = spec_from_args(&args.spec)?;
     let synthesis = args.synthesis.apply(&mut spec, args.spec.bandwidth)?;
     let design = Design::new(&spec).map_err(design_failure)?;
+    check_design(&design)?;
     if let Some(s) = &synthesis {
         let summary = s.report(&design, args.synthesis.component);
         if args.format == Format::Table {
@@ -214,6 +225,16 @@ pub fn run(args: &DesignArgs) -> Result<(), Failure> {
     };
     crate::print_out(&format!("{text}\n"));
     Ok(())
+}
+
+/// Every number of the design is finite (bound (9)'s radii can overflow f64 at the edges of
+/// the ranges): otherwise exit 1, before anything is printed.
+pub fn check_design(design: &Design) -> Result<(), Failure> {
+    let value = serde_json::to_value(design).map_err(|e| Failure {
+        code: 1,
+        message: e.to_string(),
+    })?;
+    crate::honest::check_json(&value, "the design", &[])
 }
 
 fn state_names(m: usize) -> Vec<String> {

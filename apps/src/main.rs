@@ -13,6 +13,8 @@
 mod bound_cmd;
 mod codegen_cmd;
 mod design_cmd;
+mod honest;
+mod output;
 mod report;
 mod simulate_cmd;
 mod sweep_cmd;
@@ -89,12 +91,18 @@ fn main() -> ExitCode {
             }
             // clap renders several lines (usage, hints); keep the one that names the problem.
             let text = e.render().to_string();
-            let mut line = text
-                .lines()
-                .find(|l| !l.trim().is_empty())
-                .unwrap_or("invalid arguments")
-                .trim()
+            let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
+            let mut line = lines
+                .next()
+                .unwrap_or("error: invalid arguments")
                 .to_string();
+            // "the following required arguments were not provided:" names them on the next line
+            if line.ends_with(':') {
+                if let Some(next) = lines.next().filter(|l| !l.starts_with("Usage:")) {
+                    line.push(' ');
+                    line.push_str(next);
+                }
+            }
             if let Some(values) = text.lines().find(|l| l.contains("possible values")) {
                 line.push(' ');
                 line.push_str(values.trim());

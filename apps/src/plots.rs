@@ -49,8 +49,47 @@ pub fn thin(points: Vec<(f64, f64)>, n: usize) -> Vec<(f64, f64)> {
     points.into_iter().step_by(step).collect()
 }
 
-/// Draws `panels` stacked vertically into a PNG at `path`.
-pub fn draw(path: &Path, title: &str, xlabel: &str, panels: &[Panel]) -> Result<(), String> {
+/// The largest magnitude a plotted value may have: beyond it the tick computation of the
+/// axes is meaningless (and at `f64::MAX` it does not end).
+pub const MAX_PLOTTED: f64 = 1e100;
+
+/// Why the data of `panels` cannot be plotted, if they cannot: a value that is not finite,
+/// one beyond [`MAX_PLOTTED`], or a panel without points.
+pub fn unplottable(panels: &[Panel]) -> Option<String> {
+    for p in panels {
+        let mut any = false;
+        for s in &p.series {
+            for &(x, y) in &s.points {
+                if !(x.is_finite() && y.is_finite()) {
+                    return Some(format!("{} holds a value that is not finite", s.label));
+                }
+                if x.abs() > MAX_PLOTTED || y.abs() > MAX_PLOTTED {
+                    return Some(format!(
+                        "{} holds a value beyond {MAX_PLOTTED:e} in magnitude",
+                        s.label
+                    ));
+                }
+                any = true;
+            }
+        }
+        if !any {
+            return Some(format!("the panel {} has no points", p.ylabel));
+        }
+    }
+    None
+}
+
+/// Draws `panels` stacked vertically into a PNG at `path`. Data that cannot be plotted
+/// ([`unplottable`]) are not drawn: the result is `Ok(Some(reason))` and nothing is written.
+pub fn draw(
+    path: &Path,
+    title: &str,
+    xlabel: &str,
+    panels: &[Panel],
+) -> Result<Option<String>, String> {
+    if let Some(reason) = unplottable(panels) {
+        return Ok(Some(reason));
+    }
     register_font();
     let height = 60 + 220 * panels.len() as u32;
     let root = BitMapBackend::new(path, (1000, height)).into_drawing_area();
@@ -76,14 +115,18 @@ pub fn draw(path: &Path, title: &str, xlabel: &str, panels: &[Panel]) -> Result<
                 y1 = y1.max(y);
             }
         }
-        if !(x0 < x1) {
-            x1 = x0 + 1.0;
-        }
-        if !(y0 < y1) {
-            let m = y0.abs().max(1e-12);
-            y0 -= m;
-            y1 += m;
-        }
+        // a range that is empty or below the resolution of its magnitude is widened, so
+        // that the axes always get distinct ticks
+        let widen = |lo: &mut f64, hi: &mut f64| {
+            let mag = lo.abs().max(hi.abs());
+            if !(*hi - *lo > 1e-9 * mag) {
+                let m = mag.max(1e-12);
+                *lo -= m;
+                *hi += m;
+            }
+        };
+        widen(&mut x0, &mut x1);
+        widen(&mut y0, &mut y1);
         let pad = 0.05 * (y1 - y0);
         let mut chart = ChartBuilder::on(area)
             .margin(8)
@@ -121,5 +164,5 @@ pub fn draw(path: &Path, title: &str, xlabel: &str, panels: &[Panel]) -> Result<
             .map_err(|e| err(&e))?;
     }
     root.present().map_err(|e| err(&e))?;
-    Ok(())
+    Ok(None)
 }

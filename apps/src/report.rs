@@ -78,8 +78,13 @@ fn units(axis: usize) -> (&'static str, &'static str) {
     }
 }
 
-/// Fig. 5: signals of one axis.
-pub fn fig5(path: &Path, samples: &[Sample], axis: usize, title: &str) -> Result<(), String> {
+/// Fig. 5: signals of one axis (`Ok(Some(reason))`: not drawn, see [`apps::plots::draw`]).
+pub fn fig5(
+    path: &Path,
+    samples: &[Sample],
+    axis: usize,
+    title: &str,
+) -> Result<Option<String>, String> {
     let (u, f) = units(axis);
     let a = axis;
     let n = AXES[a];
@@ -131,7 +136,12 @@ pub fn fig5(path: &Path, samples: &[Sample], axis: usize, title: &str) -> Result
 
 /// Fig. 4: tracking error of GESO and PD+FF (one panel each: their scales differ by orders
 /// of magnitude).
-pub fn fig4(path: &Path, geso: &[Sample], pdff: &[Sample], axis: usize) -> Result<(), String> {
+pub fn fig4(
+    path: &Path,
+    geso: &[Sample],
+    pdff: &[Sample],
+    axis: usize,
+) -> Result<Option<String>, String> {
     let (u, _) = units(axis);
     let n = AXES[axis];
     draw(
@@ -161,7 +171,7 @@ pub fn fig_runs(
     title: &str,
     runs: &[(String, Vec<Sample>)],
     axis: usize,
-) -> Result<(), String> {
+) -> Result<Option<String>, String> {
     let (u, _) = units(axis);
     let n = AXES[axis];
     let panel = Panel {

@@ -1,11 +1,13 @@
 //! `geso simulate`: the paper's closed loop with its figures and summary.
 
+use crate::output::{reserve_in, Output};
 use crate::report::{fig4, fig5, fig_runs, write_trace, AXES};
 use crate::Failure;
-use apps::closed_loop::{run, ClosedLoopConfig, Sample, Summary};
+use apps::closed_loop::{run, ClosedLoopConfig, RunStatus, Sample, Summary, MAX_RK4_STEPS};
 use apps::control::ControllerKind;
 use apps::scenario::Scenario;
 use clap::{Args, ValueEnum};
+use observer_design::limits::num;
 use stage_model::params::StageParams;
 use std::path::PathBuf;
 
@@ -46,7 +48,8 @@ pub struct LoopArgs {
     /// Reference scenario.
     #[arg(long, value_enum, default_value_t = ScenarioArg::Paper)]
     pub scenario: ScenarioArg,
-    /// Stage parameter file (TOML, units as in stage-model/params/default.toml).
+    /// Stage parameter file (TOML, units and ranges as in stage-model/params/default.toml
+    /// and the README).
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Control law.
@@ -56,19 +59,21 @@ pub struct LoopArgs {
     /// continuous-time observer (7) integrated with the plant.
     #[arg(long, value_enum, default_value_t = ObserverArg::Discrete)]
     pub observer: ObserverArg,
-    /// Observer bandwidth w_o in rad/s.
+    /// Observer bandwidth w_o in rad/s, in [1e-3, 1e6] with w_o T <= 10.
     #[arg(long, default_value_t = 300.0, allow_hyphen_values = true)]
     pub bandwidth: f64,
-    /// Observer order m (>= 1).
+    /// Observer order m, in 1..=12.
     #[arg(long, default_value_t = 5)]
     pub order: usize,
-    /// Controller sample time in seconds.
+    /// Controller sample time in seconds, in [1e-7, 1e-2]; a run takes at most 6e5 RK4
+    /// steps (duration / T times --substeps), so T >= 1e-5 s in the paper scenario (1.5 s)
+    /// with 4 substeps.
     #[arg(long, default_value_t = 1e-4, allow_hyphen_values = true)]
     pub sample_time: f64,
-    /// RK4 substeps per sample (>= 1).
+    /// RK4 substeps per sample, in 1..=256.
     #[arg(long, default_value_t = 4)]
     pub substeps: u32,
-    /// Smooth-clutch time of the disturbance compensation in seconds (0 = off).
+    /// Smooth-clutch time of the disturbance compensation in seconds, in [0, 10] (0 = off).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub clutch: f64,
     /// True initial pose "x,y,phi" (m, m, rad); the observer starts from zero, so a
@@ -79,7 +84,8 @@ pub struct LoopArgs {
     /// design, `apps::observers::PaperGeso`) applies.
     #[arg(long)]
     pub runtime_observer: bool,
-    /// Output directory.
+    /// Output folder, created if missing (links to a folder are followed); the files in it
+    /// are replaced only if they are regular files.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
 }
@@ -89,49 +95,17 @@ impl LoopArgs {
     pub fn config(&self) -> Result<ClosedLoopConfig, Failure> {
         let params = match &self.config {
             None => StageParams::default(),
-            Some(p) => StageParams::from_file(p)
-                .map_err(|e| Failure::usage(format!("--config {}: {e}", p.display())))?,
-        };
-        if !(self.bandwidth.is_finite() && self.bandwidth > 0.0) {
-            return Err(Failure::usage(format!(
-                "--bandwidth {}: must be a finite number > 0 (rad/s)",
-                self.bandwidth
-            )));
-        }
-        if self.order == 0 {
-            return Err(Failure::usage(
-                "--order 0: the disturbance model needs m >= 1",
-            ));
-        }
-        if !(self.sample_time.is_finite() && self.sample_time > 0.0 && self.sample_time <= 0.01) {
-            return Err(Failure::usage(format!(
-                "--sample-time {}: must be in (0, 0.01] s",
-                self.sample_time
-            )));
-        }
-        if self.substeps == 0 {
-            return Err(Failure::usage(
-                "--substeps 0: needs at least one RK4 step per sample",
-            ));
-        }
-        let lag = &params.disturbances.current_lag;
-        let h = self.sample_time / self.substeps as f64;
-        if lag.enabled && h > 2.0 * lag.time_constant {
-            let need = (self.sample_time / (2.0 * lag.time_constant)).ceil();
-            if self.observer == ObserverArg::Continuous {
-                // the joint RK4 of plant and continuous observer integrates the current
-                // loops too, and RK4 on -1/tau goes unstable beyond h = 2.79 tau
-                return Err(Failure::usage(format!(
-                    "--substeps {}: the RK4 step {:.3e} s exceeds twice the current-loop time constant ({:.3e} s); --observer continuous integrates the current loops by RK4, which goes unstable there; use --substeps >= {need}",
-                    self.substeps, h, lag.time_constant
-                )));
+            Some(p) => {
+                crate::output::check_input(p, "--config")?;
+                StageParams::from_file(p)
+                    .map_err(|e| Failure::usage(format!("--config {}: {e}", p.display())))?
             }
-            // otherwise the currents are exact (closed form): not a stability limit, but
-            // RK4 samples the force of their exponential transients too coarsely
-            eprintln!(
-                "warning: --substeps {}: the RK4 step {:.3e} s exceeds twice the current-loop time constant ({:.3e} s); the currents are exact, but RK4 under-resolves the force of their transients. --substeps >= {need} resolves them",
-                self.substeps, h, lag.time_constant
-            );
+        };
+        if !(self.clutch >= 0.0 && self.clutch <= 10.0) {
+            return Err(Failure::usage(format!(
+                "--clutch {}: must be in [0, 10] s",
+                num(self.clutch)
+            )));
         }
         let initial_pose = match &self.initial_pose {
             None => [0.0; 3],
@@ -144,13 +118,7 @@ impl LoopArgs {
             )))
             }
         };
-        if !(self.clutch.is_finite() && self.clutch >= 0.0) {
-            return Err(Failure::usage(format!(
-                "--clutch {}: must be a finite number >= 0 (s)",
-                self.clutch
-            )));
-        }
-        Ok(ClosedLoopConfig {
+        let cfg = ClosedLoopConfig {
             scenario: match self.scenario {
                 ScenarioArg::Paper => Scenario::Paper,
                 ScenarioArg::Scan => Scenario::Scan,
@@ -175,8 +143,69 @@ impl LoopArgs {
             generated_observer: !self.runtime_observer,
             params,
             ..ClosedLoopConfig::default()
-        })
+        };
+        check_loop(&cfg).map_err(|(flag, rule)| {
+            let value = match flag {
+                "--bandwidth" => num(cfg.bandwidth),
+                "--order" => cfg.order.to_string(),
+                "--sample-time" => num(cfg.sample_time),
+                _ => cfg.substeps.to_string(),
+            };
+            Failure::usage(format!("{flag} {value}: {rule}"))
+        })?;
+        let lag = &cfg.params.disturbances.current_lag;
+        let h = self.sample_time / self.substeps as f64;
+        if lag.enabled && h > 2.0 * lag.time_constant {
+            let need = (self.sample_time / (2.0 * lag.time_constant)).ceil();
+            if self.observer == ObserverArg::Continuous {
+                // the joint RK4 of plant and continuous observer integrates the current
+                // loops too, and RK4 on -1/tau goes unstable beyond h = 2.79 tau
+                return Err(Failure::usage(format!(
+                    "--substeps {}: the RK4 step {:.3e} s exceeds twice the current-loop time constant ({:.3e} s); --observer continuous integrates the current loops by RK4, which goes unstable there; use --substeps >= {need}",
+                    self.substeps, h, lag.time_constant
+                )));
+            }
+            // otherwise the currents are exact (closed form): not a stability limit, but
+            // RK4 samples the force of their exponential transients too coarsely
+            eprintln!(
+                "warning: --substeps {}: the RK4 step {:.3e} s exceeds twice the current-loop time constant ({:.3e} s); the currents are exact, but RK4 under-resolves the force of their transients. --substeps >= {need} resolves them",
+                self.substeps, h, lag.time_constant
+            );
+        }
+        Ok(cfg)
     }
+}
+
+/// The range checks of a closed-loop run that `geso simulate` and every `geso sweep` case
+/// share: the observer's order, bandwidth and sample time (the ranges of
+/// `observer_design::limits`, with `max|s| T <= 10`), the substeps (1..=256), and the cost
+/// (samples times substeps at most `MAX_RK4_STEPS`). Returns the flag and the rule.
+pub fn check_loop(cfg: &ClosedLoopConfig) -> Result<(), (&'static str, String)> {
+    use observer_design::limits;
+    limits::check_order(cfg.order).map_err(|e| ("--order", e.rule))?;
+    limits::check_bandwidth(cfg.bandwidth).map_err(|e| ("--bandwidth", e.rule))?;
+    let n = cfg.order + 2 + usize::from(cfg.observer == apps::observers::ObserverKind::GpiPlus);
+    let poles = observer_design::PoleSet::bandwidth(n, cfg.bandwidth)
+        .map_err(|e| ("--bandwidth", e.to_string()))?;
+    limits::check_sampled(&poles, cfg.sample_time).map_err(|e| ("--sample-time", e.rule))?;
+    if !(1..=256).contains(&cfg.substeps) {
+        return Err(("--substeps", "must be an integer in 1..=256".into()));
+    }
+    let duration = cfg.duration.unwrap_or_else(|| cfg.scenario.trajectory().1);
+    let steps = (duration / cfg.sample_time).ceil() * f64::from(cfg.substeps);
+    if !(steps <= MAX_RK4_STEPS) {
+        return Err((
+            if cfg.substeps > 4 {
+                "--substeps"
+            } else {
+                "--sample-time"
+            },
+            format!(
+                "the run would take {steps:.3e} RK4 steps ({duration} s / T times the substeps), more than the limit {MAX_RK4_STEPS:e}: sample slower or take fewer substeps"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Arguments of `geso simulate`.
@@ -203,21 +232,58 @@ fn main_axis(s: Scenario) -> usize {
     }
 }
 
+/// The files `geso simulate` writes into `--out`.
+const FILES: [&str; 5] = [
+    "trace.csv",
+    "summary.json",
+    "fig5_signals.png",
+    "fig4_geso_vs_pdff.png",
+    "fig3_eps.png",
+];
+
+/// Draws a figure into its reserved file; a figure whose data cannot be plotted is skipped
+/// with a message on stderr (its temporary file is removed).
+pub fn figure(
+    out: Output,
+    draw: impl FnOnce(&std::path::Path) -> Result<Option<String>, String>,
+) -> Result<(), Failure> {
+    let io = |message: String| Failure { code: 1, message };
+    match draw(out.tmp_path()).map_err(io)? {
+        None => out.commit(),
+        Some(reason) => {
+            eprintln!("warning: {} not drawn: {reason}", out.target().display());
+            Ok(())
+        }
+    }
+}
+
+/// `a / b` in words for people: "5531x" or "0.42x".
+pub fn ratio_text(r: f64) -> String {
+    if !r.is_finite() {
+        "n/a".into()
+    } else if r >= 10.0 {
+        format!("{r:.0}x")
+    } else {
+        format!("{r:.3}x")
+    }
+}
+
 /// `geso simulate`.
 pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
     let cfg = args.common.config()?;
     let out = &args.common.out;
-    std::fs::create_dir_all(out).map_err(|e| Failure {
-        code: 1,
-        message: format!("{}: {e}", out.display()),
-    })?;
+    let names: Vec<String> = FILES.iter().map(|f| f.to_string()).collect();
+    let mut files = reserve_in(out, &names, "--out")?.into_iter();
+    let mut next = || files.next().expect("one reservation per file");
+    let (trace, summary_file, f5, f4, f3) = (next(), next(), next(), next(), next());
     let io = |m: String| Failure {
         code: 1,
         message: m,
     };
     let (summary, samples) = collect(&cfg)?;
     let axis = main_axis(cfg.scenario);
-    write_trace(&out.join("trace.csv"), &samples).map_err(io)?;
+    write_trace(trace.tmp_path(), &samples).map_err(io)?;
+    trace.commit()?;
     // the other controller for Fig. 4, the same gains
     let other = ClosedLoopConfig {
         controller: match cfg.controller {
@@ -237,18 +303,20 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
         1 => s.y.clone(),
         _ => s.phi.clone(),
     };
+    let compared = gs.status() == RunStatus::Ok && ps.status() == RunStatus::Ok;
     let ratio = axis_of(ps).rms_error / axis_of(gs).rms_error;
-    fig5(
-        &out.join("fig5_signals.png"),
-        &samples,
-        axis,
-        &format!(
-            "{:?} scenario, {:?} controller: axis {name}",
-            cfg.scenario, cfg.controller
-        ),
-    )
-    .map_err(io)?;
-    fig4(&out.join("fig4_geso_vs_pdff.png"), geso, pdff, axis).map_err(io)?;
+    figure(f5, |p| {
+        fig5(
+            p,
+            &samples,
+            axis,
+            &format!(
+                "{:?} scenario, {:?} controller: axis {name}",
+                cfg.scenario, cfg.controller
+            ),
+        )
+    })?;
+    figure(f4, |p| fig4(p, geso, pdff, axis))?;
     // Fig. 3: input-gain error eps on every axis
     let eps_values = [0.7, 0.85, 1.0, 1.15, 1.3];
     let mut runs = Vec::new();
@@ -258,19 +326,23 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
         c.controller = ControllerKind::Geso;
         c.params.mover.input_gain_error = [eps; 3];
         let (s, tr) = collect(&c)?;
-        eps_table.push(serde_json::json!({ "eps": eps, "rms_error": axis_of(&s).rms_error, "max_error": axis_of(&s).max_error, "diverged": s.diverged }));
+        let st = s.status();
+        let metric = |v: f64| (st != RunStatus::Diverged).then_some(v);
+        eps_table.push(serde_json::json!({ "eps": eps, "status": st, "rms_error": metric(axis_of(&s).rms_error), "max_error": metric(axis_of(&s).max_error), "diverged": s.diverged }));
         runs.push((format!("eps = {eps}"), tr));
     }
-    fig_runs(
-        &out.join("fig3_eps.png"),
-        &format!("Tracking error e_{name} for input-gain errors eps (GESO)"),
-        &runs,
-        axis,
-    )
-    .map_err(io)?;
+    figure(f3, |p| {
+        fig_runs(
+            p,
+            &format!("Tracking error e_{name} for input-gain errors eps (GESO)"),
+            &runs,
+            axis,
+        )
+    })?;
     let json = serde_json::json!({
         "scenario": summary.scenario,
         "controller": summary.controller,
+        "status": summary.status(),
         "x": summary.x, "y": summary.y, "phi": summary.phi,
         "diverged": summary.diverged,
         "message": summary.message,
@@ -278,16 +350,27 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
         "saturated_samples": summary.saturated_samples,
         "comparison": {
             "axis": name,
+            "geso_status": gs.status(),
+            "pdff_status": ps.status(),
             "geso_rms_error": axis_of(gs).rms_error,
             "pdff_rms_error": axis_of(ps).rms_error,
-            "pdff_over_geso": ratio,
+            "pdff_over_geso": if compared && ratio.is_finite() { Some(ratio) } else { None },
         },
         "eps_sweep": eps_table,
     });
     let text = serde_json::to_string_pretty(&json).map_err(|e| io(e.to_string()))?;
-    std::fs::write(out.join("summary.json"), text).map_err(|e| io(format!("summary.json: {e}")))?;
+    crate::honest::check_json(
+        &json,
+        "summary.json",
+        &["message", "pdff_over_geso", "rms_error", "max_error"],
+    )?;
+    summary_file.write(text.as_bytes())?;
     let s = axis_of(&summary);
-    crate::print_out(&format!("{:?} scenario, {:?} controller, axis {name}: RMS error {:.3e}, max {:.3e}, peak force {:.3}, max velocity error {:.3e}, max disturbance error {:.3e}\n", cfg.scenario, cfg.controller, s.rms_error, s.max_error, s.peak_force, s.max_velocity_error, s.max_disturbance_error));
+    let status = match summary.status() {
+        RunStatus::Ok => String::new(),
+        st => format!(" [{st:?}: not a tracking result]").to_lowercase(),
+    };
+    crate::print_out(&format!("{:?} scenario, {:?} controller, axis {name}: RMS error {:.3e}, max {:.3e}, peak force {:.3}, max velocity error {:.3e}, max disturbance error {:.3e}{status}\n", cfg.scenario, cfg.controller, s.rms_error, s.max_error, s.peak_force, s.max_velocity_error, s.max_disturbance_error));
     crate::print_out(&format!(
         "observer: {}\n",
         if summary.generated_observer {
@@ -297,9 +380,19 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
         }
     ));
     crate::print_out(&format!(
-        "GESO vs PD+FF RMS error on {name}: {:.3e} vs {:.3e} ({ratio:.0}x)\n",
+        "GESO vs PD+FF RMS error on {name}: {:.3e} vs {:.3e} ({})\n",
         axis_of(gs).rms_error,
-        axis_of(ps).rms_error
+        axis_of(ps).rms_error,
+        if compared {
+            ratio_text(ratio)
+        } else {
+            format!(
+                "not compared: GESO {:?}, PD+FF {:?}",
+                gs.status(),
+                ps.status()
+            )
+            .to_lowercase()
+        }
     ));
     crate::print_out(&format!(
         "wrote {}/summary.json, trace.csv, fig3_eps.png, fig4_geso_vs_pdff.png, fig5_signals.png\n",

@@ -1,13 +1,16 @@
 //! `geso sweep`: one parameter over a list of values, runs in parallel with a progress bar;
 //! writes a CSV table, a markdown table and a plot of the tracking errors.
 
+use crate::output::reserve_in;
 use crate::report::{fig_runs, AXES};
-use crate::simulate_cmd::{collect, LoopArgs};
+use crate::simulate_cmd::{check_loop, collect, figure, LoopArgs};
 use crate::Failure;
 use apps::closed_loop::ClosedLoopConfig;
+use apps::closed_loop::RunStatus;
 use apps::scenario::Scenario;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
+use observer_design::limits::num;
 use rayon::prelude::*;
 use std::fmt::Write as _;
 
@@ -32,7 +35,9 @@ pub struct SweepArgs {
     /// Parameter to sweep.
     #[arg(value_enum)]
     pub parameter: Parameter,
-    /// Values, comma separated (units as listed for the parameter).
+    /// Values, comma separated, 1 to 16 of them (units as listed for the parameter), each
+    /// in its range: eps [0.1, 10], bandwidth [1e-3, 1e6] rad/s, order 1..=12, sample time
+    /// [1e-7, 1e-2] s, noise [0, 1e-3] m; each run obeys the limits of `geso simulate`.
     #[arg(
         long,
         value_delimiter = ',',
@@ -46,20 +51,15 @@ pub struct SweepArgs {
 
 fn apply(base: &ClosedLoopConfig, p: Parameter, v: f64) -> Result<ClosedLoopConfig, Failure> {
     let mut c = base.clone();
-    let bad = |rule: &str| Failure::usage(format!("--values: {v} {rule}"));
+    let bad = |rule: &str| Failure::usage(format!("--values {}: {rule}", num(v)));
     match p {
         Parameter::Eps => {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(bad("is not a valid eps: must be a finite number > 0"));
+            if !(0.1..=10.0).contains(&v) {
+                return Err(bad("is not a valid eps: must be in [0.1, 10]"));
             }
             c.params.mover.input_gain_error = [v; 3];
         }
         Parameter::Bandwidth => {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(bad(
-                    "is not a valid bandwidth: must be a finite number > 0 (rad/s)",
-                ));
-            }
             c.bandwidth = v;
         }
         Parameter::Order => {
@@ -69,8 +69,8 @@ fn apply(base: &ClosedLoopConfig, p: Parameter, v: f64) -> Result<ClosedLoopConf
             c.order = v as usize;
         }
         Parameter::SampleTime => {
-            if !(v.is_finite() && v > 0.0 && v <= 0.01) {
-                return Err(bad("is not a valid sample time: must be in (0, 0.01] s"));
+            if !(1e-7..=1e-2).contains(&v) {
+                return Err(bad("is not a valid sample time: must be in [1e-7, 1e-2] s"));
             }
             c.sample_time = v;
             c.feedforward_lead = 0.5 * v;
@@ -81,30 +81,61 @@ fn apply(base: &ClosedLoopConfig, p: Parameter, v: f64) -> Result<ClosedLoopConf
             c.substeps = base.substeps.max(substeps_for(v, h));
         }
         Parameter::Noise => {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(bad(
-                    "is not a valid noise level: must be a finite number >= 0 (m)",
-                ));
+            if !(0.0..=1e-3).contains(&v) {
+                return Err(bad("is not a valid noise level: must be in [0, 1e-3] m"));
             }
             c.params.sensor.noise = v;
         }
     }
+    // the loop's own ranges and cost, for the value and the options together
+    check_loop(&c).map_err(|(flag, rule)| {
+        if flag == p.flag() {
+            bad(&rule)
+        } else {
+            Failure::usage(format!("{flag} (with --values {}): {rule}", num(v)))
+        }
+    })?;
     Ok(c)
 }
+
+impl Parameter {
+    /// The option of `geso simulate` the parameter stands for.
+    fn flag(self) -> &'static str {
+        match self {
+            Parameter::Bandwidth => "--bandwidth",
+            Parameter::Order => "--order",
+            Parameter::SampleTime => "--sample-time",
+            _ => "",
+        }
+    }
+}
+
+/// The most values one sweep takes.
+pub const MAX_VALUES: usize = 16;
 
 /// `geso sweep`.
 pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
     let base = args.common.config()?;
+    if args.values.len() > MAX_VALUES {
+        return Err(Failure::usage(format!(
+            "--values: {} values given; a sweep takes at most {MAX_VALUES}",
+            args.values.len()
+        )));
+    }
     let configs = args
         .values
         .iter()
         .map(|&v| apply(&base, args.parameter, v).map(|c| (v, c)))
         .collect::<Result<Vec<_>, _>>()?;
     let out = &args.common.out;
-    std::fs::create_dir_all(out).map_err(|e| Failure {
-        code: 1,
-        message: format!("{}: {e}", out.display()),
-    })?;
+    let name = format!("{:?}", args.parameter).to_lowercase();
+    let names: Vec<String> = ["csv", "md", "png"]
+        .iter()
+        .map(|e| format!("sweep_{name}.{e}"))
+        .collect();
+    let mut files = reserve_in(out, &names, "--out")?.into_iter();
+    let mut next = || files.next().expect("one reservation per file");
+    let (csv_file, md_file, png_file) = (next(), next(), next());
     let bar = ProgressBar::new(configs.len() as u64);
     bar.set_style(
         ProgressStyle::with_template(
@@ -113,7 +144,6 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
         .expect("valid template")
         .progress_chars("=> "),
     );
-    let name = format!("{:?}", args.parameter).to_lowercase();
     bar.set_message(name.clone());
     let results: Vec<_> = configs
         .par_iter()
@@ -130,54 +160,62 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
         0
     };
     let an = AXES[axis];
-    let mut csv = format!("{name},substeps,rms_error_{an},max_error_{an},peak_force_{an},max_velocity_error_{an},max_disturbance_error_{an},rms_error_x,rms_error_y,rms_error_phi,diverged\n");
-    let mut md = format!("| {name} | RK4 substeps | RMS e_{an} | max e_{an} | peak force | max velocity error | max disturbance error | diverged |\n|---|---|---|---|---|---|---|---|\n");
+    let mut csv = format!("{name},substeps,status,rms_error_{an},max_error_{an},peak_force_{an},max_velocity_error_{an},max_disturbance_error_{an},rms_error_x,rms_error_y,rms_error_phi,saturated_samples,samples\n");
+    let mut md = format!("| {name} | RK4 substeps | status | RMS e_{an} | max e_{an} | peak force | max velocity error | max disturbance error |\n|---|---|---|---|---|---|---|---|\n");
     let mut runs = Vec::new();
     for ((v, r), (_, cfg)) in results.into_iter().zip(&configs) {
         let (s, samples) = r?;
         let n = cfg.substeps;
         let a = [&s.x, &s.y, &s.phi][axis];
+        let status = s.status();
+        let st = format!("{status:?}").to_lowercase();
+        // a diverged run has no tracking errors to report: empty cells, never a small number
+        let cell = |x: f64, csv: bool| match (status, csv) {
+            (RunStatus::Diverged, true) => String::new(),
+            (RunStatus::Diverged, false) => "-".into(),
+            _ => format!("{x:.6e}"),
+        };
         let _ = writeln!(
             csv,
-            "{v},{n},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{}",
-            a.rms_error,
-            a.max_error,
-            a.peak_force,
-            a.max_velocity_error,
-            a.max_disturbance_error,
-            s.x.rms_error,
-            s.y.rms_error,
-            s.phi.rms_error,
-            s.diverged
+            "{},{n},{st},{},{},{},{},{},{},{},{},{},{}",
+            num(v),
+            cell(a.rms_error, true),
+            cell(a.max_error, true),
+            cell(a.peak_force, true),
+            cell(a.max_velocity_error, true),
+            cell(a.max_disturbance_error, true),
+            cell(s.x.rms_error, true),
+            cell(s.y.rms_error, true),
+            cell(s.phi.rms_error, true),
+            s.saturated_samples,
+            s.samples
         );
+        let short = |x: f64| match status {
+            RunStatus::Diverged => "-".to_string(),
+            _ => format!("{x:.3e}"),
+        };
         let _ = writeln!(
             md,
-            "| {v} | {n} | {:.3e} | {:.3e} | {:.3} | {:.3e} | {:.3e} | {} |",
-            a.rms_error,
-            a.max_error,
-            a.peak_force,
-            a.max_velocity_error,
-            a.max_disturbance_error,
-            s.diverged
+            "| {} | {n} | {st} | {} | {} | {} | {} | {} |",
+            num(v),
+            short(a.rms_error),
+            short(a.max_error),
+            short(a.peak_force),
+            short(a.max_velocity_error),
+            short(a.max_disturbance_error),
         );
-        runs.push((format!("{name} = {v}"), samples));
+        runs.push((format!("{name} = {}", num(v)), samples));
     }
-    let io = |m: String| Failure {
-        code: 1,
-        message: m,
-    };
-    let write = |file: &str, text: &str| {
-        std::fs::write(out.join(file), text).map_err(|e| io(format!("{file}: {e}")))
-    };
-    write(&format!("sweep_{name}.csv"), &csv)?;
-    write(&format!("sweep_{name}.md"), &md)?;
-    fig_runs(
-        &out.join(format!("sweep_{name}.png")),
-        &format!("Tracking error e_{an} over {name}"),
-        &runs,
-        axis,
-    )
-    .map_err(io)?;
+    csv_file.write(csv.as_bytes())?;
+    md_file.write(md.as_bytes())?;
+    figure(png_file, |p| {
+        fig_runs(
+            p,
+            &format!("Tracking error e_{an} over {name}"),
+            &runs,
+            axis,
+        )
+    })?;
     crate::print_out(&format!(
         "{md}wrote {}/sweep_{name}.csv, .md, .png\n",
         out.display()

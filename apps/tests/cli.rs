@@ -104,10 +104,16 @@ fn bad_input_exits_2_with_one_line() {
         ),
         (&["design", "--poles", "-1,-2"], "2 poles given"),
         (&["design", "--kappa", "-1"], "kappa"),
-        (&["design", "--sample-time", "0"], "sample time 0"),
+        (
+            &["design", "--sample-time", "0"],
+            "--sample-time 0: must be in",
+        ),
         (&["design", "--input-gain", "1,2"], "one per axis"),
-        (&["design", "--input-gain", "0"], "non-zero"),
-        (&["design", "--axes", "0"], "at least one axis"),
+        (&["design", "--input-gain", "0"], "|beta| must be in"),
+        (
+            &["design", "--axes", "0"],
+            "--axes 0: must be an integer in 1..=16",
+        ),
         (&["design", "--format", "xml"], "xml"),
         (
             &["design", "--bandwidth", "10", "--poles", "-1"],
@@ -189,7 +195,7 @@ fn sweep_writes_tables_and_rejects_bad_values_before_writing() {
     ]);
     assert_eq!(code, 2);
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-    assert!(err.contains("--values: 0"), "{err}");
+    assert!(err.contains("--values 0:"), "{err}");
     assert!(!dir.exists(), "nothing is written on bad input");
     let (code, out, err) = geso(&[
         "sweep",
@@ -283,8 +289,10 @@ fn codegen_writes_the_snapshot_source() {
     let (code, f32_src, err) = geso(&[&paper[..], &["--float", "f32"]].concat());
     assert_eq!(code, 0, "{err}");
     assert_eq!(f32_src.trim_end(), snapshot("paper_m5_f32").trim_end());
-    // f32 out of range: T^i for T = 1e20 s cannot be written as f32 factors
-    let (code, _, err) = geso(&["codegen", "-m", "5", "-t", "1e20", "--float", "f32"]);
+    // f32 out of range: T^i for T = 1e-7 s and i = 13 cannot be written as f32 factors
+    let (code, _, err) = geso(&[
+        "codegen", "-m", "12", "-n", "1", "-w", "5e4", "-t", "1e-7", "--float", "f32",
+    ]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("outside the normal f32 range"), "{err}");
     // bad input: nothing written, the old file stays

@@ -97,7 +97,7 @@ fn smooth_clutching_cuts_the_initial_peaking() {
 #[test]
 fn a_diverging_run_stops_cleanly() {
     let mut cfg = ClosedLoopConfig::default();
-    cfg.params.motors.current_limit = 1e6;
+    cfg.params.motors.current_limit = 1e3; // the top of its range
     cfg.params.mover.input_gain_error = [0.2; 3];
     let (s, samples) = simulate(&cfg);
     assert!(s.diverged);

@@ -64,6 +64,17 @@ pub fn generate_c(design: &Design, name: &str) -> Result<CCode, CodegenError> {
 /// Generates the C99 observer in `double` or, with [`Float::F32`], in `float` with the
 /// scaled state of [`crate::coefficients`] (see module docs).
 pub fn generate_c_float(design: &Design, name: &str, float: Float) -> Result<CCode, CodegenError> {
+    generate_c_files(design, name, float, &format!("{}.h", snake_case(name)))
+}
+
+/// [`generate_c_float`] for a header written as `header_file` (the name the source's
+/// `#include` uses, for example `x.h` when the files are `x.h` and `x.c`).
+pub fn generate_c_files(
+    design: &Design,
+    name: &str,
+    float: Float,
+    header_file: &str,
+) -> Result<CCode, CodegenError> {
     let d = design.discrete.as_ref().ok_or(CodegenError::NoSampleTime)?;
     let valid = name.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
         && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
@@ -142,7 +153,7 @@ pub fn generate_c_float(design: &Design, name: &str, float: Float) -> Result<CCo
         if float == Float::F32 { ", stored as T^i x_i" } else { "" }
     );
     let source = format!(
-        "{banner}#include \"{p}.h\"\n\nstatic const {ct} scale[{up}_DIM][2] = {{{}}};\nstatic const {ct} inv_scale[{up}_DIM][2] = {{{}}};\n\nvoid {p}_init({p}_t *o, const {ct} initial[{up}_AXES][{up}_DIM]) {{\n    int a, i;\n    for (a = 0; a < {up}_AXES; ++a) {{\n        for (i = 0; i < {up}_DIM; ++i) {{\n            o->x[a][i] = initial[a][i] * scale[i][0] * scale[i][1];\n        }}\n    }}\n}}\n\nvoid {p}_correct({p}_t *o, const {ct} y[{up}_AXES]) {{\n{correct}}}\n\nvoid {p}_predict({p}_t *o, const {ct} u[{up}_AXES]) {{\n{predict}}}\n\nvoid {p}_estimate(const {p}_t *o, int axis, {ct} out[{up}_DIM]) {{\n    int i;\n    const int a = ((axis % {up}_AXES) + {up}_AXES) % {up}_AXES;\n    for (i = 0; i < {up}_DIM; ++i) {{\n        out[i] = o->x[a][i] * inv_scale[i][0] * inv_scale[i][1];\n    }}\n}}\n",
+        "{banner}#include \"{header_file}\"\n\nstatic const {ct} scale[{up}_DIM][2] = {{{}}};\nstatic const {ct} inv_scale[{up}_DIM][2] = {{{}}};\n\nvoid {p}_init({p}_t *o, const {ct} initial[{up}_AXES][{up}_DIM]) {{\n    int a, i;\n    for (a = 0; a < {up}_AXES; ++a) {{\n        for (i = 0; i < {up}_DIM; ++i) {{\n            o->x[a][i] = initial[a][i] * scale[i][0] * scale[i][1];\n        }}\n    }}\n}}\n\nvoid {p}_correct({p}_t *o, const {ct} y[{up}_AXES]) {{\n{correct}}}\n\nvoid {p}_predict({p}_t *o, const {ct} u[{up}_AXES]) {{\n{predict}}}\n\nvoid {p}_estimate(const {p}_t *o, int axis, {ct} out[{up}_DIM]) {{\n    int i;\n    const int a = ((axis % {up}_AXES) + {up}_AXES) % {up}_AXES;\n    for (i = 0; i < {up}_DIM; ++i) {{\n        out[i] = o->x[a][i] * inv_scale[i][0] * inv_scale[i][1];\n    }}\n}}\n",
         scale_table(&co.scale_parts),
         scale_table(&co.inv_scale_parts)
     );

@@ -28,6 +28,7 @@ use crate::discrete::{
     axis_discrete, chain_phi, discrete_bound, AxisInput, DiscreteBound, DiscretizeError,
 };
 use crate::l1::{impulse_l1, L1Error};
+use crate::limits::RangeError;
 use crate::lyapunov::solve_continuous_blocks;
 use crate::model::{axis_error_matrix, paper_to_axis_blocks, ExtendedModel, ModelError};
 use crate::observer::DiscreteObserver;
@@ -73,6 +74,9 @@ pub enum DesignError {
     /// Discretization.
     #[error(transparent)]
     Discretize(#[from] DiscretizeError),
+    /// An input outside its documented range ([`crate::limits`]).
+    #[error(transparent)]
+    Range(#[from] RangeError),
 }
 
 /// What to design. `input_gain` has one entry per axis, or a single entry for all axes.
@@ -194,6 +198,7 @@ pub struct Design {
 impl Design {
     /// Computes the design (see module docs).
     pub fn new(spec: &DesignSpec) -> Result<Self, DesignError> {
+        check_ranges(spec)?;
         let input_gain = if spec.input_gain.len() == 1 && spec.axes > 1 {
             vec![spec.input_gain[0]; spec.axes]
         } else {
@@ -344,6 +349,37 @@ impl Design {
             .ok_or(crate::observer::ObserverError::NoSampleTime)?;
         DiscreteObserver::new(&d.gains, &self.input_gain, d.sample_time)
     }
+}
+
+/// Every input against its documented range ([`crate::limits`]), before any computation.
+fn check_ranges(spec: &DesignSpec) -> Result<(), DesignError> {
+    use crate::limits;
+    limits::check_order(spec.order)?;
+    limits::check_axes(spec.axes)?;
+    for &b in &spec.input_gain {
+        limits::check_input_gain(b)?;
+    }
+    limits::check_kappa(spec.kappa)?;
+    let n = spec.order + 2;
+    let sets: Vec<PoleSet> = match (&spec.bandwidth, &spec.poles) {
+        (Some(w), None) => {
+            limits::check_bandwidth(*w)?;
+            vec![PoleSet::bandwidth(n, *w)?]
+        }
+        (None, Some(lists)) => {
+            for p in lists {
+                limits::check_poles(p)?;
+            }
+            lists.clone()
+        }
+        _ => return Err(DesignError::PoleSpec),
+    };
+    if let Some(t) = spec.sample_time {
+        for p in &sets {
+            limits::check_sampled_cost(p, t)?;
+        }
+    }
+    Ok(())
 }
 
 fn q_matrix(rows: &[Vec<f64>], dim: usize) -> Result<Mat<f64>, DesignError> {

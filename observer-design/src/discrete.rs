@@ -220,9 +220,10 @@ pub fn discrete_bound(
     let q_blocks = crate::model::paper_to_axis_blocks(q, na, n);
     let delta_refs: Vec<_> = deltas.iter().map(|b| b.as_ref()).collect();
     let sol = solve_stein_delta_blocks(&delta_refs, q_blocks.as_ref())?;
-    let a_d = Mat::from_fn(dim, dim, |i, j| {
-        crate::model::block_diag(&delta_refs)[(i, j)] + if i == j { 1.0 } else { 0.0 }
-    });
+    let mut a_d = crate::model::block_diag(&delta_refs);
+    for i in 0..dim {
+        a_d[(i, i)] += 1.0;
+    }
     let mut m_full = Mat::<f64>::identity(dim, dim);
     for (a, ax) in axes.iter().enumerate() {
         for i in 0..n {
@@ -299,8 +300,12 @@ pub fn axis_worst_case(gains: &[f64], t: f64, kappa: f64) -> Result<Vec<f64>, Di
     });
     // Rigorous tail: ||A_d^K|| <= q <= 1/2, and one sample contributes at most
     // sum_k |G_jk| <= sqrt(n) ||G||_F per component.
+    let max_steps = 1_000_000_000 / (n * n * n).max(1);
     let (window, q) =
         crate::l1::contraction(a_d.as_ref()).ok_or(DiscretizeError::TooSlow { steps: 0 })?;
+    if window > max_steps {
+        return Err(DiscretizeError::TooSlow { steps: window });
+    }
     let mut norms = vec![0.0; window];
     let mut window_sum = 0.0;
     let mut fact = vec![1.0; n];
@@ -310,7 +315,6 @@ pub fn axis_worst_case(gains: &[f64], t: f64, kappa: f64) -> Result<Vec<f64>, Di
     let mut g = m;
     let mut acc = vec![0.0; n];
     let mut coef = vec![0.0; n];
-    let max_steps = 200_000_000 / (n * n * n).max(1);
     for step in 0..max_steps {
         for j in 0..n {
             for k in 0..n {
@@ -320,6 +324,14 @@ pub fn axis_worst_case(gains: &[f64], t: f64, kappa: f64) -> Result<Vec<f64>, Di
         }
         g = &a_d * &g;
         let gn = g.norm_l2() * (n as f64).sqrt();
+        // decayed entries would sink into subnormal numbers (see crate::l1::flush_negligible)
+        for c in 0..n {
+            for r in 0..n {
+                if g[(r, c)].abs() < 1e-200 * gn {
+                    g[(r, c)] = 0.0;
+                }
+            }
+        }
         window_sum += gn - norms[step % window];
         norms[step % window] = gn;
         if (step + 1) % window == 0 {

@@ -75,9 +75,10 @@ const MAX_STEPS: usize = 4_000_000;
 
 /// Integral of `|p(s)|` over `[0, 1]` for a polynomial with coefficients `coef[i]` of `s^i`.
 pub fn abs_poly_integral(coef: &[f64]) -> f64 {
-    // Fast path: |c_0| > sum_{i>0} |c_i| means no root in [0, 1], so |p| = sign(c_0) p.
+    // Fast path: |c_0| >= sum_{i>0} |c_i| means no sign change in [0, 1] (at most a root at
+    // s = 1), so |p| = sign(c_0) p; this includes p = 0.
     let tail: f64 = coef.iter().skip(1).map(|c| c.abs()).sum();
-    if coef.first().is_some_and(|c0| c0.abs() > tail) {
+    if coef.first().is_some_and(|c0| c0.abs() >= tail) {
         let int: f64 = coef
             .iter()
             .enumerate()
@@ -128,6 +129,19 @@ pub fn abs_poly_integral(coef: &[f64]) -> f64 {
     total + (anti(1.0) - anti(left)).abs()
 }
 
+/// Sets to zero the entries of `x` below `1e-200 ||x||`: fast modes that have decayed that
+/// far change no digit of the result (a stable response grows by a bounded transient factor
+/// at most), and left alone they sink into subnormal numbers, on which every multiplication
+/// costs about a hundred times more.
+pub(crate) fn flush_negligible(x: &mut [f64], norm: f64) {
+    let tiny = 1e-200 * norm;
+    for v in x.iter_mut() {
+        if v.abs() < tiny {
+            *v = 0.0;
+        }
+    }
+}
+
 /// L1 norms of `h_j(t) = e_j^T e^(At) b` for all `j` (see module docs).
 pub fn impulse_l1(a: MatRef<'_, f64>, b: &[f64]) -> Result<L1Norms, L1Error> {
     let n = a.nrows();
@@ -148,6 +162,10 @@ pub fn impulse_l1(a: MatRef<'_, f64>, b: &[f64]) -> Result<L1Norms, L1Error> {
         e += &term;
     }
     let (window, q) = contraction(e.as_ref()).ok_or(L1Error::NotStable)?;
+    if window > MAX_STEPS {
+        // the response needs more than the whole step budget just to halve
+        return Err(L1Error::TooSlow { steps: window });
+    }
     let mut norms = vec![0.0; window];
     let mut window_sum = 0.0;
     // Row-major stack of (B dt)^i / i!, i = 0..=TERMS: the Taylor coefficients of
@@ -184,6 +202,7 @@ pub fn impulse_l1(a: MatRef<'_, f64>, b: &[f64]) -> Result<L1Norms, L1Error> {
         }
         x.copy_from_slice(&w);
         let xn = x.iter().map(|t| t * t).sum::<f64>().sqrt();
+        flush_negligible(&mut x, xn);
         window_sum += xn - norms[steps % window];
         norms[steps % window] = xn;
         steps += 1;

@@ -14,6 +14,7 @@
 //! | [`placement`] | pole placement: structured chain, single-output Hessenberg, MIMO |
 //! | [`lyapunov`] | Bartels-Stewart for `A^T P + P A = -Q` and `Phi^T P Phi - P = -Q` |
 //! | [`bound`] | bound (9): `r_P`, `r_alpha`, the proven radius |
+//! | [`limits`] | the documented range of every design input, checked up front |
 //! | [`l1`] | exact worst-case error per component (impulse-response L1 norms) |
 //! | [`bang_bang`] | the simulated worst case: the bang-bang input aligned with the impulse response |
 //! | [`tracking`] | the closed-loop tracking-error worst case of law (10) with the observer errors |
@@ -43,6 +44,7 @@ pub mod discrete;
 pub mod ellipsoid;
 pub mod householder;
 pub mod l1;
+pub mod limits;
 #[cfg(feature = "lmi")]
 pub mod lmi;
 pub mod lyapunov;

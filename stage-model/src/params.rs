@@ -34,7 +34,7 @@ pub enum ParamError {
         source: std::io::Error,
     },
     /// A value breaks its rule.
-    #[error("parameter {name} = {value}: {rule}")]
+    #[error("parameter {name} = {value:?}: {rule}")]
     Invalid {
         /// dotted key
         name: &'static str,
@@ -290,7 +290,9 @@ impl StageParams {
         let user: toml::Table = toml::from_str(text).map_err(|e| one_line(e, text))?;
         let mut merged: toml::Table =
             toml::from_str(DEFAULT_TOML).map_err(|e| one_line(e, DEFAULT_TOML))?;
+        let default = merged.clone();
         merge(&mut merged, user);
+        check_array_lengths(&default, &merged, "")?;
         let merged_text = toml::to_string(&merged).map_err(|e| ParamError::Toml {
             message: e.to_string(),
         })?;
@@ -325,95 +327,164 @@ impl StageParams {
         self
     }
 
-    /// Checks every value against its rule.
+    /// Checks every value against its documented range ([`RANGES`]).
     pub fn validate(&self) -> Result<(), ParamError> {
-        let positive = |name: &'static str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(ParamError::Invalid {
-                    name,
-                    value: v,
-                    rule: "must be a finite number > 0",
-                })
-            }
-        };
-        let finite = |name: &'static str, v: f64| {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err(ParamError::Invalid {
-                    name,
-                    value: v,
-                    rule: "must be finite",
-                })
-            }
-        };
-        let nonneg = |name: &'static str, v: f64| {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(ParamError::Invalid {
-                    name,
-                    value: v,
-                    rule: "must be a finite number >= 0",
-                })
-            }
-        };
         let m = &self.mover;
-        positive("mover.mass", m.mass)?;
-        positive("mover.inertia", m.inertia)?;
-        for v in m.com_offset {
-            finite("mover.com_offset", v)?;
-        }
-        for v in m.damping {
-            nonneg("mover.damping", v)?;
-        }
-        for v in m.input_gain_error {
-            positive("mover.input_gain_error", v)?;
-        }
-        positive("motors.force_constant", self.motors.force_constant)?;
-        positive("motors.magnet_period", self.motors.magnet_period)?;
-        positive("motors.lever_arm", self.motors.lever_arm)?;
-        positive("motors.current_limit", self.motors.current_limit)?;
         let d = &self.disturbances;
-        nonneg("disturbances.current_offset.force", d.current_offset.force)?;
-        finite("disturbances.gain_mismatch.gain", d.gain_mismatch.gain)?;
-        if d.gain_mismatch.gain <= -1.0 {
-            return Err(ParamError::Invalid {
-                name: "disturbances.gain_mismatch.gain",
-                value: d.gain_mismatch.gain,
-                rule: "must be > -1",
-            });
+        let sn = &self.sensor;
+        let values: Vec<(&'static str, f64)> = vec![
+            ("mover.mass", m.mass),
+            ("mover.inertia", m.inertia),
+            ("mover.com_offset", m.com_offset[0]),
+            ("mover.com_offset", m.com_offset[1]),
+            ("mover.damping", m.damping[0]),
+            ("mover.damping", m.damping[1]),
+            ("mover.damping", m.damping[2]),
+            ("mover.input_gain_error", m.input_gain_error[0]),
+            ("mover.input_gain_error", m.input_gain_error[1]),
+            ("mover.input_gain_error", m.input_gain_error[2]),
+            ("motors.force_constant", self.motors.force_constant),
+            ("motors.magnet_period", self.motors.magnet_period),
+            ("motors.lever_arm", self.motors.lever_arm),
+            ("motors.current_limit", self.motors.current_limit),
+            ("disturbances.current_offset.force", d.current_offset.force),
+            ("disturbances.gain_mismatch.gain", d.gain_mismatch.gain),
+            ("disturbances.gain_mismatch.phase", d.gain_mismatch.phase),
+            (
+                "disturbances.field_distortion.third_harmonic",
+                d.field_distortion.third_harmonic,
+            ),
+            ("disturbances.commutation.offset", d.commutation.offset),
+            ("disturbances.cogging.force", d.cogging.force),
+            ("disturbances.cogging.period", d.cogging.period),
+            ("disturbances.eddy_current.damping", d.eddy_current.damping),
+            ("disturbances.hose.stiffness", d.hose.stiffness),
+            ("disturbances.hose.preload", d.hose.preload[0]),
+            ("disturbances.hose.preload", d.hose.preload[1]),
+            ("disturbances.slope.angle", d.slope.angle[0]),
+            ("disturbances.slope.angle", d.slope.angle[1]),
+            ("disturbances.misalignment.angle", d.misalignment.angle),
+            (
+                "disturbances.current_lag.time_constant",
+                d.current_lag.time_constant,
+            ),
+            ("disturbances.pwm_ripple.frequency", d.pwm_ripple.frequency),
+            ("disturbances.pwm_ripple.amplitude", d.pwm_ripple.amplitude),
+            ("sensor.resolution", sn.resolution),
+            ("sensor.yaw_baseline", sn.yaw_baseline),
+            ("sensor.noise", sn.noise),
+        ];
+        for (name, value) in values {
+            let r = range(name);
+            if !(value >= r.min && value <= r.max) {
+                return Err(ParamError::Invalid {
+                    name,
+                    value,
+                    rule: r.rule,
+                });
+            }
         }
-        finite("disturbances.gain_mismatch.phase", d.gain_mismatch.phase)?;
-        finite(
-            "disturbances.field_distortion.third_harmonic",
-            d.field_distortion.third_harmonic,
-        )?;
-        finite("disturbances.commutation.offset", d.commutation.offset)?;
-        nonneg("disturbances.cogging.force", d.cogging.force)?;
-        positive("disturbances.cogging.period", d.cogging.period)?;
-        nonneg("disturbances.eddy_current.damping", d.eddy_current.damping)?;
-        nonneg("disturbances.hose.stiffness", d.hose.stiffness)?;
-        for v in d.hose.preload {
-            finite("disturbances.hose.preload", v)?;
-        }
-        for v in d.slope.angle {
-            finite("disturbances.slope.angle", v)?;
-        }
-        finite("disturbances.misalignment.angle", d.misalignment.angle)?;
-        positive(
-            "disturbances.current_lag.time_constant",
-            d.current_lag.time_constant,
-        )?;
-        positive("disturbances.pwm_ripple.frequency", d.pwm_ripple.frequency)?;
-        nonneg("disturbances.pwm_ripple.amplitude", d.pwm_ripple.amplitude)?;
-        positive("sensor.resolution", self.sensor.resolution)?;
-        positive("sensor.yaw_baseline", self.sensor.yaw_baseline)?;
-        nonneg("sensor.noise", self.sensor.noise)?;
         Ok(())
     }
+}
+
+/// The documented range of one numeric key (both ends included).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KeyRange {
+    /// dotted key
+    pub name: &'static str,
+    /// smallest allowed value
+    pub min: f64,
+    /// largest allowed value
+    pub max: f64,
+    /// the rule as written in error messages and the README
+    pub rule: &'static str,
+}
+
+macro_rules! ranges {
+    ($($name:literal: $min:expr, $max:expr, $rule:literal;)*) => {
+        /// Every numeric key with its range and unit. The ranges are wide around
+        /// realistic stages (masses of 2-20 kg, 10-60 N/A motors, 20-60 mm magnet
+        /// periods, ...) and exclude values for which the model means nothing (a
+        /// negative mass, a 1 km centre-of-mass offset) or the integration cannot be
+        /// bounded. `sensor.seed` takes any u64.
+        pub const RANGES: &[KeyRange] = &[$(KeyRange {
+            name: $name,
+            min: $min,
+            max: $max,
+            rule: $rule,
+        }),*];
+    };
+}
+
+ranges! {
+    "mover.mass": 0.1, 1000.0, "must be in [0.1, 1000] kg";
+    "mover.inertia": 1e-4, 100.0, "must be in [1e-4, 100] kg m^2";
+    "mover.com_offset": -0.5, 0.5, "each entry must be in [-0.5, 0.5] m";
+    "mover.damping": 0.0, 1e4, "each entry must be in [0, 1e4] N s/m (N m s/rad for yaw)";
+    "mover.input_gain_error": 0.1, 10.0, "each entry (eps) must be in [0.1, 10]";
+    "motors.force_constant": 0.1, 1000.0, "must be in [0.1, 1000] N/A";
+    "motors.magnet_period": 1e-3, 1e9, "must be in [1e-3, 1e9] m (beyond 1 m: an ideal motor without commutation effects)";
+    "motors.lever_arm": 1e-3, 2.0, "must be in [1e-3, 2] m";
+    "motors.current_limit": 1e-2, 1000.0, "must be in [0.01, 1000] A";
+    "disturbances.current_offset.force": 0.0, 100.0, "must be in [0, 100] N";
+    "disturbances.gain_mismatch.gain": -0.5, 0.5, "must be in [-0.5, 0.5] (relative)";
+    "disturbances.gain_mismatch.phase": -0.5, 0.5, "must be in [-0.5, 0.5] rad";
+    "disturbances.field_distortion.third_harmonic": -0.5, 0.5, "must be in [-0.5, 0.5] (relative)";
+    "disturbances.commutation.offset": -90.0, 90.0, "must be in [-90, 90] deg electrical";
+    "disturbances.cogging.force": 0.0, 100.0, "must be in [0, 100] N";
+    "disturbances.cogging.period": 1e-4, 1.0, "must be in [1e-4, 1] m";
+    "disturbances.eddy_current.damping": 0.0, 1e4, "must be in [0, 1e4] N s/m";
+    "disturbances.hose.stiffness": 0.0, 1e5, "must be in [0, 1e5] N/m";
+    "disturbances.hose.preload": -100.0, 100.0, "each entry must be in [-100, 100] N";
+    "disturbances.slope.angle": -0.1, 0.1, "each entry must be in [-0.1, 0.1] rad";
+    "disturbances.misalignment.angle": -0.1, 0.1, "must be in [-0.1, 0.1] rad";
+    "disturbances.current_lag.time_constant": 1e-6, 1e-2, "must be in [1e-6, 1e-2] s";
+    "disturbances.pwm_ripple.frequency": 100.0, 1e6, "must be in [100, 1e6] Hz";
+    "disturbances.pwm_ripple.amplitude": 0.0, 10.0, "must be in [0, 10] A";
+    "sensor.resolution": 1e-15, 1e-3, "must be in [1e-15, 1e-3] m";
+    "sensor.yaw_baseline": 1e-3, 10.0, "must be in [1e-3, 10] m";
+    "sensor.noise": 0.0, 1e-3, "must be in [0, 1e-3] m";
+}
+
+/// The range of `name` (a key of [`RANGES`]).
+pub fn range(name: &str) -> KeyRange {
+    *RANGES
+        .iter()
+        .find(|r| r.name == name)
+        .unwrap_or_else(|| panic!("{name} has a documented range"))
+}
+
+/// Every array of `default` must have the same length in `merged` (serde reads the first
+/// entries of a longer TOML array into a fixed-size array and ignores the rest).
+fn check_array_lengths(
+    default: &toml::Table,
+    merged: &toml::Table,
+    prefix: &str,
+) -> Result<(), ParamError> {
+    for (k, v) in default {
+        let name = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match (v, merged.get(k)) {
+            (toml::Value::Table(d), Some(toml::Value::Table(m))) => {
+                check_array_lengths(d, m, &name)?
+            }
+            (toml::Value::Array(d), Some(toml::Value::Array(m))) if d.len() != m.len() => {
+                return Err(ParamError::Toml {
+                    message: format!(
+                        "{name} has {} entries; it takes exactly {}",
+                        m.len(),
+                        d.len()
+                    ),
+                })
+            }
+            _ => {}
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -12,7 +12,7 @@ use stage_model::trajectory::{Chain, Circle, Lissajous, PointToPoint, Scan, Traj
 /// the plant is LTI, `m x'' + d x' = K i`.
 fn lti_params(lag: bool) -> StageParams {
     let mut p = StageParams::default().without_disturbances();
-    p.motors.magnet_period = 1e9;
+    p.motors.magnet_period = 1e9; // an ideal motor (the top of the range)
     p.disturbances.current_lag.enabled = lag;
     p
 }

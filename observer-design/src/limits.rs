@@ -1,0 +1,254 @@
+//! The documented ranges of every design input, checked before any computation.
+//!
+//! Each range keeps the design inside the space where its algorithms are accurate and where
+//! their cost is bounded (every design inside the ranges takes well under a second on a
+//! 2-core machine and a few MB). The costs that depend on ratios of the inputs are:
+//!
+//! * the exact worst cases ([`crate::l1`]) integrate the impulse response with a step of
+//!   `1 / ||A||` over the decay time `~ 1 / alpha`: about `spread = max |s| / min |Re s|`
+//!   steps per axis, so the spread is limited to [`MAX_SPREAD`];
+//! * the discrete worst cases ([`crate::discrete`]) sum one term per sample over the decay
+//!   time: about `1 / (alpha T)` samples, so `alpha T >= `[`MIN_ALPHA_T`];
+//! * the ZOH poles `z = e^(sT)` are computed in delta form; with `max |s| T` above
+//!   [`MAX_MODULUS_T`] they underflow towards `z = 0` and the Stein equation loses its digits.
+//!
+//! | input | range |
+//! |---|---|
+//! | order `m` | [`ORDER`] `1..=12` |
+//! | axes | [`AXES`] `1..=16` |
+//! | bandwidth `w_o`, and `|s|` of every explicit pole | [`POLE_MODULUS`] `[1e-3, 1e6]` rad/s |
+//! | pole spread `max |s| / min |Re s|` per axis | `<= 1e3` ([`MAX_SPREAD`]) |
+//! | input gain `beta` (absolute value) | [`INPUT_GAIN`] `[1e-6, 1e6]` |
+//! | `kappa_m` | [`KAPPA`] `(0, 1e12]` |
+//! | sample time `T` | [`SAMPLE_TIME`] `[1e-7, 1e-2]` s |
+//! | `max |s| T` | `<= 10` ([`MAX_MODULUS_T`]) |
+//! | `alpha T` (slowest decay rate times `T`) | `>= 5e-3` ([`MIN_ALPHA_T`]) |
+//!
+//! ```
+//! use observer_design::{limits, Design, DesignSpec, DesignError};
+//! let spec = DesignSpec { order: 30, axes: 1, bandwidth: Some(300.0), ..DesignSpec::default() };
+//! let e = Design::new(&spec).unwrap_err();
+//! assert!(matches!(e, DesignError::Range(ref r) if r.name == "order"));
+//! assert!(e.to_string().contains("1..=12"));
+//! ```
+
+use crate::poles::PoleSet;
+use std::ops::RangeInclusive;
+
+/// Disturbance-model orders `m`.
+pub const ORDER: RangeInclusive<usize> = 1..=12;
+/// Number of axes.
+pub const AXES: RangeInclusive<usize> = 1..=16;
+/// `|s|` of every observer pole (and the bandwidth), rad/s.
+pub const POLE_MODULUS: (f64, f64) = (1e-3, 1e6);
+/// Largest `max |s| / min |Re s|` of one axis' poles.
+pub const MAX_SPREAD: f64 = 1e3;
+/// `|beta|` of every axis.
+pub const INPUT_GAIN: (f64, f64) = (1e-6, 1e6);
+/// `kappa_m`: the lower end is excluded.
+pub const KAPPA: (f64, f64) = (0.0, 1e12);
+/// Sample time `T` in seconds.
+pub const SAMPLE_TIME: (f64, f64) = (1e-7, 1e-2);
+/// Largest `max |s| T`.
+pub const MAX_MODULUS_T: f64 = 10.0;
+/// Smallest `alpha T`, `alpha = min |Re s|`.
+pub const MIN_ALPHA_T: f64 = 5e-3;
+
+/// An input outside its documented range.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{name} = {value}: {rule}")]
+pub struct RangeError {
+    /// the input's name (a [`crate::DesignSpec`] field: `order`, `axes`, `bandwidth`,
+    /// `poles`, `input_gain`, `kappa`, `sample_time`)
+    pub name: &'static str,
+    /// the value as given
+    pub value: String,
+    /// the rule it breaks, with the range
+    pub rule: String,
+}
+
+impl RangeError {
+    fn new(name: &'static str, value: impl std::fmt::Display, rule: String) -> Self {
+        Self {
+            name,
+            value: value.to_string(),
+            rule,
+        }
+    }
+}
+
+/// A number as messages print it: the shortest text that reads back to the same `f64`, in
+/// exponent form outside `[1e-3, 1e5)` (`1e308`, not 309 digits; `2.5e-7`, `300`).
+pub fn num(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || !v.is_finite() || (1e-3..1e5).contains(&a) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// `true` when `v` lies in `[lo, hi]` (NaN never does).
+pub fn within(v: f64, (lo, hi): (f64, f64)) -> bool {
+    v >= lo && v <= hi
+}
+
+/// Checks the order `m`.
+pub fn check_order(order: usize) -> Result<(), RangeError> {
+    if ORDER.contains(&order) {
+        return Ok(());
+    }
+    Err(RangeError::new(
+        "order",
+        order,
+        format!(
+            "must be an integer in {}..={} (the disturbance model needs m >= 1; beyond m = {} the gains span more than f64 can hold at high bandwidth)",
+            ORDER.start(),
+            ORDER.end(),
+            ORDER.end()
+        ),
+    ))
+}
+
+/// Checks the number of axes.
+pub fn check_axes(axes: usize) -> Result<(), RangeError> {
+    if AXES.contains(&axes) {
+        return Ok(());
+    }
+    Err(RangeError::new(
+        "axes",
+        axes,
+        format!(
+            "must be an integer in {}..={} (the bound (9) couples all axes in one Lyapunov equation)",
+            AXES.start(),
+            AXES.end()
+        ),
+    ))
+}
+
+/// Checks a bandwidth `w_o` (rad/s).
+pub fn check_bandwidth(w: f64) -> Result<(), RangeError> {
+    if within(w, POLE_MODULUS) {
+        return Ok(());
+    }
+    Err(RangeError::new(
+        "bandwidth",
+        num(w),
+        format!(
+            "must be in [{:e}, {:e}] rad/s",
+            POLE_MODULUS.0, POLE_MODULUS.1
+        ),
+    ))
+}
+
+/// `max |s| / min |Re s|` of a pole set.
+pub fn spread(poles: &PoleSet) -> f64 {
+    poles.max_modulus() / poles.alpha()
+}
+
+/// Checks an explicit pole set: every modulus in [`POLE_MODULUS`] and the spread at most
+/// [`MAX_SPREAD`] (stability and conjugate pairs are checked by [`PoleSet::new`]).
+pub fn check_poles(poles: &PoleSet) -> Result<(), RangeError> {
+    for s in poles.as_slice() {
+        if !within(s.norm(), POLE_MODULUS) {
+            return Err(RangeError::new(
+                "poles",
+                crate::poles::format_pole(*s),
+                format!(
+                    "every pole's modulus |s| must be in [{:e}, {:e}] rad/s",
+                    POLE_MODULUS.0, POLE_MODULUS.1
+                ),
+            ));
+        }
+    }
+    let r = spread(poles);
+    if !(r <= MAX_SPREAD) {
+        return Err(RangeError::new(
+            "poles",
+            poles
+                .as_slice()
+                .iter()
+                .map(|s| crate::poles::format_pole(*s))
+                .collect::<Vec<_>>()
+                .join(","),
+            format!(
+                "the spread max|s| / min|Re s| = {r:.3e} exceeds {MAX_SPREAD:e} (the exact worst cases cost about one integration step per unit of spread)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Checks an input gain `beta`.
+pub fn check_input_gain(beta: f64) -> Result<(), RangeError> {
+    if within(beta.abs(), INPUT_GAIN) {
+        return Ok(());
+    }
+    Err(RangeError::new(
+        "input_gain",
+        num(beta),
+        format!(
+            "|beta| must be in [{:e}, {:e}] (1/kg or 1/(kg m^2))",
+            INPUT_GAIN.0, INPUT_GAIN.1
+        ),
+    ))
+}
+
+/// Checks `kappa_m`.
+pub fn check_kappa(kappa: f64) -> Result<(), RangeError> {
+    if kappa > KAPPA.0 && kappa <= KAPPA.1 {
+        return Ok(());
+    }
+    Err(RangeError::new(
+        "kappa",
+        num(kappa),
+        format!("must be in (0, {:e}] (units of xi per s^m)", KAPPA.1),
+    ))
+}
+
+/// Checks a sample time on its own.
+pub fn check_sample_time(t: f64) -> Result<(), RangeError> {
+    if within(t, SAMPLE_TIME) {
+        return Ok(());
+    }
+    Err(RangeError::new(
+        "sample_time",
+        num(t),
+        format!("must be in [{:e}, {:e}] s", SAMPLE_TIME.0, SAMPLE_TIME.1),
+    ))
+}
+
+/// Checks `max |s| T <= MAX_MODULUS_T`: the ZOH observer of these poles at this sample
+/// time is computable (the simulator's rule; see [`check_sampled_cost`] for the design's).
+pub fn check_sampled(poles: &PoleSet, t: f64) -> Result<(), RangeError> {
+    check_sample_time(t)?;
+    let wt = poles.max_modulus() * t;
+    if !(wt <= MAX_MODULUS_T) {
+        return Err(RangeError::new(
+            "sample_time",
+            num(t),
+            format!(
+                "max|s| T = {wt:.3e} exceeds {MAX_MODULUS_T} (the discrete poles e^(sT) underflow towards 0): sample faster or lower the bandwidth"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// [`check_sampled`] plus `alpha T >= MIN_ALPHA_T`: the discrete worst-case sums over the
+/// samples of the decay time stay bounded.
+pub fn check_sampled_cost(poles: &PoleSet, t: f64) -> Result<(), RangeError> {
+    check_sampled(poles, t)?;
+    let at = poles.alpha() * t;
+    if !(at >= MIN_ALPHA_T) {
+        return Err(RangeError::new(
+            "sample_time",
+            num(t),
+            format!(
+                "alpha T = {at:.3e} is below {MIN_ALPHA_T:e} (alpha = min|Re s| = {:.3e} rad/s): the discrete worst cases sum about 1/(alpha T) samples; sample slower or move the slowest pole left",
+                poles.alpha()
+            ),
+        ));
+    }
+    Ok(())
+}
