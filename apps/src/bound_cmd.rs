@@ -81,11 +81,18 @@ pub struct Certificates {
     pub proven_min: f64,
 }
 
+/// The largest order whose SDP certificates `geso bound` computes (feature `lmi`).
+pub const CERTIFICATE_ORDER_MAX: usize = 5;
+
 #[cfg(feature = "lmi")]
 fn certificates(
     poles: &observer_design::PoleSet,
     gains: &[f64],
 ) -> Result<Option<Certificates>, String> {
+    if gains.len() > CERTIFICATE_ORDER_MAX + 2 {
+        // beyond the tested orders the SDPs are slow and clarabel stalls on them
+        return Ok(None);
+    }
     let c = observer_design::lmi::certificate::axis_certificates(poles, gains)
         .map_err(|e| e.to_string())?;
     Ok(Some(Certificates {
@@ -245,7 +252,7 @@ pub fn table(b: &Bounds, order: usize) -> String {
             None => {
                 let _ = writeln!(
                     s,
-                    "  (the SDP-optimal certificates of bound (9) need `--features lmi`)"
+                    "  (the SDP-optimal certificates of bound (9) need `--features lmi` and m <= {CERTIFICATE_ORDER_MAX})"
                 );
             }
         }

@@ -1,7 +1,7 @@
 //! `geso codegen`: the unrolled fixed-size observer of a design as a Rust source file.
 
 use crate::design_cmd::{design_failure, spec_from_args, SpecArgs, SynthesisArgs};
-use crate::output::{check_file, Output};
+use crate::output::{check_file, check_not_folder, Output};
 use crate::Failure;
 use clap::{Args, ValueEnum};
 use observer_design::Design;
@@ -14,7 +14,7 @@ pub struct CodegenArgs {
     pub spec: SpecArgs,
     #[command(flatten)]
     pub synthesis: SynthesisArgs,
-    /// Name of the generated type.
+    /// Name of the generated type: a Rust/C identifier of at most 64 characters.
     #[arg(long, default_value = "StageObserver")]
     pub name: String,
     /// Language: Rust (prettyplease-formatted) or C99 (a header and a source file).
@@ -91,9 +91,16 @@ pub fn run(args: &CodegenArgs) -> Result<(), Failure> {
             "--sample-time is required: code is generated for the discrete observer",
         ));
     }
+    if args.name.len() > 64 {
+        return Err(Failure::usage(format!(
+            "--name: {} characters; at most 64",
+            args.name.len()
+        )));
+    }
     // every output path is checked before any computation or write
     match (&args.out, args.lang) {
         (Some(out), Lang::C) => {
+            check_not_folder(out, "--out")?;
             let (h, c) = c_paths(out);
             check_file(&h, "--out")?;
             check_file(&c, "--out")?;

@@ -82,16 +82,16 @@ pub struct SynthesisArgs {
     /// |s| <= --disk (needs `--features lmi`).
     #[arg(long, value_enum, conflicts_with = "poles")]
     pub synthesize: Option<Synthesizer>,
-    /// With --synthesize: the half-plane Re s <= -alpha_min of the pole region, in rad/s
-    /// (default: a third of --disk).
+    /// With --synthesize: the half-plane Re s <= -alpha_min of the pole region, in rad/s,
+    /// in [--disk / 1e3, --disk) (default: a third of --disk).
     #[arg(long, requires = "synthesize", allow_hyphen_values = true)]
     pub alpha_min: Option<f64>,
     /// With --synthesize: the disk |s| <= radius of the pole region, in rad/s, which limits
-    /// noise gain and peaking (default: --bandwidth, else 300 rad/s).
+    /// noise gain and peaking, in [1e-3, 1e6] (default: --bandwidth, else 300 rad/s).
     #[arg(long, requires = "synthesize", allow_hyphen_values = true)]
     pub disk: Option<f64>,
     /// With --synthesize: the error component whose bound is minimized
-    /// (0 = q, 1 = q', 2 = xi, 3 = xi', ...).
+    /// (0 = q, 1 = q', 2 = xi, 3 = xi', ...), in 0..=m+1. The synthesis takes m in 1..=5.
     #[arg(long, requires = "synthesize", default_value_t = 2)]
     pub component: usize,
 }
@@ -108,12 +108,61 @@ impl SynthesisArgs {
         };
         let disk = self.disk.or(bandwidth).unwrap_or(DEFAULT_BANDWIDTH);
         let alpha_min = self.alpha_min.unwrap_or(disk / 3.0);
+        check_synthesis(spec, alpha_min, disk, self.component)?;
         let s =
             crate::synthesis::synthesize(spec.order, alpha_min, disk, self.component, spec.kappa)?;
         spec.bandwidth = None;
         spec.poles = Some(vec![s.poles.clone()]);
         Ok(Some(s))
     }
+}
+
+/// The orders the LMI synthesis takes (its SDPs are tested for these; beyond, clarabel's
+/// interior point method loses the ill-conditioned LMIs of the high-order chains).
+pub const SYNTHESIS_ORDER: std::ops::RangeInclusive<usize> = 1..=5;
+
+/// The ranges of the synthesis inputs, checked before any SDP: the order in
+/// [`SYNTHESIS_ORDER`], `--disk` in the pole-modulus range, `0 < --alpha-min < --disk` with
+/// `--disk / --alpha-min` within the spread limit, `--component` an error component.
+fn check_synthesis(
+    spec: &DesignSpec,
+    alpha_min: f64,
+    disk: f64,
+    component: usize,
+) -> Result<(), Failure> {
+    use observer_design::limits::{self, num};
+    let range = |e: observer_design::limits::RangeError, flag: &str| {
+        Failure::usage(format!("{flag} {}: {}", e.value, e.rule))
+    };
+    limits::check_kappa(spec.kappa).map_err(|e| range(e, "--kappa"))?;
+    if !SYNTHESIS_ORDER.contains(&spec.order) {
+        return Err(Failure::usage(format!(
+            "--order {}: --synthesize lmi takes orders {}..={}",
+            spec.order,
+            SYNTHESIS_ORDER.start(),
+            SYNTHESIS_ORDER.end()
+        )));
+    }
+    limits::check_bandwidth(disk).map_err(|e| range(e, "--disk"))?;
+    if !(alpha_min > 0.0
+        && alpha_min < disk
+        && disk / alpha_min <= limits::MAX_SPREAD * (1.0 + 1e-12))
+    {
+        return Err(Failure::usage(format!(
+            "--alpha-min {}: must be in [--disk / {:e}, --disk) = [{}, {}) rad/s",
+            num(alpha_min),
+            limits::MAX_SPREAD,
+            num(disk / limits::MAX_SPREAD),
+            num(disk)
+        )));
+    }
+    if component >= spec.order + 2 {
+        return Err(Failure::usage(format!(
+            "--component {component}: must be in 0..={} (q, q', xi, ..., xi^(m-1))",
+            spec.order + 1
+        )));
+    }
+    Ok(())
 }
 
 /// Arguments of `geso design`.

@@ -33,8 +33,8 @@ fn ends_with_separator(path: &Path) -> bool {
     s.ends_with('/') || s.ends_with(std::path::MAIN_SEPARATOR)
 }
 
-/// Checks that `path` may be written as a file (see module docs); `flag` names the option.
-pub fn check_file(path: &Path, flag: &str) -> Result<(), Failure> {
+/// Checks that `path` does not name a folder: it neither ends in `/` nor is one.
+pub fn check_not_folder(path: &Path, flag: &str) -> Result<(), Failure> {
     if path.as_os_str().is_empty() {
         return Err(Failure::usage(format!("{flag}: the path is empty")));
     }
@@ -45,6 +45,15 @@ pub fn check_file(path: &Path, flag: &str) -> Result<(), Failure> {
             "names a folder (it ends in '/'); give a file path",
         ));
     }
+    if path.is_dir() {
+        return Err(bad(flag, path, "is a folder; give a file path"));
+    }
+    Ok(())
+}
+
+/// Checks that `path` may be written as a file (see module docs); `flag` names the option.
+pub fn check_file(path: &Path, flag: &str) -> Result<(), Failure> {
+    check_not_folder(path, flag)?;
     match std::fs::symlink_metadata(path) {
         Ok(m) if m.file_type().is_symlink() => {
             return Err(bad(

@@ -66,7 +66,7 @@ pub fn write_trace(path: &Path, samples: &[Sample]) -> Result<(), String> {
 fn series(label: &str, samples: &[Sample], f: impl Fn(&Sample) -> f64) -> Series {
     Series {
         label: label.to_string(),
-        points: thin(samples.iter().map(|s| (s.t, f(s))).collect(), 4000),
+        points: thin(samples.iter().map(|s| (s.t, f(s))).collect(), PLOT_POINTS),
     }
 }
 
@@ -165,11 +165,15 @@ pub fn fig4(
     )
 }
 
-/// Fig. 3 style: tracking error of one axis for several runs.
+/// Points kept per curve of a figure.
+pub const PLOT_POINTS: usize = 4000;
+
+/// Fig. 3 style: tracking error of one axis for several runs, each given as its
+/// `(t, e)` points (see [`crate::simulate_cmd::collect_error`]).
 pub fn fig_runs(
     path: &Path,
     title: &str,
-    runs: &[(String, Vec<Sample>)],
+    runs: &[(String, Vec<(f64, f64)>)],
     axis: usize,
 ) -> Result<Option<String>, String> {
     let (u, _) = units(axis);
@@ -178,7 +182,10 @@ pub fn fig_runs(
         ylabel: format!("e_{n} ({u})"),
         series: runs
             .iter()
-            .map(|(label, s)| series(label, s, |x| x.q[axis] - x.q_ref[axis]))
+            .map(|(label, points)| Series {
+                label: label.clone(),
+                points: thin(points.clone(), PLOT_POINTS),
+            })
             .collect(),
     };
     draw(path, title, "t (s)", &[panel])

@@ -1,7 +1,7 @@
 //! `geso simulate`: the paper's closed loop with its figures and summary.
 
 use crate::output::{reserve_in, Output};
-use crate::report::{fig4, fig5, fig_runs, write_trace, AXES};
+use crate::report::{fig4, fig5, fig_runs, write_trace, AXES, PLOT_POINTS};
 use crate::Failure;
 use apps::closed_loop::{run, ClosedLoopConfig, RunStatus, Sample, Summary, MAX_RK4_STEPS};
 use apps::control::ControllerKind;
@@ -76,7 +76,8 @@ pub struct LoopArgs {
     /// Smooth-clutch time of the disturbance compensation in seconds, in [0, 10] (0 = off).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub clutch: f64,
-    /// True initial pose "x,y,phi" (m, m, rad); the observer starts from zero, so a
+    /// True initial pose "x,y,phi" (m, m, rad), each in [-0.05, 0.05]; the observer starts
+    /// from zero, so a
     /// non-zero pose shows the initial peaking that --clutch removes.
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub initial_pose: Option<Vec<f64>>,
@@ -113,9 +114,14 @@ impl LoopArgs {
                 [v[0], v[1], v[2]]
             }
             Some(v) => {
+                let shown = if v.len() == 3 {
+                    v.iter().map(|x| num(*x)).collect::<Vec<_>>().join(",")
+                } else {
+                    format!("({} numbers)", v.len())
+                };
                 return Err(Failure::usage(format!(
-                "--initial-pose {v:?}: give three finite numbers x,y,phi within +-0.05 (m, m, rad)"
-            )))
+                    "--initial-pose {shown}: give three numbers x,y,phi, each in [-0.05, 0.05] (m, m, rad)"
+                )));
             }
         };
         let cfg = ClosedLoopConfig {
@@ -225,7 +231,33 @@ pub fn collect(cfg: &ClosedLoopConfig) -> Result<(Summary, Vec<Sample>), Failure
     Ok((summary, samples))
 }
 
-fn main_axis(s: Scenario) -> usize {
+/// Runs one configuration and keeps only the tracking error of `axis`, at most about
+/// [`PLOT_POINTS`] points of it (what a figure of several runs draws): a sweep's memory does
+/// not grow with its sample count.
+pub fn collect_error(
+    cfg: &ClosedLoopConfig,
+    axis: usize,
+) -> Result<(Summary, Vec<(f64, f64)>), Failure> {
+    let duration = cfg.duration.unwrap_or_else(|| cfg.scenario.trajectory().1);
+    let expected = (duration / cfg.sample_time).ceil() as usize + 1;
+    let every = expected.div_ceil(PLOT_POINTS).max(1);
+    let mut points = Vec::with_capacity(PLOT_POINTS + 1);
+    let mut k = 0usize;
+    let summary = run(cfg, |s| {
+        if k % every == 0 {
+            points.push((s.t, s.q[axis] - s.q_ref[axis]));
+        }
+        k += 1;
+    })
+    .map_err(|e| Failure {
+        code: 1,
+        message: e.to_string(),
+    })?;
+    Ok((summary, points))
+}
+
+/// The axis a scenario moves (and its figures show).
+pub fn main_axis(s: Scenario) -> usize {
     match s {
         Scenario::Paper => 1,
         _ => 0,
@@ -325,7 +357,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
         let mut c = cfg.clone();
         c.controller = ControllerKind::Geso;
         c.params.mover.input_gain_error = [eps; 3];
-        let (s, tr) = collect(&c)?;
+        let (s, tr) = collect_error(&c, axis)?;
         let st = s.status();
         let metric = |v: f64| (st != RunStatus::Diverged).then_some(v);
         eps_table.push(serde_json::json!({ "eps": eps, "status": st, "rms_error": metric(axis_of(&s).rms_error), "max_error": metric(axis_of(&s).max_error), "diverged": s.diverged }));

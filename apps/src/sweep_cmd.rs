@@ -3,11 +3,10 @@
 
 use crate::output::reserve_in;
 use crate::report::{fig_runs, AXES};
-use crate::simulate_cmd::{check_loop, collect, figure, LoopArgs};
+use crate::simulate_cmd::{check_loop, collect_error, figure, main_axis, LoopArgs};
 use crate::Failure;
 use apps::closed_loop::ClosedLoopConfig;
 use apps::closed_loop::RunStatus;
-use apps::scenario::Scenario;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use observer_design::limits::num;
@@ -145,20 +144,16 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
         .progress_chars("=> "),
     );
     bar.set_message(name.clone());
+    let axis = main_axis(base.scenario);
     let results: Vec<_> = configs
         .par_iter()
         .map(|(v, c)| {
-            let r = collect(c);
+            let r = collect_error(c, axis);
             bar.inc(1);
             (*v, r)
         })
         .collect();
     bar.finish_and_clear();
-    let axis = if base.scenario == Scenario::Paper {
-        1
-    } else {
-        0
-    };
     let an = AXES[axis];
     let mut csv = format!("{name},substeps,status,rms_error_{an},max_error_{an},peak_force_{an},max_velocity_error_{an},max_disturbance_error_{an},rms_error_x,rms_error_y,rms_error_phi,saturated_samples,samples\n");
     let mut md = format!("| {name} | RK4 substeps | status | RMS e_{an} | max e_{an} | peak force | max velocity error | max disturbance error |\n|---|---|---|---|---|---|---|---|\n");

@@ -427,7 +427,7 @@ fn design_synthesize_lmi_gives_a_design_in_the_region() {
     let (code, out, err) = geso(&["design", "--synthesize", "lmi", "--alpha-min", "400"]);
     assert_eq!((code, out.as_str()), (2, ""));
     assert!(
-        err.contains("--alpha-min/--disk") && err.contains("400"),
+        err.contains("--alpha-min 400: must be in [--disk / 1e3, --disk)"),
         "{err}"
     );
 }

@@ -491,6 +491,26 @@ fn out_paths_that_are_not_regular_files_are_refused() {
     ] {
         run(with(p), 2);
     }
+    // for C, the header or the source at a FIFO or link; a folder
+    assert!(Command::new("mkfifo")
+        .arg(dir.join("pipe.h"))
+        .status()
+        .unwrap()
+        .success());
+    std::os::unix::fs::symlink("real.rs", dir.join("cl.c")).unwrap();
+    for p in [
+        "pipe",
+        "pipe.c",
+        "cl",
+        "cl.h",
+        "folder",
+        "folder/",
+        "nowhere/x.c",
+    ] {
+        let mut c = with(p);
+        c.extend(["--lang".to_string(), "c".to_string()]);
+        run(c, 2);
+    }
     assert_eq!(
         std::fs::read_to_string(dir.join("real.rs")).unwrap(),
         "keep me"
@@ -581,4 +601,71 @@ fn runs_that_diverge_or_saturate_are_marked_as_such() {
     assert!(row("1").contains("| ok |"), "{md}");
     let csv = std::fs::read_to_string(dir.join("s/sweep_eps.csv")).unwrap();
     assert!(csv.lines().nth(1).unwrap().contains(",saturated,"), "{csv}");
+}
+
+#[test]
+fn the_readme_and_the_help_state_the_ranges() {
+    let readme = include_str!("../../README.md");
+    for r in stage_model::params::RANGES {
+        let row = format!("| `{}` | {} |", r.name, r.rule);
+        assert!(readme.contains(&row), "the README lacks the row {row}");
+    }
+    let dir = scratch("help");
+    let cases: &[(&str, &[&str])] = &[
+        (
+            "design",
+            &[
+                "1..=12",
+                "1..=16",
+                "[1e-3, 1e6]",
+                "(0, 1e12]",
+                "[1e-7, 1e-2]",
+                "5e-3",
+                "1e3",
+            ],
+        ),
+        ("codegen", &["1..=12", "[1e-7, 1e-2]", "64 characters"]),
+        ("bound", &["1..=12", "(0, 1e8]", "(0, 1e4]"]),
+        (
+            "simulate",
+            &["1..=12", "1..=256", "[0, 10]", "[-0.05, 0.05]", "6e5"],
+        ),
+        ("sweep", &["1 to 16", "[0.1, 10]", "[0, 1e-3]"]),
+    ];
+    for (cmd, needles) in cases {
+        let o = geso_in(&dir, &[cmd, "--help"]);
+        assert_eq!(o.code, 0);
+        for n in *needles {
+            assert!(o.stdout.contains(n), "geso {cmd} --help does not state {n}");
+        }
+    }
+}
+
+#[test]
+fn a_diverged_sweep_row_has_no_error_numbers() {
+    // the 1000 A current limit lets the eps = 0.2 loop run away (|q| > 1 m)
+    let dir = scratch("diverged");
+    std::fs::write(
+        dir.join("strong.toml"),
+        "[motors]\ncurrent_limit = 1000.0\n",
+    )
+    .unwrap();
+    let args = [
+        "sweep",
+        "eps",
+        "--values",
+        "0.2,1",
+        "--config",
+        "strong.toml",
+        "--out",
+        "s",
+    ];
+    check(&dir, &args, Some(0));
+    let md = std::fs::read_to_string(dir.join("s/sweep_eps.md")).unwrap();
+    assert!(
+        md.contains("| 0.2 | 4 | diverged | - | - | - | - | - |"),
+        "{md}"
+    );
+    let csv = std::fs::read_to_string(dir.join("s/sweep_eps.csv")).unwrap();
+    assert!(csv.contains("\n0.2,4,diverged,,,,,,,,,"), "{csv}");
 }

@@ -567,6 +567,23 @@ pub fn expand(input: TokenStream) -> TokenStream {
         .clone()
         .unwrap_or_else(|| input.ident.to_token_stream());
     if let (Some(spec), Some(f), None) = (spec, &field, &errors.0) {
+        // an input outside its documented range is reported at that key
+        if let Err(observer_design::DesignError::Range(r)) = Design::new(&spec) {
+            let tokens = match r.name {
+                "order" => attrs.order.as_ref().map(|a| a.tokens.clone()),
+                "axes" => attrs.axes.as_ref().map(|a| a.tokens.clone()),
+                "bandwidth" => attrs.bandwidth.as_ref().map(|a| a.tokens.clone()),
+                "poles" => attrs.poles.as_ref().map(|a| a.tokens.clone()),
+                "sample_time" => attrs.sample_time.as_ref().map(|a| a.tokens.clone()),
+                "input_gain" => attrs.input_gain.as_ref().map(|a| a.tokens.clone()),
+                "kappa" => attrs.kappa.as_ref().map(|a| a.tokens.clone()),
+                _ => None,
+            };
+            errors.at(tokens.unwrap_or_else(|| at.clone()), r.to_string());
+            let errs = errors.0.map(|e| e.to_compile_error()).unwrap_or_default();
+            let stub = fallback(&input.ident, f);
+            return quote! { #errs #stub };
+        }
         let generated = Design::new(&spec)
             .map_err(|e| format!("observer design failed: {e}"))
             .and_then(|design| {
