@@ -11,7 +11,7 @@
 //! | [`params`] | one TOML parameter file with units (defaults shipped), validation |
 //! | [`dynamics`] | 3-DOF rigid mover with centre-of-mass offset |
 //! | [`motors`] | the four two-phase linear motors: geometry, electrical angles, force law |
-//! | [`allocation`] | the commutation law: minimum-norm and current-limited (clarabel QP) |
+//! | [`allocation`] | the commutation law: minimum-norm and current-limited (exact active-set QP; clarabel cross-check) |
 //! | [`stage`] | the whole plant, its right-hand side and the sampled-data stepping API |
 //! | [`hot`] | the same right-hand side in straight-line form for the integrator |
 //! | [`integrator`] | fixed-step RK4 with integer substeps |

@@ -235,10 +235,18 @@ fn allocation_is_exact_unconstrained_and_optimal_when_limited() {
                 got <= best * (1.0 + 1e-6) + 1e-9 * limit,
                 "trial {trial}: miss {got} vs best {best}"
             );
+            // and with clarabel's interior-point solution of the same QP (a second method)
+            let qp = b * nalgebra::Vector4::from(a.limited_qp(tau, pose).unwrap());
             for k in 0..3 {
                 assert!(
                     (out.achieved[k] - reference[k]).abs() <= 1e-5 * limit,
                     "trial {trial}"
+                );
+                assert!(
+                    (out.achieved[k] - qp[k]).abs() <= 1e-6 * limit,
+                    "trial {trial}: {} vs clarabel {}",
+                    out.achieved[k],
+                    qp[k]
                 );
             }
             assert!(out.saturated && out.at_limit.iter().any(|&x| x));
