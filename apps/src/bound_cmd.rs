@@ -287,14 +287,14 @@ pub fn run(args: &BoundArgs) -> Result<(), Failure> {
     })?;
     crate::honest::check_json(&value, "the bounds", &[])?;
     match args.format {
-        BoundFormat::Table => crate::print_out(&table(&b, design.order)),
+        BoundFormat::Table => crate::print_out(&table(&b, design.order))?,
         BoundFormat::Json => crate::print_out(&format!(
             "{}\n",
             serde_json::to_string_pretty(&b).map_err(|e| Failure {
                 code: 1,
                 message: e.to_string(),
             })?
-        )),
+        ))?,
     }
     Ok(())
 }

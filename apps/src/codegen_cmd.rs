@@ -125,7 +125,7 @@ pub fn run(args: &CodegenArgs) -> Result<(), Failure> {
         let Some(out) = &args.out else {
             let c = codegen::c::generate_c_float(&design, &args.name, args.float.into())
                 .map_err(generate_failure)?;
-            crate::print_out(&format!("{}\n{}", c.header, c.source));
+            crate::print_out(&format!("{}\n{}", c.header, c.source))?;
             return Ok(());
         };
         let (h, src) = c_paths(out);
@@ -157,7 +157,7 @@ pub fn run(args: &CodegenArgs) -> Result<(), Failure> {
         message: e.to_string(),
     })?;
     match &args.out {
-        None => crate::print_out(&source),
+        None => crate::print_out(&source)?,
         Some(path) => {
             Output::reserve(path, "--out")?.write(source.as_bytes())?;
             eprintln!(

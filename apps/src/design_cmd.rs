@@ -255,7 +255,7 @@ pub fn run(args: &DesignArgs) -> Result<(), Failure> {
     if let Some(s) = &synthesis {
         let summary = s.report(&design, args.synthesis.component);
         if args.format == Format::Table {
-            crate::print_out(&format!("{}\n{summary}", table(&design)));
+            crate::print_out(&format!("{}\n{summary}", table(&design)))?;
             return Ok(());
         }
         // stdout stays a design file; the summary goes to stderr
@@ -272,7 +272,7 @@ pub fn run(args: &DesignArgs) -> Result<(), Failure> {
         })?,
         Format::Table => table(&design),
     };
-    crate::print_out(&format!("{text}\n"));
+    crate::print_out(&format!("{text}\n"))?;
     Ok(())
 }
 

@@ -46,11 +46,17 @@ enum Command {
 }
 
 /// Writes `text` to standard output; a closed pipe (`geso design | head`) ends the output
-/// quietly instead of panicking.
-pub fn print_out(text: &str) {
+/// quietly instead of panicking, any other write error (a full disk) is a failure (exit 1).
+pub fn print_out(text: &str) -> Result<(), Failure> {
     use std::io::Write as _;
     let mut out = std::io::stdout().lock();
-    let _ = out.write_all(text.as_bytes()).and_then(|()| out.flush());
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(Failure {
+            code: 1,
+            message: format!("standard output: {e}"),
+        }),
+        _ => Ok(()),
+    }
 }
 
 /// A failure with its exit code.

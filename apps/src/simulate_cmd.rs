@@ -402,7 +402,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
         RunStatus::Ok => String::new(),
         st => format!(" [{st:?}: not a tracking result]").to_lowercase(),
     };
-    crate::print_out(&format!("{:?} scenario, {:?} controller, axis {name}: RMS error {:.3e}, max {:.3e}, peak force {:.3}, max velocity error {:.3e}, max disturbance error {:.3e}{status}\n", cfg.scenario, cfg.controller, s.rms_error, s.max_error, s.peak_force, s.max_velocity_error, s.max_disturbance_error));
+    crate::print_out(&format!("{:?} scenario, {:?} controller, axis {name}: RMS error {:.3e}, max {:.3e}, peak force {:.3}, max velocity error {:.3e}, max disturbance error {:.3e}{status}\n", cfg.scenario, cfg.controller, s.rms_error, s.max_error, s.peak_force, s.max_velocity_error, s.max_disturbance_error))?;
     crate::print_out(&format!(
         "observer: {}\n",
         if summary.generated_observer {
@@ -410,7 +410,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
         } else {
             "runtime"
         }
-    ));
+    ))?;
     crate::print_out(&format!(
         "GESO vs PD+FF RMS error on {name}: {:.3e} vs {:.3e} ({})\n",
         axis_of(gs).rms_error,
@@ -425,11 +425,11 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
             )
             .to_lowercase()
         }
-    ));
+    ))?;
     crate::print_out(&format!(
         "wrote {}/summary.json, trace.csv, fig3_eps.png, fig4_geso_vs_pdff.png, fig5_signals.png\n",
         out.display()
-    ));
+    ))?;
     if summary.diverged {
         return Err(Failure {
             code: 1,

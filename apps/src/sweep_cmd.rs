@@ -214,7 +214,7 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
     crate::print_out(&format!(
         "{md}wrote {}/sweep_{name}.csv, .md, .png\n",
         out.display()
-    ));
+    ))?;
     Ok(())
 }
 

@@ -669,3 +669,35 @@ fn a_diverged_sweep_row_has_no_error_numbers() {
     let csv = std::fs::read_to_string(dir.join("s/sweep_eps.csv")).unwrap();
     assert!(csv.contains("\n0.2,4,diverged,,,,,,,,,"), "{csv}");
 }
+
+#[test]
+fn a_full_disk_on_stdout_is_an_error_and_a_closed_pipe_is_not() {
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_geso"))
+        .args(["design", "-f", "json"])
+        .stdout(full)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("No space left"), "{err}");
+    // a reader that stops early: no panic, exit 0
+    let mut child = Command::new(env!("CARGO_BIN_EXE_geso"))
+        .args(["design", "-m", "12", "-n", "16"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
