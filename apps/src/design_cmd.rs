@@ -30,10 +30,10 @@ pub enum Format {
 #[derive(Args, Debug)]
 pub struct SpecArgs {
     /// Disturbance model order m, in 1..=12: the observer estimates xi, xi', ..., xi^(m-1).
-    #[arg(long, short = 'm', default_value_t = 5)]
+    #[arg(long, short = 'm', default_value_t = 5, allow_hyphen_values = true)]
     pub order: usize,
     /// Number of axes, in 1..=16; the stage has 3 (x, y, phi).
-    #[arg(long, short = 'n', default_value_t = 3)]
+    #[arg(long, short = 'n', default_value_t = 3, allow_hyphen_values = true)]
     pub axes: usize,
     /// Observer bandwidth w_o in rad/s, in [1e-3, 1e6]: all m + 2 poles of every axis at
     /// -w_o. Default 300 rad/s when --poles is not given.
@@ -92,7 +92,12 @@ pub struct SynthesisArgs {
     pub disk: Option<f64>,
     /// With --synthesize: the error component whose bound is minimized
     /// (0 = q, 1 = q', 2 = xi, 3 = xi', ...), in 0..=m+1. The synthesis takes m in 1..=5.
-    #[arg(long, requires = "synthesize", default_value_t = 2)]
+    #[arg(
+        long,
+        requires = "synthesize",
+        default_value_t = 2,
+        allow_hyphen_values = true
+    )]
     pub component: usize,
 }
 

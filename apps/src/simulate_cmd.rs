@@ -63,7 +63,7 @@ pub struct LoopArgs {
     #[arg(long, default_value_t = 300.0, allow_hyphen_values = true)]
     pub bandwidth: f64,
     /// Observer order m, in 1..=12.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5, allow_hyphen_values = true)]
     pub order: usize,
     /// Controller sample time in seconds, in [1e-7, 1e-2]; a run takes at most 6e5 RK4
     /// steps (duration / T times --substeps), so T >= 1e-5 s in the paper scenario (1.5 s)
@@ -71,14 +71,13 @@ pub struct LoopArgs {
     #[arg(long, default_value_t = 1e-4, allow_hyphen_values = true)]
     pub sample_time: f64,
     /// RK4 substeps per sample, in 1..=256.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, allow_hyphen_values = true)]
     pub substeps: u32,
     /// Smooth-clutch time of the disturbance compensation in seconds, in [0, 10] (0 = off).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub clutch: f64,
     /// True initial pose "x,y,phi" (m, m, rad), each in [-0.05, 0.05]; the observer starts
-    /// from zero, so a
-    /// non-zero pose shows the initial peaking that --clutch removes.
+    /// from zero, so a non-zero pose shows the initial peaking that --clutch removes.
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub initial_pose: Option<Vec<f64>>,
     /// Run the runtime observer even where the compile-time generated one (the paper's

@@ -234,6 +234,13 @@ fn the_listed_cases_follow_the_contract() {
         (&["simulate", "--initial-pose", "1,0,0"], 2),
         (&["simulate", "--config", "missing.toml"], 2),
         (&["codegen", "-t", "1e-4", "--name", "9bad"], 2),
+        (&[], 2),
+        (&["design", "--order", "-1"], 2),
+        (&["simulate", "--substeps", "-3"], 2),
+        (&["design", "--poles="], 2),
+        (&["simulate", "--config", "/dev/zero"], 2),
+        (&["codegen", "-t", "1e-4", "--out", ""], 2),
+        (&["simulate", "--out", ""], 2),
     ];
     for (args, code) in cases {
         let o = check(&dir, args, Some(*code));
