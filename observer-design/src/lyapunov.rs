@@ -427,7 +427,11 @@ fn solve_quasi_triangular_pair(
     let mut yt = vec![0.0; na * nb]; // yt[row * nb + col] = Y(row, col)
     let mut w_known = vec![0.0; 2 * na];
     let mut v = vec![0.0; 2 * na];
-    let tol = 64.0 * f64::EPSILON;
+    // No pivot tolerance: a block system is singular only when an eigenvalue sum (or
+    // product) is exactly 0 (1), so every Hurwitz (Schur-stable) matrix is accepted. A
+    // nearly singular block (`-1e-15 +- i`: P = 5e14 I) is solved to full relative accuracy
+    // by the pivoted elimination; its conditioning shows in the reported sep estimate.
+    let tol = 0.0;
     let stein_terms = kind != Kind::Continuous;
     let sum_terms = kind != Kind::Stein;
     for &(cj, qj) in &sb.blocks {
@@ -545,6 +549,20 @@ mod tests {
         let s = solve_stein(phi.as_ref(), q.as_ref()).unwrap();
         assert!(s.residual < 1e-15, "{}", s.residual);
         assert!((s.p[(0, 0)] - 4.0 / 3.0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn a_barely_hurwitz_matrix_is_solved_to_full_accuracy() {
+        // eigenvalues -1e-15 +- i: the exact solution of A^T P + P A = -I is P = 5e14 I
+        let a = faer::mat![[-1e-15, 1.0], [-1.0, -1e-15]];
+        let s = solve_continuous(a.as_ref(), Mat::<f64>::identity(2, 2).as_ref()).unwrap();
+        for (i, j, want) in [(0, 0, 5e14), (1, 1, 5e14), (0, 1, 0.0), (1, 0, 0.0)] {
+            assert!(
+                (s.p[(i, j)] - want).abs() <= 1e-14 * 5e14,
+                "{i} {j}: {}",
+                s.p[(i, j)]
+            );
+        }
     }
 
     #[test]
