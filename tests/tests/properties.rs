@@ -191,3 +191,42 @@ proptest! {
         prop_assert!(worst_excess.is_finite());
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 32, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// Every design inside the documented ranges (`observer_design::limits`) that
+    /// `Design::new` accepts is finite everywhere and reads back from JSON and from TOML as
+    /// the same value, bit for bit.
+    #[test]
+    fn designs_inside_the_ranges_round_trip_through_json_and_toml(
+        order in 1usize..=12,
+        axes in 1usize..=4,
+        log_w in -3.0f64..6.0,
+        log_k in -3.0f64..12.0,
+        log_wt in -2.3f64..1.0,
+        sampled in any::<bool>(),
+    ) {
+        let w = 10f64.powf(log_w);
+        let t = 10f64.powf(log_wt) / w;
+        let spec = observer_design::DesignSpec {
+            order,
+            axes,
+            bandwidth: Some(w),
+            input_gain: vec![0.125],
+            kappa: 10f64.powf(log_k),
+            sample_time: (sampled && (1e-7..=1e-2).contains(&t)).then_some(t),
+            ..observer_design::DesignSpec::default()
+        };
+        // numerically infeasible requests are errors, never non-finite designs
+        if let Ok(d) = observer_design::Design::new(&spec) {
+            let json = serde_json::to_string(&d).unwrap();
+            prop_assert!(!json.contains("null"), "{json}");
+            let back: observer_design::Design = serde_json::from_str(&json).unwrap();
+            prop_assert_eq!(&back, &d);
+            let text = toml::to_string(&d).unwrap();
+            let back: observer_design::Design = toml::from_str(&text).unwrap();
+            prop_assert_eq!(&back, &d);
+        }
+    }
+}
