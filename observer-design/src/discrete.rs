@@ -312,7 +312,9 @@ pub fn axis_worst_case(gains: &[f64], t: f64, kappa: f64) -> Result<Vec<f64>, Di
     for k in 1..n {
         fact[k] = fact[k - 1] * k as f64;
     }
+    // G_i = A_d^i M, updated into a second buffer (no allocation per sample)
     let mut g = m;
+    let mut next = Mat::<f64>::zeros(n, n);
     let mut acc = vec![0.0; n];
     let mut coef = vec![0.0; n];
     for step in 0..max_steps {
@@ -322,13 +324,25 @@ pub fn axis_worst_case(gains: &[f64], t: f64, kappa: f64) -> Result<Vec<f64>, Di
             }
             acc[j] += abs_poly_integral(&coef);
         }
-        g = &a_d * &g;
-        let gn = g.norm_l2() * (n as f64).sqrt();
+        faer::linalg::matmul::matmul(
+            next.as_mut(),
+            faer::Accum::Replace,
+            a_d.as_ref(),
+            g.as_ref(),
+            1.0,
+            faer::Par::Seq,
+        );
+        std::mem::swap(&mut g, &mut next);
+        let mut sq = 0.0;
+        for c in 0..n {
+            sq += g.col(c).iter().map(|v| v * v).sum::<f64>();
+        }
+        let gn = sq.sqrt() * (n as f64).sqrt();
         // decayed entries would sink into subnormal numbers (see crate::l1::flush_negligible)
         for c in 0..n {
-            for r in 0..n {
-                if g[(r, c)].abs() < 1e-200 * gn {
-                    g[(r, c)] = 0.0;
+            for v in g.col_mut(c).iter_mut() {
+                if v.abs() < 1e-200 * gn {
+                    *v = 0.0;
                 }
             }
         }

@@ -168,28 +168,37 @@ pub fn impulse_l1(a: MatRef<'_, f64>, b: &[f64]) -> Result<L1Norms, L1Error> {
     }
     let mut norms = vec![0.0; window];
     let mut window_sum = 0.0;
-    // Row-major stack of (B dt)^i / i!, i = 0..=TERMS: the Taylor coefficients of
-    // x(t_k + s dt) in s are `stack * x_k`; and E = e^(B dt) row-major.
+    // The nonzeros of B dt (balancing keeps A's sparsity: 2n - 1 of them for the observer's
+    // companion-like error matrix). The Taylor coefficients of x(t_k + s dt) in s are
+    // c_0 = x_k, c_(i+1) = (B dt) c_i / (i + 1), and x_(k+1) = sum_i c_i: the series of
+    // E = e^(B dt) applied to x_k, at a cost of TERMS nonzero products per step.
+    let nonzeros: Vec<(usize, usize, f64)> = (0..n)
+        .flat_map(|r| (0..n).map(move |c| (r, c)))
+        .filter_map(|(r, c)| {
+            let v = m[(r, c)] * dt;
+            (v != 0.0).then_some((r, c, v))
+        })
+        .collect();
     let rows = (TERMS + 1) * n;
-    let mut stack = vec![0.0; rows * n];
-    let mut pw = Mat::<f64>::identity(n, n);
-    for i in 0..=TERMS {
-        for r in 0..n {
-            for c in 0..n {
-                stack[(i * n + r) * n + c] = pw[(r, c)];
-            }
-        }
-        pw = (m * &pw) * (dt / (i + 1) as f64);
-    }
-    let e_rm: Vec<f64> = (0..n * n).map(|k| e[(k / n, k % n)]).collect();
     let mut acc = vec![0.0; n];
     let mut taylor = vec![0.0; rows];
     let mut coef = vec![0.0; TERMS + 1];
     let mut w = vec![0.0; n];
     let mut steps = 0;
     loop {
-        for (t, row) in taylor.iter_mut().zip(stack.chunks_exact(n)) {
-            *t = row.iter().zip(&x).map(|(a, b)| a * b).sum();
+        taylor[..n].copy_from_slice(&x);
+        for i in 0..TERMS {
+            let (done, rest) = taylor.split_at_mut((i + 1) * n);
+            let cur = &done[i * n..];
+            let next = &mut rest[..n];
+            next.fill(0.0);
+            for &(r, c, v) in &nonzeros {
+                next[r] += v * cur[c];
+            }
+            let inv = 1.0 / (i + 1) as f64;
+            for v in next.iter_mut() {
+                *v *= inv;
+            }
         }
         for j in 0..n {
             for (i, c) in coef.iter_mut().enumerate() {
@@ -197,8 +206,8 @@ pub fn impulse_l1(a: MatRef<'_, f64>, b: &[f64]) -> Result<L1Norms, L1Error> {
             }
             acc[j] += d[j] * dt * abs_poly_integral(&coef);
         }
-        for (wr, row) in w.iter_mut().zip(e_rm.chunks_exact(n)) {
-            *wr = row.iter().zip(&x).map(|(a, b)| a * b).sum();
+        for (r, wr) in w.iter_mut().enumerate() {
+            *wr = (0..=TERMS).map(|i| taylor[i * n + r]).sum();
         }
         x.copy_from_slice(&w);
         let xn = x.iter().map(|t| t * t).sum::<f64>().sqrt();
