@@ -48,16 +48,9 @@ pub enum SimError {
     /// The stage parameters are invalid.
     #[error(transparent)]
     Params(#[from] stage_model::params::ParamError),
-    /// A configuration value breaks its rule.
-    #[error("{name} = {value}: {rule}")]
-    Config {
-        /// option name
-        name: &'static str,
-        /// value
-        value: f64,
-        /// rule
-        rule: &'static str,
-    },
+    /// A configuration value is outside its documented range ([`check`]).
+    #[error(transparent)]
+    Range(#[from] RangeViolation),
 }
 
 /// Everything a closed-loop run needs.
@@ -224,6 +217,72 @@ impl Summary {
 /// command (seven runs for `geso simulate`) at about 0.5 us per step on a 2-core machine.
 pub const MAX_RK4_STEPS: f64 = 6e5;
 
+/// A configuration value outside its documented range.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{key}: {rule}")]
+pub struct RangeViolation {
+    /// the [`ClosedLoopConfig`] field
+    pub key: &'static str,
+    /// the rule it breaks, with the range
+    pub rule: String,
+}
+
+/// Checks a configuration against its documented ranges before anything runs: the
+/// observer's order, bandwidth and sample time (`observer_design::limits`, with
+/// `max|s| T <= 10`), 1..=256 substeps, at most [`MAX_RK4_STEPS`] RK4 steps in the run, a
+/// duration in (0, 100] s, a clutch time in [0, 10] s, an initial pose within 0.05 (m, m,
+/// rad), a settle time in [0, 100] s and a feed-forward lead in [0, T]. [`run`] calls
+/// it; the stage parameters check themselves ([`StageParams::validate`]).
+pub fn check(cfg: &ClosedLoopConfig) -> Result<(), RangeViolation> {
+    use observer_design::limits;
+    let bad = |key: &'static str, rule: String| Err(RangeViolation { key, rule });
+    let range =
+        |key: &'static str| move |e: limits::RangeError| RangeViolation { key, rule: e.rule };
+    limits::check_order(cfg.order).map_err(range("order"))?;
+    limits::check_bandwidth(cfg.bandwidth).map_err(range("bandwidth"))?;
+    let n = cfg.order + 2 + usize::from(cfg.observer == ObserverKind::GpiPlus);
+    let poles = PoleSet::bandwidth(n, cfg.bandwidth).map_err(|e| RangeViolation {
+        key: "bandwidth",
+        rule: e.to_string(),
+    })?;
+    limits::check_sampled(&poles, cfg.sample_time).map_err(range("sample_time"))?;
+    if !(1..=256).contains(&cfg.substeps) {
+        return bad("substeps", "must be an integer in 1..=256".into());
+    }
+    let duration = cfg.duration.unwrap_or_else(|| cfg.scenario.trajectory().1);
+    if !(duration > 0.0 && duration <= 100.0) {
+        return bad(
+            "duration",
+            format!("{}: must be in (0, 100] s", limits::num(duration)),
+        );
+    }
+    let steps = (duration / cfg.sample_time).ceil() * f64::from(cfg.substeps);
+    if !(steps <= MAX_RK4_STEPS) {
+        return bad(
+            if cfg.substeps > 4 { "substeps" } else { "sample_time" },
+            format!(
+                "the run would take {steps:.3e} RK4 steps ({duration} s / T times the substeps), more than the limit {MAX_RK4_STEPS:e}: sample slower or take fewer substeps"
+            ),
+        );
+    }
+    if !(cfg.clutch_time >= 0.0 && cfg.clutch_time <= 10.0) {
+        return bad("clutch_time", "must be in [0, 10] s".into());
+    }
+    if !cfg.initial_pose.iter().all(|x| x.abs() <= 0.05) {
+        return bad(
+            "initial_pose",
+            "each entry must be in [-0.05, 0.05] (m, m, rad)".into(),
+        );
+    }
+    if !(cfg.settle >= 0.0 && cfg.settle <= 100.0) {
+        return bad("settle", "must be in [0, 100] s".into());
+    }
+    if !(cfg.feedforward_lead >= 0.0 && cfg.feedforward_lead <= cfg.sample_time) {
+        return bad("feedforward_lead", "must be in [0, sample_time] s".into());
+    }
+    Ok(())
+}
+
 /// RK4 over the joint state of plant and continuous observer, buffers allocated once.
 struct Joint {
     k: [Vec<f64>; 4],
@@ -300,20 +359,7 @@ pub fn run(
     cfg: &ClosedLoopConfig,
     mut on_sample: impl FnMut(&Sample),
 ) -> Result<Summary, SimError> {
-    if !(cfg.sample_time.is_finite() && cfg.sample_time > 0.0) {
-        return Err(SimError::Config {
-            name: "sample time",
-            value: cfg.sample_time,
-            rule: "must be a finite number > 0 (s)",
-        });
-    }
-    if cfg.substeps == 0 {
-        return Err(SimError::Config {
-            name: "substeps",
-            value: 0.0,
-            rule: "must be >= 1",
-        });
-    }
+    check(cfg)?;
     let p = &cfg.params;
     let mass = [p.mover.mass, p.mover.mass, p.mover.inertia];
     let beta = mass.map(|m| 1.0 / m);

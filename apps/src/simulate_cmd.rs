@@ -3,7 +3,7 @@
 use crate::output::{reserve_in, Output};
 use crate::report::{fig4, fig5, fig_runs, write_trace, AXES, PLOT_POINTS};
 use crate::Failure;
-use apps::closed_loop::{run, ClosedLoopConfig, RunStatus, Sample, Summary, MAX_RK4_STEPS};
+use apps::closed_loop::{run, ClosedLoopConfig, RunStatus, Sample, Summary};
 use apps::control::ControllerKind;
 use apps::scenario::Scenario;
 use clap::{Args, ValueEnum};
@@ -181,36 +181,21 @@ impl LoopArgs {
     }
 }
 
-/// The range checks of a closed-loop run that `geso simulate` and every `geso sweep` case
-/// share: the observer's order, bandwidth and sample time (the ranges of
-/// `observer_design::limits`, with `max|s| T <= 10`), the substeps (1..=256), and the cost
-/// (samples times substeps at most `MAX_RK4_STEPS`). Returns the flag and the rule.
+/// The range checks of a closed-loop run ([`apps::closed_loop::check`]) as the flag of the
+/// command line and the rule.
 pub fn check_loop(cfg: &ClosedLoopConfig) -> Result<(), (&'static str, String)> {
-    use observer_design::limits;
-    limits::check_order(cfg.order).map_err(|e| ("--order", e.rule))?;
-    limits::check_bandwidth(cfg.bandwidth).map_err(|e| ("--bandwidth", e.rule))?;
-    let n = cfg.order + 2 + usize::from(cfg.observer == apps::observers::ObserverKind::GpiPlus);
-    let poles = observer_design::PoleSet::bandwidth(n, cfg.bandwidth)
-        .map_err(|e| ("--bandwidth", e.to_string()))?;
-    limits::check_sampled(&poles, cfg.sample_time).map_err(|e| ("--sample-time", e.rule))?;
-    if !(1..=256).contains(&cfg.substeps) {
-        return Err(("--substeps", "must be an integer in 1..=256".into()));
-    }
-    let duration = cfg.duration.unwrap_or_else(|| cfg.scenario.trajectory().1);
-    let steps = (duration / cfg.sample_time).ceil() * f64::from(cfg.substeps);
-    if !(steps <= MAX_RK4_STEPS) {
-        return Err((
-            if cfg.substeps > 4 {
-                "--substeps"
-            } else {
-                "--sample-time"
-            },
-            format!(
-                "the run would take {steps:.3e} RK4 steps ({duration} s / T times the substeps), more than the limit {MAX_RK4_STEPS:e}: sample slower or take fewer substeps"
-            ),
-        ));
-    }
-    Ok(())
+    apps::closed_loop::check(cfg).map_err(|v| {
+        let flag = match v.key {
+            "order" => "--order",
+            "bandwidth" => "--bandwidth",
+            "sample_time" => "--sample-time",
+            "substeps" => "--substeps",
+            "clutch_time" => "--clutch",
+            "initial_pose" => "--initial-pose",
+            other => other,
+        };
+        (flag, v.rule)
+    })
 }
 
 /// Arguments of `geso simulate`.

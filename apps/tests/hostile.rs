@@ -708,3 +708,89 @@ fn a_full_disk_on_stdout_is_an_error_and_a_closed_pipe_is_not() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+#[test]
+fn the_library_refuses_out_of_range_runs_before_running() {
+    use apps::closed_loop::{run, ClosedLoopConfig, SimError};
+    let base = ClosedLoopConfig::default;
+    let cases = [
+        (
+            "sample_time",
+            ClosedLoopConfig {
+                sample_time: 1e-9,
+                ..base()
+            },
+        ),
+        (
+            "sample_time",
+            ClosedLoopConfig {
+                sample_time: f64::NAN,
+                ..base()
+            },
+        ),
+        (
+            "bandwidth",
+            ClosedLoopConfig {
+                bandwidth: 1e308,
+                ..base()
+            },
+        ),
+        (
+            "order",
+            ClosedLoopConfig {
+                order: 30,
+                ..base()
+            },
+        ),
+        (
+            "substeps",
+            ClosedLoopConfig {
+                substeps: 100_000,
+                ..base()
+            },
+        ),
+        (
+            "duration",
+            ClosedLoopConfig {
+                duration: Some(-1.0),
+                ..base()
+            },
+        ),
+        (
+            "duration",
+            ClosedLoopConfig {
+                duration: Some(1e9),
+                ..base()
+            },
+        ),
+        (
+            "clutch_time",
+            ClosedLoopConfig {
+                clutch_time: f64::INFINITY,
+                ..base()
+            },
+        ),
+        (
+            "initial_pose",
+            ClosedLoopConfig {
+                initial_pose: [1.0, 0.0, 0.0],
+                ..base()
+            },
+        ),
+        (
+            "feedforward_lead",
+            ClosedLoopConfig {
+                feedforward_lead: 1.0,
+                ..base()
+            },
+        ),
+    ];
+    for (key, cfg) in cases {
+        let mut called = false;
+        match run(&cfg, |_| called = true) {
+            Err(SimError::Range(v)) => assert_eq!(v.key, key, "{v}"),
+            other => panic!("{key}: {other:?}"),
+        }
+        assert!(!called, "{key}: a sample was simulated");
+    }
+}
