@@ -120,12 +120,16 @@ pub struct Bounds {
     pub kp: f64,
     /// see `kp`
     pub kd: f64,
-    /// `r_P` with `Q = I`
+    /// `r_P` with `Q = I` (`null` beyond `f64`)
+    #[serde(serialize_with = "observer_design::overflow::serialize")]
     pub r_p: f64,
     /// `r_alpha`
     pub r_alpha: f64,
-    /// the proven radius `r_P sqrt(lmax / lmin)`
+    /// the proven radius `r_P sqrt(lmax / lmin)` (`null` beyond `f64`)
+    #[serde(serialize_with = "observer_design::overflow::serialize")]
     pub proven_radius: f64,
+    /// `log10` of the proven radius
+    pub proven_radius_log10: f64,
     /// per axis
     pub axes: Vec<AxisBounds>,
 }
@@ -177,6 +181,7 @@ pub fn bounds(design: &Design, kp: f64, kd: f64) -> Result<Bounds, String> {
         r_p: design.bound.radius_lyapunov,
         r_alpha: design.bound.radius_alpha,
         proven_radius: design.bound.radius_ultimate,
+        proven_radius_log10: design.bound.radius_ultimate_log10,
         axes,
     })
 }
@@ -215,8 +220,14 @@ pub fn table(b: &Bounds, order: usize) -> String {
     let _ = writeln!(s, "bounds for |xi^(m)| <= kappa_m = {}", b.kappa);
     let _ = writeln!(
         s,
-        "bound (9), Q = I (whole error vector): r_P = {:.4e}, r_alpha = {:.4e}, proven radius = {:.4e}",
-        b.r_p, b.r_alpha, b.proven_radius
+        "bound (9), Q = I (whole error vector): r_P = {:.4e}, r_alpha = {:.4e}, proven radius = {}",
+        b.r_p,
+        b.r_alpha,
+        if b.proven_radius.is_finite() {
+            format!("{:.4e}", b.proven_radius)
+        } else {
+            observer_design::overflow::format_radius(b.proven_radius, b.proven_radius_log10)
+        }
     );
     for ax in &b.axes {
         let _ = writeln!(s, "\naxis {}:", ax.axis);
@@ -285,7 +296,7 @@ pub fn run(args: &BoundArgs) -> Result<(), Failure> {
         code: 1,
         message: e.to_string(),
     })?;
-    crate::honest::check_json(&value, "the bounds", &[])?;
+    crate::honest::check_json(&value, "the bounds", &["r_p", "proven_radius"])?;
     match args.format {
         BoundFormat::Table => crate::print_out(&table(&b, design.order))?,
         BoundFormat::Json => crate::print_out(&format!(

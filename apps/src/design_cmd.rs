@@ -60,7 +60,7 @@ pub struct SpecArgs {
     #[arg(long, short = 'k', default_value_t = 1.0, allow_hyphen_values = true)]
     pub kappa: f64,
     /// Sample time T in seconds for the exact ZOH (current-observer) design, in
-    /// [1e-7, 1e-2], with max|s| T <= 10 and alpha T >= 5e-3 (alpha = min|Re s|: the
+    /// [1e-7, 1e-2], with max|s| T <= 10 and alpha T >= 2e-4 (alpha = min|Re s|: the
     /// discrete worst cases sum about 1/(alpha T) samples).
     #[arg(long, short = 't', allow_hyphen_values = true)]
     pub sample_time: Option<f64>,
@@ -281,14 +281,29 @@ pub fn run(args: &DesignArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Every number of the design is finite (bound (9)'s radii can overflow f64 at the edges of
-/// the ranges): otherwise exit 1, before anything is printed.
+/// The radii that may exceed `f64` (`null` in files, `observer_design::overflow`).
+pub const RADII: [&str; 2] = ["radius_lyapunov", "radius_ultimate"];
+
+/// Every number of the design is finite, but for bound (9)'s radii, which may exceed `f64`
+/// at the edges of the ranges (documented `null`, with their `log10` beside them):
+/// otherwise exit 1, before anything is printed.
 pub fn check_design(design: &Design) -> Result<(), Failure> {
     let value = serde_json::to_value(design).map_err(|e| Failure {
         code: 1,
         message: e.to_string(),
     })?;
-    crate::honest::check_json(&value, "the design", &[])
+    crate::honest::check_json(&value, "the design", &RADII)
+}
+
+/// A radius in the table: its value, or its decimal logarithm when it exceeds `f64`.
+fn radius(v: f64, log10: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.6e}")
+    } else if log10.is_finite() {
+        observer_design::overflow::format_radius(v, log10)
+    } else {
+        "beyond f64".into()
+    }
 }
 
 fn state_names(m: usize) -> Vec<String> {
@@ -351,8 +366,8 @@ pub fn table(d: &Design) -> String {
     );
     let _ = writeln!(
         s,
-        "  r_P     = 2 lmax(P) |B_xi| kappa / lmin(Q) = {:.6e}",
-        b.radius_lyapunov
+        "  r_P     = 2 lmax(P) |B_xi| kappa / lmin(Q) = {}",
+        radius(b.radius_lyapunov, f64::NAN)
     );
     let _ = writeln!(
         s,
@@ -366,8 +381,8 @@ pub fn table(d: &Design) -> String {
     );
     let _ = writeln!(
         s,
-        "  proven ultimate radius r_P sqrt(lmax/lmin) = {:.6e}",
-        b.radius_ultimate
+        "  proven ultimate radius r_P sqrt(lmax/lmin) = {}",
+        radius(b.radius_ultimate, b.radius_ultimate_log10)
     );
     let _ = writeln!(
         s,
@@ -417,8 +432,10 @@ pub fn table(d: &Design) -> String {
         );
         let _ = writeln!(
             s,
-            "  v_max = {:.6e}, r_d = {:.6e}, proven ultimate radius = {:.6e}",
-            db.v_max, db.radius_lyapunov, db.radius_ultimate
+            "  v_max = {:.6e}, r_d = {}, proven ultimate radius = {}",
+            db.v_max,
+            radius(db.radius_lyapunov, f64::NAN),
+            radius(db.radius_ultimate, db.radius_ultimate_log10)
         );
     }
     s

@@ -141,7 +141,25 @@ fn check(dir: &Path, args: &[&str], expect: Option<i32>) -> Outcome {
         }
         _ => {}
     }
-    if let Some(w) = dishonest(&o.stdout) {
+    // bound (9)'s radii are documented as null when they exceed f64
+    let documented_null = |l: &str| {
+        l.contains("null")
+            && [
+                "\"radius_lyapunov\"",
+                "\"radius_ultimate\"",
+                "\"r_p\"",
+                "\"proven_radius\"",
+            ]
+            .iter()
+            .any(|k| l.contains(k))
+    };
+    let printed: String = o
+        .stdout
+        .lines()
+        .filter(|l| !documented_null(l))
+        .collect::<Vec<_>>()
+        .join("\n");
+    if let Some(w) = dishonest(&printed) {
         panic!("geso {args:?} printed {w}:\n{}", o.stdout);
     }
     for (p, bytes) in &after {
@@ -263,6 +281,20 @@ fn designs_at_the_edges_of_the_ranges_succeed_or_explain() {
         &["design", "-m", "12", "-n", "1", "-k", "1e12", "-f", "json"],
         &["design", "-m", "5", "-n", "1", "-w", "1e6", "-t", "1e-5"],
         &["design", "-m", "12", "-n", "1", "-w", "50", "-t", "1e-4"],
+        // at the alpha T limit (2e-4): the slowest discrete worst-case sums in range
+        &["design", "-m", "12", "-n", "3", "-w", "2", "-t", "1e-4"],
+        &["design", "-m", "5", "-n", "3", "-w", "2", "-t", "1e-4"],
+        &["design", "-m", "12", "-n", "1", "-w", "2e3", "-t", "1e-7"],
+        &[
+            "design",
+            "-m",
+            "5",
+            "-n",
+            "1",
+            "--poles=-0.2+199.9i,-0.2-199.9i,-0.2+199.9i,-0.2-199.9i,-0.2+199.9i,-0.2-199.9i,-0.2",
+            "-t",
+            "1e-3",
+        ],
         &["design", "-m", "12", "-n", "1", "-w", "1e6", "-t", "1e-5"],
         &["design", "-m", "5", "-n", "1", "-w", "1e3", "-t", "1e-2"],
         &["design", "-m", "5", "-n", "1", "-w", "5e4", "-t", "1e-7"],
@@ -336,7 +368,7 @@ proptest! {
         let o = check(&dir, &refs, None);
         let inside = (1..=12).contains(&order) && (1..=16).contains(&axes)
             && (1e-3..=1e6).contains(&w) && k <= 1e12
-            && (!with_t || ((1e-7..=1e-2).contains(&t) && w * t <= 10.0 && w * t >= 5e-3));
+            && (!with_t || ((1e-7..=1e-2).contains(&t) && w * t <= 10.0 * (1.0 + 1e-12) && w * t >= 2e-4 * (1.0 - 1e-12)));
         prop_assert_eq!(o.code == 2, !inside, "geso {:?}: {}", refs, o.stderr);
         if o.code == 0 {
             let v: serde_json::Value = serde_json::from_str(&o.stdout).unwrap();
@@ -627,7 +659,7 @@ fn the_readme_and_the_help_state_the_ranges() {
                 "[1e-3, 1e6]",
                 "(0, 1e12]",
                 "[1e-7, 1e-2]",
-                "5e-3",
+                "2e-4",
                 "1e3",
             ],
         ),

@@ -116,8 +116,11 @@ pub struct Bound9 {
     pub radius_lyapunov: f64,
     /// `r_alpha = ||B_xi|| kappa / alpha`.
     pub radius_alpha: f64,
-    /// The radius the proof establishes: `r_P sqrt(lambda_max(P) / lambda_min(P))`.
+    /// The radius the proof establishes: `r_P sqrt(lambda_max(P) / lambda_min(P))`
+    /// (`f64::INFINITY` when it exceeds `f64`, see [`crate::overflow`]).
     pub radius_ultimate: f64,
+    /// `log10` of `radius_ultimate`, finite even when the radius is not.
+    pub radius_ultimate_log10: f64,
     /// Whether `r_P >= r_alpha` holds (it must, up to rounding).
     pub holds: bool,
     /// Quality of the Lyapunov solve.
@@ -190,6 +193,9 @@ pub fn bound9_from_solution(
         radius_lyapunov,
         radius_alpha,
         radius_ultimate: radius_lyapunov * (lambda_max_p / lambda_min_p).sqrt(),
+        radius_ultimate_log10: (2.0 * b_xi_norm * kappa / lambda_min_q).log10()
+            + 1.5 * lambda_max_p.log10()
+            - 0.5 * lambda_min_p.log10(),
         holds: radius_lyapunov >= radius_alpha * (1.0 - 1e-12),
         lyapunov: SolverReport::from(sol),
     })

@@ -140,12 +140,18 @@ pub struct ContinuousBound {
     pub b_xi_norm: f64,
     /// `alpha`.
     pub alpha: f64,
-    /// `r_P`.
+    /// `r_P` (`null` in files when beyond `f64`, see [`crate::overflow`]).
+    #[serde(with = "crate::overflow", default = "crate::overflow::beyond")]
     pub radius_lyapunov: f64,
     /// `r_alpha`.
     pub radius_alpha: f64,
-    /// The proven radius `r_P sqrt(lambda_max(P)/lambda_min(P))`.
+    /// The proven radius `r_P sqrt(lambda_max(P)/lambda_min(P))` (`null` in files when
+    /// beyond `f64`, see [`crate::overflow`]).
+    #[serde(with = "crate::overflow", default = "crate::overflow::beyond")]
     pub radius_ultimate: f64,
+    /// `log10` of the proven radius, finite even when the radius is beyond `f64`.
+    #[serde(default)]
+    pub radius_ultimate_log10: f64,
     /// `r_P >= r_alpha`.
     pub holds: bool,
     /// `kappa ||h_j||_1` per axis and extended-state component.
@@ -271,6 +277,7 @@ impl Design {
             radius_lyapunov: b9.radius_lyapunov,
             radius_alpha: b9.radius_alpha,
             radius_ultimate: b9.radius_ultimate,
+            radius_ultimate_log10: b9.radius_ultimate_log10,
             holds: b9.holds,
             component_worst_case: worst,
             component_worst_case_accuracy: accuracy,

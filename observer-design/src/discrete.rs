@@ -176,10 +176,17 @@ pub struct DiscreteBound {
     pub spectral_radius: f64,
     /// Bound on the injected disturbance per sample, `v_max`.
     pub v_max: f64,
-    /// `r_d`: outside this ball `V` decreases at every sample.
+    /// `r_d`: outside this ball `V` decreases at every sample (`null` in files when beyond
+    /// `f64`, see [`crate::overflow`]).
+    #[serde(with = "crate::overflow", default = "crate::overflow::beyond")]
     pub radius_lyapunov: f64,
-    /// The proven ultimate radius at the sample instants.
+    /// The proven ultimate radius at the sample instants (`null` in files when beyond
+    /// `f64`, see [`crate::overflow`]).
+    #[serde(with = "crate::overflow", default = "crate::overflow::beyond")]
     pub radius_ultimate: f64,
+    /// `log10` of the proven radius, finite even when the radius is beyond `f64`.
+    #[serde(default)]
+    pub radius_ultimate_log10: f64,
     /// Exact worst case per axis and component at the sample instants.
     pub component_worst_case: Vec<Vec<f64>>,
     /// Quality of the Stein solve.
@@ -254,9 +261,24 @@ pub fn discrete_bound(
     let v_max = spectral_norm(m_full.as_ref()) * kappa * w_sum;
     let atp = a_d.transpose() * &sol.p;
     let b = spectral_norm(atp.as_ref()) * v_max;
-    let r_d = (b + (b * b + lambda_min_q * lambda_max_p * v_max * v_max).sqrt()) / lambda_min_q;
+    // (b + sqrt(b^2 + lambda_min(Q) lambda_max(P) v_max^2)) / lambda_min(Q), with the
+    // square root taken as a hypot: b^2 alone overflows f64 at high order and bandwidth
+    let r_d = (b + b.hypot(lambda_min_q.sqrt() * lambda_max_p.sqrt() * v_max)) / lambda_min_q;
     let reach = spectral_norm(a_d.as_ref()) * r_d + v_max;
     let radius_ultimate = r_d.max(reach) * (lambda_max_p / lambda_min_p).sqrt();
+    // the same in decimal logarithms, finite when the products overflow: with
+    // c = sqrt(lambda_min(Q) lambda_max(P)) v_max and m = max(log b, log c),
+    // log r_d = m + log(b' + hypot(b', c')) - log lambda_min(Q), b' = b / 10^m, c' = c / 10^m
+    let log_b = spectral_norm(atp.as_ref()).log10() + v_max.log10();
+    let log_c = 0.5 * (lambda_min_q.log10() + lambda_max_p.log10()) + v_max.log10();
+    let top = log_b.max(log_c);
+    let (bs, cs) = (10f64.powf(log_b - top), 10f64.powf(log_c - top));
+    let log_r_d = top + (bs + bs.hypot(cs)).log10() - lambda_min_q.log10();
+    // reach / r_d = ||A_d|| + v_max / r_d
+    let reach_factor = spectral_norm(a_d.as_ref()) + 10f64.powf(v_max.log10() - log_r_d);
+    let radius_ultimate_log10 = log_r_d
+        + reach_factor.max(1.0).log10()
+        + 0.5 * (lambda_max_p.log10() - lambda_min_p.log10());
     let spectral_radius = axes
         .iter()
         .flat_map(|a| a.discrete.poles_z.iter().map(|z| z.norm()))
@@ -279,6 +301,7 @@ pub fn discrete_bound(
         v_max,
         radius_lyapunov: r_d,
         radius_ultimate,
+        radius_ultimate_log10,
         component_worst_case,
         stein: SolverReport::from(&sol),
     })
@@ -300,7 +323,9 @@ pub fn axis_worst_case(gains: &[f64], t: f64, kappa: f64) -> Result<Vec<f64>, Di
     });
     // Rigorous tail: ||A_d^K|| <= q <= 1/2, and one sample contributes at most
     // sum_k |G_jk| <= sqrt(n) ||G||_F per component.
-    let max_steps = 1_000_000_000 / (n * n * n).max(1);
+    // a guard only: inside the ranges of `crate::limits` (alpha T >= 2e-4) the sum converges
+    // within 1.4e6 samples (m = 12 at the limit: 1 347 395)
+    let max_steps = 10_000_000;
     let (window, q) =
         crate::l1::contraction(a_d.as_ref()).ok_or(DiscretizeError::TooSlow { steps: 0 })?;
     if window > max_steps {

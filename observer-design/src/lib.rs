@@ -21,6 +21,7 @@
 //! | [`ellipsoid`] | invariant-ellipsoid ultimate bounds per component, decay-rate line search |
 //! | `lmi` (feature `lmi`) | LMIs by SDP on clarabel: min-trace Lyapunov, the ellipsoid LMI |
 //! | [`discrete`] | ZOH, current-observer gains, discrete bounds |
+//! | [`overflow`] | radii beyond `f64`: `null` in files, their `log10` beside them |
 //! | [`observer`] | the runtime discrete observer (no allocation per sample) |
 //! | [`design`] | [`DesignSpec`] to [`Design`] (serde) |
 //! | [`schur`], [`dense`], [`householder`], [`search`] | numerical building blocks |
@@ -50,6 +51,7 @@ pub mod lmi;
 pub mod lyapunov;
 pub mod model;
 pub mod observer;
+pub mod overflow;
 pub mod placement;
 pub mod poles;
 pub mod schur;

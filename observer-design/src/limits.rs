@@ -22,7 +22,7 @@
 //! | `kappa_m` | [`KAPPA`] `(0, 1e12]` |
 //! | sample time `T` | [`SAMPLE_TIME`] `[1e-7, 1e-2]` s |
 //! | `max |s| T` | `<= 10` ([`MAX_MODULUS_T`]) |
-//! | `alpha T` (slowest decay rate times `T`) | `>= 5e-3` ([`MIN_ALPHA_T`]) |
+//! | `alpha T` (slowest decay rate times `T`) | `>= 2e-4` ([`MIN_ALPHA_T`]) |
 //!
 //! ```
 //! use observer_design::{limits, Design, DesignSpec, DesignError};
@@ -52,7 +52,7 @@ pub const SAMPLE_TIME: (f64, f64) = (1e-7, 1e-2);
 /// Largest `max |s| T`.
 pub const MAX_MODULUS_T: f64 = 10.0;
 /// Smallest `alpha T`, `alpha = min |Re s|`.
-pub const MIN_ALPHA_T: f64 = 5e-3;
+pub const MIN_ALPHA_T: f64 = 2e-4;
 
 /// An input outside its documented range.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -87,6 +87,10 @@ pub fn num(v: f64) -> String {
         format!("{v:e}")
     }
 }
+
+/// Relative slack of the combined limits (`max|s| T`, `alpha T`, the spread), so that a
+/// product that is on the limit in decimal (`2e3 * 1e-7`) is not refused for its rounding.
+const SLACK: f64 = 1e-12;
 
 /// `true` when `v` lies in `[lo, hi]` (NaN never does).
 pub fn within(v: f64, (lo, hi): (f64, f64)) -> bool {
@@ -162,7 +166,7 @@ pub fn check_poles(poles: &PoleSet) -> Result<(), RangeError> {
         }
     }
     let r = spread(poles);
-    if !(r <= MAX_SPREAD) {
+    if !(r <= MAX_SPREAD * (1.0 + SLACK)) {
         return Err(RangeError::new(
             "poles",
             poles
@@ -223,7 +227,7 @@ pub fn check_sample_time(t: f64) -> Result<(), RangeError> {
 pub fn check_sampled(poles: &PoleSet, t: f64) -> Result<(), RangeError> {
     check_sample_time(t)?;
     let wt = poles.max_modulus() * t;
-    if !(wt <= MAX_MODULUS_T) {
+    if !(wt <= MAX_MODULUS_T * (1.0 + SLACK)) {
         return Err(RangeError::new(
             "sample_time",
             num(t),
@@ -240,7 +244,7 @@ pub fn check_sampled(poles: &PoleSet, t: f64) -> Result<(), RangeError> {
 pub fn check_sampled_cost(poles: &PoleSet, t: f64) -> Result<(), RangeError> {
     check_sampled(poles, t)?;
     let at = poles.alpha() * t;
-    if !(at >= MIN_ALPHA_T) {
+    if !(at >= MIN_ALPHA_T * (1.0 - SLACK)) {
         return Err(RangeError::new(
             "sample_time",
             num(t),

@@ -218,10 +218,26 @@ proptest! {
             sample_time: (sampled && (1e-7..=1e-2).contains(&t)).then_some(t),
             ..observer_design::DesignSpec::default()
         };
-        // numerically infeasible requests are errors, never non-finite designs
+        // numerically infeasible requests are errors; only bound (9)'s radii may exceed
+        // f64 (null in the file), and their log10 is finite and right
         if let Ok(d) = observer_design::Design::new(&spec) {
+            let mut logs = vec![(d.bound.radius_ultimate, d.bound.radius_ultimate_log10)];
+            if let Some(dd) = &d.discrete {
+                logs.push((dd.bound.radius_ultimate, dd.bound.radius_ultimate_log10));
+            }
+            for (r, l) in logs {
+                prop_assert!(l.is_finite());
+                if r.is_finite() && r > 1e-300 {
+                    prop_assert!((r.log10() - l).abs() <= 1e-9 * l.abs().max(1.0), "{r:e} vs 10^{l}");
+                } else {
+                    prop_assert!(l > 300.0, "{r:e} vs 10^{l}");
+                }
+            }
             let json = serde_json::to_string(&d).unwrap();
-            prop_assert!(!json.contains("null"), "{json}");
+            let nulls = json.matches("null").count();
+            let radii = json.matches("\"radius_lyapunov\":null").count()
+                + json.matches("\"radius_ultimate\":null").count();
+            prop_assert_eq!(nulls, radii, "{}", json);
             let back: observer_design::Design = serde_json::from_str(&json).unwrap();
             prop_assert_eq!(&back, &d);
             let text = toml::to_string(&d).unwrap();
@@ -229,4 +245,32 @@ proptest! {
             prop_assert_eq!(&back, &d);
         }
     }
+}
+
+/// The design the round-trip property found: its discrete proven radius exceeds f64 (r_d
+/// alone overflowed before it was taken as a hypot); it is `null` in JSON, left out in TOML,
+/// and reads back as infinity, with its decimal logarithm beside it.
+#[test]
+fn a_radius_beyond_f64_round_trips_with_its_logarithm() {
+    let spec = observer_design::DesignSpec {
+        order: 12,
+        axes: 1,
+        bandwidth: Some(152_200.0),
+        input_gain: vec![0.125],
+        sample_time: Some(6.57e-6),
+        ..observer_design::DesignSpec::default()
+    };
+    let d = observer_design::Design::new(&spec).unwrap();
+    let db = &d.discrete.as_ref().unwrap().bound;
+    assert!(db.radius_lyapunov.is_finite(), "{:e}", db.radius_lyapunov);
+    assert!(db.radius_ultimate.is_infinite());
+    assert!(db.radius_ultimate_log10 > 308.25 && db.radius_ultimate_log10 < 400.0);
+    let json = serde_json::to_string(&d).unwrap();
+    assert!(json.contains("\"radius_ultimate\":null"));
+    assert_eq!(
+        serde_json::from_str::<observer_design::Design>(&json).unwrap(),
+        d
+    );
+    let text = toml::to_string(&d).unwrap();
+    assert_eq!(toml::from_str::<observer_design::Design>(&text).unwrap(), d);
 }
