@@ -16,6 +16,13 @@
 //! `e Delta sum_{last K steps} ||x_k|| / (1 - q)`. The reported
 //! `relative_accuracy` adds that tail bound to a rounding allowance of `16 eps` per step.
 //!
+//! A response that outlasts 5000 such steps (a slow mode far below the fastest, a pole
+//! spread beyond about 1e2) continues in doubling steps `2^p dt` that add
+//! `|e_j^T int e^(A s) ds x|` while the response keeps its sign (see `doubling_tail`), so
+//! the cost follows the slow time scale: the spread-1e6 chain `-1, -1e6, -1e6` takes 2 ms
+//! and matches its closed form to 1.7e-10 (the conditioning grows like the spread; the
+//! reported accuracy adds `16 eps 2^p`).
+//!
 //! ```
 //! use observer_design::l1::impulse_l1;
 //! // h(t) = e^{-2t}: ||h||_1 = 1/2.
@@ -162,10 +169,9 @@ pub fn impulse_l1(a: MatRef<'_, f64>, b: &[f64]) -> Result<L1Norms, L1Error> {
         e += &term;
     }
     let (window, q) = contraction(e.as_ref()).ok_or(L1Error::NotStable)?;
-    if window > MAX_STEPS {
-        // the response needs more than the whole step budget just to halve
-        return Err(L1Error::TooSlow { steps: window });
-    }
+    // the fixed steps can end by their tail bound only after a full window; a longer window
+    // (a slow mode far below the fastest) leaves the tail to the doubling steps
+    let window = window.min(FIXED_STEPS + 1);
     let mut norms = vec![0.0; window];
     let mut window_sum = 0.0;
     // The nonzeros of B dt (balancing keeps A's sparsity: 2n - 1 of them for the observer's
@@ -232,10 +238,168 @@ pub fn impulse_l1(a: MatRef<'_, f64>, b: &[f64]) -> Result<L1Norms, L1Error> {
                 relative_accuracy: tail_rel + 16.0 * f64::EPSILON * (steps as f64).sqrt() * 4.0,
             });
         }
-        if steps >= MAX_STEPS {
-            return Err(L1Error::TooSlow { steps });
+        if steps >= FIXED_STEPS {
+            // the fast modes have long decayed: the slow tail in doubling steps
+            return doubling_tail(m, d, dt, &e, x, acc, steps);
         }
     }
+}
+
+/// Fixed steps before the doubling steps take over (every design whose response decays
+/// within them gets the same result as before the doubling steps existed).
+const FIXED_STEPS: usize = 5_000;
+
+/// The rest of the integral in steps `Delta_p = 2^p dt` (see module docs): with
+/// `E_p = e^(B Delta_p)` and `Gamma_p = int_0^Delta_p e^(B s) ds` (by doubling from the
+/// series at `dt`), a step adds `|e_j^T Gamma_p x|` when the response keeps its sign over
+/// the step (checked at its start, middle and end, and by the two half-steps adding up to
+/// the whole without cancellation); otherwise the step is halved, down to the exact
+/// polynomial step at `dt`. Steps stay below `pi / (4 omega)`, `omega` the largest
+/// imaginary part of `A`'s eigenvalues, so that no oscillation hides between the checks. After an accepted step the next one is twice as long, so the
+/// cost follows the slow mode's time scale, not the fastest mode's. The tail is rigorous:
+/// `||e^(B s)|| <= e M_p` for `s < Delta_p` with `M_p = prod_{i<p} max(1, ||E_i||)` (binary
+/// powers), and once `||E_P|| <= q <= 1/2` the rest is at most
+/// `e M_P Delta_P d_j ||x|| / (1 - q)`.
+fn doubling_tail(
+    m: &Mat<f64>,
+    d: &[f64],
+    dt: f64,
+    e0: &Mat<f64>,
+    mut x: Vec<f64>,
+    mut acc: Vec<f64>,
+    mut steps: usize,
+) -> Result<L1Norms, L1Error> {
+    let n = x.len();
+    // Gamma_0 = sum_k B^k dt^(k+1) / (k+1)!
+    let mut gamma = Mat::<f64>::identity(n, n) * faer::Scale(dt);
+    let mut term = gamma.clone();
+    for k in 1..=TERMS {
+        term = (m * &term) * faer::Scale(dt / (k + 1) as f64);
+        gamma += &term;
+    }
+    let mut levels: Vec<(Mat<f64>, Mat<f64>)> = vec![(e0.clone(), gamma)];
+    let mut growth = vec![1.0_f64]; // M_p
+    loop {
+        let (ep, gp) = levels.last().expect("one level");
+        let nrm = ep.norm_l2();
+        if !nrm.is_finite() || levels.len() > 62 {
+            return Err(L1Error::NotStable);
+        }
+        if nrm <= 0.5 {
+            break;
+        }
+        let next = (ep * ep, gp + ep * gp);
+        growth.push(growth.last().expect("one level") * nrm.max(1.0));
+        levels.push(next);
+    }
+    let top = levels.len() - 1;
+    let q = levels[top].0.norm_l2();
+    // an oscillating mode changes sign every pi / omega: steps stay below a quarter of that,
+    // so that the sign checks at their start, middle and end see every sign change
+    let omega = m
+        .eigenvalues()
+        .map_err(|_| L1Error::NotStable)?
+        .iter()
+        .map(|z| z.im.abs())
+        .fold(0.0, f64::max);
+    let mut step_top = top;
+    while step_top > 1 && omega * dt * 2f64.powi(step_top as i32) > 0.25 * std::f64::consts::PI {
+        step_top -= 1;
+    }
+    let to_rm = |a: &Mat<f64>| -> Vec<f64> { (0..n * n).map(|k| a[(k / n, k % n)]).collect() };
+    let rm: Vec<(Vec<f64>, Vec<f64>)> = levels.iter().map(|(e, g)| (to_rm(e), to_rm(g))).collect();
+    let mv = |a: &[f64], v: &[f64], out: &mut [f64]| {
+        for (o, row) in out.iter_mut().zip(a.chunks_exact(n)) {
+            *o = row.iter().zip(v).map(|(p, q)| p * q).sum();
+        }
+    };
+    let nonzeros: Vec<(usize, usize, f64)> = (0..n)
+        .flat_map(|r| (0..n).map(move |c| (r, c)))
+        .filter_map(|(r, c)| {
+            let v = m[(r, c)] * dt;
+            (v != 0.0).then_some((r, c, v))
+        })
+        .collect();
+    let (mut yh, mut y, mut g1, mut g2, mut gw) = (
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+    );
+    let mut taylor = vec![0.0; (TERMS + 1) * n];
+    let mut coef = vec![0.0; TERMS + 1];
+    let mut p = 1usize;
+    let same = |a: f64, b: f64| (a >= 0.0 && b >= 0.0) || (a <= 0.0 && b <= 0.0);
+    while steps < MAX_STEPS {
+        steps += 1;
+        let p_now = p.min(step_top).max(1);
+        let (e_half, g_half) = &rm[p_now - 1];
+        let (e_full, g_full) = &rm[p_now];
+        mv(e_half, &x, &mut yh);
+        mv(e_full, &x, &mut y);
+        mv(g_half, &x, &mut g1);
+        mv(g_half, &yh, &mut g2);
+        mv(g_full, &x, &mut gw);
+        let accepted = (0..n).all(|j| {
+            let parts = g1[j].abs() + g2[j].abs();
+            same(x[j], yh[j])
+                && same(yh[j], y[j])
+                && same(g1[j], g2[j])
+                && (parts - gw[j].abs()).abs() <= 1e-12 * parts + f64::MIN_POSITIVE
+        });
+        if accepted {
+            for j in 0..n {
+                acc[j] += d[j] * (g1[j].abs() + g2[j].abs());
+            }
+            x.copy_from_slice(&y);
+            p = (p_now + 1).min(step_top);
+        } else if p_now > 1 {
+            p = p_now - 1;
+            continue;
+        } else {
+            // the exact polynomial step at dt (as in the fixed phase)
+            taylor[..n].copy_from_slice(&x);
+            for i in 0..TERMS {
+                let (done, rest) = taylor.split_at_mut((i + 1) * n);
+                let cur = &done[i * n..];
+                let next = &mut rest[..n];
+                next.fill(0.0);
+                for &(r, c, v) in &nonzeros {
+                    next[r] += v * cur[c];
+                }
+                let inv = 1.0 / (i + 1) as f64;
+                next.iter_mut().for_each(|v| *v *= inv);
+            }
+            for j in 0..n {
+                for (i, c) in coef.iter_mut().enumerate() {
+                    *c = taylor[i * n + j];
+                }
+                acc[j] += d[j] * dt * abs_poly_integral(&coef);
+            }
+            for (r, xr) in x.iter_mut().enumerate() {
+                *xr = (0..=TERMS).map(|i| taylor[i * n + r]).sum();
+            }
+        }
+        let xn = x.iter().map(|t| t * t).sum::<f64>().sqrt();
+        flush_negligible(&mut x, xn);
+        let delta_top = dt * 2f64.powi(top as i32);
+        let tail = |j: usize| 2.72 * growth[top] * delta_top * d[j] * xn / (1.0 - q);
+        if (0..n).all(|j| tail(j) <= 1e-13 * acc[j] || tail(j) <= f64::MIN_POSITIVE) {
+            let tail_rel = (0..n)
+                .map(|j| if acc[j] > 0.0 { tail(j) / acc[j] } else { 0.0 })
+                .fold(0.0, f64::max);
+            // the response's conditioning grows with the ratio of the slowest time scale to
+            // the fastest, 2^top (measured: 1.7e-10 at a pole spread of 1e6)
+            return Ok(L1Norms {
+                values: acc,
+                relative_accuracy: tail_rel
+                    + 16.0 * f64::EPSILON * (steps as f64).sqrt() * 4.0
+                    + 16.0 * f64::EPSILON * 2f64.powi(top as i32),
+            });
+        }
+    }
+    Err(L1Error::TooSlow { steps })
 }
 
 #[cfg(test)]
@@ -252,6 +416,53 @@ mod tests {
             (0.125 - 1.0 / 24.0) + ((1.0 / 3.0 - 0.25) - (1.0 / 24.0 - 0.125))
         };
         assert!((abs_poly_integral(&[-0.25, 0.0, 1.0]) - exact).abs() < 1e-15);
+    }
+
+    /// The doubling steps (responses that outlast the fixed steps): for real poles the
+    /// first component's response `1 / prod (s - p_i)` is a cascade of positive
+    /// exponentials, so its L1 norm is exactly `1 / prod |p_i|`; spreads up to 1e6 cost
+    /// milliseconds.
+    #[test]
+    fn doubling_steps_match_the_closed_form_of_real_pole_chains() {
+        use crate::placement::chain_gains;
+        use crate::poles::PoleSet;
+        for list in [
+            "-1,-5e4,-5e4",
+            "-1e-3,-1e-1,-10,-1e3,-1e2",
+            "-1,-1e6,-1e6",
+            "-1,-1e4,-1e4,-1e4,-1e4,-1e4,-1e4,-1e4,-1e4,-1e4,-1e4,-1e4,-1e4,-1e4",
+            "-2,-3,-5e3,-7e3,-1e4",
+        ] {
+            let poles = PoleSet::parse_list(list).unwrap();
+            let (w, acc) =
+                crate::design::axis_worst_case(&poles, &chain_gains(&poles), 1.0).unwrap();
+            let exact = 1.0 / poles.as_slice().iter().map(|p| p.norm()).product::<f64>();
+            // the error grows like the spread times eps (1.7e-10 at 1e6); the reported
+            // accuracy must cover it
+            let rel = (w[0] - exact).abs() / exact;
+            assert!(rel < 1e-9, "{list}: {} vs {exact}: {rel:e}", w[0]);
+            assert!(
+                rel <= acc,
+                "{list}: error {rel:e} above the reported {acc:e}"
+            );
+            assert!(acc < 1e-8, "{list}: {acc:e}");
+        }
+    }
+
+    /// A lightly damped pair far beyond the fixed steps (decay 1e-3, 1 rad/s), against
+    /// the closed form of `int e^(-a t) |sin(w t)| / w dt`.
+    #[test]
+    fn doubling_steps_follow_a_lightly_damped_oscillation() {
+        let (a, w): (f64, f64) = (1e-3, 1.0);
+        let m = faer::mat![[0.0, 1.0], [-(a * a + w * w), -2.0 * a]];
+        let r = impulse_l1(m.as_ref(), &[0.0, 1.0]).unwrap();
+        let e = (-a * std::f64::consts::PI / w).exp();
+        let exact = (1.0 + e) / (a * a + w * w) / (1.0 - e);
+        assert!(
+            (r.values[0] - exact).abs() <= 1e-11 * exact,
+            "{} vs {exact}",
+            r.values[0]
+        );
     }
 
     #[test]

@@ -4,9 +4,10 @@
 //! their cost is bounded (every design inside the ranges takes well under a second on a
 //! 2-core machine and a few MB). The costs that depend on ratios of the inputs are:
 //!
-//! * the exact worst cases ([`crate::l1`]) integrate the impulse response with a step of
-//!   `1 / ||A||` over the decay time `~ 1 / alpha`: about `spread = max |s| / min |Re s|`
-//!   steps per axis, so the spread is limited to [`MAX_SPREAD`];
+//! * the spread `max |s| / min |Re s|` is limited to [`MAX_SPREAD`], the range over which
+//!   the whole pipeline (Lyapunov solve, ellipsoids, the tracking cascade, the simulated
+//!   bang-bang check of `geso bound`) is tested; the exact worst cases ([`crate::l1`]) alone
+//!   take spreads of 1e6 in milliseconds (doubling steps after the fast modes decay);
 //! * the discrete worst cases ([`crate::discrete`]) sum one term per sample over the decay
 //!   time: about `1 / (alpha T)` samples, so `alpha T >= `[`MIN_ALPHA_T`];
 //! * the ZOH poles `z = e^(sT)` are computed in delta form; with `max |s| T` above
@@ -176,7 +177,7 @@ pub fn check_poles(poles: &PoleSet) -> Result<(), RangeError> {
                 .collect::<Vec<_>>()
                 .join(","),
             format!(
-                "the spread max|s| / min|Re s| = {r:.3e} exceeds {MAX_SPREAD:e} (the exact worst cases cost about one integration step per unit of spread)"
+                "the spread max|s| / min|Re s| = {r:.3e} exceeds {MAX_SPREAD:e} (the range the design pipeline is tested over)"
             ),
         ));
     }
