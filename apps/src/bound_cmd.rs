@@ -188,7 +188,7 @@ pub fn bounds(design: &Design, kp: f64, kd: f64) -> Result<Bounds, String> {
 
 /// The tracking worst case integrates the cascade of observer and law (10): the spread of
 /// all its poles, observer and `s^2 + kd s + kp`, must stay within
-/// `observer_design::limits::MAX_SPREAD` (it sets the number of integration steps).
+/// `observer_design::limits::MAX_SPREAD`, the range the tracking bound is tested over.
 fn check_tracking_spread(design: &Design, kp: f64, kd: f64) -> Result<(), Failure> {
     use observer_design::limits::MAX_SPREAD;
     let disc = kd * kd - 4.0 * kp;
@@ -203,7 +203,7 @@ fn check_tracking_spread(design: &Design, kp: f64, kd: f64) -> Result<(), Failur
         let spread = p.max_modulus().max(modulus) / p.alpha().min(alpha);
         if !(spread <= MAX_SPREAD) {
             return Err(Failure::usage(format!(
-                "--kp {} --kd {}: the poles of observer and law (10) together spread max|s| / min|Re s| = {spread:.3e}, more than {MAX_SPREAD:e} (the tracking worst case integrates the cascade over its slowest decay at the step of its fastest mode)",
+                "--kp {} --kd {}: the poles of observer and law (10) together spread max|s| / min|Re s| = {spread:.3e}, more than {MAX_SPREAD:e} (the range the tracking worst case is tested over)",
                 num(kp),
                 num(kd)
             )));
