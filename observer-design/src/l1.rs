@@ -149,6 +149,60 @@ pub(crate) fn flush_negligible(x: &mut [f64], norm: f64) {
     }
 }
 
+/// One exact step of length `dt`: the Taylor coefficients of `x(t + s dt)` in `s`
+/// (`c_0 = x`, `c_(i+1) = (B dt) c_i / (i + 1)` over the nonzeros of `B dt`), each
+/// component's `|h_j|` integrated as a polynomial, and `x` moved to `t + dt`.
+struct ExactStep {
+    nonzeros: Vec<(usize, usize, f64)>,
+    taylor: Vec<f64>,
+    coef: Vec<f64>,
+}
+
+impl ExactStep {
+    fn new(m: &Mat<f64>, dt: f64) -> Self {
+        let n = m.nrows();
+        let nonzeros = (0..n)
+            .flat_map(|r| (0..n).map(move |c| (r, c)))
+            .filter_map(|(r, c)| {
+                let v = m[(r, c)] * dt;
+                (v != 0.0).then_some((r, c, v))
+            })
+            .collect();
+        Self {
+            nonzeros,
+            taylor: vec![0.0; (TERMS + 1) * n],
+            coef: vec![0.0; TERMS + 1],
+        }
+    }
+
+    /// Adds `d_j dt int_0^1 |c(s)_j| ds` to `acc[j]` and moves `x` by `dt`.
+    fn take(&mut self, x: &mut [f64], d: &[f64], dt: f64, acc: &mut [f64]) {
+        let n = x.len();
+        let taylor = &mut self.taylor;
+        taylor[..n].copy_from_slice(x);
+        for i in 0..TERMS {
+            let (done, rest) = taylor.split_at_mut((i + 1) * n);
+            let cur = &done[i * n..];
+            let next = &mut rest[..n];
+            next.fill(0.0);
+            for &(r, c, v) in &self.nonzeros {
+                next[r] += v * cur[c];
+            }
+            let inv = 1.0 / (i + 1) as f64;
+            next.iter_mut().for_each(|v| *v *= inv);
+        }
+        for j in 0..n {
+            for (i, c) in self.coef.iter_mut().enumerate() {
+                *c = taylor[i * n + j];
+            }
+            acc[j] += d[j] * dt * abs_poly_integral(&self.coef);
+        }
+        for (r, xr) in x.iter_mut().enumerate() {
+            *xr = (0..=TERMS).map(|i| taylor[i * n + r]).sum();
+        }
+    }
+}
+
 /// L1 norms of `h_j(t) = e_j^T e^(At) b` for all `j` (see module docs).
 pub fn impulse_l1(a: MatRef<'_, f64>, b: &[f64]) -> Result<L1Norms, L1Error> {
     let n = a.nrows();
@@ -174,48 +228,13 @@ pub fn impulse_l1(a: MatRef<'_, f64>, b: &[f64]) -> Result<L1Norms, L1Error> {
     let window = window.min(FIXED_STEPS + 1);
     let mut norms = vec![0.0; window];
     let mut window_sum = 0.0;
-    // The nonzeros of B dt (balancing keeps A's sparsity: 2n - 1 of them for the observer's
-    // companion-like error matrix). The Taylor coefficients of x(t_k + s dt) in s are
-    // c_0 = x_k, c_(i+1) = (B dt) c_i / (i + 1), and x_(k+1) = sum_i c_i: the series of
-    // E = e^(B dt) applied to x_k, at a cost of TERMS nonzero products per step.
-    let nonzeros: Vec<(usize, usize, f64)> = (0..n)
-        .flat_map(|r| (0..n).map(move |c| (r, c)))
-        .filter_map(|(r, c)| {
-            let v = m[(r, c)] * dt;
-            (v != 0.0).then_some((r, c, v))
-        })
-        .collect();
-    let rows = (TERMS + 1) * n;
+    // balancing keeps A's sparsity (2n - 1 nonzeros for the observer's companion-like
+    // error matrix): a step costs TERMS nonzero products
+    let mut exact = ExactStep::new(m, dt);
     let mut acc = vec![0.0; n];
-    let mut taylor = vec![0.0; rows];
-    let mut coef = vec![0.0; TERMS + 1];
-    let mut w = vec![0.0; n];
     let mut steps = 0;
     loop {
-        taylor[..n].copy_from_slice(&x);
-        for i in 0..TERMS {
-            let (done, rest) = taylor.split_at_mut((i + 1) * n);
-            let cur = &done[i * n..];
-            let next = &mut rest[..n];
-            next.fill(0.0);
-            for &(r, c, v) in &nonzeros {
-                next[r] += v * cur[c];
-            }
-            let inv = 1.0 / (i + 1) as f64;
-            for v in next.iter_mut() {
-                *v *= inv;
-            }
-        }
-        for j in 0..n {
-            for (i, c) in coef.iter_mut().enumerate() {
-                *c = taylor[i * n + j];
-            }
-            acc[j] += d[j] * dt * abs_poly_integral(&coef);
-        }
-        for (r, wr) in w.iter_mut().enumerate() {
-            *wr = (0..=TERMS).map(|i| taylor[i * n + r]).sum();
-        }
-        x.copy_from_slice(&w);
+        exact.take(&mut x, d, dt, &mut acc);
         let xn = x.iter().map(|t| t * t).sum::<f64>().sqrt();
         flush_negligible(&mut x, xn);
         window_sum += xn - norms[steps % window];
@@ -313,13 +332,7 @@ fn doubling_tail(
             *o = row.iter().zip(v).map(|(p, q)| p * q).sum();
         }
     };
-    let nonzeros: Vec<(usize, usize, f64)> = (0..n)
-        .flat_map(|r| (0..n).map(move |c| (r, c)))
-        .filter_map(|(r, c)| {
-            let v = m[(r, c)] * dt;
-            (v != 0.0).then_some((r, c, v))
-        })
-        .collect();
+    let mut exact = ExactStep::new(m, dt);
     let (mut yh, mut y, mut g1, mut g2, mut gw) = (
         vec![0.0; n],
         vec![0.0; n],
@@ -327,8 +340,6 @@ fn doubling_tail(
         vec![0.0; n],
         vec![0.0; n],
     );
-    let mut taylor = vec![0.0; (TERMS + 1) * n];
-    let mut coef = vec![0.0; TERMS + 1];
     let mut p = 1usize;
     let same = |a: f64, b: f64| (a >= 0.0 && b >= 0.0) || (a <= 0.0 && b <= 0.0);
     while steps < MAX_STEPS {
@@ -359,27 +370,7 @@ fn doubling_tail(
             continue;
         } else {
             // the exact polynomial step at dt (as in the fixed phase)
-            taylor[..n].copy_from_slice(&x);
-            for i in 0..TERMS {
-                let (done, rest) = taylor.split_at_mut((i + 1) * n);
-                let cur = &done[i * n..];
-                let next = &mut rest[..n];
-                next.fill(0.0);
-                for &(r, c, v) in &nonzeros {
-                    next[r] += v * cur[c];
-                }
-                let inv = 1.0 / (i + 1) as f64;
-                next.iter_mut().for_each(|v| *v *= inv);
-            }
-            for j in 0..n {
-                for (i, c) in coef.iter_mut().enumerate() {
-                    *c = taylor[i * n + j];
-                }
-                acc[j] += d[j] * dt * abs_poly_integral(&coef);
-            }
-            for (r, xr) in x.iter_mut().enumerate() {
-                *xr = (0..=TERMS).map(|i| taylor[i * n + r]).sum();
-            }
+            exact.take(&mut x, d, dt, &mut acc);
         }
         let xn = x.iter().map(|t| t * t).sum::<f64>().sqrt();
         flush_negligible(&mut x, xn);
