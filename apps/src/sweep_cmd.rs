@@ -220,7 +220,7 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
 
 /// The fewest RK4 substeps of `span` with a step of at most `h`. A ratio within rounding of
 /// an integer counts as that integer (a plain `ceil` of `7e-4 / 2.5e-5 = 28.000000000000004`
-/// would take a 29th substep, the pitfall of `DESIGN.md`'s note on fixed-step integration).
+/// would take a 29th substep, a known pitfall of fixed-step integrators that compute their step count from a float ratio).
 fn substeps_for(span: f64, h: f64) -> u32 {
     let r = span / h;
     let nearest = r.round();

@@ -414,7 +414,7 @@ fn q_matrix(rows: &[Vec<f64>], dim: usize) -> Result<Mat<f64>, DesignError> {
 }
 
 /// Exact worst case `kappa ||h_j||_1` of every component of one axis, computed in the
-/// time- and state-scaled coordinates of `DESIGN.md` note 2 and mapped back:
+/// time- and state-scaled coordinates of [`crate::model::scaled_axis_error_matrix`] and mapped back:
 /// with `w = max |s_i|`, `A~ = w S A_bar S^-1`, `S = diag(w^(k-1))`, so
 /// `||h_j||_1 = w^(j-n-1) ||h_bar_j||_1` (1-based `j`). Returns the values and their
 /// relative accuracy.

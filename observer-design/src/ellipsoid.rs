@@ -16,7 +16,7 @@
 //! search per component. (`crate::lmi` solves the same LMI by SDP as a check.)
 //!
 //! Like the exact worst case of [`crate::design::axis_worst_case`], the computation runs in
-//! the time- and state-scaled coordinates of `DESIGN.md` note 2 (`w = max |s_i|`,
+//! the time- and state-scaled coordinates of [`crate::model::scaled_axis_error_matrix`] (`w = max |s_i|`,
 //! `A~ = w S A_bar S^-1`, `S = diag(w^k)`), where it is well conditioned at any bandwidth,
 //! and maps back exactly: the bound of component `j` (0-based) is `w^(j - n)` times the
 //! scaled one.

@@ -6,7 +6,7 @@
 //!
 //! Method. `A` is first balanced by an exact power-of-two similarity `B = D^-1 A D`
 //! (the observer matrices of a high-bandwidth GESO span 30 orders of magnitude; see
-//! `DESIGN.md`, note 2), then `B = U T U^T` (real Schur). With `X = D P D` and
+//! [`crate::model::scaled_axis_error_matrix`]), then `B = U T U^T` (real Schur). With `X = D P D` and
 //! `C = U^T D Q D U` the equation becomes `T^T Y + Y T = -C` (resp. `T^T Y T - Y = -C`) for
 //! `Y = U^T X U`, solved block by block (1x1 and 2x2 blocks, each a Kronecker system of size
 //! at most 4 solved with complete pivoting). No eigenvectors are used, so defective `A`

@@ -202,7 +202,8 @@ pub fn axis_error_matrix(gains: &[f64]) -> Mat<f64> {
     })
 }
 
-/// The time- and state-scaled error matrix of `DESIGN.md` note 2: with `w = max |s_i|` of
+/// The time- and state-scaled error matrix (the bandwidth-normalized coordinates in which
+/// high-gain observers stay well conditioned): with `w = max |s_i|` of
 /// `poles`, `A~ = w S A_bar S^-1`, `S = diag(w^k)`, `A_bar` the error matrix of the gains
 /// `l_k / w^(k+1)` (poles `s_i / w`, all within the unit disk). Returns `(A_bar, w)`; a
 /// quantity of component `j` (0-based) driven by `xi^(m)` maps back with `w^(j - n)`.

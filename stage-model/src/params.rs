@@ -1,7 +1,7 @@
 //! Stage parameters: one TOML file with units, loaded with serde, unknown keys rejected.
 //!
 //! The defaults (`params/default.toml`, shipped inside the crate) are the nominal values of
-//! `DESIGN.md`. Every disturbance has an `enabled` switch and its own parameters.
+//! realistic air-bearing Lorentz-force stages. Every disturbance has an `enabled` switch and its own parameters.
 //!
 //! ```
 //! use stage_model::params::StageParams;

@@ -18,7 +18,7 @@
 //! The natural coordinates of a high-bandwidth observer make this SDP hopeless in double
 //! precision (`Q = I` already gives `lambda_max(P) = 1.8e25` at `w_o = 300`, `m = 5`), so the
 //! certificate is computed for one axis in the time- and state-scaled coordinates of
-//! `DESIGN.md` note 2 (`e_j = kappa w^(j-n) e_bar_j`, `w = max |s_i|`, unit input), where the
+//! [`crate::model::scaled_axis_error_matrix`] (`e_j = kappa w^(j-n) e_bar_j`, `w = max |s_i|`, unit input), where the
 //! radii are dimensionless and bound every `|e_bar_j|`. The certificate is re-evaluated
 //! from the returned `P` (faer eigenvalues of `P` and of `Q = -(A^T P + P A)`), so what is
 //! reported holds for that `P` whatever the solver's tolerance; beside it the same numbers for

@@ -30,7 +30,7 @@
 //! `geso design --synthesize lmi` prints beside it.
 //!
 //! Everything is solved for the normalized problem `r_max = 1` (the time- and state-scaled
-//! coordinates of `DESIGN.md` note 2, where the data are O(1) at any bandwidth) and mapped
+//! coordinates of [`crate::model::scaled_axis_error_matrix`], where the data are O(1) at any bandwidth) and mapped
 //! back: `l_i = r_max^(i+1) l_bar_i`, bound of component `j` times `r_max^(j-n)`. The result
 //! is checked independently: the poles of the synthesized `A - L C` (eigenvalues of its
 //! companion matrix) must lie in the region, every LMI is re-checked with faer's
