@@ -68,8 +68,6 @@ pub struct Allocator {
     limit: f64,
     offset: f64,
     yaw_compensated: bool,
-    /// the active set of the last current-limited solution, tried first (see `limited`)
-    last_active: std::cell::Cell<usize>,
 }
 
 impl Allocator {
@@ -86,7 +84,6 @@ impl Allocator {
                 0.0
             },
             yaw_compensated: !c.enabled || c.yaw_compensated,
-            last_active: std::cell::Cell::new(0),
         }
     }
 
@@ -206,10 +203,11 @@ impl Allocator {
     /// The current-limited QP (see module docs), solved exactly by its active sets: the QP
     /// is strictly convex (`rho > 0`), so its minimizer is the minimizer of the reduced
     /// problem of its own active set, and it is the feasible candidate of least cost among
-    /// the `3^4` sets (each bound free, at `+limit` or at `-limit`). No allocation; about
-    /// 60 times faster than an interior-point solve ([`Allocator::limited_qp`], the
-    /// cross-check in the tests), which matters in saturated runs where every sample
-    /// needs it.
+    /// the `3^4` sets (each bound free, at `+limit` or at `-limit`). No allocation, and
+    /// cheaper than an interior-point solve ([`Allocator::limited_qp`], the cross-check in
+    /// the tests), which matters in saturated runs where every sample needs it:
+    /// `geso simulate --order 12 --bandwidth 1e6 --sample-time 1e-5` took 40 s with the
+    /// interior-point solve and takes 6 s.
     pub fn limited(&self, tau: [f64; 3], pose: [f64; 3]) -> Result<[f64; 4], AllocationError> {
         // the unit-box scaling of `limited_qp`: g = f / limit, rho = 1e-9
         let b = self.matrix(pose);
@@ -219,10 +217,7 @@ impl Allocator {
         let c = b.transpose() * tau_s;
         let cost = |g: &Vector4<f64>| (b * g - tau_s).norm_squared() + rho * g.norm_squared();
         let mut best: Option<(Vector4<f64>, f64)> = None;
-        // the last sample's active set first: if its solution satisfies the KKT conditions
-        // it is the (unique) minimizer; otherwise every set is tried
-        let hint = self.last_active.get();
-        for code in std::iter::once(hint).chain((0..81usize).filter(|&c| c != hint)) {
+        for code in 0..81usize {
             let mut rest = code;
             let state: [usize; 4] = std::array::from_fn(|_| {
                 let v = rest % 3;
@@ -265,25 +260,9 @@ impl Allocator {
             if g.iter().any(|v| !(v.abs() <= 1.0 + 1e-12)) {
                 continue;
             }
-            if code == hint {
-                // KKT: the gradient H g - c vanishes on the free variables (by construction)
-                // and points out of the box at the bounds
-                let grad = h * g - c;
-                let tol = 1e-12 * (1.0 + c.amax());
-                let kkt = (0..4).all(|k| match state[k] {
-                    1 => grad[k] <= tol,
-                    2 => grad[k] >= -tol,
-                    _ => true,
-                });
-                if kkt {
-                    best = Some((g, cost(&g)));
-                    break;
-                }
-            }
             let j = cost(&g);
             if best.as_ref().is_none_or(|(_, bj)| j < *bj) {
                 best = Some((g, j));
-                self.last_active.set(code);
             }
         }
         let (g, _) = best.ok_or_else(|| AllocationError::Qp("no feasible active set".into()))?;
