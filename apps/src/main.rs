@@ -15,6 +15,7 @@ mod codegen_cmd;
 mod design_cmd;
 mod honest;
 mod output;
+mod place_cmd;
 mod report;
 mod simulate_cmd;
 mod sweep_cmd;
@@ -43,6 +44,8 @@ enum Command {
     Simulate(simulate_cmd::SimulateArgs),
     /// Sweep eps, bandwidth, order, sample time or noise in parallel: CSV, markdown, plot.
     Sweep(sweep_cmd::SweepArgs),
+    /// Robust observer pole placement for any (A, C) read from a JSON or TOML file.
+    Place(place_cmd::PlaceArgs),
 }
 
 /// Writes `text` to standard output; a closed pipe (`geso design | head`) ends the output
@@ -88,7 +91,7 @@ fn main() -> ExitCode {
             }
             if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
                 eprintln!(
-                    "error: a command is required: design, bound, codegen, simulate or sweep (`geso --help` describes them)"
+                    "error: a command is required: design, bound, codegen, simulate, sweep or place (`geso --help` describes them)"
                 );
                 return ExitCode::from(2);
             }
@@ -120,6 +123,7 @@ fn main() -> ExitCode {
         Command::Bound(args) => bound_cmd::run(&args),
         Command::Simulate(args) => simulate_cmd::run_simulate(&args),
         Command::Sweep(args) => sweep_cmd::run_sweep(&args),
+        Command::Place(args) => place_cmd::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

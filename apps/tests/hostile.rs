@@ -196,6 +196,10 @@ fn the_listed_cases_follow_the_contract() {
         (&["design", "--sample-time", "1e-12"], 2),
         (&["codegen", "--sample-time", "1e-12"], 2),
         (&["bound", "--kd", "1e6"], 2),
+        (&["place", "--system", "/dev/zero"], 2),
+        (&["place", "--system", "missing.toml"], 2),
+        (&["place", "--system", "."], 2),
+        (&["place"], 2),
         (&["design", "--axes", "1000000"], 2),
         (&["design", "--axes", "1000"], 2),
         (&["simulate", "--sample-time", "1e-7"], 2),
@@ -670,6 +674,7 @@ fn the_readme_and_the_help_state_the_ranges() {
             &["1..=12", "1..=256", "[0, 10]", "[-0.05, 0.05]", "6e5"],
         ),
         ("sweep", &["1 to 16", "[0.1, 10]", "[0, 1e-3]"]),
+        ("place", &["1..=64", "1..=n", "[1e-150, 1e150]", "1 MiB"]),
     ];
     for (cmd, needles) in cases {
         let o = geso_in(&dir, &[cmd, "--help"]);

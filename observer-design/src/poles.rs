@@ -162,45 +162,9 @@ impl PoleSet {
                 });
             }
         }
-        let mut real = Vec::new();
-        let mut upper: Vec<Complex64> = Vec::new();
-        let mut lower: Vec<Complex64> = Vec::new();
-        for &p in &poles {
-            if p.im == 0.0 {
-                real.push(p);
-            } else if p.im > 0.0 {
-                upper.push(p);
-            } else {
-                lower.push(p);
-            }
-        }
-        let mut out = real;
-        let mut used = vec![false; lower.len()];
-        for &u in &upper {
-            let tol = 1e-12 * u.norm();
-            let partner = lower
-                .iter()
-                .enumerate()
-                .find(|(k, l)| !used[*k] && (u.conj() - **l).norm() <= tol);
-            match partner {
-                Some((k, _)) => {
-                    used[k] = true;
-                    out.push(u);
-                    out.push(u.conj());
-                }
-                None => {
-                    return Err(PoleError::Unpaired {
-                        pole: format_pole(u),
-                    })
-                }
-            }
-        }
-        if let Some(k) = used.iter().position(|u| !u) {
-            return Err(PoleError::Unpaired {
-                pole: format_pole(lower[k]),
-            });
-        }
-        Ok(Self { poles: out })
+        Ok(Self {
+            poles: conjugate_ordered(&poles)?,
+        })
     }
 
     /// `n` poles at `-w_o` (bandwidth parameterization), `w_o > 0` in rad/s.
@@ -253,19 +217,7 @@ impl PoleSet {
     /// Real factors of `p(s)`: `(1, a)` for `s + a`, `(2a, a^2 + b^2)` pairs as
     /// `[1, c1, c2]` quadratics. Returned as coefficient vectors, highest power first.
     pub fn real_factors(&self) -> Vec<Vec<f64>> {
-        let mut f = Vec::new();
-        let mut k = 0;
-        while k < self.poles.len() {
-            let p = self.poles[k];
-            if p.im == 0.0 {
-                f.push(vec![1.0, -p.re]);
-                k += 1;
-            } else {
-                f.push(vec![1.0, -2.0 * p.re, p.re * p.re + p.im * p.im]);
-                k += 2;
-            }
-        }
-        f
+        real_factors(&self.poles)
     }
 
     /// Monic characteristic polynomial `[1, c_1, ..., c_n]` (highest power first).
@@ -284,6 +236,70 @@ impl PoleSet {
         };
         scaled.char_poly()
     }
+}
+
+/// Orders `poles` as a [`PoleSet`] stores them (real poles as given, then each pair as
+/// `(a + bi, a - bi)`), pairing each complex pole with its conjugate to a relative tolerance of
+/// 1e-12 and making the pair exactly conjugate. No stability check: pole placement itself
+/// works in either half plane.
+pub fn conjugate_ordered(poles: &[Complex64]) -> Result<Vec<Complex64>, PoleError> {
+    let mut real = Vec::new();
+    let mut upper: Vec<Complex64> = Vec::new();
+    let mut lower: Vec<Complex64> = Vec::new();
+    for &p in poles {
+        if p.im == 0.0 {
+            real.push(p);
+        } else if p.im > 0.0 {
+            upper.push(p);
+        } else {
+            lower.push(p);
+        }
+    }
+    let mut out = real;
+    let mut used = vec![false; lower.len()];
+    for &u in &upper {
+        let tol = 1e-12 * u.norm();
+        let partner = lower
+            .iter()
+            .enumerate()
+            .find(|(k, l)| !used[*k] && (u.conj() - **l).norm() <= tol);
+        match partner {
+            Some((k, _)) => {
+                used[k] = true;
+                out.push(u);
+                out.push(u.conj());
+            }
+            None => {
+                return Err(PoleError::Unpaired {
+                    pole: format_pole(u),
+                })
+            }
+        }
+    }
+    if let Some(k) = used.iter().position(|u| !u) {
+        return Err(PoleError::Unpaired {
+            pole: format_pole(lower[k]),
+        });
+    }
+    Ok(out)
+}
+
+/// Real factors of `prod (s - s_i)` for poles ordered by [`conjugate_ordered`]: `[1, -a]` for
+/// a real pole `a`, `[1, -2 a, a^2 + b^2]` for a pair `a +- bi` (highest power first).
+pub fn real_factors(poles: &[Complex64]) -> Vec<Vec<f64>> {
+    let mut f = Vec::new();
+    let mut k = 0;
+    while k < poles.len() {
+        let p = poles[k];
+        if p.im == 0.0 {
+            f.push(vec![1.0, -p.re]);
+            k += 1;
+        } else {
+            f.push(vec![1.0, -2.0 * p.re, p.re * p.re + p.im * p.im]);
+            k += 2;
+        }
+    }
+    f
 }
 
 /// Product of two polynomials given highest power first.

@@ -15,11 +15,16 @@
 //!    over- or underflows. No observability matrix is formed or inverted. For an integrator
 //!    chain the reduction is exact and so is the result (the order-15 chain with poles
 //!    `-1..-15` is reproduced to the last bit).
-//! 3. [`place_observer`]: several outputs. Heymann's lemma: for an observable `(A, C)` and a
-//!    generic `L_0`, `A - L_0 C` is cyclic and `(A - L_0 C, w^T C)` is observable for a generic
-//!    `w`; then `L = L_0 + l w^T` with `l` from route 2. Draws are deterministic (seeded), and
-//!    the result is checked: the characteristic polynomial of `A - L C`, computed
-//!    independently by [`char_poly`], must match the requested one.
+//! 3. [`place`]: several outputs. Robust eigenstructure assignment ([`robust`],
+//!    Kautsky-Nichols-Van Dooren / Tits-Yang): among all gains that place the poles, one whose
+//!    closed-loop eigenvectors are as well conditioned as the iteration finds, so the poles
+//!    stay put under model error; repeated poles (up to `rank C` copies) get independent
+//!    eigenvectors, not Jordan blocks. When a pole is repeated more often, or the input
+//!    structure forces a Jordan block anyway, Heymann's lemma: for an observable `(A, C)` and
+//!    a generic `L_0`, `A - L_0 C` is cyclic and `(A - L_0 C, w^T C)` is observable for a
+//!    generic `w`; then `L = L_0 + l w^T` with `l` from route 2. Draws are deterministic
+//!    (seeded). Every result is checked with faer's eigensolver (or, for a Jordan block, the
+//!    characteristic polynomial computed independently by [`char_poly`]).
 //!
 //! ```
 //! use observer_design::{placement::chain_gains, poles::PoleSet};
@@ -28,10 +33,13 @@
 //! assert_eq!(l, vec![30.0, 300.0, 1000.0]);
 //! ```
 
+pub mod robust;
+
 use crate::dense::{all_finite, balance};
 use crate::householder::Reflector;
 use crate::poles::PoleSet;
 use faer::{Mat, MatRef};
+use num_complex::Complex64;
 
 /// Errors of the pole-placement algorithms.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -64,8 +72,14 @@ pub enum PlacementError {
         /// unobservable dimension found
         unobservable: usize,
     },
+    /// The poles are not a self-conjugate set.
+    #[error("{detail}")]
+    Poles {
+        /// what is wrong
+        detail: String,
+    },
     /// The computed gain does not reproduce the requested polynomial.
-    #[error("pole placement is numerically unreliable for this pair: relative coefficient error {error:e} of the closed-loop polynomial")]
+    #[error("pole placement is numerically unreliable for this pair: relative error {error:.1e} of the closed-loop poles (of its characteristic polynomial, for a Jordan block)")]
     Inaccurate {
         /// largest relative coefficient error
         error: f64,
@@ -81,7 +95,7 @@ pub fn chain_gains(poles: &PoleSet) -> Vec<f64> {
 fn check_pair(
     a: MatRef<'_, f64>,
     c: MatRef<'_, f64>,
-    poles: &PoleSet,
+    pole_count: usize,
 ) -> Result<(), PlacementError> {
     let n = a.nrows();
     if a.ncols() != n {
@@ -105,10 +119,10 @@ fn check_pair(
     if !all_finite(c) {
         return Err(PlacementError::NonFinite { which: "C" });
     }
-    if poles.len() != n {
+    if pole_count != n {
         return Err(PlacementError::PoleCount {
             expected: n,
-            got: poles.len(),
+            got: pole_count,
         });
     }
     Ok(())
@@ -120,9 +134,18 @@ pub fn place_single_output(
     c: &[f64],
     poles: &PoleSet,
 ) -> Result<Vec<f64>, PlacementError> {
+    single_output(a, c, poles.as_slice())
+}
+
+/// [`place_single_output`] for poles ordered by [`crate::poles::conjugate_ordered`].
+fn single_output(
+    a: MatRef<'_, f64>,
+    c: &[f64],
+    poles: &[Complex64],
+) -> Result<Vec<f64>, PlacementError> {
     let n = a.nrows();
     let c_mat = Mat::from_fn(1, c.len(), |_, j| c[j]);
-    check_pair(a, c_mat.as_ref(), poles)?;
+    check_pair(a, c_mat.as_ref(), poles.len())?;
     let bal = balance(a);
     let d = &bal.scale;
     // Dual pair (F, g) = (A_b^T, (c D)^T).
@@ -176,7 +199,7 @@ pub fn place_single_output(
             .map(|j| (0..n.min(j + 2)).map(|i| r[i] * f[(i, j)]).sum::<f64>())
             .collect()
     };
-    for fac in poles.real_factors() {
+    for fac in crate::poles::real_factors(poles) {
         if fac.len() == 2 {
             // r (H + a I) / h
             let rh = row_times_h(&r, &f);
@@ -207,13 +230,97 @@ pub fn place_single_output(
     Ok(l)
 }
 
-/// Multi-output observer gain `L` (`n x p`) with `eig(A - L C) = poles`; see module docs.
+/// Multi-output observer gain `L` (`n x p`) with `eig(A - L C) = poles`: the gain of
+/// [`place`].
 pub fn place_observer(
     a: MatRef<'_, f64>,
     c: MatRef<'_, f64>,
     poles: &PoleSet,
 ) -> Result<Mat<f64>, PlacementError> {
-    check_pair(a, c, poles)?;
+    place(a, c, poles.as_slice()).map(|p| p.gain)
+}
+
+/// How [`place`] found its gain.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// One output: the gain is unique, route 2 of the module docs.
+    SingleOutput,
+    /// `rank C = n`: every eigenvector is free, `X = I` (condition 1).
+    FreeEigenvectors,
+    /// Several outputs: robust eigenstructure assignment ([`robust`]).
+    TitsYang,
+    /// A pole repeated more than `rank C` times, which forces a Jordan block: Heymann's
+    /// cyclic route 3 of the module docs.
+    Cyclic,
+}
+
+impl Method {
+    /// The name printed by the CLI.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::SingleOutput => "single-output",
+            Method::FreeEigenvectors => "free-eigenvectors",
+            Method::TitsYang => "tits-yang",
+            Method::Cyclic => "cyclic",
+        }
+    }
+}
+
+/// A placed observer gain and how good it is.
+#[derive(Clone, Debug)]
+pub struct Placement {
+    /// `L` (`n x p`), `eig(A - L C) = poles`.
+    pub gain: Mat<f64>,
+    /// The eigenvalues of `A - L C`, computed by faer's eigensolver (independent of the
+    /// placement), in the order of the requested poles they match.
+    pub achieved_poles: Vec<Complex64>,
+    /// `max_k |achieved_k - requested_k| / max_k |requested_k|`.
+    pub pole_error: f64,
+    /// 2-norm condition number of the closed-loop eigenvector matrix (unit columns); `inf`
+    /// for a Jordan block. A model error `dA` moves the poles by at most this times `||dA||`
+    /// (Bauer-Fike).
+    pub eigenvector_condition: f64,
+    /// The route taken.
+    pub method: Method,
+    /// Tits-Yang sweeps (0 for the other routes).
+    pub sweeps: usize,
+}
+
+/// Largest relative pole error [`place`] accepts on a diagonalizable closed loop.
+pub const POLE_TOLERANCE: f64 = 1e-8;
+
+/// Observer gain for any observable `(A, C)` and any self-conjugate `poles` (either half
+/// plane), with the achieved poles and the eigenvector condition.
+///
+/// One output: route 2 (exact). Several outputs: robust eigenstructure assignment
+/// ([`robust`]) whenever every pole is repeated at most `rank C` times, so the closed loop is
+/// diagonalizable with well-conditioned eigenvectors; otherwise the cyclic route 3. The
+/// result is checked with an independent eigensolver: a diagonalizable result must reproduce
+/// the poles to [`POLE_TOLERANCE`] (relative to the largest pole), a cyclic one its
+/// characteristic polynomial to 1e-10; if not, [`PlacementError::Inaccurate`].
+///
+/// ```
+/// use faer::mat;
+/// use num_complex::Complex64;
+/// use observer_design::placement::{place, Method};
+/// // two outputs of a double integrator pair: every eigenvector is free
+/// let a = mat![[0.0, 1.0], [0.0, 0.0]];
+/// let c = mat![[1.0, 0.0], [0.0, 1.0]];
+/// let poles = [Complex64::new(-2.0, 1.0), Complex64::new(-2.0, -1.0)];
+/// let p = place(a.as_ref(), c.as_ref(), &poles).unwrap();
+/// assert_eq!(p.method, Method::FreeEigenvectors);
+/// assert!(p.pole_error < 1e-14 && (p.eigenvector_condition - 1.0).abs() < 1e-12);
+/// ```
+pub fn place(
+    a: MatRef<'_, f64>,
+    c: MatRef<'_, f64>,
+    poles: &[Complex64],
+) -> Result<Placement, PlacementError> {
+    check_pair(a, c, poles.len())?;
+    let ordered = crate::poles::conjugate_ordered(poles).map_err(|e| PlacementError::Poles {
+        detail: e.to_string(),
+    })?;
     let (n, p) = (a.nrows(), c.nrows());
     let seen = crate::model::observable_dim(a, c);
     if seen < n {
@@ -224,10 +331,145 @@ pub fn place_observer(
     }
     if p == 1 {
         let row: Vec<f64> = (0..n).map(|j| c[(0, j)]).collect();
-        let l = place_single_output(a, &row, poles)?;
-        return Ok(Mat::from_fn(n, 1, |i, _| l[i]));
+        let l = single_output(a, &row, &ordered)?;
+        let gain = Mat::from_fn(n, 1, |i, _| l[i]);
+        return finish(a, c, &ordered, gain, None, Method::SingleOutput, 0);
     }
-    let target = poles.char_poly();
+    let mut robust_error = None;
+    if let Some(asg) = robust::assign(a.transpose(), c.transpose(), &ordered) {
+        let gain = asg.k.transpose().to_owned();
+        let method = if asg.sweeps == 0 {
+            Method::FreeEigenvectors
+        } else {
+            Method::TitsYang
+        };
+        let kappa = robust::condition(asg.x.as_ref());
+        match finish(a, c, &ordered, gain, Some(kappa), method, asg.sweeps) {
+            Ok(done) => return Ok(done),
+            Err(PlacementError::Inaccurate { error }) => robust_error = Some(error),
+            Err(e) => return Err(e),
+        }
+    }
+    let cyclic_result =
+        cyclic(a, c, &ordered).and_then(|g| finish(a, c, &ordered, g, None, Method::Cyclic, 0));
+    match (cyclic_result, robust_error) {
+        // both failed: report the smaller error
+        (Err(PlacementError::Inaccurate { error }), Some(first)) => {
+            Err(PlacementError::Inaccurate {
+                error: error.min(first),
+            })
+        }
+        (other, _) => other,
+    }
+}
+
+/// Checks a gain with faer's eigensolver and packs the result.
+fn finish(
+    a: MatRef<'_, f64>,
+    c: MatRef<'_, f64>,
+    poles: &[Complex64],
+    gain: Mat<f64>,
+    kappa: Option<f64>,
+    method: Method,
+    sweeps: usize,
+) -> Result<Placement, PlacementError> {
+    let closed = a.to_owned() - &gain * c;
+    let eig = closed
+        .eigenvalues()
+        .map_err(|_| PlacementError::Inaccurate { error: f64::NAN })?;
+    let achieved = match_poles(poles, &eig);
+    let scale = poles.iter().map(|q| q.norm()).fold(0.0, f64::max);
+    let pole_error = poles
+        .iter()
+        .zip(&achieved)
+        .map(|(q, z)| (q - z).norm())
+        .fold(0.0, f64::max)
+        / scale.max(f64::MIN_POSITIVE);
+    let defective =
+        method == Method::Cyclic || has_repeats(poles) && method == Method::SingleOutput;
+    if defective {
+        let target = crate::poles::real_factors(poles)
+            .iter()
+            .fold(vec![1.0], |acc, f| crate::poles::poly_mul(&acc, f));
+        let error = poly_rel_error(&char_poly(closed.as_ref()), &target);
+        if !(error < 1e-10) {
+            return Err(PlacementError::Inaccurate { error });
+        }
+    } else if !(pole_error <= POLE_TOLERANCE) {
+        return Err(PlacementError::Inaccurate { error: pole_error });
+    }
+    let eigenvector_condition = match kappa {
+        Some(k) => k,
+        None if defective => f64::INFINITY,
+        None => eigenvector_condition(closed.transpose()),
+    };
+    Ok(Placement {
+        gain,
+        achieved_poles: achieved,
+        pole_error,
+        eigenvector_condition,
+        method,
+        sweeps,
+    })
+}
+
+fn has_repeats(poles: &[Complex64]) -> bool {
+    poles
+        .iter()
+        .enumerate()
+        .any(|(i, q)| poles[i + 1..].contains(q))
+}
+
+/// For each requested pole in turn, the nearest computed eigenvalue not yet taken.
+pub fn match_poles(requested: &[Complex64], computed: &[Complex64]) -> Vec<Complex64> {
+    let mut used = vec![false; computed.len()];
+    requested
+        .iter()
+        .map(|q| {
+            let best = (0..computed.len()).filter(|&k| !used[k]).min_by(|&x, &y| {
+                (computed[x] - q)
+                    .norm()
+                    .total_cmp(&(computed[y] - q).norm())
+            });
+            match best {
+                Some(k) => {
+                    used[k] = true;
+                    computed[k]
+                }
+                None => Complex64::new(f64::NAN, f64::NAN),
+            }
+        })
+        .collect()
+}
+
+/// Condition number of the eigenvector matrix of `m` from faer's eigendecomposition, columns
+/// normalized to unit length.
+pub fn eigenvector_condition(m: MatRef<'_, f64>) -> f64 {
+    let Ok(evd) = m.eigen() else {
+        return f64::INFINITY;
+    };
+    let u = evd.U();
+    let n = u.nrows();
+    let mut x = Mat::<Complex64>::zeros(n, u.ncols());
+    for j in 0..u.ncols() {
+        let norm = (0..n).map(|i| u[(i, j)].norm_sqr()).sum::<f64>().sqrt();
+        for i in 0..n {
+            x[(i, j)] = u[(i, j)] / norm;
+        }
+    }
+    robust::condition(x.as_ref())
+}
+
+/// Route 3 of the module docs (Heymann's lemma with seeded random draws).
+fn cyclic(
+    a: MatRef<'_, f64>,
+    c: MatRef<'_, f64>,
+    poles: &[Complex64],
+) -> Result<Mat<f64>, PlacementError> {
+    let (n, p) = (a.nrows(), c.nrows());
+    let target = crate::poles::real_factors(poles)
+        .iter()
+        .fold(vec![1.0], |acc, f| crate::poles::poly_mul(&acc, f));
     let scale = a.norm_l2().max(f64::MIN_POSITIVE) / c.norm_l2().max(f64::MIN_POSITIVE);
     let mut best: Option<(f64, Mat<f64>)> = None;
     let mut rng = SplitMix(0x5eed_0b5e);
@@ -238,7 +480,7 @@ pub fn place_observer(
         let c0: Vec<f64> = (0..n)
             .map(|j| (0..p).map(|i| w[i] * c[(i, j)]).sum())
             .collect();
-        let Ok(l) = place_single_output(a0.as_ref(), &c0, poles) else {
+        let Ok(l) = single_output(a0.as_ref(), &c0, poles) else {
             continue;
         };
         let big_l = Mat::from_fn(n, p, |i, j| l0[(i, j)] + l[i] * w[j]);
@@ -335,7 +577,6 @@ impl SplitMix {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use num_complex::Complex64;
 
     #[test]
     fn order_fifteen_chain_general_route() {
