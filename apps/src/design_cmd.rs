@@ -60,8 +60,8 @@ pub struct SpecArgs {
     #[arg(long, short = 'k', default_value_t = 1.0, allow_hyphen_values = true)]
     pub kappa: f64,
     /// Sample time T in seconds for the exact ZOH (current-observer) design, in
-    /// [1e-7, 1e-2], with max|s| T <= 10 and alpha T >= 2e-4 (alpha = min|Re s|: the
-    /// discrete worst cases sum about 1/(alpha T) samples).
+    /// [1e-7, 1e-2], with max|s| T <= 10 and alpha T >= 1e-9 (alpha = min|Re s|: the
+    /// discrete worst cases then span about 1/(alpha T) samples, summed in doubling blocks).
     #[arg(long, short = 't', allow_hyphen_values = true)]
     pub sample_time: Option<f64>,
 }

@@ -232,8 +232,10 @@ fn the_listed_cases_follow_the_contract() {
             ],
             2,
         ),
-        (&["design", "--bandwidth", "1", "-t", "1e-4"], 2),
-        (&["design", "--poles=-1,-2,-3,-4,-5,-6,-7", "-t", "1e-4"], 2),
+        // alpha T = 1e-4: refused once (the worst-case sums ran sample by sample), now valid
+        (&["design", "--bandwidth", "1", "-t", "1e-4"], 0),
+        (&["design", "--poles=-1,-2,-3,-4,-5,-6,-7", "-t", "1e-4"], 0),
+        (&["design", "--bandwidth", "1e-3", "-t", "1e-7"], 2),
         (&["design", "--sample-time", "nan"], 2),
         (&["design", "--bandwidth", "-inf"], 2),
         (&["design", "--input-gain", "0"], 2),
@@ -285,9 +287,11 @@ fn designs_at_the_edges_of_the_ranges_succeed_or_explain() {
         &["design", "-m", "12", "-n", "1", "-k", "1e12", "-f", "json"],
         &["design", "-m", "5", "-n", "1", "-w", "1e6", "-t", "1e-5"],
         &["design", "-m", "12", "-n", "1", "-w", "50", "-t", "1e-4"],
-        // at the alpha T limit (2e-4): the slowest discrete worst-case sums in range
+        // slow discrete worst-case sums: alpha T = 2e-4, 1e-4 and the limit 1e-9
         &["design", "-m", "12", "-n", "3", "-w", "2", "-t", "1e-4"],
         &["design", "-m", "5", "-n", "3", "-w", "2", "-t", "1e-4"],
+        &["design", "-m", "5", "-n", "1", "-w", "1", "-t", "1e-4"],
+        &["design", "-m", "12", "-n", "1", "-w", "1e-2", "-t", "1e-7"],
         &["design", "-m", "12", "-n", "1", "-w", "2e3", "-t", "1e-7"],
         &[
             "design",
@@ -372,7 +376,7 @@ proptest! {
         let o = check(&dir, &refs, None);
         let inside = (1..=12).contains(&order) && (1..=16).contains(&axes)
             && (1e-3..=1e6).contains(&w) && k <= 1e12
-            && (!with_t || ((1e-7..=1e-2).contains(&t) && w * t <= 10.0 * (1.0 + 1e-12) && w * t >= 2e-4 * (1.0 - 1e-12)));
+            && (!with_t || ((1e-7..=1e-2).contains(&t) && w * t <= 10.0 * (1.0 + 1e-12) && w * t >= 1e-9 * (1.0 - 1e-12)));
         prop_assert_eq!(o.code == 2, !inside, "geso {:?}: {}", refs, o.stderr);
         if o.code == 0 {
             let v: serde_json::Value = serde_json::from_str(&o.stdout).unwrap();
@@ -663,7 +667,7 @@ fn the_readme_and_the_help_state_the_ranges() {
                 "[1e-3, 1e6]",
                 "(0, 1e12]",
                 "[1e-7, 1e-2]",
-                "2e-4",
+                "1e-9",
                 "1e3",
             ],
         ),

@@ -38,7 +38,6 @@
 //! ```
 
 use crate::bound::{extreme_eigenvalues, spectral_norm, BoundError, SolverReport};
-use crate::l1::abs_poly_integral;
 use crate::lyapunov::{solve_stein_delta_blocks, LyapunovError};
 use crate::placement::{place_single_output, PlacementError};
 use crate::poles::{PoleError, PoleSet};
@@ -68,11 +67,15 @@ pub enum DiscretizeError {
     #[error(transparent)]
     Bound(#[from] BoundError),
     /// The exact worst case did not converge.
-    #[error("the discrete worst-case sum did not converge within {steps} samples")]
+    #[error("the discrete worst-case sum did not converge within {steps} samples and blocks")]
     TooSlow {
-        /// samples summed
+        /// samples and blocks summed
         steps: usize,
     },
+    /// The doubled powers of the sampled error map do not contract within `2^40` samples (or
+    /// overflow first): the worst case cannot be bounded.
+    #[error("the sampled error map's powers do not contract within 2^40 samples: the discrete worst case cannot be bounded (alpha T too small)")]
+    NotContracting,
 }
 
 /// `Phi = e^(N T)` of an integrator chain of dimension `n`.
@@ -307,9 +310,9 @@ pub fn discrete_bound(
     })
 }
 
-/// Exact worst case at the sample instants, one axis, computed in the scaled coordinates
-/// `x_i T^(i-1)` and mapped back.
-pub fn axis_worst_case(gains: &[f64], t: f64, kappa: f64) -> Result<Vec<f64>, DiscretizeError> {
+/// The scaled error map `A_d` and injection `M = I - L_c C` of one axis in the coordinates
+/// `x_i T^(i-1)` (with the powers `T^i`): the inputs of [`crate::sampled_l1`].
+pub fn scaled_error_maps(gains: &[f64], t: f64) -> (Mat<f64>, Mat<f64>, Vec<f64>) {
     let n = gains.len();
     let mut tp = vec![1.0; n];
     for i in 1..n {
@@ -321,68 +324,23 @@ pub fn axis_worst_case(gains: &[f64], t: f64, kappa: f64) -> Result<Vec<f64>, Di
     let m = Mat::from_fn(n, n, |i, j| {
         (if i == j { 1.0 } else { 0.0 }) - if j == 0 { lc[i] } else { 0.0 }
     });
-    // Rigorous tail: ||A_d^K|| <= q <= 1/2, and one sample contributes at most
-    // sum_k |G_jk| <= sqrt(n) ||G||_F per component.
-    // a guard only: inside the ranges of `crate::limits` (alpha T >= 2e-4) the sum converges
-    // within 1.4e6 samples (m = 12 at the limit: 1 347 395)
-    let max_steps = 10_000_000;
-    let (window, q) =
-        crate::l1::contraction(a_d.as_ref()).ok_or(DiscretizeError::TooSlow { steps: 0 })?;
-    if window > max_steps {
-        return Err(DiscretizeError::TooSlow { steps: window });
-    }
-    let mut norms = vec![0.0; window];
-    let mut window_sum = 0.0;
-    let mut fact = vec![1.0; n];
-    for k in 1..n {
-        fact[k] = fact[k - 1] * k as f64;
-    }
-    // G_i = A_d^i M, updated into a second buffer (no allocation per sample)
-    let mut g = m;
-    let mut next = Mat::<f64>::zeros(n, n);
-    let mut acc = vec![0.0; n];
-    let mut coef = vec![0.0; n];
-    for step in 0..max_steps {
-        for j in 0..n {
-            for k in 0..n {
-                coef[k] = g[(j, n - 1 - k)] / fact[k];
+    (a_d, m, tp)
+}
+
+/// Exact worst case at the sample instants, one axis, computed in the scaled coordinates
+/// `x_i T^(i-1)` and mapped back.
+pub fn axis_worst_case(gains: &[f64], t: f64, kappa: f64) -> Result<Vec<f64>, DiscretizeError> {
+    let n = gains.len();
+    let (a_d, m, tp) = scaled_error_maps(gains, t);
+    let acc =
+        crate::sampled_l1::sampled_worst_case(a_d.as_ref(), m.as_ref()).map_err(|e| match e {
+            crate::sampled_l1::SampledL1Error::TooSlow { steps } => {
+                DiscretizeError::TooSlow { steps }
             }
-            acc[j] += abs_poly_integral(&coef);
-        }
-        faer::linalg::matmul::matmul(
-            next.as_mut(),
-            faer::Accum::Replace,
-            a_d.as_ref(),
-            g.as_ref(),
-            1.0,
-            faer::Par::Seq,
-        );
-        std::mem::swap(&mut g, &mut next);
-        let mut sq = 0.0;
-        for c in 0..n {
-            sq += g.col(c).iter().map(|v| v * v).sum::<f64>();
-        }
-        let gn = sq.sqrt() * (n as f64).sqrt();
-        // decayed entries would sink into subnormal numbers (see crate::l1::flush_negligible)
-        for c in 0..n {
-            for v in g.col_mut(c).iter_mut() {
-                if v.abs() < 1e-200 * gn {
-                    *v = 0.0;
-                }
-            }
-        }
-        window_sum += gn - norms[step % window];
-        norms[step % window] = gn;
-        if (step + 1) % window == 0 {
-            window_sum = norms.iter().sum();
-        }
-        let tail = window_sum.max(0.0) / (1.0 - q);
-        if step + 1 >= window && (0..n).all(|j| tail <= 1e-13 * acc[j] || tail == 0.0) {
-            let scale = kappa * tp[n - 1] * t;
-            return Ok((0..n).map(|j| acc[j] * scale / tp[j]).collect());
-        }
-    }
-    Err(DiscretizeError::TooSlow { steps: max_steps })
+            crate::sampled_l1::SampledL1Error::NotStable => DiscretizeError::NotContracting,
+        })?;
+    let scale = kappa * tp[n - 1] * t;
+    Ok((0..n).map(|j| acc[j] * scale / tp[j]).collect())
 }
 
 #[cfg(test)]

@@ -54,6 +54,7 @@ pub mod observer;
 pub mod overflow;
 pub mod placement;
 pub mod poles;
+pub mod sampled_l1;
 pub mod schur;
 pub mod search;
 pub mod tracking;

@@ -8,8 +8,11 @@
 //!   the whole pipeline (Lyapunov solve, ellipsoids, the tracking cascade, the simulated
 //!   bang-bang check of `geso bound`) is tested; the exact worst cases ([`crate::l1`]) alone
 //!   take spreads of 1e6 in milliseconds (doubling steps after the fast modes decay);
-//! * the discrete worst cases ([`crate::discrete`]) sum one term per sample over the decay
-//!   time: about `1 / (alpha T)` samples, so `alpha T >= `[`MIN_ALPHA_T`];
+//! * the discrete worst cases ([`crate::sampled_l1`]) span about `1 / (alpha T)` samples;
+//!   after the first 20 000 they are summed in doubling blocks, so their cost no longer
+//!   grows with `1 / (alpha T)` (`alpha T = 1e-9` in 0.1 s at m = 12); below
+//!   `alpha T = `[`MIN_ALPHA_T`] the doubled powers of the sampled error map stop contracting
+//!   within `2^40` samples;
 //! * the ZOH poles `z = e^(sT)` are computed in delta form; with `max |s| T` above
 //!   [`MAX_MODULUS_T`] they underflow towards `z = 0` and the Stein equation loses its digits.
 //!
@@ -23,7 +26,7 @@
 //! | `kappa_m` | [`KAPPA`] `(0, 1e12]` |
 //! | sample time `T` | [`SAMPLE_TIME`] `[1e-7, 1e-2]` s |
 //! | `max |s| T` | `<= 10` ([`MAX_MODULUS_T`]) |
-//! | `alpha T` (slowest decay rate times `T`) | `>= 2e-4` ([`MIN_ALPHA_T`]) |
+//! | `alpha T` (slowest decay rate times `T`) | `>= 1e-9` ([`MIN_ALPHA_T`]) |
 //!
 //! ```
 //! use observer_design::{limits, Design, DesignSpec, DesignError};
@@ -53,7 +56,7 @@ pub const SAMPLE_TIME: (f64, f64) = (1e-7, 1e-2);
 /// Largest `max |s| T`.
 pub const MAX_MODULUS_T: f64 = 10.0;
 /// Smallest `alpha T`, `alpha = min |Re s|`.
-pub const MIN_ALPHA_T: f64 = 2e-4;
+pub const MIN_ALPHA_T: f64 = 1e-9;
 
 /// An input outside its documented range.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -250,7 +253,7 @@ pub fn check_sampled_cost(poles: &PoleSet, t: f64) -> Result<(), RangeError> {
             "sample_time",
             num(t),
             format!(
-                "alpha T = {at:.3e} is below {MIN_ALPHA_T:e} (alpha = min|Re s| = {:.3e} rad/s): the discrete worst cases sum about 1/(alpha T) samples; sample slower or move the slowest pole left",
+                "alpha T = {at:.3e} is below {MIN_ALPHA_T:e} (alpha = min|Re s| = {:.3e} rad/s): the discrete worst cases span about 1/(alpha T) samples and the doubled powers of the sampled error map stop contracting; sample slower or move the slowest pole left",
                 poles.alpha()
             ),
         ));

@@ -1,9 +1,9 @@
 use gpio_macros::Geso;
 
-// the bandwidth is inside its range, but at this sample time the discrete worst cases
-// would sum about 1 / (alpha T) = 1e4 samples: reported at `sample_time`
+// the bandwidth and the sample time are inside their ranges, but alpha T = 1e-10 is below
+// the 1e-9 the discrete worst cases allow: reported at `sample_time`
 #[derive(Geso)]
-#[geso(order = 2, bandwidth = 1.0, sample_time = 1e-4, input_gain = 1.0)]
+#[geso(order = 2, bandwidth = 1e-3, sample_time = 1e-7, input_gain = 1.0)]
 struct Eso {
     x: [[f64; 4]; 1],
 }
