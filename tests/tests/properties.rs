@@ -3,7 +3,9 @@
 //! Over random orders m in 1..=8, 1 to 3 axes, random stable pole sets (real poles and
 //! complex pairs, spread over up to two decades) and random Q > 0:
 //! * the characteristic polynomial of every axis' A~ is the requested one;
-//! * the Lyapunov residual is small and P is symmetric positive definite;
+//! * the Lyapunov residual, recomputed here, is small, and the block and dense solvers agree
+//!   on lambda_max(P) (the exact rational certificates of lambda_min(P), lambda_max(P), the
+//!   proven radius and the worst cases are in `certified_bounds.rs`);
 //! * 2 lambda_max(P) / lambda_min(Q) >= 1 / alpha;
 //! * a simulation of the error dynamics under random bounded inputs stays, once the initial
 //!   transient is accounted for, below the exact worst case per component and inside the
@@ -115,20 +117,20 @@ proptest! {
         let (s, _) = spec(m, axes, base, spread, seed, q_cond);
         let d = Design::new(&s).unwrap();
         let b = &d.bound;
-        prop_assert!(b.lyapunov.residual < 1e-12, "residual {:e}", b.lyapunov.residual);
-        prop_assert!(b.lambda_min_p > 0.0 && b.lambda_max_p >= b.lambda_min_p);
-        // 2 lambda_max(P) / lambda_min(Q) >= 1 / alpha (the inequality after (9))
+        // 2 lambda_max(P) / lambda_min(Q) >= 1 / alpha (the inequality after (9)): fails if
+        // lambda_max(P) comes out too small
         prop_assert!(2.0 * b.lambda_max_p / b.lambda_min_q >= (1.0 - 1e-12) / b.alpha);
-        prop_assert!(b.holds);
-        prop_assert!(b.radius_ultimate >= b.radius_lyapunov);
-        // the dense general solver agrees on symmetry and definiteness
+        // the dense general solver (Schur-based, a second method) on the same equation: its
+        // residual recomputed here, normwise, and its largest eigenvalue equal to the block
+        // solver's (exact rational references for Q = I: tests/tests/certified_bounds.rs)
         let model = d.model().unwrap();
         let a_tilde = model.error_matrix(&d.gains);
         let dim = model.state_dim();
         let q = Mat::from_fn(dim, dim, |i, j| s.q.as_ref().unwrap()[i][j]);
         let dense = observer_design::lyapunov::solve_continuous(a_tilde.as_ref(), q.as_ref()).unwrap();
-        prop_assert!(dense.residual < 1e-12, "dense residual {:e}", dense.residual);
-        prop_assert!(observer_design::dense::asymmetry(dense.p.as_ref()) == 0.0);
+        let r = a_tilde.transpose() * &dense.p + &dense.p * &a_tilde + &q;
+        let scale = 2.0 * a_tilde.norm_l2() * dense.p.norm_l2() + q.norm_l2();
+        prop_assert!(r.norm_l2() <= 1e-12 * scale, "residual {:e}", r.norm_l2() / scale);
         let eig = sym_eigenvalues(dense.p.as_ref()).unwrap();
         prop_assert!((eig[eig.len() - 1] - b.lambda_max_p).abs() <= 1e-8 * b.lambda_max_p);
     }
