@@ -395,8 +395,8 @@ pub fn table(d: &Design) -> String {
     );
     let _ = writeln!(
         s,
-        "  Lyapunov residual {:.2e}, separation estimate {:.3e}",
-        b.lyapunov.residual, b.lyapunov.sep_estimate
+        "  Lyapunov residual {:.2e} (balanced {:.2e}), separation estimate {:.3e}",
+        b.lyapunov.residual, b.lyapunov.balanced_residual, b.lyapunov.sep_estimate
     );
     if let Some(dd) = &d.discrete {
         let _ = writeln!(
@@ -427,8 +427,8 @@ pub fn table(d: &Design) -> String {
         let db = &dd.bound;
         let _ = writeln!(
             s,
-            "  Stein: lambda_max(P) = {:.6e}, lambda_min(P) = {:.6e}, residual {:.2e}",
-            db.lambda_max_p, db.lambda_min_p, db.stein.residual
+            "  Stein: lambda_max(P) = {:.6e}, lambda_min(P) = {:.6e}, residual {:.2e} (balanced {:.2e})",
+            db.lambda_max_p, db.lambda_min_p, db.stein.residual, db.stein.balanced_residual
         );
         let _ = writeln!(
             s,

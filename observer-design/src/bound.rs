@@ -81,6 +81,10 @@ pub enum BoundError {
 pub struct SolverReport {
     /// normwise relative residual
     pub residual: f64,
+    /// normwise relative residual of the balanced equation (meaningful at any bandwidth;
+    /// 0 in files written before it existed)
+    #[serde(default)]
+    pub balanced_residual: f64,
     /// estimated separation of the balanced operator
     pub sep_estimate: f64,
     /// estimated condition number
@@ -91,6 +95,7 @@ impl From<&LyapunovSolution> for SolverReport {
     fn from(s: &LyapunovSolution) -> Self {
         Self {
             residual: s.residual,
+            balanced_residual: s.balanced_residual,
             sep_estimate: s.sep_estimate,
             condition_estimate: s.condition_estimate,
         }

@@ -16,6 +16,11 @@
 //! * `residual`: the normwise relative residual
 //!   `||A^T P + P A + Q||_F / (2 ||A||_F ||P||_F + ||Q||_F)`
 //!   (Stein: `||Phi^T P Phi - P + Q||_F / (||Phi||_F^2 ||P||_F + ||P||_F + ||Q||_F)`);
+//! * `balanced_residual`: the same normwise measure for the balanced equation the solver
+//!   works on (`B = D^-1 A D`, `X = D P D`, `C = D Q D`). The plain residual falls with the
+//!   dynamic range of a high-bandwidth observer's `P` (7e-68 at `w_o = 1e5`, where only the
+//!   largest entries count); the balanced one weighs the entries as the balanced problem does,
+//!   so it says something at any bandwidth;
 //! * `sep_estimate`: an estimate of the separation `sep = 1 / ||L^-1||` of the balanced
 //!   operator `L(Y) = T^T Y + Y T` (resp. `T^T Y T - Y`): `||C||_F / ||Y||_F` for the dense
 //!   solvers (the solve itself is one step of inverse iteration), three steps of inverse
@@ -94,6 +99,9 @@ pub struct LyapunovSolution {
     pub p: Mat<f64>,
     /// Normwise relative residual (see module docs).
     pub residual: f64,
+    /// Normwise relative residual of the balanced equation (see module docs): meaningful at
+    /// any bandwidth.
+    pub balanced_residual: f64,
     /// Estimated separation of the balanced operator (see module docs).
     pub sep_estimate: f64,
     /// `||L|| / sep_estimate`.
@@ -163,6 +171,7 @@ fn solve(
         return Ok(LyapunovSolution {
             p: Mat::zeros(0, 0),
             residual: 0.0,
+            balanced_residual: 0.0,
             sep_estimate: f64::INFINITY,
             condition_estimate: 1.0,
         });
@@ -177,6 +186,7 @@ fn solve(
     let p = symmetrize(congruence_diag(x.as_ref(), &dinv).as_ref());
 
     let residual = relative_residual(a, p.as_ref(), q, kind);
+    let balanced_residual = balanced_residual(a, p.as_ref(), q, kind, &bal.scale);
 
     // Separation estimate: the solve is one step of inverse iteration, ||Y|| / ||C||.
     let nc = frob(c_t.as_ref());
@@ -195,6 +205,7 @@ fn solve(
     Ok(LyapunovSolution {
         p,
         residual,
+        balanced_residual,
         sep_estimate,
         condition_estimate: op_norm / sep_estimate,
     })
@@ -324,13 +335,20 @@ fn solve_blocks(
             });
         }
     }
-    let residual = if kind == Kind::Delta {
+    let scale: Vec<f64> = bals.iter().flat_map(|b| b.scale.iter().copied()).collect();
+    let (residual, balanced_residual) = if kind == Kind::Delta {
         let phi = Mat::from_fn(dim, dim, |i, j| {
             full[(i, j)] + if i == j { 1.0 } else { 0.0 }
         });
-        relative_residual(phi.as_ref(), p.as_ref(), q.as_ref(), Kind::Stein)
+        (
+            relative_residual(phi.as_ref(), p.as_ref(), q.as_ref(), Kind::Stein),
+            balanced_residual(phi.as_ref(), p.as_ref(), q.as_ref(), Kind::Stein, &scale),
+        )
     } else {
-        relative_residual(full.as_ref(), p.as_ref(), q.as_ref(), kind)
+        (
+            relative_residual(full.as_ref(), p.as_ref(), q.as_ref(), kind),
+            balanced_residual(full.as_ref(), p.as_ref(), q.as_ref(), kind, &scale),
+        )
     };
     let sep_estimate = if ratio > 0.0 {
         1.0 / ratio
@@ -340,6 +358,7 @@ fn solve_blocks(
     Ok(LyapunovSolution {
         p,
         residual,
+        balanced_residual,
         sep_estimate,
         condition_estimate: op_norm / sep_estimate,
     })
@@ -374,6 +393,23 @@ fn relative_residual(
     } else {
         r / den
     }
+}
+
+/// The normwise relative residual of the balanced equation, the one the solver works on:
+/// `B = D^-1 A D`, `X = D P D`, `C = D Q D` (`d` the balancing scale), so that entries of a
+/// `P` spanning many decades all count, not only the largest.
+fn balanced_residual(
+    a: MatRef<'_, f64>,
+    p: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+    kind: Kind,
+    d: &[f64],
+) -> f64 {
+    let n = a.nrows();
+    let b = Mat::from_fn(n, n, |i, j| a[(i, j)] * d[j] / d[i]);
+    let x = Mat::from_fn(n, n, |i, j| d[i] * p[(i, j)] * d[j]);
+    let c = Mat::from_fn(n, n, |i, j| d[i] * q[(i, j)] * d[j]);
+    relative_residual(b.as_ref(), x.as_ref(), c.as_ref(), kind)
 }
 
 /// Solves `T^T Y + Y T = -C` or `T^T Y T - Y = -C` for quasi-triangular `T`.
@@ -578,5 +614,27 @@ mod tests {
             solve_continuous(nan.as_ref(), faer::mat![[1.0]].as_ref()),
             Err(LyapunovError::NonFinite { .. })
         ));
+    }
+
+    #[test]
+    fn the_balanced_residual_sees_small_entries() {
+        // m = 5 at w_o = 1e5: P spans 60 decades
+        let w: f64 = 1e5;
+        let binom = [7.0, 21.0, 35.0, 35.0, 21.0, 7.0, 1.0];
+        let gains: Vec<f64> = (0..7).map(|k| binom[k] * w.powi(k as i32 + 1)).collect();
+        let a = crate::model::axis_error_matrix(&gains);
+        let q = Mat::<f64>::identity(7, 7);
+        let s = solve_continuous(a.as_ref(), q.as_ref()).unwrap();
+        assert!(s.balanced_residual < 1e-14, "{:e}", s.balanced_residual);
+        // P_56 = -1/2 exactly (row 6 of A^T P + P A = -I); spoil it by 1e-6
+        let mut bad = s.p.clone();
+        bad[(5, 6)] *= 1.0 + 1e-6;
+        bad[(6, 5)] = bad[(5, 6)];
+        let d = balance(a.as_ref()).scale;
+        let plain = relative_residual(a.as_ref(), bad.as_ref(), q.as_ref(), Kind::Continuous);
+        let balanced =
+            balanced_residual(a.as_ref(), bad.as_ref(), q.as_ref(), Kind::Continuous, &d);
+        assert!(plain < 1e-40, "the plain residual cannot see it: {plain:e}");
+        assert!(balanced > 1e-9, "the balanced residual does: {balanced:e}");
     }
 }
