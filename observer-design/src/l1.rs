@@ -16,8 +16,8 @@
 //! `e Delta sum_{last K steps} ||x_k|| / (1 - q)`. The reported
 //! `relative_accuracy` adds that tail bound to a rounding allowance of `16 eps` per step.
 //!
-//! A response that outlasts 5000 such steps (a slow mode far below the fastest, a pole
-//! spread beyond about 1e2) continues in doubling steps `2^p dt` that add
+//! A response that outlasts 200 such steps (the fastest modes' transient; the paper's
+//! design needs about 950) continues in doubling steps `2^p dt` that add
 //! `|e_j^T int e^(A s) ds x|` while the response keeps its sign (see `doubling_tail`), so
 //! the cost follows the slow time scale: the spread-1e6 chain `-1, -1e6, -1e6` takes 2 ms
 //! and matches its closed form to 1.7e-10 (the conditioning grows like the spread; the
@@ -264,9 +264,10 @@ pub fn impulse_l1(a: MatRef<'_, f64>, b: &[f64]) -> Result<L1Norms, L1Error> {
     }
 }
 
-/// Fixed steps before the doubling steps take over (every design whose response decays
-/// within them gets the same result as before the doubling steps existed).
-const FIXED_STEPS: usize = 5_000;
+/// Fixed steps before the doubling steps take over (5000 before the doubling steps were
+/// trusted on every design: the paper design's worst cases moved by at most 4e-15 relative,
+/// its reported accuracy from 5.4e-13 to 1.1e-12, and the design became 3.4x cheaper).
+const FIXED_STEPS: usize = 200;
 
 /// The rest of the integral in steps `Delta_p = 2^p dt` (see module docs): with
 /// `E_p = e^(B Delta_p)` and `Gamma_p = int_0^Delta_p e^(B s) ds` (by doubling from the

@@ -9,7 +9,7 @@
 //!   bang-bang check of `geso bound`) is tested; the exact worst cases ([`crate::l1`]) alone
 //!   take spreads of 1e6 in milliseconds (doubling steps after the fast modes decay);
 //! * the discrete worst cases ([`crate::sampled_l1`]) span about `1 / (alpha T)` samples;
-//!   after the first 20 000 they are summed in doubling blocks, so their cost no longer
+//!   after the first 200 they are summed in doubling blocks, so their cost no longer
 //!   grows with `1 / (alpha T)` (`alpha T = 1e-9` in 0.1 s at m = 12); below
 //!   `alpha T = `[`MIN_ALPHA_T`] the doubled powers of the sampled error map stop contracting
 //!   within `2^40` samples;

@@ -30,9 +30,10 @@
 use crate::l1::abs_poly_integral;
 use faer::{Mat, MatRef};
 
-/// Samples summed one by one before the blocks take over (every design whose response
-/// decays within them gets the sum of single samples).
-pub const SINGLE_SAMPLES: usize = 20_000;
+/// Samples summed one by one before the blocks take over (the fast modes' transient; 20 000
+/// before the blocks were trusted on every design: the paper design's values moved by at most
+/// 1.3e-13 relative, at a third of the cost).
+pub const SINGLE_SAMPLES: usize = 200;
 /// Most blocks and samples of the block phase (a guard: inside the ranges of
 /// [`crate::limits`] the sums end far earlier).
 pub const MAX_BLOCKS: usize = 2_000_000;
@@ -311,7 +312,9 @@ mod tests {
 
     #[test]
     fn blocks_match_single_samples_at_slow_decay() {
-        // alpha T = 1e-4: the response lasts about 4e5 samples, 20 times the single phase
+        // the paper's axis (w_o T = 0.03): about 1500 samples, most of them in blocks
+        check(&PoleSet::bandwidth(7, 300.0).unwrap(), 1e-4, 20_000);
+        // alpha T = 1e-4: the response lasts about 4e5 samples, 2000 times the single phase
         check(&PoleSet::bandwidth(3, 1.0).unwrap(), 1e-4, 1_500_000);
         // the paper's order, real poles spread over a decade
         let p: Vec<Complex64> = [-1.0, -2.0, -3.0, -5.0, -7.0, -9.0, -10.0]
