@@ -89,6 +89,10 @@ pub struct SolverReport {
     pub sep_estimate: f64,
     /// estimated condition number
     pub condition_estimate: f64,
+    /// estimated relative forward error of the balanced solution (0 in files written before
+    /// it existed)
+    #[serde(default)]
+    pub forward_error_estimate: f64,
 }
 
 impl From<&LyapunovSolution> for SolverReport {
@@ -98,6 +102,7 @@ impl From<&LyapunovSolution> for SolverReport {
             balanced_residual: s.balanced_residual,
             sep_estimate: s.sep_estimate,
             condition_estimate: s.condition_estimate,
+            forward_error_estimate: s.forward_error_estimate,
         }
     }
 }

@@ -26,6 +26,13 @@
 //!   solvers (the solve itself is one step of inverse iteration), three steps of inverse
 //!   iteration per block pair for the block solvers. It is an upper bound on the true
 //!   separation; a small value warns that `P` is sensitive to perturbations of `A` and `Q`.
+//! * `forward_error_estimate`: for [`solve_continuous_refined`] and [`solve_stein_refined`],
+//!   `||dX|| / ||X||` of one step of iterative refinement whose residual is evaluated in twice
+//!   the working precision (Dekker products, compensated sums); it follows the true error
+//!   within two orders of magnitude on the CTLEX/DTLEX cases (tests/tests/lyapunov_benchmarks.rs),
+//!   where SB03MD's bound is up to 1e8 times the error. The other solvers report the
+//!   first-order `condition_estimate * max(balanced_residual, n eps)`, an overestimate on
+//!   ill-conditioned equations;
 //! * `condition_estimate = ||L||_F / sep_estimate` with `||L||_F <= 2 ||T||_F`
 //!   (Stein: `||T||_F^2 + 1`).
 //!
@@ -106,6 +113,19 @@ pub struct LyapunovSolution {
     pub sep_estimate: f64,
     /// `||L|| / sep_estimate`.
     pub condition_estimate: f64,
+    /// Estimated relative error of the balanced solution `X = D P D` (see module docs): the
+    /// size of the refinement step (refined solvers), or `condition_estimate *
+    /// max(balanced_residual, n eps)` (the others).
+    pub forward_error_estimate: f64,
+}
+
+/// Steps of inverse iteration on the solver's operator behind `sep_estimate`.
+const INVERSE_ITERATIONS: usize = 2;
+
+/// First-order forward error (block and unrefined solvers): condition times backward error, the
+/// backward error no smaller than the rounding of one evaluation of the residual.
+fn forward_error(condition: f64, balanced_residual: f64, n: usize) -> f64 {
+    condition * balanced_residual.max(n as f64 * f64::EPSILON)
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -149,7 +169,7 @@ pub fn solve_continuous(
     a: MatRef<'_, f64>,
     q: MatRef<'_, f64>,
 ) -> Result<LyapunovSolution, LyapunovError> {
-    solve(a, q, Kind::Continuous)
+    solve(a, q, Kind::Continuous, false)
 }
 
 /// Solves the Stein equation `Phi^T P Phi - P = -Q` for a Schur-stable `Phi`, symmetric `Q`.
@@ -157,13 +177,34 @@ pub fn solve_stein(
     phi: MatRef<'_, f64>,
     q: MatRef<'_, f64>,
 ) -> Result<LyapunovSolution, LyapunovError> {
-    solve(phi, q, Kind::Stein)
+    solve(phi, q, Kind::Stein, false)
+}
+
+/// [`solve_continuous`] plus one step of iterative refinement with the residual in twice
+/// the working precision, two more steps of inverse iteration for `sep_estimate`, and the
+/// refinement step's size as `forward_error_estimate` (see module docs). About 3x the cost
+/// of [`solve_continuous`] at `n = 100` (the compensated residual is scalar code); for
+/// ill-conditioned equations (CTLEX 4.1 with `r = s = 3`: 2.2e-6 -> 1.6e-7, SB03MD 1.8e-7).
+pub fn solve_continuous_refined(
+    a: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+) -> Result<LyapunovSolution, LyapunovError> {
+    solve(a, q, Kind::Continuous, true)
+}
+
+/// [`solve_stein`] with the refinement and estimates of [`solve_continuous_refined`].
+pub fn solve_stein_refined(
+    phi: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+) -> Result<LyapunovSolution, LyapunovError> {
+    solve(phi, q, Kind::Stein, true)
 }
 
 fn solve(
     a: MatRef<'_, f64>,
     q: MatRef<'_, f64>,
     kind: Kind,
+    refine: bool,
 ) -> Result<LyapunovSolution, LyapunovError> {
     check(a, q)?;
     let n = a.nrows();
@@ -174,6 +215,7 @@ fn solve(
             balanced_residual: 0.0,
             sep_estimate: f64::INFINITY,
             condition_estimate: 1.0,
+            forward_error_estimate: 0.0,
         });
     }
     let bal = balance(a);
@@ -181,16 +223,40 @@ fn solve(
     let c = congruence_diag(symmetrize(q).as_ref(), &bal.scale);
     let c_t = schur.u.transpose() * &c * &schur.u;
     let y = solve_quasi_triangular(&schur, c_t.as_ref(), kind)?;
-    let x = &schur.u * &y * schur.u.transpose();
+    let x = symmetrize((&schur.u * &y * schur.u.transpose()).as_ref());
+    // one step of iterative refinement with the residual in twice the working precision:
+    // the correction both improves X and measures its error
+    let (x, correction) = if refine {
+        let r = compensated_residual(bal.matrix.as_ref(), x.as_ref(), c.as_ref(), kind);
+        let r_t = schur.u.transpose() * &r * &schur.u;
+        let dy = solve_quasi_triangular(&schur, r_t.as_ref(), kind)?;
+        let dx = &schur.u * &dy * schur.u.transpose();
+        let x = symmetrize((&x + &dx).as_ref());
+        let correction = frob(dx.as_ref()) / frob(x.as_ref()).max(f64::MIN_POSITIVE);
+        (x, Some(correction))
+    } else {
+        (x, None)
+    };
     let dinv: Vec<f64> = bal.scale.iter().map(|d| 1.0 / d).collect();
     let p = symmetrize(congruence_diag(x.as_ref(), &dinv).as_ref());
 
     let residual = relative_residual(a, p.as_ref(), q, kind);
     let balanced_residual = balanced_residual(a, p.as_ref(), q, kind, &bal.scale);
 
-    // Separation estimate: the solve is one step of inverse iteration, ||Y|| / ||C||.
+    // Separation estimate: the solve is one step of inverse iteration, ||Y|| / ||C||; the
+    // refined solvers take two more steps from a fixed start that no right-hand side is
+    // aligned against
     let nc = frob(c_t.as_ref());
-    let ratio = if nc > 0.0 { frob(y.as_ref()) / nc } else { 0.0 };
+    let mut ratio = if nc > 0.0 { frob(y.as_ref()) / nc } else { 0.0 };
+    let mut z = Mat::from_fn(n, n, |i, j| 1.0 + ((i * 7 + j * 3) % 5) as f64);
+    z = symmetrize(z.as_ref());
+    for _ in 0..if refine { INVERSE_ITERATIONS } else { 0 } {
+        let nz = frob(z.as_ref());
+        z = Mat::from_fn(n, n, |i, j| z[(i, j)] / nz);
+        let w = solve_quasi_triangular(&schur, z.as_ref(), kind)?;
+        ratio = ratio.max(frob(w.as_ref()));
+        z = w;
+    }
     let sep_estimate = if ratio > 0.0 {
         1.0 / ratio
     } else {
@@ -208,7 +274,98 @@ fn solve(
         balanced_residual,
         sep_estimate,
         condition_estimate: op_norm / sep_estimate,
+        forward_error_estimate: correction
+            .unwrap_or_else(|| forward_error(op_norm / sep_estimate, balanced_residual, n)),
     })
+}
+
+/// Veltkamp's split `a = hi + lo` into two halves of 26 bits.
+#[inline]
+fn split(a: f64) -> (f64, f64) {
+    let c = 134_217_729.0 * a; // 2^27 + 1
+    let hi = c - (c - a);
+    (hi, a - hi)
+}
+
+/// `f64` pair `(p, e)` with `p + e = a * b` exactly (Dekker's TwoProduct; no FMA, which
+/// the baseline x86-64 target only has as a slow library call). Valid away from overflow.
+#[inline]
+fn two_prod(a: f64, b: f64) -> (f64, f64) {
+    let p = a * b;
+    let (ah, al) = split(a);
+    let (bh, bl) = split(b);
+    (p, al * bl - (((p - ah * bh) - al * bh) - ah * bl))
+}
+
+/// `(s, e)` with `s + e = a + b` exactly (Knuth's TwoSum).
+#[inline]
+fn two_sum(a: f64, b: f64) -> (f64, f64) {
+    let s = a + b;
+    let bb = s - a;
+    (s, (a - (s - bb)) + (b - bb))
+}
+
+/// `M^T N` (`m^T n` with `N = n_hi + n_lo`) in twice the working precision (Ogita-Rump-Oishi
+/// Dot2 per entry), returned as `(hi, lo)`.
+fn product_t_compensated(
+    m: MatRef<'_, f64>,
+    n_hi: MatRef<'_, f64>,
+    n_lo: MatRef<'_, f64>,
+) -> (Mat<f64>, Mat<f64>) {
+    let k = m.nrows();
+    let (mut hi, mut lo) = (
+        Mat::<f64>::zeros(m.ncols(), n_hi.ncols()),
+        Mat::<f64>::zeros(m.ncols(), n_hi.ncols()),
+    );
+    for j in 0..n_hi.ncols() {
+        for i in 0..m.ncols() {
+            let (mut s, mut c) = (0.0, 0.0);
+            for l in 0..k {
+                let (p, e) = two_prod(m[(l, i)], n_hi[(l, j)]);
+                let (t, f) = two_sum(s, p);
+                s = t;
+                c += e + f + m[(l, i)] * n_lo[(l, j)];
+            }
+            let (h, l) = two_sum(s, c);
+            hi[(i, j)] = h;
+            lo[(i, j)] = l;
+        }
+    }
+    (hi, lo)
+}
+
+/// The residual `B^T X + X B + C` (continuous) or `B^T X B - X + C` (Stein) evaluated in
+/// twice the working precision, rounded once (the right-hand side of the refinement step).
+fn compensated_residual(
+    b: MatRef<'_, f64>,
+    x: MatRef<'_, f64>,
+    c: MatRef<'_, f64>,
+    kind: Kind,
+) -> Mat<f64> {
+    let n = b.nrows();
+    let zero = Mat::<f64>::zeros(n, n);
+    match kind {
+        Kind::Continuous => {
+            // B^T X, and X B = (B^T X)^T for symmetric X
+            let (h, l) = product_t_compensated(b, x, zero.as_ref());
+            Mat::from_fn(n, n, |i, j| {
+                let (s, e) = two_sum(h[(i, j)], h[(j, i)]);
+                let (s2, e2) = two_sum(s, c[(i, j)]);
+                s2 + (e + e2 + l[(i, j)] + l[(j, i)])
+            })
+        }
+        Kind::Stein | Kind::Delta => {
+            // X B as (B^T X)^T, then B^T (X B)
+            let (h, l) = product_t_compensated(b, x, zero.as_ref());
+            let (xb_hi, xb_lo) = (h.transpose().to_owned(), l.transpose().to_owned());
+            let (h2, l2) = product_t_compensated(b, xb_hi.as_ref(), xb_lo.as_ref());
+            Mat::from_fn(n, n, |i, j| {
+                let (s, e) = two_sum(h2[(i, j)], -x[(i, j)]);
+                let (s2, e2) = two_sum(s, c[(i, j)]);
+                s2 + (e + e2 + l2[(i, j)])
+            })
+        }
+    }
 }
 
 /// Solves `A^T P + P A = -Q` for a block-diagonal `A = diag(A_1, ..., A_k)` given by its
@@ -361,6 +518,7 @@ fn solve_blocks(
         balanced_residual,
         sep_estimate,
         condition_estimate: op_norm / sep_estimate,
+        forward_error_estimate: forward_error(op_norm / sep_estimate, balanced_residual, dim),
     })
 }
 
