@@ -188,9 +188,10 @@ pub fn bounds(design: &Design, kp: f64, kd: f64) -> Result<Bounds, String> {
 
 /// The tracking worst case integrates the cascade of observer and law (10): the spread of
 /// all its poles, observer and `s^2 + kd s + kp`, must stay within
-/// `observer_design::limits::MAX_SPREAD`, the range the tracking bound is tested over.
+/// 1e3, the range the tracking bound and the simulated bang-bang check are tested over
+/// (designs themselves take spreads up to `observer_design::limits::MAX_SPREAD`).
 fn check_tracking_spread(design: &Design, kp: f64, kd: f64) -> Result<(), Failure> {
-    use observer_design::limits::MAX_SPREAD;
+    const MAX_SPREAD: f64 = 1e3;
     let disc = kd * kd - 4.0 * kp;
     // the controller's poles: modulus sqrt(kp), slowest decay rate
     let (modulus, alpha) = if disc >= 0.0 {

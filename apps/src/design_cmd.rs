@@ -7,6 +7,10 @@ use observer_design::poles::{format_pole, PoleError};
 use observer_design::{Design, DesignSpec, PoleSet};
 use std::fmt::Write as _;
 
+/// Largest `--disk / --alpha-min` of the LMI synthesis region (the range the synthesis is
+/// tested over; the pole placement itself takes spreads up to `limits::MAX_SPREAD`).
+const MAX_REGION_SPREAD: f64 = 1e3;
+
 /// Default observer bandwidth in rad/s. The paper gives no observer poles. The tracking loop
 /// runs at `w0 = 4 pi = 12.6 rad/s`; the dominant force ripple of a 32 mm magnet pitch at
 /// 0.1-0.5 m/s lies at 20-100 rad/s (1st to 4th harmonic at 0.1 m/s). A Taylor model of
@@ -46,7 +50,7 @@ pub struct SpecArgs {
     pub bandwidth: Option<f64>,
     /// Explicit observer poles in rad/s, the same list for every axis, comma separated,
     /// m + 2 of them, complex ones as conjugate pairs: "-300,-300,-400+100i,-400-100i,...";
-    /// every |s| in [1e-3, 1e6] rad/s, spread max|s| / min|Re s| <= 1e3.
+    /// every |s| in [1e-3, 1e6] rad/s, spread max|s| / min|Re s| <= 1e6.
     #[arg(long, short = 'p', allow_hyphen_values = true)]
     pub poles: Option<String>,
     /// Input gains beta per axis (1/kg for translation, 1/(kg m^2) for yaw), comma
@@ -151,13 +155,13 @@ fn check_synthesis(
     limits::check_bandwidth(disk).map_err(|e| range(e, "--disk"))?;
     if !(alpha_min > 0.0
         && alpha_min < disk
-        && disk / alpha_min <= limits::MAX_SPREAD * (1.0 + 1e-12))
+        && disk / alpha_min <= MAX_REGION_SPREAD * (1.0 + 1e-12))
     {
         return Err(Failure::usage(format!(
             "--alpha-min {}: must be in [--disk / {:e}, --disk) = [{}, {}) rad/s",
             num(alpha_min),
-            limits::MAX_SPREAD,
-            num(disk / limits::MAX_SPREAD),
+            MAX_REGION_SPREAD,
+            num(disk / MAX_REGION_SPREAD),
             num(disk)
         )));
     }

@@ -230,6 +230,11 @@ fn the_listed_cases_follow_the_contract() {
                 "1",
                 "--poles=-1,-5e4,-5e4",
             ],
+            0,
+        ),
+        // spread 2e6, beyond the 1e6 of the design range
+        (
+            &["design", "-m", "1", "-n", "1", "--poles=-0.5,-1e6,-1e6"],
             2,
         ),
         // alpha T = 1e-4: refused once (the worst-case sums ran sample by sample), now valid
@@ -334,6 +339,38 @@ fn designs_at_the_edges_of_the_ranges_succeed_or_explain() {
         &["bound", "-m", "12", "-n", "1", "-w", "8e3"],
         &[
             "bound", "-m", "5", "-n", "1", "--kp", "1e8", "--kd", "1e4", "-w", "1e6",
+        ],
+        // spreads of 5e4 and 1e6: refused once, now designed in milliseconds
+        &[
+            "design",
+            "-m",
+            "1",
+            "-n",
+            "1",
+            "-b",
+            "1",
+            "--poles",
+            "-1,-5e4,-5e4",
+        ],
+        &[
+            "design",
+            "-m",
+            "3",
+            "-n",
+            "1",
+            "-b",
+            "1",
+            "--poles",
+            "-1e-3,-1e-1,-10,-1e3,-1e2",
+        ],
+        // spread 1e6 with a 13-fold pole: the exact worst case may run out of steps (exit 1)
+        &[
+            "design",
+            "-m",
+            "12",
+            "-n",
+            "1",
+            "--poles=-1,-1e6,-1e6,-1e6,-1e6,-1e6,-1e6,-1e6,-1e6,-1e6,-1e6,-1e6,-1e6,-1e6",
         ],
         &["codegen", "-m", "12", "-n", "16", "-w", "1e6", "-t", "1e-5"],
         &[
@@ -668,7 +705,7 @@ fn the_readme_and_the_help_state_the_ranges() {
                 "(0, 1e12]",
                 "[1e-7, 1e-2]",
                 "1e-9",
-                "1e3",
+                "<= 1e6",
             ],
         ),
         ("codegen", &["1..=12", "[1e-7, 1e-2]", "64 characters"]),

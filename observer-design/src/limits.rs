@@ -4,9 +4,12 @@
 //! their cost is bounded (every design inside the ranges takes well under a second on a
 //! 2-core machine and a few MB). The costs that depend on ratios of the inputs are:
 //!
-//! * the spread `max |s| / min |Re s|` is limited to [`MAX_SPREAD`], the range over which
-//!   the whole pipeline (Lyapunov solve, ellipsoids, the tracking cascade, the simulated
-//!   bang-bang check of `geso bound`) is tested; the exact worst cases ([`crate::l1`]) alone
+//! * the spread `max |s| / min |Re s|` is limited to [`MAX_SPREAD`] = 1e6: the exact worst
+//!   cases step through the slow modes in doubling steps, so a design at spread 1e5 takes at
+//!   most about a second (m = 12); at spread 1e6 with a pole repeated ten or more times their
+//!   step budget can run out (exit 1, in about 2.5 s). `geso bound` (the tracking cascade and
+//!   the simulated bang-bang check) and the LMI synthesis region stay at spreads of 1e3, the
+//!   range they are tested over; the exact worst cases ([`crate::l1`]) alone
 //!   take spreads of 1e6 in milliseconds (doubling steps after the fast modes decay);
 //! * the discrete worst cases ([`crate::sampled_l1`]) span about `1 / (alpha T)` samples;
 //!   after the first 200 they are summed in doubling blocks, so their cost no longer
@@ -21,7 +24,7 @@
 //! | order `m` | [`ORDER`] `1..=12` |
 //! | axes | [`AXES`] `1..=16` |
 //! | bandwidth `w_o`, and `|s|` of every explicit pole | [`POLE_MODULUS`] `[1e-3, 1e6]` rad/s |
-//! | pole spread `max |s| / min |Re s|` per axis | `<= 1e3` ([`MAX_SPREAD`]) |
+//! | pole spread `max |s| / min |Re s|` per axis | `<= 1e6` ([`MAX_SPREAD`]) |
 //! | input gain `beta` (absolute value) | [`INPUT_GAIN`] `[1e-6, 1e6]` |
 //! | `kappa_m` | [`KAPPA`] `(0, 1e12]` |
 //! | sample time `T` | [`SAMPLE_TIME`] `[1e-7, 1e-2]` s |
@@ -46,7 +49,7 @@ pub const AXES: RangeInclusive<usize> = 1..=16;
 /// `|s|` of every observer pole (and the bandwidth), rad/s.
 pub const POLE_MODULUS: (f64, f64) = (1e-3, 1e6);
 /// Largest `max |s| / min |Re s|` of one axis' poles.
-pub const MAX_SPREAD: f64 = 1e3;
+pub const MAX_SPREAD: f64 = 1e6;
 /// `|beta|` of every axis.
 pub const INPUT_GAIN: (f64, f64) = (1e-6, 1e6);
 /// `kappa_m`: the lower end is excluded.
@@ -179,9 +182,7 @@ pub fn check_poles(poles: &PoleSet) -> Result<(), RangeError> {
                 .map(|s| crate::poles::format_pole(*s))
                 .collect::<Vec<_>>()
                 .join(","),
-            format!(
-                "the spread max|s| / min|Re s| = {r:.3e} exceeds {MAX_SPREAD:e} (the range the design pipeline is tested over)"
-            ),
+            format!("the spread max|s| / min|Re s| = {r:.3e} exceeds {MAX_SPREAD:e}"),
         ));
     }
     Ok(())

@@ -1,5 +1,5 @@
 //! Bound (9) and the exact worst cases against computations that share no code with the
-//! implementation, over random orders, bandwidths up to 1e5 and pole spreads up to 1e4.
+//! implementation, over random orders, bandwidths up to 1e5 and pole spreads up to 1e6.
 //!
 //! * `lambda_min(P)`, `lambda_max(P)`: `P` solves `A~^T P + P A~ = -I` **exactly** in rational
 //!   arithmetic (num-rational, the f64 gains taken as the exact rationals they are), and the
@@ -226,9 +226,9 @@ struct Reported {
 }
 
 /// One axis with real poles of moduli in `[base, base * spread]` (the first at `base`).
-/// Up to the design range's spread of 1e3 through `Design::new`; beyond it (to 1e4) through
-/// the same building blocks `Design::new` calls (block Lyapunov solve, bound (9) from it,
-/// the scaled exact worst case), which the range check would otherwise refuse.
+/// Inside the design range's spread (1e6) through `Design::new`; beyond it through the same
+/// building blocks `Design::new` calls (block Lyapunov solve, bound (9) from it, the scaled
+/// exact worst case), which the range check would otherwise refuse.
 fn reported(m: usize, base: f64, spread: f64, seed: u64, kappa: f64) -> Reported {
     let n = m + 2;
     let mut s = seed;
@@ -249,7 +249,7 @@ fn reported(m: usize, base: f64, spread: f64, seed: u64, kappa: f64) -> Reported
         })
         .collect();
     let poles = PoleSet::new(poles).unwrap();
-    if spread <= 1e3 {
+    if spread <= observer_design::limits::MAX_SPREAD {
         let spec = DesignSpec {
             order: m,
             axes: 1,
@@ -310,11 +310,11 @@ proptest! {
     })]
 
     /// Real poles with moduli in `[base, base * spread]`, `base` up to 1e5 (the largest pole
-    /// up to 1e5 x spread is kept inside the design range 1e6), spread up to 1e4; repeated
+    /// up to 1e5 x spread is kept inside the design range 1e6), spread up to 1e6; repeated
     /// poles (bandwidth designs) when `spread = 1`.
     #[test]
     fn bound_nine_and_the_worst_cases_are_certified(
-        m in 1usize..=4, base_log in 0.0f64..5.0, spread_log in 0.0f64..4.0,
+        m in 1usize..=4, base_log in 0.0f64..5.0, spread_log in 0.0f64..6.0,
         bandwidth in any::<bool>(), seed in any::<u64>(), kappa in 0.5f64..4.0
     ) {
         let spread = if bandwidth { 1.0 } else { 10f64.powf(spread_log) };
@@ -336,6 +336,7 @@ fn every_broken_quantity_is_rejected() {
         (2, 10.0, 1e3),
         (4, 1e5, 1.0),
         (3, 1.0, 1e4),
+        (2, 1.0, 1e6),
     ] {
         let r = reported(m, base, spread, 7, 1.5);
         let (exact, reference) = references(&r);
