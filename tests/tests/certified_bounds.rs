@@ -457,3 +457,39 @@ fn every_broken_quantity_is_rejected() {
         }
     }
 }
+
+/// The block solver's `forward_error_estimate` against the true normwise error of `P`
+/// (the exact rational solution) on bandwidth designs up to `w_o = 1e5`: within two orders
+/// of magnitude (measured: 0.3x to 30x). Individual small entries of `P` are far less
+/// accurate at high bandwidth (the normwise measure is dominated by the largest decades); the
+/// eigenvalues bound (9) needs are certified above.
+#[test]
+fn the_forward_error_estimate_tracks_the_error_of_high_bandwidth_designs() {
+    use num_traits::ToPrimitive;
+    for m in 1..=4usize {
+        for w in [1.0, 300.0, 1e5] {
+            let n = m + 2;
+            let poles = PoleSet::bandwidth(n, w).unwrap();
+            let gains = observer_design::placement::chain_gains(&poles);
+            let a = observer_design::model::axis_error_matrix(&gains);
+            let q = faer::Mat::<f64>::identity(n, n);
+            let sol = observer_design::lyapunov::solve_continuous_blocks(&[a.as_ref()], q.as_ref())
+                .unwrap();
+            let exact = exact_lyapunov(&gains);
+            let (mut num, mut den) = (0.0f64, 0.0f64);
+            for i in 0..n {
+                for j in 0..n {
+                    let e = exact[i][j].to_f64().unwrap();
+                    num += (sol.p[(i, j)] - e).powi(2);
+                    den += e * e;
+                }
+            }
+            let error = (num / den).sqrt().max(1e-15);
+            let est = sol.forward_error_estimate;
+            assert!(
+                est <= 100.0 * error && est >= error / 100.0,
+                "m = {m}, w = {w:e}: estimate {est:e}, error {error:e}"
+            );
+        }
+    }
+}
