@@ -222,11 +222,7 @@ impl PoleSet {
 
     /// Monic characteristic polynomial `[1, c_1, ..., c_n]` (highest power first).
     pub fn char_poly(&self) -> Vec<f64> {
-        let mut c = vec![1.0];
-        for f in self.real_factors() {
-            c = poly_mul(&c, &f);
-        }
-        c
+        char_poly_of(&self.poles)
     }
 
     /// Characteristic polynomial of the poles divided by `w`: `c_k / w^k`.
@@ -300,6 +296,16 @@ pub fn real_factors(poles: &[Complex64]) -> Vec<Vec<f64>> {
         }
     }
     f
+}
+
+/// Monic `prod (s - s_i)` (`[1, c_1, ..., c_n]`) for poles ordered by
+/// [`conjugate_ordered`], over their real factors.
+pub fn char_poly_of(poles: &[Complex64]) -> Vec<f64> {
+    let mut c = vec![1.0];
+    for f in real_factors(poles) {
+        c = poly_mul(&c, &f);
+    }
+    c
 }
 
 /// Product of two polynomials given highest power first.

@@ -388,9 +388,7 @@ fn finish(
     let defective =
         method == Method::Cyclic || has_repeats(poles) && method == Method::SingleOutput;
     if defective {
-        let target = crate::poles::real_factors(poles)
-            .iter()
-            .fold(vec![1.0], |acc, f| crate::poles::poly_mul(&acc, f));
+        let target = crate::poles::char_poly_of(poles);
         let error = poly_rel_error(&char_poly(closed.as_ref()), &target);
         if !(error < 1e-10) {
             return Err(PlacementError::Inaccurate { error });
@@ -467,9 +465,7 @@ fn cyclic(
     poles: &[Complex64],
 ) -> Result<Mat<f64>, PlacementError> {
     let (n, p) = (a.nrows(), c.nrows());
-    let target = crate::poles::real_factors(poles)
-        .iter()
-        .fold(vec![1.0], |acc, f| crate::poles::poly_mul(&acc, f));
+    let target = crate::poles::char_poly_of(poles);
     let scale = a.norm_l2().max(f64::MIN_POSITIVE) / c.norm_l2().max(f64::MIN_POSITIVE);
     let mut best: Option<(f64, Mat<f64>)> = None;
     let mut rng = SplitMix(0x5eed_0b5e);

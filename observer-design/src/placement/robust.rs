@@ -106,7 +106,7 @@ pub fn assign(f: MatRef<'_, f64>, g: MatRef<'_, f64>, poles: &[Complex64]) -> Op
     let u = svd.U();
     let u1 = u.subcols(r, n - r);
     let blocks = admissible_bases(f, u1, poles, r)?;
-    let mut best: Option<(f64, Mat<f64>, usize)> = None;
+    let mut best: Option<(f64, Mat<f64>, Mat<Complex64>, usize)> = None;
     let starts = if r == n { 1 } else { starts_for(n) };
     for attempt in 0..starts {
         let mut x = start(&blocks, n, r, attempt);
@@ -126,12 +126,13 @@ pub fn assign(f: MatRef<'_, f64>, g: MatRef<'_, f64>, poles: &[Complex64]) -> Op
                 }
             }
         }
-        let kappa = condition(complex_eigenvectors(&blocks, &x).as_ref());
-        if best.as_ref().is_none_or(|(k, _, _)| kappa < *k) {
-            best = Some((kappa, x, sweeps));
+        let xc = complex_eigenvectors(&blocks, &x);
+        let kappa = condition(xc.as_ref());
+        if best.as_ref().is_none_or(|b| kappa < b.0) {
+            best = Some((kappa, x, xc, sweeps));
         }
     }
-    let (_, x, sweeps) = best?;
+    let (_, x, xc, sweeps) = best?;
     // M = X Lambda X^-1 in real form, then K = V_r S_r^-1 U_0^T (F - M).
     let mut xl = x.clone();
     for b in &blocks {
@@ -161,11 +162,7 @@ pub fn assign(f: MatRef<'_, f64>, g: MatRef<'_, f64>, poles: &[Complex64]) -> Op
     if !crate::dense::all_finite(k.as_ref()) {
         return None;
     }
-    Some(Assignment {
-        k,
-        x: complex_eigenvectors(&blocks, &x),
-        sweeps,
-    })
+    Some(Assignment { k, x: xc, sweeps })
 }
 
 /// Orthonormal bases `S_j = ker U_1^T (F - lambda_j I)` (`n x r`), or `None` when one has
