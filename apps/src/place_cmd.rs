@@ -26,8 +26,7 @@ use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-/// Largest state dimension `geso place` accepts (the Tits-Yang sweeps cost `O(n^5)`; n = 64
-/// takes about a second).
+/// Largest state dimension `geso place` accepts (a Tits-Yang sweep costs `O(n^4)`).
 pub const MAX_STATES: usize = 64;
 /// Every nonzero entry of `a`, `c` and every pole has a magnitude in
 /// `[1/MAX_MAGNITUDE, MAX_MAGNITUDE]`, so products of a few entries stay in f64.

@@ -340,18 +340,8 @@ fn designs_at_the_edges_of_the_ranges_succeed_or_explain() {
         &[
             "bound", "-m", "5", "-n", "1", "--kp", "1e8", "--kd", "1e4", "-w", "1e6",
         ],
-        // spreads of 5e4 and 1e6: refused once, now designed in milliseconds
-        &[
-            "design",
-            "-m",
-            "1",
-            "-n",
-            "1",
-            "-b",
-            "1",
-            "--poles",
-            "-1,-5e4,-5e4",
-        ],
+        // spread 1e6 (the spread-5e4 example is a listed case above, exit 0): refused once,
+        // now designed in milliseconds
         &[
             "design",
             "-m",
