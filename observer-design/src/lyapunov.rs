@@ -21,17 +21,25 @@
 //!   dynamic range of a high-bandwidth observer's `P` (7e-68 at `w_o = 1e5`, where only the
 //!   largest entries count); the balanced one weighs the entries as the balanced problem does,
 //!   so it says something at any bandwidth;
-//! * `sep_estimate`: an estimate of the separation `sep = 1 / ||L^-1||` of the balanced
-//!   operator `L(Y) = T^T Y + Y T` (resp. `T^T Y T - Y`): `||C||_F / ||Y||_F` for the dense
-//!   solvers (the solve itself is one step of inverse iteration), three steps of inverse
-//!   iteration per block pair for the block solvers. It is an upper bound on the true
-//!   separation; a small value warns that `P` is sensitive to perturbations of `A` and `Q`.
-//! * `forward_error_estimate`: for [`solve_continuous_refined`] and [`solve_stein_refined`],
-//!   `||dX|| / ||X||` of one step of iterative refinement whose residual is evaluated in twice
-//!   the working precision (Dekker products, compensated sums); it follows the true error
-//!   within two orders of magnitude on the CTLEX/DTLEX cases (tests/tests/lyapunov_benchmarks.rs),
-//!   where SB03MD's bound is up to 1e8 times the error. The other solvers report the
-//!   first-order `condition_estimate * max(balanced_residual, n eps)`, an overestimate on
+//! * `sep_estimate`: an estimate of the separation `sep = 1 / ||L^-1||` (Frobenius norm) of
+//!   the balanced operator `L(Y) = T^T Y + Y T` (resp. `T^T Y T - Y`), from the power method
+//!   on `L^-* L^-1` started from the right-hand side: the adjoint `L*(Z) = T Z + Z T^T` is
+//!   solved by the same quasi-triangular solver in the reversed basis. Three steps for the
+//!   refined solvers, one per block pair for the block solvers, none for the plain dense
+//!   solvers (there `||C||_F / ||Y||_F`, one step of inverse iteration, which on a
+//!   non-normal operator can overestimate `sep` by orders of magnitude). Every estimate is an
+//!   upper bound on the true separation; the power method converges to it (to three digits
+//!   of the SVD of the Kronecker matrix on the CTLEX/DTLEX cases where that SVD resolves it;
+//!   1.9x-5.7x SB03MD's 1-norm estimate on all of them). A small value warns that `P` is sensitive to perturbations of `A` and `Q`.
+//! * `forward_error_estimate`: for [`solve_continuous_refined`], [`solve_stein_refined`] and
+//!   the block solvers, `||dX|| / ||X||` of one step of iterative refinement whose residual
+//!   is evaluated in twice the working precision (Dekker products, compensated sums; the step
+//!   is applied, so the returned `X` is better than the estimate says); it follows the true
+//!   error within two orders of magnitude on the CTLEX/DTLEX cases
+//!   (tests/tests/lyapunov_benchmarks.rs) and on bandwidth designs to `w_o = 1e5`
+//!   (tests/tests/certified_bounds.rs), where SB03MD's bound is up to 1e8 times the error.
+//!   The plain dense solvers report the first-order
+//!   `condition_estimate * max(balanced_residual, n eps)`, an overestimate on
 //!   ill-conditioned equations;
 //! * `condition_estimate = ||L||_F / sep_estimate` with `||L||_F <= 2 ||T||_F`
 //!   (Stein: `||T||_F^2 + 1`).
@@ -114,13 +122,14 @@ pub struct LyapunovSolution {
     /// `||L|| / sep_estimate`.
     pub condition_estimate: f64,
     /// Estimated relative error of the balanced solution `X = D P D` (see module docs): the
-    /// size of the refinement step (refined solvers), or `condition_estimate *
-    /// max(balanced_residual, n eps)` (the others).
+    /// size of the refinement step (refined and block solvers), or `condition_estimate *
+    /// max(balanced_residual, n eps)` (the plain dense solvers).
     pub forward_error_estimate: f64,
 }
 
-/// Steps of inverse iteration on the solver's operator behind `sep_estimate`.
-const INVERSE_ITERATIONS: usize = 2;
+/// Steps of the power method on `L^-* L^-1` behind the refined solvers' `sep_estimate`
+/// (each two triangular solves).
+const POWER_STEPS: usize = 3;
 
 /// First-order forward error (block and unrefined solvers): condition times backward error, the
 /// backward error no smaller than the rounding of one evaluation of the residual.
@@ -181,7 +190,7 @@ pub fn solve_stein(
 }
 
 /// [`solve_continuous`] plus one step of iterative refinement with the residual in twice
-/// the working precision, two more steps of inverse iteration for `sep_estimate`, and the
+/// the working precision, three steps of the power method for `sep_estimate`, and the
 /// refinement step's size as `forward_error_estimate` (see module docs). About 3x the cost
 /// of [`solve_continuous`] at `n = 100` (the compensated residual is scalar code); for
 /// ill-conditioned equations (CTLEX 4.1 with `r = s = 3`: 2.2e-6 -> 1.6e-7, SB03MD 1.8e-7).
@@ -227,7 +236,8 @@ fn solve(
     // one step of iterative refinement with the residual in twice the working precision:
     // the correction both improves X and measures its error
     let (x, correction) = if refine {
-        let r = compensated_residual(bal.matrix.as_ref(), x.as_ref(), c.as_ref(), kind);
+        let b = bal.matrix.as_ref();
+        let r = compensated_residual(b, b, x.as_ref(), c.as_ref(), kind);
         let r_t = schur.u.transpose() * &r * &schur.u;
         let dy = solve_quasi_triangular(&schur, r_t.as_ref(), kind)?;
         let dx = &schur.u * &dy * schur.u.transpose();
@@ -243,20 +253,16 @@ fn solve(
     let residual = relative_residual(a, p.as_ref(), q, kind);
     let balanced_residual = balanced_residual(a, p.as_ref(), q, kind, &bal.scale);
 
-    // Separation estimate: the solve is one step of inverse iteration, ||Y|| / ||C||; the
-    // refined solvers take two more steps from a fixed start that no right-hand side is
-    // aligned against
+    // Separation estimate: the solve gives ||Y|| / ||C||, a lower bound on ||L^-1||; the
+    // refined solvers improve it by the power method on L^-* L^-1 from C
     let nc = frob(c_t.as_ref());
-    let mut ratio = if nc > 0.0 { frob(y.as_ref()) / nc } else { 0.0 };
-    let mut z = Mat::from_fn(n, n, |i, j| 1.0 + ((i * 7 + j * 3) % 5) as f64);
-    z = symmetrize(z.as_ref());
-    for _ in 0..if refine { INVERSE_ITERATIONS } else { 0 } {
-        let nz = frob(z.as_ref());
-        z = Mat::from_fn(n, n, |i, j| z[(i, j)] / nz);
-        let w = solve_quasi_triangular(&schur, z.as_ref(), kind)?;
-        ratio = ratio.max(frob(w.as_ref()));
-        z = w;
-    }
+    let ratio = if refine {
+        inverse_norm_lower_bound(&schur, &schur, kind, c_t.as_ref(), y.as_ref(), POWER_STEPS)?
+    } else if nc > 0.0 {
+        frob(y.as_ref()) / nc
+    } else {
+        0.0
+    };
     let sep_estimate = if ratio > 0.0 {
         1.0 / ratio
     } else {
@@ -334,38 +340,43 @@ fn product_t_compensated(
     (hi, lo)
 }
 
-/// The residual `B^T X + X B + C` (continuous) or `B^T X B - X + C` (Stein) evaluated in
-/// twice the working precision, rounded once (the right-hand side of the refinement step).
+/// The residual `Ba^T X + X Bb + C` (continuous), `Ba^T X Bb - X + C` (Stein) or
+/// `Ba^T X + X Bb + Ba^T X Bb + C` (delta form) evaluated in twice the working precision,
+/// rounded once (the right-hand side of the refinement step).
 fn compensated_residual(
-    b: MatRef<'_, f64>,
+    ba: MatRef<'_, f64>,
+    bb: MatRef<'_, f64>,
     x: MatRef<'_, f64>,
     c: MatRef<'_, f64>,
     kind: Kind,
 ) -> Mat<f64> {
-    let n = b.nrows();
-    let zero = Mat::<f64>::zeros(n, n);
-    match kind {
-        Kind::Continuous => {
-            // B^T X, and X B = (B^T X)^T for symmetric X
-            let (h, l) = product_t_compensated(b, x, zero.as_ref());
-            Mat::from_fn(n, n, |i, j| {
-                let (s, e) = two_sum(h[(i, j)], h[(j, i)]);
-                let (s2, e2) = two_sum(s, c[(i, j)]);
-                s2 + (e + e2 + l[(i, j)] + l[(j, i)])
-            })
-        }
-        Kind::Stein | Kind::Delta => {
-            // X B as (B^T X)^T, then B^T (X B)
-            let (h, l) = product_t_compensated(b, x, zero.as_ref());
-            let (xb_hi, xb_lo) = (h.transpose().to_owned(), l.transpose().to_owned());
-            let (h2, l2) = product_t_compensated(b, xb_hi.as_ref(), xb_lo.as_ref());
-            Mat::from_fn(n, n, |i, j| {
-                let (s, e) = two_sum(h2[(i, j)], -x[(i, j)]);
-                let (s2, e2) = two_sum(s, c[(i, j)]);
-                s2 + (e + e2 + l2[(i, j)])
-            })
-        }
+    let (na, nb) = (x.nrows(), x.ncols());
+    let zero_x = Mat::<f64>::zeros(na, nb);
+    let zero_xt = Mat::<f64>::zeros(nb, na);
+    let xt = x.transpose().to_owned();
+    // X Bb = (Bb^T X^T)^T, needed by every form
+    let (h, l) = product_t_compensated(bb, xt.as_ref(), zero_xt.as_ref());
+    let (xb_hi, xb_lo) = (h.transpose().to_owned(), l.transpose().to_owned());
+    let mut terms: Vec<(Mat<f64>, Mat<f64>)> = Vec::with_capacity(3);
+    if kind != Kind::Stein {
+        terms.push(product_t_compensated(ba, x, zero_x.as_ref()));
+        terms.push((xb_hi.clone(), xb_lo.clone()));
     }
+    if kind != Kind::Continuous {
+        terms.push(product_t_compensated(ba, xb_hi.as_ref(), xb_lo.as_ref()));
+    }
+    Mat::from_fn(na, nb, |i, j| {
+        let (mut s, mut e) = two_sum(
+            c[(i, j)],
+            if kind == Kind::Stein { -x[(i, j)] } else { 0.0 },
+        );
+        for (hi, lo) in &terms {
+            let (t, f) = two_sum(s, hi[(i, j)]);
+            s = t;
+            e += f + lo[(i, j)];
+        }
+        s + e
+    })
 }
 
 /// Solves `A^T P + P A = -Q` for a block-diagonal `A = diag(A_1, ..., A_k)` given by its
@@ -373,7 +384,8 @@ fn compensated_residual(
 /// Sylvester equation `A_a^T P_ab + P_ab A_b = -Q_ab`, solved on the separate Schur forms of
 /// the balanced blocks. This keeps identical defective blocks (the axes of a stage observer
 /// with the same poles) from being mixed by one big Schur decomposition, where their
-/// clustered eigenvalues cost accuracy.
+/// clustered eigenvalues cost accuracy. Each pair gets one step of compensated iterative
+/// refinement, whose size is the reported `forward_error_estimate` (see module docs).
 pub fn solve_continuous_blocks(
     blocks: &[MatRef<'_, f64>],
     q: MatRef<'_, f64>,
@@ -435,7 +447,9 @@ fn solve_blocks(
     let mut p = Mat::<f64>::zeros(dim, dim);
     let mut ratio = 0.0_f64;
     let mut op_norm = 0.0_f64;
-    let mut solved: Vec<(usize, usize)> = Vec::new();
+    // solved pairs with the squared Frobenius norms of their refinement step and solution
+    let mut solved: Vec<(usize, usize, f64, f64)> = Vec::new();
+    let (mut step2, mut x2) = (0.0_f64, 0.0_f64);
     let q_block = |a: usize, b: usize| {
         Mat::from_fn(blocks[a].nrows(), blocks[b].nrows(), |i, j| {
             q[(offs[a] + i, offs[b] + j)]
@@ -450,11 +464,14 @@ fn solve_blocks(
                 continue; // Q_ab = 0 gives P_ab = 0 (the Sylvester operator is regular)
             }
             // identical block pairs (axes with the same poles and weights) share one solve
-            if let Some(&(a0, b0)) = solved.iter().find(|&&(a0, b0)| {
+            let weight = if a == b { 1.0 } else { 2.0 }; // P_ab and P_ba
+            if let Some(&(a0, b0, dx0, x0)) = solved.iter().find(|&&(a0, b0, _, _)| {
                 blocks[a0] == blocks[a]
                     && blocks[b0] == blocks[b]
                     && q_block(a0, b0) == q_block(a, b)
             }) {
+                step2 += weight * dx0;
+                x2 += weight * x0;
                 for i in 0..na {
                     for j in 0..nb {
                         let v = p[(offs[a0] + i, offs[b0] + j)];
@@ -464,10 +481,21 @@ fn solve_blocks(
                 }
                 continue;
             }
-            solved.push((a, b));
             let ct = schurs[a].u.transpose() * &cab * &schurs[b].u;
             let y = solve_quasi_triangular_pair(&schurs[a], &schurs[b], ct.as_ref(), kind)?;
             let x = &schurs[a].u * &y * schurs[b].u.transpose();
+            // one step of iterative refinement with the residual in twice the working
+            // precision: the step both improves X_ab and measures its error
+            let (ba, bb) = (bals[a].matrix.as_ref(), bals[b].matrix.as_ref());
+            let r = compensated_residual(ba, bb, x.as_ref(), cab.as_ref(), kind);
+            let r_t = schurs[a].u.transpose() * &r * &schurs[b].u;
+            let dy = solve_quasi_triangular_pair(&schurs[a], &schurs[b], r_t.as_ref(), kind)?;
+            let dx = &schurs[a].u * &dy * schurs[b].u.transpose();
+            let x = &x + &dx;
+            let (dx_sq, x_sq) = (frob(dx.as_ref()).powi(2), frob(x.as_ref()).powi(2));
+            step2 += weight * dx_sq;
+            x2 += weight * x_sq;
+            solved.push((a, b, dx_sq, x_sq));
             for i in 0..na {
                 for j in 0..nb {
                     let v = x[(i, j)] / (da[i] * db[j]);
@@ -475,15 +503,16 @@ fn solve_blocks(
                     p[(offs[b] + j, offs[a] + i)] = v;
                 }
             }
-            // separation of this pair's operator, by inverse iteration
-            let mut z = Mat::from_fn(na, nb, |i, j| 1.0 + ((i * 7 + j * 3) % 5) as f64);
-            for _ in 0..3 {
-                let nz = frob(z.as_ref());
-                z = Mat::from_fn(na, nb, |i, j| z[(i, j)] / nz);
-                let w = solve_quasi_triangular_pair(&schurs[a], &schurs[b], z.as_ref(), kind)?;
-                ratio = ratio.max(frob(w.as_ref()));
-                z = w;
-            }
+            // separation of this pair's operator: the power method on L^-* L^-1 from the
+            // right-hand side (one step: two more triangular solves)
+            ratio = ratio.max(inverse_norm_lower_bound(
+                &schurs[a],
+                &schurs[b],
+                kind,
+                ct.as_ref(),
+                y.as_ref(),
+                1,
+            )?);
             let (ta, tb) = (frob(schurs[a].t.as_ref()), frob(schurs[b].t.as_ref()));
             op_norm = op_norm.max(match kind {
                 Kind::Continuous => ta + tb,
@@ -518,7 +547,7 @@ fn solve_blocks(
         balanced_residual,
         sep_estimate,
         condition_estimate: op_norm / sep_estimate,
-        forward_error_estimate: forward_error(op_norm / sep_estimate, balanced_residual, dim),
+        forward_error_estimate: if x2 > 0.0 { (step2 / x2).sqrt() } else { 0.0 },
     })
 }
 
@@ -568,6 +597,80 @@ fn balanced_residual(
     let x = Mat::from_fn(n, n, |i, j| d[i] * p[(i, j)] * d[j]);
     let c = Mat::from_fn(n, n, |i, j| d[i] * q[(i, j)] * d[j]);
     relative_residual(b.as_ref(), x.as_ref(), c.as_ref(), kind)
+}
+
+/// The factor of the adjoint solve: `S = J T^T J` with `J` the reversal permutation, again
+/// upper quasi-triangular, its diagonal blocks those of `T` in reverse order. Only `t` and
+/// `blocks` are set (the quasi-triangular solvers use nothing else).
+///
+/// Why: the adjoint of `L(Y) = Ta^T Y + Y Tb` in the Frobenius inner product is
+/// `L*(Z) = Ta Z + Z Tb^T` (Stein: `Ta^T Y Tb - Y` and `Ta Z Tb^T - Z`), and with
+/// `Z = Ja V Jb` it becomes `Ja (Sa^T V + V Sb) Ja` (resp. `Ja (Sa^T V Sb - V) Jb`): the
+/// forward solver on `(Sa, Sb)` solves the adjoint equation.
+fn reversed(s: &RealSchur) -> RealSchur {
+    let n = s.t.nrows();
+    RealSchur {
+        u: Mat::zeros(0, 0),
+        t: Mat::from_fn(n, n, |i, j| s.t[(n - 1 - j, n - 1 - i)]),
+        blocks: s
+            .blocks
+            .iter()
+            .rev()
+            .map(|&(k, size)| (n - k - size, size))
+            .collect(),
+    }
+}
+
+/// `Ja W Jb`: rows and columns in reverse order.
+fn flip(w: MatRef<'_, f64>) -> Mat<f64> {
+    let (r, c) = (w.nrows(), w.ncols());
+    Mat::from_fn(r, c, |i, j| w[(r - 1 - i, c - 1 - j)])
+}
+
+/// A lower bound on `||L^-1||` (the operator norm induced by the Frobenius norm, so
+/// `1 / sep(Ta, Tb)`) by `steps` steps of the power method on `L^-* L^-1` (Frobenius-norm
+/// Higham-style estimation with the adjoint solve of [`reversed`]), started from `x` with
+/// `y = -L^-1(x)` already solved (a zero `x` is replaced by a fixed start). Unlike inverse iteration on `L` alone, which finds the
+/// smallest eigenvalue of a non-normal operator, this converges to its smallest singular
+/// value, the separation SB03MD estimates. Every iterate is a lower bound.
+fn inverse_norm_lower_bound(
+    sa: &RealSchur,
+    sb: &RealSchur,
+    kind: Kind,
+    x: MatRef<'_, f64>,
+    y: MatRef<'_, f64>,
+    steps: usize,
+) -> Result<f64, LyapunovError> {
+    let nx = frob(x);
+    let (mut y, mut best) = if nx > 0.0 {
+        (y.to_owned(), frob(y) / nx)
+    } else {
+        // a zero right-hand side: a fixed start that no structure is aligned against
+        let (na, nb) = (x.nrows(), x.ncols());
+        let x = Mat::from_fn(na, nb, |i, j| 1.0 + ((i * 7 + j * 3) % 5) as f64);
+        let x = Mat::from_fn(na, nb, |i, j| x[(i, j)] / frob(x.as_ref()));
+        let y = solve_quasi_triangular_pair(sa, sb, x.as_ref(), kind)?;
+        let best = frob(y.as_ref());
+        (y, best)
+    };
+    let (ra, rb) = (reversed(sa), reversed(sb));
+    for _ in 0..steps {
+        let ny = frob(y.as_ref());
+        if ny == 0.0 || !ny.is_finite() {
+            break;
+        }
+        // x = L^-* y / ||L^-* y|| (the signs of the two solves cancel)
+        let v = solve_quasi_triangular_pair(&ra, &rb, flip(y.as_ref()).as_ref(), kind)?;
+        let z = flip(v.as_ref());
+        let nz = frob(z.as_ref());
+        if nz == 0.0 || !nz.is_finite() {
+            break;
+        }
+        let x = Mat::from_fn(z.nrows(), z.ncols(), |i, j| z[(i, j)] / nz);
+        y = solve_quasi_triangular_pair(sa, sb, x.as_ref(), kind)?;
+        best = best.max(frob(y.as_ref()));
+    }
+    Ok(best)
 }
 
 /// Solves `T^T Y + Y T = -C` or `T^T Y T - Y = -C` for quasi-triangular `T`.

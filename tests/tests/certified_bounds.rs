@@ -486,6 +486,7 @@ fn the_forward_error_estimate_tracks_the_error_of_high_bandwidth_designs() {
             }
             let error = (num / den).sqrt().max(1e-15);
             let est = sol.forward_error_estimate;
+            println!("m = {m}, w = {w:e}: estimate {est:.2e}, error {error:.2e}");
             assert!(
                 est <= 100.0 * error && est >= error / 100.0,
                 "m = {m}, w = {w:e}: estimate {est:e}, error {error:e}"

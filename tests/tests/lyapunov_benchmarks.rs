@@ -4,13 +4,35 @@
 //! - the error against the generator's solution at most 2x SB03MD's (or both below 1e-14);
 //! - the reported forward-error estimate within two orders of magnitude of that error (or,
 //!   where the error is at the rounding level of the reference itself, not below it);
-//! - the separation estimate at most 1000x SB03MD's: ours is an estimate from above by
-//!   inverse iteration, which on a non-normal operator finds its smallest eigenvalue rather
-//!   than its smallest singular value (147x SB03MD's on CTLEX 4.1 with `r = s = 3`); the
-//!   forward-error estimate does not depend on it.
+//! - the separation estimate between the true separation of the balanced operator (its
+//!   smallest singular value, from an SVD of the Kronecker matrix: a second method) and
+//!   1.5x it, and at most 10x SB03MD's (SB03MD estimates a 1-norm, which can be below the
+//!   Frobenius-norm separation; measured 1.9x-5.7x).
 
 use faer::Mat;
+use observer_design::dense::balance;
 use observer_design::lyapunov::{solve_continuous_refined, solve_stein_refined};
+
+/// The separation `sigma_min` of `Y -> B^T Y + Y B` (Stein: `B^T Y B - Y`) for the balanced
+/// `B`, from the singular values of its `n^2 x n^2` Kronecker matrix (column-major `vec`),
+/// with the SVD's absolute accuracy `n^2 eps sigma_max`.
+fn true_separation(a: &Mat<f64>, continuous: bool) -> (f64, f64) {
+    let b = balance(a.as_ref()).matrix;
+    let n = b.nrows();
+    let k = Mat::from_fn(n * n, n * n, |r, c| {
+        let (i, j, p, l) = (r % n, r / n, c % n, c / n);
+        let delta = |x: usize, y: usize| if x == y { 1.0 } else { 0.0 };
+        if continuous {
+            delta(j, l) * b[(p, i)] + b[(l, j)] * delta(i, p)
+        } else {
+            b[(l, j)] * b[(p, i)] - delta(i, p) * delta(j, l)
+        }
+    });
+    let s = k.singular_values().expect("SVD converges");
+    let max = s.iter().copied().fold(0.0, f64::max);
+    let min = s.iter().copied().fold(f64::INFINITY, f64::min);
+    (min, (n * n) as f64 * f64::EPSILON * max)
+}
 
 #[derive(serde::Deserialize)]
 struct Reference {
@@ -50,9 +72,10 @@ fn benchmarks_match_sb03md() {
         }
         .unwrap();
         let error = (&sol.p - &x).norm_l2() / x.norm_l2();
+        let (sep, svd_error) = true_separation(&a, case.continuous);
         report += &format!(
-            "{:22} error {:.2e} (SB03MD {:.2e})  estimate {:.2e}  sep {:.2e} (SB03MD {:.2e})  balanced residual {:.1e}\n",
-            case.name, error, case.sb03md_error, sol.forward_error_estimate, sol.sep_estimate, case.sb03md_sep, sol.balanced_residual
+            "{:22} error {:.2e} (SB03MD {:.2e})  estimate {:.2e}  sep {:.2e} (true {:.2e} +- {:.0e}, SB03MD {:.2e})  balanced residual {:.1e}\n",
+            case.name, error, case.sb03md_error, sol.forward_error_estimate, sol.sep_estimate, sep, svd_error, case.sb03md_sep, sol.balanced_residual
         );
         // below 1e-14 both are at the rounding level of a condition-1e2 problem
         if error > 2.0 * case.sb03md_error.max(1e-14) {
@@ -67,8 +90,19 @@ fn benchmarks_match_sb03md() {
                 case.name, sol.forward_error_estimate
             ));
         }
-        if sol.sep_estimate > 1000.0 * case.sb03md_sep {
-            failures.push(format!("{}: sep {:e}", case.name, sol.sep_estimate));
+        // the power method gives a lower bound on ||L^-1||, so an upper bound on sep, up to
+        // the accuracy of the SVD itself
+        if !(sol.sep_estimate >= sep - svd_error && sol.sep_estimate <= 1.5 * sep + svd_error) {
+            failures.push(format!(
+                "{}: sep {:e}, true {sep:e}",
+                case.name, sol.sep_estimate
+            ));
+        }
+        if sol.sep_estimate > 10.0 * case.sb03md_sep {
+            failures.push(format!(
+                "{}: sep {:e} vs SB03MD",
+                case.name, sol.sep_estimate
+            ));
         }
     }
     println!("{report}");
