@@ -56,7 +56,7 @@
 
 use crate::dense::{all_finite, balance, congruence_diag, frob, solve_small, symmetrize};
 use crate::schur::{RealSchur, SchurError};
-use faer::{Mat, MatRef};
+use faer::{Mat, MatMut, MatRef};
 
 /// Errors of the Lyapunov and Stein solvers.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -250,8 +250,17 @@ fn solve(
     let dinv: Vec<f64> = bal.scale.iter().map(|d| 1.0 / d).collect();
     let p = symmetrize(congruence_diag(x.as_ref(), &dinv).as_ref());
 
-    let residual = relative_residual(a, p.as_ref(), q, kind);
-    let balanced_residual = balanced_residual(a, p.as_ref(), q, kind, &bal.scale);
+    // the balanced residual, and from it the plain one: D is a power-of-two diagonal, so
+    // D^-1 (B^T X + X B + C) D^-1 evaluates A^T P + P A + Q with the same roundings
+    let rb = residual_matrix(bal.matrix.as_ref(), x.as_ref(), c.as_ref(), kind);
+    let balanced_residual = ratio_or_zero(
+        frob(rb.as_ref()),
+        residual_scale(bal.matrix.as_ref(), x.as_ref(), c.as_ref(), kind),
+    );
+    let residual = ratio_or_zero(
+        frob(congruence_diag(rb.as_ref(), &dinv).as_ref()),
+        residual_scale(a, p.as_ref(), q, kind),
+    );
 
     // Separation estimate: the solve gives ||Y|| / ||C||, a lower bound on ||L^-1||; the
     // refined solvers improve it by the power method on L^-* L^-1 from C
@@ -563,22 +572,43 @@ fn relative_residual(
     q: MatRef<'_, f64>,
     kind: Kind,
 ) -> f64 {
-    let (r, den) = match kind {
+    ratio_or_zero(
+        frob(residual_matrix(a, p, q, kind).as_ref()),
+        residual_scale(a, p, q, kind),
+    )
+}
+
+/// `A^T P + P A + Q` (continuous) or `A^T P A - P + Q` (Stein and delta: the plain Stein
+/// form of `Phi = A`).
+fn residual_matrix(
+    a: MatRef<'_, f64>,
+    p: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+    kind: Kind,
+) -> Mat<f64> {
+    match kind {
         Kind::Continuous => {
             let ap = a.transpose() * p;
-            let r = &ap + ap.transpose() + q;
-            (frob(r.as_ref()), 2.0 * frob(a) * frob(p) + frob(q))
+            &ap + ap.transpose() + q
         }
-        Kind::Stein | Kind::Delta => {
-            let r = a.transpose() * p * a - p + q;
-            let na = frob(a);
-            (frob(r.as_ref()), na * na * frob(p) + frob(p) + frob(q))
-        }
-    };
+        Kind::Stein | Kind::Delta => a.transpose() * p * a - p + q,
+    }
+}
+
+/// The denominator of the normwise relative residual (see module docs).
+fn residual_scale(a: MatRef<'_, f64>, p: MatRef<'_, f64>, q: MatRef<'_, f64>, kind: Kind) -> f64 {
+    let na = frob(a);
+    match kind {
+        Kind::Continuous => 2.0 * na * frob(p) + frob(q),
+        Kind::Stein | Kind::Delta => na * na * frob(p) + frob(p) + frob(q),
+    }
+}
+
+fn ratio_or_zero(num: f64, den: f64) -> f64 {
     if den == 0.0 {
         0.0
     } else {
-        r / den
+        num / den
     }
 }
 
@@ -703,23 +733,124 @@ fn dot(x: &[f64], y: &[f64]) -> f64 {
     ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail
 }
 
+/// Below this many rows and columns a block pair goes to the entry-wise kernel.
+const RECURSION_BASE: usize = 32;
+
 /// Solves `Ta^T Y + Y Tb = -C` or `Ta^T Y Tb - Y = -C` (`Y` is `na x nb`).
 ///
-/// Column-block recursion over the quasi-triangular factors; all inner products run over
-/// contiguous memory (`Ta`, `Tb` and `Y` column-major, plus `Y^T` for the row sums).
+/// Recursive blocking (Jonsson and Kagstrom): the larger dimension is split at a diagonal
+/// block boundary near its middle, the first half solved, its contribution moved into the
+/// right-hand side of the second half by matrix products (faer's matmul), and the second
+/// half solved. With `Tb = [[T11, T12], [0, T22]]` and `Y = [Y1, Y2]`:
+/// * continuous: `Ta^T Y2 + Y2 T22 = -(C2 + Y1 T12)`;
+/// * Stein: `Ta^T Y2 T22 - Y2 = -(C2 + Ta^T Y1 T12)`;
+/// * delta: both terms, `W = Y1 T12`, `-(C2 + W + Ta^T W)`;
+///
+/// and likewise for a split of the rows of `Ta`. Small pairs go to [`solve_kernel`]. The
+/// work is `O(na nb (na + nb))` as in the entry-wise recursion, but mostly in matrix
+/// products.
 fn solve_quasi_triangular_pair(
     sa: &RealSchur,
     sb: &RealSchur,
     c: MatRef<'_, f64>,
     kind: Kind,
 ) -> Result<Mat<f64>, LyapunovError> {
-    let (na, nb) = (sa.t.nrows(), sb.t.nrows());
-    let col_major = |t: &Mat<f64>| -> Vec<f64> {
+    let mut y = c.to_owned();
+    solve_recursive(
+        (sa.t.as_ref(), &sa.blocks),
+        (sb.t.as_ref(), &sb.blocks),
+        y.as_mut(),
+        kind,
+    )?;
+    Ok(y)
+}
+
+/// Diagonal blocks `(start, size)` of a quasi-triangular factor.
+type Blocks = [(usize, usize)];
+
+/// A quasi-triangular factor with its diagonal blocks.
+type Factor<'a> = (MatRef<'a, f64>, &'a Blocks);
+
+/// The diagonal blocks of a factor split at the block boundary nearest its middle:
+/// `(cut, first blocks, second blocks shifted to start at 0)`.
+fn split_blocks(blocks: &Blocks, n: usize) -> (usize, &Blocks, Vec<(usize, usize)>) {
+    let k = blocks
+        .iter()
+        .position(|&(start, _)| 2 * start >= n)
+        .unwrap_or(blocks.len() - 1)
+        .max(1);
+    let cut = blocks[k].0;
+    let second = blocks[k..]
+        .iter()
+        .map(|&(start, size)| (start - cut, size))
+        .collect();
+    (cut, &blocks[..k], second)
+}
+
+fn solve_recursive(
+    a: Factor<'_>,
+    b: Factor<'_>,
+    mut c: MatMut<'_, f64>,
+    kind: Kind,
+) -> Result<(), LyapunovError> {
+    use faer::linalg::matmul::matmul;
+    use faer::reborrow::{Reborrow, ReborrowMut};
+    use faer::{Accum, Par};
+    let ((ta, ba), (tb, bb)) = (a, b);
+    let (na, nb) = (ta.nrows(), tb.nrows());
+    if (na <= RECURSION_BASE && nb <= RECURSION_BASE) || (ba.len() <= 1 && bb.len() <= 1) {
+        let y = solve_kernel(a, b, c.as_ref(), kind)?;
+        c.copy_from(&y);
+        return Ok(());
+    }
+    if bb.len() > 1 && (nb >= na || ba.len() <= 1) {
+        // split the columns: Y = [Y1, Y2]
+        let (s, first, second) = split_blocks(bb, nb);
+        let (mut c1, mut c2) = c.split_at_col_mut(s);
+        solve_recursive(a, (tb.submatrix(0, 0, s, s), first), c1.rb_mut(), kind)?;
+        let t12 = tb.submatrix(0, s, s, nb - s);
+        let w = c1.rb() * t12;
+        if kind != Kind::Stein {
+            c2 += &w;
+        }
+        if kind != Kind::Continuous {
+            matmul(c2.rb_mut(), Accum::Add, ta.transpose(), &w, 1.0, Par::Seq);
+        }
+        solve_recursive(a, (tb.submatrix(s, s, nb - s, nb - s), &second), c2, kind)
+    } else {
+        // split the rows: Y = [Y1; Y2]
+        let (s, first, second) = split_blocks(ba, na);
+        let (mut c1, mut c2) = c.split_at_row_mut(s);
+        solve_recursive((ta.submatrix(0, 0, s, s), first), b, c1.rb_mut(), kind)?;
+        let a12 = ta.submatrix(0, s, s, na - s);
+        let w = a12.transpose() * c1.rb();
+        if kind != Kind::Stein {
+            c2 += &w;
+        }
+        if kind != Kind::Continuous {
+            matmul(c2.rb_mut(), Accum::Add, &w, tb, 1.0, Par::Seq);
+        }
+        solve_recursive((ta.submatrix(s, s, na - s, na - s), &second), b, c2, kind)
+    }
+}
+
+/// The entry-wise kernel of [`solve_quasi_triangular_pair`]: column-block recursion over the
+/// quasi-triangular factors; all inner products run over contiguous memory (`Ta`, `Tb` and
+/// `Y` column-major, plus `Y^T` for the row sums).
+fn solve_kernel(
+    a: Factor<'_>,
+    b: Factor<'_>,
+    c: MatRef<'_, f64>,
+    kind: Kind,
+) -> Result<Mat<f64>, LyapunovError> {
+    let ((ta_m, a_blocks), (tb_m, b_blocks)) = (a, b);
+    let (na, nb) = (ta_m.nrows(), tb_m.nrows());
+    let col_major = |t: MatRef<'_, f64>| -> Vec<f64> {
         let n = t.nrows();
         (0..n * n).map(|k| t[(k % n, k / n)]).collect()
     };
-    let ta = col_major(&sa.t);
-    let tb = col_major(&sb.t);
+    let ta = col_major(ta_m);
+    let tb = col_major(tb_m);
     let mut y = vec![0.0; na * nb]; // y[col * na + row]
     let mut yt = vec![0.0; na * nb]; // yt[row * nb + col] = Y(row, col)
     let mut w_known = vec![0.0; 2 * na];
@@ -731,7 +862,7 @@ fn solve_quasi_triangular_pair(
     let tol = 0.0;
     let stein_terms = kind != Kind::Continuous;
     let sum_terms = kind != Kind::Stein;
-    for &(cj, qj) in &sb.blocks {
+    for &(cj, qj) in b_blocks {
         if stein_terms {
             for cc in 0..qj {
                 let col = cj + cc;
@@ -742,7 +873,7 @@ fn solve_quasi_triangular_pair(
                 }
             }
         }
-        for &(ri, pi) in &sa.blocks {
+        for &(ri, pi) in a_blocks {
             let mut rhs = [0.0_f64; 4];
             for cc in 0..qj {
                 let col = cj + cc;
