@@ -10,8 +10,12 @@
 //!    input, and `observer.predict(applied)` uses it;
 //! 5. the stage advances `T_s` in `substeps` RK4 steps.
 //!
-//! The true lumped disturbance of the paper, `f = q'' - M^-1 tau^r` (what `xi` stands for),
-//! is logged beside its estimate. A run whose state leaves 1 m (or 1 rad) or turns non-finite
+//! Law (10) subtracts the disturbance estimate of [`Compensation`]: by default the average
+//! over the coming hold interval from the GESO's derivative estimates, or `xi^[k]` held
+//! (`Compensation::Hold`). The true lumped disturbance of the paper, `f = q'' - M^-1 tau`
+//! (what `xi` stands for), is logged as the interval average the held force meets,
+//! `f[k] = (q'(t_k + T) - q'(t_k)) / T - M^-1 tau_applied[k]`, beside the estimate the law
+//! used for that interval. A run whose state leaves 1 m (or 1 rad) or turns non-finite
 //! stops at that sample with `diverged = true`; everything logged so far stays valid.
 //!
 //! ```
@@ -23,7 +27,7 @@
 //! assert!(!summary.diverged);
 //! ```
 
-use crate::control::{ControllerKind, TrackingLaw};
+use crate::control::{Compensation, ControllerKind, TrackingLaw};
 use crate::observers::{ContinuousObserver, GpiPlus, ObserverKind, SampledGeso};
 use crate::scenario::Scenario;
 use observer_design::discrete::axis_discrete;
@@ -77,6 +81,8 @@ pub struct ClosedLoopConfig {
     /// time lead of the acceleration feed-forward (s); default `T_s / 2`, where the held
     /// force acts on average
     pub feedforward_lead: f64,
+    /// which disturbance estimate the sampled law subtracts over the hold interval
+    pub compensation: Compensation,
     /// simulated time (s); `None` = the scenario's
     pub duration: Option<f64>,
     /// true initial pose of the mover; the observer starts from a zero estimate, so a
@@ -102,6 +108,7 @@ impl Default for ClosedLoopConfig {
             clutch_time: 0.0,
             settle: 0.1,
             feedforward_lead: 0.5e-4,
+            compensation: Compensation::Interval,
             duration: None,
             initial_pose: [0.0; 3],
             generated_observer: true,
@@ -131,9 +138,10 @@ pub struct Sample {
     pub tau_r: [f64; 3],
     /// applied generalized force (after the commutation law)
     pub tau_applied: [f64; 3],
-    /// true lumped disturbance `f = q'' - M^-1 tau_applied`
+    /// true lumped disturbance averaged over the hold interval `[t, t + T]`:
+    /// `(q'(t + T) - q'(t)) / T - M^-1 tau_applied`
     pub f: [f64; 3],
-    /// its estimate `xi^`
+    /// the disturbance estimate law (10) used for that interval (see [`Compensation`])
     pub f_hat: [f64; 3],
     /// velocity estimate
     pub qd_hat: [f64; 3],
@@ -154,7 +162,8 @@ pub struct AxisSummary {
     pub peak_force: f64,
     /// largest velocity estimation error
     pub max_velocity_error: f64,
-    /// largest disturbance estimation error `|f - xi^|`
+    /// largest disturbance estimation error `|f - f_hat|` of the interval averages (see
+    /// [`Sample`])
     pub max_disturbance_error: f64,
 }
 
@@ -417,16 +426,27 @@ pub fn run(
     for k in 0..steps {
         let t = k as f64 * cfg.sample_time;
         let y = stage.measure();
+        let (m, ts, comp) = (cfg.order, cfg.sample_time, cfg.compensation);
         let estimates: [(f64, f64, f64); 3] = match (&mut gpi, &continuous) {
             (Some(g), _) => {
                 g.correct(y);
                 let o = &g.observer;
-                std::array::from_fn(|a| (o.position(a), o.velocity(a), o.disturbance(a, 0)))
+                std::array::from_fn(|a| {
+                    let xi = comp.estimate(m, ts, |j| o.disturbance(a, j));
+                    (o.position(a), o.velocity(a), xi)
+                })
             }
-            (None, Some(c)) => std::array::from_fn(|a| c.estimate(a)),
+            (None, Some(c)) => std::array::from_fn(|a| {
+                let (q, qd, _) = c.estimate(a);
+                (q, qd, comp.estimate(m, ts, |j| c.disturbance(a, j)))
+            }),
             (None, None) => {
                 discrete.correct(y);
-                std::array::from_fn(|a| discrete.estimate(a))
+                let d = &discrete;
+                std::array::from_fn(|a| {
+                    let xi = comp.estimate(m, ts, |j| d.disturbance(a, j));
+                    (d.position(a), d.velocity(a), xi)
+                })
             }
         };
         let r = traj.eval(t).d;
@@ -463,6 +483,7 @@ pub fn run(
             qdd_ref: r[2],
             tau_r,
             tau_applied: applied,
+            // the interval average, completed after the stage has advanced
             f: std::array::from_fn(|a| qdd[a] - applied[a] / mass[a]),
             f_hat: xi,
             qd_hat: vel,
@@ -499,6 +520,23 @@ pub fn run(
             ));
             break;
         }
+        match (&mut continuous, &mut joint) {
+            (Some(c), Some(j)) => {
+                j.advance(&mut stage, c, applied, cfg.sample_time, cfg.substeps, res)
+            }
+            _ => stage.advance(cfg.sample_time, cfg.substeps),
+        }
+        let mut sample = sample;
+        let qd_next = stage.velocity();
+        sample.f =
+            std::array::from_fn(|a| (qd_next[a] - qd[a]) / cfg.sample_time - applied[a] / mass[a]);
+        if !sample.f.iter().all(|v| v.is_finite()) {
+            diverged = true;
+            message = Some(format!(
+                "diverged at t = {t:.4} s: the acceleration over the interval is not finite"
+            ));
+            break;
+        }
         on_sample(&sample);
         samples += 1;
         saturated_samples += usize::from(alloc.saturated);
@@ -513,12 +551,6 @@ pub fn run(
                 s.max_velocity_error = s.max_velocity_error.max((qd[a] - vel[a]).abs());
                 s.max_disturbance_error = s.max_disturbance_error.max((sample.f[a] - xi[a]).abs());
             }
-        }
-        match (&mut continuous, &mut joint) {
-            (Some(c), Some(j)) => {
-                j.advance(&mut stage, c, applied, cfg.sample_time, cfg.substeps, res)
-            }
-            _ => stage.advance(cfg.sample_time, cfg.substeps),
         }
     }
     let [x, yy, ph] = acc.map(|mut a| {

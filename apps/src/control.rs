@@ -32,6 +32,58 @@ pub enum ControllerKind {
     Pdff,
 }
 
+/// How the sampled law (10) uses the disturbance estimate over the hold interval.
+///
+/// The force computed at `t_k` is held over `[t_k, t_k + T]`, and over that interval it meets
+/// the disturbance `xi(t_k + s)`, not `xi(t_k)`. The GESO estimates `xi` and its first
+/// `m - 1` derivatives, and its model (`xi^(m) = 0`) makes `xi` a polynomial of degree
+/// `m - 1` over the interval, whose average is
+///
+/// ```text
+/// (1/T) int_0^T sum_j xi^(j) s^j / j! ds = sum_{j < m} xi^(j) T^j / (j + 1)!
+/// ```
+///
+/// ```
+/// use apps::control::Compensation;
+/// // xi = 1 + 2 s over an interval of 0.1 s averages 1 + 2 * 0.05
+/// let xi = [1.0, 2.0, 0.0];
+/// assert!((Compensation::Interval.estimate(3, 0.1, |j| xi[j]) - 1.1).abs() < 1e-15);
+/// assert_eq!(Compensation::Hold.estimate(3, 0.1, |j| xi[j]), 1.0);
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Compensation {
+    /// `xi^[k]` held over the interval (law (10) sampled as written)
+    Hold,
+    /// the interval average above (the default)
+    #[default]
+    Interval,
+}
+
+impl Compensation {
+    /// The disturbance estimate law (10) subtracts, from the estimates `derivative(j)` of
+    /// `xi^(j)`, `j = 0..order`, and the sample time.
+    pub fn estimate(
+        self,
+        order: usize,
+        sample_time: f64,
+        derivative: impl Fn(usize) -> f64,
+    ) -> f64 {
+        match self {
+            Self::Hold => derivative(0),
+            Self::Interval => {
+                // w_j = T^j / (j + 1)!
+                let (mut sum, mut w) = (0.0, 1.0);
+                for j in 0..order {
+                    sum += w * derivative(j);
+                    w *= sample_time / (j + 2) as f64;
+                }
+                sum
+            }
+        }
+    }
+}
+
 /// The tracking law with its gains.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrackingLaw {
@@ -109,5 +161,43 @@ impl TrackingLaw {
                 - self.kp[a] * (position[a] - r[0][a]);
             (self.mass[a] * (v - c * xi[a])).clamp(-self.limit[a], self.limit[a])
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Compensation;
+
+    #[test]
+    fn the_interval_estimate_is_the_exact_average_of_the_model_polynomial() {
+        // xi(s) = sum_j c_j s^j / j!, degree 4 (m = 5), averaged over [0, T] by the closed
+        // form of the integral of each power: T^j / (j + 1)!
+        let c = [0.3, -2.0, 50.0, -4e3, 2e5];
+        let t: f64 = 1e-4;
+        let exact: f64 = (0..5)
+            .map(|j| {
+                let fact: f64 = (1..=j + 1).map(|k| k as f64).product();
+                c[j] * t.powi(j as i32) / fact
+            })
+            .sum();
+        let got = Compensation::Interval.estimate(5, t, |j| c[j]);
+        assert!(
+            (got - exact).abs() <= 1e-15 * exact.abs(),
+            "{got} vs {exact}"
+        );
+        // and by Simpson's rule on the polynomial itself (a second method, exact for cubics,
+        // error T^4 max|xi''''| / 2880 for the quartic term)
+        let xi = |s: f64| {
+            (0..5)
+                .map(|j| {
+                    let fact: f64 = (1..=j).map(|k| k as f64).product();
+                    c[j] * s.powi(j as i32) / fact
+                })
+                .sum::<f64>()
+        };
+        let simpson = (xi(0.0) + 4.0 * xi(t / 2.0) + xi(t)) / 6.0;
+        assert!((got - simpson).abs() <= 1e-12, "{got} vs {simpson}");
+        // only the first `order` derivatives count
+        assert_eq!(Compensation::Interval.estimate(1, t, |j| c[j]), c[0]);
     }
 }

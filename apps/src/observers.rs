@@ -106,9 +106,34 @@ impl SampledGeso {
 
     /// Position, velocity and disturbance estimates of `axis`.
     pub fn estimate(&self, axis: usize) -> (f64, f64, f64) {
+        (
+            self.position(axis),
+            self.velocity(axis),
+            self.disturbance(axis, 0),
+        )
+    }
+
+    /// Position estimate of `axis`.
+    pub fn position(&self, axis: usize) -> f64 {
         match self {
-            Self::Generated(g) => (g.position(axis), g.velocity(axis), g.disturbance(axis, 0)),
-            Self::Runtime(r) => (r.position(axis), r.velocity(axis), r.disturbance(axis, 0)),
+            Self::Generated(g) => g.position(axis),
+            Self::Runtime(r) => r.position(axis),
+        }
+    }
+
+    /// Velocity estimate of `axis`.
+    pub fn velocity(&self, axis: usize) -> f64 {
+        match self {
+            Self::Generated(g) => g.velocity(axis),
+            Self::Runtime(r) => r.velocity(axis),
+        }
+    }
+
+    /// Estimate of the `k`-th derivative of the disturbance of `axis` (0 for `k >= m`).
+    pub fn disturbance(&self, axis: usize, k: usize) -> f64 {
+        match self {
+            Self::Generated(g) => g.disturbance(axis, k),
+            Self::Runtime(r) => r.disturbance(axis, k),
         }
     }
 }
@@ -161,6 +186,15 @@ impl ContinuousObserver {
     pub fn estimate(&self, axis: usize) -> (f64, f64, f64) {
         let b = axis * self.n;
         (self.x[b], self.x[b + 1], self.x[b + 2])
+    }
+
+    /// Estimate of the `k`-th derivative of the disturbance of `axis` (0 for `k >= m`).
+    pub fn disturbance(&self, axis: usize, k: usize) -> f64 {
+        if k + 2 < self.n {
+            self.x[axis * self.n + 2 + k]
+        } else {
+            0.0
+        }
     }
 }
 

@@ -42,6 +42,16 @@ pub enum ObserverArg {
     Continuous,
 }
 
+/// Disturbance compensation of the sampled law on the command line.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum CompensationArg {
+    /// the disturbance averaged over the coming hold interval, from the GESO's derivative
+    /// estimates: sum_j xi^(j) T^j / (j+1)!
+    Interval,
+    /// xi^[k] held over the interval (law (10) sampled as written)
+    Hold,
+}
+
 /// Options shared by `simulate` and `sweep`.
 #[derive(Args, Debug, Clone)]
 pub struct LoopArgs {
@@ -73,6 +83,9 @@ pub struct LoopArgs {
     /// RK4 substeps per sample, in 1..=256.
     #[arg(long, default_value_t = 4, allow_hyphen_values = true)]
     pub substeps: u32,
+    /// Disturbance estimate the sampled law subtracts over each hold interval.
+    #[arg(long, value_enum, default_value_t = CompensationArg::Interval)]
+    pub compensation: CompensationArg,
     /// Smooth-clutch time of the disturbance compensation in seconds, in [0, 10] (0 = off).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub clutch: f64,
@@ -144,6 +157,10 @@ impl LoopArgs {
             bandwidth: self.bandwidth,
             clutch_time: self.clutch,
             feedforward_lead: 0.5 * self.sample_time,
+            compensation: match self.compensation {
+                CompensationArg::Interval => apps::control::Compensation::Interval,
+                CompensationArg::Hold => apps::control::Compensation::Hold,
+            },
             initial_pose,
             generated_observer: !self.runtime_observer,
             params,

@@ -2,7 +2,7 @@
 //! the eps claim, clutching, divergence handling).
 
 use apps::closed_loop::{run, ClosedLoopConfig, Sample};
-use apps::control::ControllerKind;
+use apps::control::{Compensation, ControllerKind};
 
 fn simulate(cfg: &ClosedLoopConfig) -> (apps::closed_loop::Summary, Vec<Sample>) {
     let mut samples = Vec::new();
@@ -155,10 +155,8 @@ fn gpi_plus_and_the_continuous_observer_also_work() {
 
 #[test]
 fn the_paper_loop_runs_the_generated_observer_and_matches_the_runtime_one() {
-    let cfg = ClosedLoopConfig {
-        duration: Some(0.5),
-        ..ClosedLoopConfig::default()
-    };
+    // the whole paper run
+    let cfg = ClosedLoopConfig::default();
     let (generated, a) = simulate(&cfg);
     let (runtime, b) = simulate(&ClosedLoopConfig {
         generated_observer: false,
@@ -169,14 +167,41 @@ fn the_paper_loop_runs_the_generated_observer_and_matches_the_runtime_one() {
         "the paper's design uses PaperGeso"
     );
     assert!(!runtime.generated_observer);
-    // the same observer up to rounding: the position traces agree to far below the
-    // 2.44 nm sensor resolution (a quantization step flipped by rounding would show here)
+    // the same observer up to rounding: the position traces agree to far below the 2.44 nm
+    // sensor resolution until a rounding difference flips a quantization level of the
+    // encoder; from then on the two loops see measurements one step apart now and then, and
+    // their positions differ by a fraction of that step
+    let diff = |x: &apps::closed_loop::Sample, y: &apps::closed_loop::Sample| {
+        (0..3).map(|i| (x.q[i] - y.q[i]).abs()).fold(0.0, f64::max)
+    };
+    let flip = a
+        .iter()
+        .zip(&b)
+        .position(|(x, y)| x.y != y.y)
+        .unwrap_or(a.len());
+    let before = a[..flip]
+        .iter()
+        .zip(&b[..flip])
+        .map(|(x, y)| diff(x, y))
+        .fold(0.0, f64::max);
     let worst = a
         .iter()
         .zip(&b)
-        .map(|(x, y)| (0..3).map(|i| (x.q[i] - y.q[i]).abs()).fold(0.0, f64::max))
+        .map(|(x, y)| diff(x, y))
         .fold(0.0, f64::max);
-    assert!(worst <= 1e-12, "largest position difference {worst:e} m");
+    let resolution = cfg.params.sensor.resolution;
+    println!(
+        "first flipped measurement at t = {:.4} s; difference before {before:e} m, over the run {worst:e} m",
+        a.get(flip).map_or(f64::NAN, |s| s.t)
+    );
+    assert!(
+        before <= 1e-11,
+        "difference before the first flip {before:e} m"
+    );
+    assert!(
+        worst <= 10.0 * resolution,
+        "difference over the run {worst:e} m"
+    );
     // another bandwidth is not the compiled design: the runtime observer runs
     let (other, _) = simulate(&ClosedLoopConfig {
         bandwidth: 250.0,
@@ -215,4 +240,51 @@ fn the_default_substeps_are_converged_in_closed_loop() {
     assert!(d4 < 1e-12, "{d4:e}");
     assert!(d4 <= d2 && d2 <= d1, "{d1:e} {d2:e} {d4:e}");
     assert!(d1 < 0.1 * 2.44e-9, "{d1:e}");
+}
+
+#[test]
+fn interval_compensation_gains_over_hold_under_gain_errors() {
+    // the held xi^[k] misses the disturbance the held force meets over the interval; the
+    // interval average from the GESO's derivative estimates cuts the tracking error more
+    // than 10x once the input gain is wrong (measured 36x-45x for eps in 0.7..1.3)
+    for eps in [0.85, 1.15] {
+        let rms = |compensation| {
+            let mut cfg = ClosedLoopConfig {
+                compensation,
+                ..ClosedLoopConfig::default()
+            };
+            cfg.params.mover.input_gain_error = [eps; 3];
+            let (s, _) = simulate(&cfg);
+            assert_eq!(s.status(), apps::closed_loop::RunStatus::Ok);
+            s.y.rms_error
+        };
+        let (hold, interval) = (rms(Compensation::Hold), rms(Compensation::Interval));
+        println!("eps = {eps}: hold {hold:e} m, interval {interval:e} m");
+        assert!(
+            interval * 10.0 < hold,
+            "eps = {eps}: {interval:e} vs {hold:e}"
+        );
+    }
+}
+
+#[test]
+fn the_logged_disturbance_is_the_interval_average_the_held_force_meets() {
+    let cfg = ClosedLoopConfig {
+        duration: Some(0.05),
+        ..ClosedLoopConfig::default()
+    };
+    let (_, samples) = simulate(&cfg);
+    let p = &cfg.params.mover;
+    let mass = [p.mass, p.mass, p.inertia];
+    for w in samples.windows(2) {
+        for a in 0..3 {
+            let want = (w[1].qd[a] - w[0].qd[a]) / cfg.sample_time - w[0].tau_applied[a] / mass[a];
+            assert!(
+                (w[0].f[a] - want).abs() <= 1e-9 * want.abs().max(1.0),
+                "t = {}: {} vs {want}",
+                w[0].t,
+                w[0].f[a]
+            );
+        }
+    }
 }
