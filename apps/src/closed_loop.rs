@@ -191,6 +191,10 @@ pub struct Summary {
     /// the discrete GESO ran as compile-time generated code (`observers::PaperGeso`)
     #[serde(default)]
     pub generated_observer: bool,
+    /// the tracking error of some axis grew over the last 30 % of the run (see
+    /// [`RunStatus::Unstable`])
+    #[serde(default)]
+    pub growing: bool,
 }
 
 /// How a run ended, as reported in summaries and sweep tables.
@@ -202,9 +206,22 @@ pub enum RunStatus {
     /// finished, but the current limit was active in more than [`SATURATION_LIMIT`] of the
     /// samples: a force-limited run or a saturated limit cycle, not a tracking result
     Saturated,
+    /// finished unsaturated, but the tracking error of an axis grows: its peak rises from
+    /// each of the last three tenths of the run to the next, by [`GROWTH_FACTOR`] or more in
+    /// all, to above [`GROWTH_FLOOR`] sensor steps. An unstable loop that has not reached
+    /// the current limit or 1 m yet; its errors are not a tracking result
+    Unstable,
     /// stopped early (see `message`): its errors are not a tracking result
     Diverged,
 }
+
+/// Growth of the error peak over the last three tenths of a run that marks it
+/// [`RunStatus::Unstable`]: an exponentially growing mode, not the decay of a transient.
+pub const GROWTH_FACTOR: f64 = 1.5;
+
+/// The error peak, in sensor steps, below which growth is not reported: at the encoder's
+/// resolution the error is quantization noise.
+pub const GROWTH_FLOOR: f64 = 4.0;
 
 /// The largest share of saturated samples of a run reported as [`RunStatus::Ok`].
 pub const SATURATION_LIMIT: f64 = 0.01;
@@ -216,6 +233,8 @@ impl Summary {
             RunStatus::Diverged
         } else if self.saturated_samples as f64 > SATURATION_LIMIT * self.samples.max(1) as f64 {
             RunStatus::Saturated
+        } else if self.growing {
+            RunStatus::Unstable
         } else {
             RunStatus::Ok
         }
@@ -419,6 +438,8 @@ pub fn run(
     let duration = cfg.duration.unwrap_or(scenario_duration);
     let steps = (duration / cfg.sample_time).round() as usize;
     let mut acc: [Acc; 3] = Default::default();
+    // peak |q - q^r| per axis in each tenth of the run, for the growth test
+    let mut tenths = [[0.0_f64; 10]; 3];
     let mut diverged = false;
     let mut message = None;
     let mut saturated_samples = 0;
@@ -540,7 +561,9 @@ pub fn run(
         on_sample(&sample);
         samples += 1;
         saturated_samples += usize::from(alloc.saturated);
+        let tenth = (10 * k / steps.max(1)).min(9);
         for a in 0..3 {
+            tenths[a][tenth] = tenths[a][tenth].max((q[a] - r[0][a]).abs());
             let s = &mut acc[a].s;
             s.peak_force = s.peak_force.max(tau_r[a].abs());
             if t >= cfg.settle {
@@ -553,6 +576,12 @@ pub fn run(
             }
         }
     }
+    // only a run that reached its end can show growth over its last tenths
+    let growing = samples == steps
+        && (0..3).any(|a| {
+            let [p7, p8, p9] = [tenths[a][7], tenths[a][8], tenths[a][9]];
+            p7 < p8 && p8 < p9 && p9 >= GROWTH_FACTOR * p7 && p9 > GROWTH_FLOOR * res[a]
+        });
     let [x, yy, ph] = acc.map(|mut a| {
         a.s.rms_error = if a.n > 0 {
             (a.sq / a.n as f64).sqrt()
@@ -572,5 +601,6 @@ pub fn run(
         samples,
         saturated_samples,
         generated_observer: discrete.is_generated() && gpi.is_none() && continuous.is_none(),
+        growing,
     })
 }

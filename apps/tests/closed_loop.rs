@@ -288,3 +288,19 @@ fn the_logged_disturbance_is_the_interval_average_the_held_force_meets() {
         }
     }
 }
+
+#[test]
+fn a_slowly_growing_loop_is_reported_unstable_not_as_a_small_error() {
+    // eps = 0.6: below the sampled loop's stability limit the error grows by about 1.6x
+    // every 0.15 s but stays far from the current limit and from 1 m by the end of the
+    // run; eps = 0.62 decays. Neither saturates.
+    let status = |eps: f64| {
+        let mut cfg = ClosedLoopConfig::default();
+        cfg.params.mover.input_gain_error = [eps; 3];
+        let (s, _) = simulate(&cfg);
+        assert_eq!(s.saturated_samples, 0, "eps = {eps}");
+        s.status()
+    };
+    assert_eq!(status(0.6), apps::closed_loop::RunStatus::Unstable);
+    assert_eq!(status(0.62), apps::closed_loop::RunStatus::Ok);
+}
