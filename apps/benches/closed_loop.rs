@@ -1,5 +1,6 @@
 //! Speed of the full closed loop (stage model with every default disturbance, commutation
-//! law, discrete GESO m = 5, law (10)) at 10 kHz with 4 RK4 substeps.
+//! law, discrete GESO m = 5, law (10) with interval compensation) at 10 kHz with the default
+//! 2 RK4 substeps.
 //!
 //! `closed_loop/paper_1s`: 1 simulated second (10 000 samples, plus the observer gains at
 //! start-up) of the paper scenario; simulated seconds per wall-clock second = 1 s / (reported

@@ -35,7 +35,7 @@ use observer_design::model::ExtendedModel;
 use observer_design::{DesignError, PoleSet};
 use serde::{Deserialize, Serialize};
 use stage_model::params::StageParams;
-use stage_model::stage::Stage;
+use stage_model::stage::{Stage, State};
 
 /// Errors that stop a run before it starts or inside the actuator chain.
 #[derive(Debug, thiserror::Error)]
@@ -83,6 +83,9 @@ pub struct ClosedLoopConfig {
     pub feedforward_lead: f64,
     /// which disturbance estimate the sampled law subtracts over the hold interval
     pub compensation: Compensation,
+    /// the law sampled at `sample_time` with the force held (the default), or evaluated
+    /// continuously inside the RK4 stages (needs `ObserverKind::Continuous`)
+    pub timing: ControlTiming,
     /// simulated time (s); `None` = the scenario's
     pub duration: Option<f64>,
     /// true initial pose of the mover; the observer starts from a zero estimate, so a
@@ -102,19 +105,32 @@ impl Default for ClosedLoopConfig {
             controller: ControllerKind::Geso,
             observer: ObserverKind::Discrete,
             sample_time: 1e-4,
-            substeps: 4,
+            substeps: 2,
             order: 5,
             bandwidth: 300.0,
             clutch_time: 0.0,
             settle: 0.1,
             feedforward_lead: 0.5e-4,
             compensation: Compensation::Interval,
+            timing: ControlTiming::Sampled,
             duration: None,
             initial_pose: [0.0; 3],
             generated_observer: true,
             params: StageParams::default(),
         }
     }
+}
+
+/// When the control law is evaluated.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ControlTiming {
+    /// at every sample, the force held over the sample (a digital controller)
+    #[default]
+    Sampled,
+    /// at every RK4 stage, from the continuous observer's state: the continuous-time loop
+    /// of the paper (the samples only log it)
+    Continuous,
 }
 
 /// One logged sample (Fig. 5's signals, per axis x, y, phi).
@@ -305,6 +321,13 @@ pub fn check(cfg: &ClosedLoopConfig) -> Result<(), RangeViolation> {
     if !(cfg.settle >= 0.0 && cfg.settle <= 100.0) {
         return bad("settle", "must be in [0, 100] s".into());
     }
+    if cfg.timing == ControlTiming::Continuous && cfg.observer != ObserverKind::Continuous {
+        return bad(
+            "timing",
+            "a continuous-time law needs the continuous-time observer (observer = continuous)"
+                .into(),
+        );
+    }
     if !(cfg.feedforward_lead >= 0.0 && cfg.feedforward_lead <= cfg.sample_time) {
         return bad("feedforward_lead", "must be in [0, sample_time] s".into());
     }
@@ -326,7 +349,10 @@ impl Joint {
     }
 
     /// Advances plant and observer over `span` in `substeps` RK4 steps; the observer sees
-    /// the quantized position `y(t)` at every stage and the held input `u`.
+    /// the quantized position `y(t)` at every stage. The input is the held `u`, or, with a
+    /// continuous-time `law`, the force it commands at every RK stage (from the stage's time,
+    /// plant state and observer state; it also sets the plant's current references).
+    #[allow(clippy::too_many_arguments)]
     fn advance(
         &mut self,
         stage: &mut Stage,
@@ -335,7 +361,8 @@ impl Joint {
         span: f64,
         substeps: u32,
         res: [f64; 3],
-    ) {
+        mut law: Option<&mut ContinuousLaw<'_>>,
+    ) -> Result<(), String> {
         stage.refresh_angle_base();
         let quant = |x: &stage_model::stage::State| -> [f64; 3] {
             std::array::from_fn(|a| (x[a] / res[a]).round() * res[a])
@@ -343,27 +370,35 @@ impl Joint {
         let h = span / substeps as f64;
         let mut xp = *stage.state();
         let mut t = stage.time();
+        let mut input = |stage: &mut Stage, t: f64, x: &mut State, o: &[f64]| match &mut law {
+            Some(f) => f(stage, t, x, o),
+            None => Ok(u),
+        };
         for _ in 0..substeps {
+            let u1 = input(stage, t, &mut xp, &obs.x)?;
             let k1p = stage.rhs_fast(t, &xp);
-            obs.derivative(&obs.x, quant(&xp), u, &mut self.k[0]);
-            let x2 = xp + k1p * (0.5 * h);
+            obs.derivative(&obs.x, quant(&xp), u1, &mut self.k[0]);
+            let mut x2 = xp + k1p * (0.5 * h);
             for (o, (x, k)) in self.tmp.iter_mut().zip(obs.x.iter().zip(&self.k[0])) {
                 *o = x + 0.5 * h * k;
             }
+            let u2 = input(stage, t + 0.5 * h, &mut x2, &self.tmp)?;
             let k2p = stage.rhs_fast(t + 0.5 * h, &x2);
-            obs.derivative(&self.tmp, quant(&x2), u, &mut self.k[1]);
-            let x3 = xp + k2p * (0.5 * h);
+            obs.derivative(&self.tmp, quant(&x2), u2, &mut self.k[1]);
+            let mut x3 = xp + k2p * (0.5 * h);
             for (o, (x, k)) in self.tmp.iter_mut().zip(obs.x.iter().zip(&self.k[1])) {
                 *o = x + 0.5 * h * k;
             }
+            let u3 = input(stage, t + 0.5 * h, &mut x3, &self.tmp)?;
             let k3p = stage.rhs_fast(t + 0.5 * h, &x3);
-            obs.derivative(&self.tmp, quant(&x3), u, &mut self.k[2]);
-            let x4 = xp + k3p * h;
+            obs.derivative(&self.tmp, quant(&x3), u3, &mut self.k[2]);
+            let mut x4 = xp + k3p * h;
             for (o, (x, k)) in self.tmp.iter_mut().zip(obs.x.iter().zip(&self.k[2])) {
                 *o = x + h * k;
             }
+            let u4 = input(stage, t + h, &mut x4, &self.tmp)?;
             let k4p = stage.rhs_fast(t + h, &x4);
-            obs.derivative(&self.tmp, quant(&x4), u, &mut self.k[3]);
+            obs.derivative(&self.tmp, quant(&x4), u4, &mut self.k[3]);
             xp += (k1p + (k2p + k3p) * 2.0 + k4p) * (h / 6.0);
             for i in 0..obs.x.len() {
                 obs.x[i] +=
@@ -372,8 +407,15 @@ impl Joint {
             t += h;
         }
         stage.set_state(xp, t);
+        Ok(())
     }
 }
+
+/// A continuous-time control law inside the RK4 stages: `(stage, t, plant state, observer
+/// state) -> applied generalized force`. It commands the stage (current references) and,
+/// with the current lag off, writes the new currents into the plant state it is given.
+type ContinuousLaw<'a> =
+    dyn FnMut(&mut Stage, f64, &mut State, &[f64]) -> Result<[f64; 3], String> + 'a;
 
 #[derive(Default)]
 struct Acc {
@@ -458,8 +500,13 @@ pub fn run(
                 })
             }
             (None, Some(c)) => std::array::from_fn(|a| {
-                let (q, qd, _) = c.estimate(a);
-                (q, qd, comp.estimate(m, ts, |j| c.disturbance(a, j)))
+                let (q, qd, xi) = c.estimate(a);
+                match cfg.timing {
+                    ControlTiming::Sampled => {
+                        (q, qd, comp.estimate(m, ts, |j| c.disturbance(a, j)))
+                    }
+                    ControlTiming::Continuous => (q, qd, xi),
+                }
             }),
             (None, None) => {
                 discrete.correct(y);
@@ -477,7 +524,22 @@ pub fn run(
         let pos = estimates.map(|e| e.0);
         let vel = estimates.map(|e| e.1);
         let xi = estimates.map(|e| e.2);
-        let tau_r = law.force(t, &[r[0], r[1], r_ff], pos, vel, xi);
+        let continuous_law = cfg.timing == ControlTiming::Continuous;
+        let tau_r = law.force(
+            t,
+            &[r[0], r[1], if continuous_law { r[2] } else { r_ff }],
+            pos,
+            vel,
+            xi,
+        );
+        // the estimate compared with the interval-average disturbance: the one the law used
+        // over the interval (sampled), or the interval average of the estimate (continuous)
+        let xi_logged: [f64; 3] = match (&continuous, cfg.timing) {
+            (Some(c), ControlTiming::Continuous) => std::array::from_fn(|a| {
+                Compensation::Interval.estimate(m, ts, |j| c.disturbance(a, j))
+            }),
+            _ => xi,
+        };
         let alloc = match stage.command(tau_r, y) {
             Ok(a) => a,
             Err(e) => {
@@ -506,7 +568,7 @@ pub fn run(
             tau_applied: applied,
             // the interval average, completed after the stage has advanced
             f: std::array::from_fn(|a| qdd[a] - applied[a] / mass[a]),
-            f_hat: xi,
+            f_hat: xi_logged,
             qd_hat: vel,
             y,
             saturated: alloc.saturated,
@@ -543,7 +605,48 @@ pub fn run(
         }
         match (&mut continuous, &mut joint) {
             (Some(c), Some(j)) => {
-                j.advance(&mut stage, c, applied, cfg.sample_time, cfg.substeps, res)
+                let n = cfg.order + 2;
+                let lag = cfg.params.disturbances.current_lag.enabled;
+                let mut law_at = |st: &mut Stage,
+                                  ts: f64,
+                                  x: &mut State,
+                                  o: &[f64]|
+                 -> Result<[f64; 3], String> {
+                    let r = traj.eval(ts).d;
+                    let tau = law.force(
+                        ts,
+                        &[r[0], r[1], r[2]],
+                        std::array::from_fn(|a| o[a * n]),
+                        std::array::from_fn(|a| o[a * n + 1]),
+                        std::array::from_fn(|a| o[a * n + 2]),
+                    );
+                    let alloc = st
+                        .command(tau, [x[0], x[1], x[2]])
+                        .map_err(|e| e.to_string())?;
+                    if !lag {
+                        for k in 6..14 {
+                            x[k] = st.state()[k];
+                        }
+                    }
+                    Ok(alloc.achieved)
+                };
+                let law_ref: Option<&mut ContinuousLaw<'_>> = match cfg.timing {
+                    ControlTiming::Continuous => Some(&mut law_at),
+                    ControlTiming::Sampled => None,
+                };
+                if let Err(e) = j.advance(
+                    &mut stage,
+                    c,
+                    applied,
+                    cfg.sample_time,
+                    cfg.substeps,
+                    res,
+                    law_ref,
+                ) {
+                    diverged = true;
+                    message = Some(format!("stopped at t = {t:.4} s: {e}"));
+                    break;
+                }
             }
             _ => stage.advance(cfg.sample_time, cfg.substeps),
         }
@@ -572,7 +675,9 @@ pub fn run(
                 acc[a].n += 1;
                 s.max_error = s.max_error.max(e.abs());
                 s.max_velocity_error = s.max_velocity_error.max((qd[a] - vel[a]).abs());
-                s.max_disturbance_error = s.max_disturbance_error.max((sample.f[a] - xi[a]).abs());
+                s.max_disturbance_error = s
+                    .max_disturbance_error
+                    .max((sample.f[a] - xi_logged[a]).abs());
             }
         }
     }

@@ -52,6 +52,34 @@ pub enum CompensationArg {
     Hold,
 }
 
+/// When the control law runs, on the command line.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum TimingArg {
+    /// at every sample, the force held over the sample (a digital controller)
+    Sampled,
+    /// inside every RK4 stage, from the continuous-time observer (--observer continuous)
+    Continuous,
+}
+
+/// The simulation set-up on the command line.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum SetupArg {
+    /// the stage as built: quantized encoders, sampled controller and observer, current loops
+    Realistic,
+    /// the paper's simulation: ideal sensor, no current-loop lag, continuous-time observer
+    /// and law integrated with the plant, and the mover starting 10 um (y) away from the
+    /// observer's zero estimate (unless --initial-pose says otherwise), so that Fig. 5
+    /// shows the initial peaking; implies --observer continuous --timing continuous
+    Paper,
+}
+
+/// The initial pose of `--setup paper` when `--initial-pose` is not given (m, m, rad).
+pub const PAPER_SETUP_INITIAL_POSE: [f64; 3] = [0.0, 1e-5, 0.0];
+
+/// The sensor resolution of `--setup paper` (m): the smallest the stage accepts, ideal for
+/// any motion of this stage.
+pub const IDEAL_RESOLUTION: f64 = 1e-15;
+
 /// Options shared by `simulate` and `sweep`.
 #[derive(Args, Debug, Clone)]
 pub struct LoopArgs {
@@ -76,13 +104,21 @@ pub struct LoopArgs {
     #[arg(long, default_value_t = 5, allow_hyphen_values = true)]
     pub order: usize,
     /// Controller sample time in seconds, in [1e-7, 1e-2]; a run takes at most 6e5 RK4
-    /// steps (duration / T times --substeps), so T >= 1e-5 s in the paper scenario (1.5 s)
-    /// with 4 substeps.
+    /// steps (duration / T times --substeps), so T >= 5e-6 s in the paper scenario (1.5 s)
+    /// with the default 2 substeps.
     #[arg(long, default_value_t = 1e-4, allow_hyphen_values = true)]
     pub sample_time: f64,
-    /// RK4 substeps per sample, in 1..=256.
-    #[arg(long, default_value_t = 4, allow_hyphen_values = true)]
+    /// RK4 substeps per sample, in 1..=256; the default 2 is the fewest whose positions stay
+    /// within 1 % of the encoder step of a 16-substep run over the paper scenario.
+    #[arg(long, default_value_t = 2, allow_hyphen_values = true)]
     pub substeps: u32,
+    /// Simulation set-up: the realistic stage, or the paper's idealized simulation.
+    #[arg(long, value_enum, default_value_t = SetupArg::Realistic)]
+    pub setup: SetupArg,
+    /// When the control law runs: sampled (held force) or continuous (inside the RK4
+    /// stages, needs --observer continuous).
+    #[arg(long, value_enum, default_value_t = TimingArg::Sampled)]
+    pub timing: TimingArg,
     /// Disturbance estimate the sampled law subtracts over each hold interval.
     #[arg(long, value_enum, default_value_t = CompensationArg::Interval)]
     pub compensation: CompensationArg,
@@ -106,7 +142,7 @@ pub struct LoopArgs {
 impl LoopArgs {
     /// Validated configuration (errors name the flag; nothing is written before this).
     pub fn config(&self) -> Result<ClosedLoopConfig, Failure> {
-        let params = match &self.config {
+        let mut params = match &self.config {
             None => StageParams::default(),
             Some(p) => {
                 crate::output::check_input(p, "--config")?;
@@ -120,7 +156,15 @@ impl LoopArgs {
                 num(self.clutch)
             )));
         }
+        let paper = self.setup == SetupArg::Paper;
+        if paper {
+            params.sensor.resolution = IDEAL_RESOLUTION;
+            params.sensor.noise = 0.0;
+            params.sensor.delay = false;
+            params.disturbances.current_lag.enabled = false;
+        }
         let initial_pose = match &self.initial_pose {
+            None if paper => PAPER_SETUP_INITIAL_POSE,
             None => [0.0; 3],
             Some(v) if v.len() == 3 && v.iter().all(|x| x.is_finite() && x.abs() <= 0.05) => {
                 [v[0], v[1], v[2]]
@@ -147,6 +191,7 @@ impl LoopArgs {
                 ControllerArg::Pdff => ControllerKind::Pdff,
             },
             observer: match self.observer {
+                _ if paper => apps::observers::ObserverKind::Continuous,
                 ObserverArg::Discrete => apps::observers::ObserverKind::Discrete,
                 ObserverArg::GpiPlus => apps::observers::ObserverKind::GpiPlus,
                 ObserverArg::Continuous => apps::observers::ObserverKind::Continuous,
@@ -157,6 +202,11 @@ impl LoopArgs {
             bandwidth: self.bandwidth,
             clutch_time: self.clutch,
             feedforward_lead: 0.5 * self.sample_time,
+            timing: match self.timing {
+                _ if paper => apps::closed_loop::ControlTiming::Continuous,
+                TimingArg::Sampled => apps::closed_loop::ControlTiming::Sampled,
+                TimingArg::Continuous => apps::closed_loop::ControlTiming::Continuous,
+            },
             compensation: match self.compensation {
                 CompensationArg::Interval => apps::control::Compensation::Interval,
                 CompensationArg::Hold => apps::control::Compensation::Hold,
@@ -171,6 +221,7 @@ impl LoopArgs {
                 "--bandwidth" => num(cfg.bandwidth),
                 "--order" => cfg.order.to_string(),
                 "--sample-time" => num(cfg.sample_time),
+                "--timing" => "continuous".to_string(),
                 _ => cfg.substeps.to_string(),
             };
             Failure::usage(format!("{flag} {value}: {rule}"))
@@ -209,6 +260,7 @@ pub fn check_loop(cfg: &ClosedLoopConfig) -> Result<(), (&'static str, String)> 
             "substeps" => "--substeps",
             "clutch_time" => "--clutch",
             "initial_pose" => "--initial-pose",
+            "timing" => "--timing",
             other => other,
         };
         (flag, v.rule)
@@ -274,6 +326,12 @@ const FILES: [&str; 5] = [
     "fig3_eps.png",
 ];
 
+/// The extra figure of `--setup paper`: Fig. 5's run with the smooth clutch.
+const CLUTCH_FIGURE: &str = "fig5_clutch.png";
+
+/// The clutch time of that run when `--clutch` is not given (s).
+pub const PAPER_SETUP_CLUTCH: f64 = 0.05;
+
 /// Draws a figure into its reserved file; a figure whose data cannot be plotted is skipped
 /// with a message on stderr (its temporary file is removed).
 pub fn figure(
@@ -305,10 +363,15 @@ pub fn ratio_text(r: f64) -> String {
 pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
     let cfg = args.common.config()?;
     let out = &args.common.out;
-    let names: Vec<String> = FILES.iter().map(|f| f.to_string()).collect();
+    let paper_setup = args.common.setup == SetupArg::Paper;
+    let mut names: Vec<String> = FILES.iter().map(|f| f.to_string()).collect();
+    if paper_setup {
+        names.push(CLUTCH_FIGURE.into());
+    }
     let mut files = reserve_in(out, &names, "--out")?.into_iter();
     let mut next = || files.next().expect("one reservation per file");
     let (trace, summary_file, f5, f4, f3) = (next(), next(), next(), next(), next());
+    let f5_clutch = paper_setup.then(&mut next);
     let io = |m: String| Failure {
         code: 1,
         message: m,
@@ -350,6 +413,34 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
         )
     })?;
     figure(f4, |p| fig4(p, geso, pdff, axis))?;
+    // the paper set-up's peaking run again with the smooth clutch, beside Fig. 5
+    let clutch_time = if cfg.clutch_time > 0.0 {
+        cfg.clutch_time
+    } else {
+        PAPER_SETUP_CLUTCH
+    };
+    let clutch_summary = match f5_clutch {
+        Some(file) => {
+            let clutched = ClosedLoopConfig {
+                clutch_time,
+                ..cfg.clone()
+            };
+            let (cs, c_samples) = collect(&clutched)?;
+            figure(file, |p| {
+                fig5(
+                    p,
+                    &c_samples,
+                    axis,
+                    &format!(
+                        "{:?} scenario, {:?} controller, clutch {clutch_time} s: axis {name}",
+                        cfg.scenario, cfg.controller
+                    ),
+                )
+            })?;
+            Some(cs)
+        }
+        None => None,
+    };
     // Fig. 3: input-gain error eps on every axis
     let eps_values = [0.7, 0.85, 1.0, 1.15, 1.3];
     let mut runs = Vec::new();
@@ -390,12 +481,25 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
             "pdff_over_geso": if compared && ratio.is_finite() { Some(ratio) } else { None },
         },
         "eps_sweep": eps_table,
+        "setup": if paper_setup { "paper" } else { "realistic" },
+        "clutched": clutch_summary.as_ref().map(|c| serde_json::json!({
+            "clutch_time": clutch_time,
+            "status": c.status(),
+            "peak_force": axis_of(c).peak_force,
+            "rms_error": axis_of(c).rms_error,
+        })),
     });
     let text = serde_json::to_string_pretty(&json).map_err(|e| io(e.to_string()))?;
     crate::honest::check_json(
         &json,
         "summary.json",
-        &["message", "pdff_over_geso", "rms_error", "max_error"],
+        &[
+            "message",
+            "pdff_over_geso",
+            "rms_error",
+            "max_error",
+            "clutched",
+        ],
     )?;
     summary_file.write(text.as_bytes())?;
     let s = axis_of(&summary);
@@ -427,9 +531,18 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
             .to_lowercase()
         }
     ))?;
+    if let Some(c) = &clutch_summary {
+        crate::print_out(&format!(
+            "with the clutch ({clutch_time} s): peak force {:.3} (without: {:.3}), RMS error {:.3e}\n",
+            axis_of(c).peak_force,
+            s.peak_force,
+            axis_of(c).rms_error
+        ))?;
+    }
     crate::print_out(&format!(
-        "wrote {}/summary.json, trace.csv, fig3_eps.png, fig4_geso_vs_pdff.png, fig5_signals.png\n",
-        out.display()
+        "wrote {}/summary.json, trace.csv, fig3_eps.png, fig4_geso_vs_pdff.png, fig5_signals.png{}\n",
+        out.display(),
+        if paper_setup { ", fig5_clutch.png" } else { "" }
     ))?;
     if summary.diverged {
         return Err(Failure {

@@ -183,6 +183,43 @@ fn simulate_writes_summary_trace_and_figures() {
 }
 
 #[test]
+fn the_paper_setup_peaks_and_the_clutch_removes_the_peak() {
+    let dir = temp_dir("paper-setup");
+    let (code, out, err) = geso(&[
+        "simulate",
+        "--setup",
+        "paper",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("with the clutch"), "{out}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(v["setup"], "paper");
+    // the 10 um initial estimation error peaks the force (28.6 N measured) on top of the
+    // 6.1 N of the move; the clutch keeps it at the move's
+    let peak = v["y"]["peak_force"].as_f64().unwrap();
+    let clutched = v["clutched"]["peak_force"].as_f64().unwrap();
+    assert!(peak > 20.0 && clutched < 7.0, "{peak} vs {clutched}");
+    for fig in ["fig5_signals.png", "fig5_clutch.png"] {
+        let bytes = std::fs::read(dir.join(fig)).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG", "{fig}");
+    }
+    // a continuous-time law needs the continuous-time observer
+    let (code, _, err) = geso(&[
+        "simulate",
+        "--timing",
+        "continuous",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--timing continuous"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn sweep_writes_tables_and_rejects_bad_values_before_writing() {
     let dir = temp_dir("sweep");
     let (code, _, err) = geso(&[

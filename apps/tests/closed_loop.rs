@@ -212,34 +212,50 @@ fn the_paper_loop_runs_the_generated_observer_and_matches_the_runtime_one() {
 }
 
 #[test]
-fn the_default_substeps_are_converged_in_closed_loop() {
-    // A second method as the reference: the same run with 16 RK4 substeps. The sensor is
-    // made fine (1e-15 m) so that a quantization level flipped by a rounding difference
-    // cannot send the runs apart; what remains is the integration error.
+fn the_default_substeps_are_the_fewest_converged_ones() {
+    // A second method as the reference: the same paper run with 16 RK4 substeps. The sensor
+    // is made fine (1e-15 m) so that a quantization level flipped by a rounding difference
+    // cannot send the runs apart; what remains is the integration error. The default is the
+    // smallest substep count whose deviation stays below 1 % of the 2.44 nm encoder step.
     let fine = |substeps: u32| {
         let mut cfg = ClosedLoopConfig {
             substeps,
-            duration: Some(1.0),
             ..ClosedLoopConfig::default()
         };
         cfg.params.sensor.resolution = 1e-15;
         simulate(&cfg).1
     };
     let reference = fine(16);
-    let max_dev = |run: &[Sample]| {
-        run.iter()
+    let max_dev = |substeps: u32| {
+        fine(substeps)
+            .iter()
             .zip(&reference)
             .flat_map(|(a, b)| (0..2).map(move |k| (a.q[k] - b.q[k]).abs()))
             .fold(0.0, f64::max)
     };
-    let (d1, d2, d4) = (max_dev(&fine(1)), max_dev(&fine(2)), max_dev(&fine(4)));
+    let tolerance = 0.01
+        * stage_model::params::StageParams::default()
+            .sensor
+            .resolution;
+    let default = ClosedLoopConfig::default().substeps;
+    let devs: Vec<(u32, f64)> = (1..=default.max(4)).map(|n| (n, max_dev(n))).collect();
+    let shown: Vec<String> = devs.iter().map(|(n, d)| format!("{n}: {d:.2e}")).collect();
     println!(
-        "max |q - q_16| over 1 s: 1 substep {d1:.2e} m, 2: {d2:.2e} m, 4 (default): {d4:.2e} m"
+        "max |q - q_16| over the paper run (m), by substeps: {}; tolerance {tolerance:.2e}",
+        shown.join(", ")
     );
-    // the default (4) is far below the 2.44 nm quantum, and the error shrinks with the step
-    assert!(d4 < 1e-12, "{d4:e}");
-    assert!(d4 <= d2 && d2 <= d1, "{d1:e} {d2:e} {d4:e}");
-    assert!(d1 < 0.1 * 2.44e-9, "{d1:e}");
+    for &(n, d) in &devs {
+        if n < default {
+            assert!(
+                d >= tolerance,
+                "{n} substeps are converged too ({d:e}): lower the default"
+            );
+        } else if n == default {
+            assert!(d < tolerance, "the default {n} is not converged: {d:e}");
+        }
+    }
+    // the error shrinks with the step (4th order)
+    assert!(devs.windows(2).all(|w| w[1].1 <= w[0].1), "{devs:?}");
 }
 
 #[test]
@@ -303,4 +319,34 @@ fn a_slowly_growing_loop_is_reported_unstable_not_as_a_small_error() {
     };
     assert_eq!(status(0.6), apps::closed_loop::RunStatus::Unstable);
     assert_eq!(status(0.62), apps::closed_loop::RunStatus::Ok);
+}
+
+#[test]
+fn the_interval_compensated_sampled_loop_matches_the_continuous_time_loop() {
+    // The continuous-time loop (law (10) and observer (7) evaluated inside every RK4 stage)
+    // is a second model of what the sampled loop approximates; with interval compensation
+    // the sampled loop tracks like it, within 10 % in RMS error (measured 1.8 %-2.1 % for
+    // eps in 0.85..1.15), where the held estimate is 37x worse.
+    for eps in [0.85, 1.15] {
+        let rms = |observer, timing| {
+            let mut cfg = ClosedLoopConfig {
+                observer,
+                timing,
+                ..ClosedLoopConfig::default()
+            };
+            cfg.params.mover.input_gain_error = [eps; 3];
+            let (s, _) = simulate(&cfg);
+            assert_eq!(s.status(), apps::closed_loop::RunStatus::Ok, "eps = {eps}");
+            s.y.rms_error
+        };
+        use apps::closed_loop::ControlTiming;
+        use apps::observers::ObserverKind;
+        let sampled = rms(ObserverKind::Discrete, ControlTiming::Sampled);
+        let continuous = rms(ObserverKind::Continuous, ControlTiming::Continuous);
+        println!("eps = {eps}: sampled (interval) {sampled:e} m, continuous-time {continuous:e} m");
+        assert!(
+            (sampled / continuous - 1.0).abs() < 0.1,
+            "eps = {eps}: {sampled:e} vs {continuous:e}"
+        );
+    }
 }

@@ -1,8 +1,9 @@
 //! Speed of the full stage model (every default disturbance on, current lag included).
 //!
-//! * `stage/sample_10khz_4_substeps`: one 100 us controller sample, commutation law and
-//!   four RK4 substeps (16 right-hand-side evaluations). Simulated seconds per wall-clock
-//!   second = 1e-4 s / (time per sample).
+//! * `stage/sample_10khz_2_substeps`: one 100 us controller sample, commutation law and
+//!   the closed loop's default two RK4 substeps (8 right-hand-side evaluations). Simulated
+//!   seconds per wall-clock second = 1e-4 s / (time per sample);
+//! * `stage/sample_10khz_4_substeps`: the same with four substeps (16 evaluations);
 //! * `stage/command`: the commutation law alone (allocation, current references);
 //! * `stage/advance_4_substeps`: the four RK4 substeps alone;
 //! * `stage/rhs`: one evaluation of the readable reference right-hand side;
@@ -20,17 +21,19 @@ fn bench(c: &mut Criterion) {
     let mut stage = Stage::new(StageParams::default()).expect("default parameters");
     stage.set_motion([0.01, -0.02, 1e-4], [0.1, 0.05, 0.0]);
     let mut k = 0u64;
-    group.bench_function("sample_10khz_4_substeps", |b| {
-        b.iter(|| {
-            k += 1;
-            let f = (k as f64 * 1e-3).sin();
-            let q = stage.measure();
-            stage
-                .command(black_box([5.0 * f, -3.0 * f, 0.01 * f]), q)
-                .expect("allocation");
-            stage.advance(1e-4, 4);
-        })
-    });
+    for substeps in [2, 4] {
+        group.bench_function(format!("sample_10khz_{substeps}_substeps"), |b| {
+            b.iter(|| {
+                k += 1;
+                let f = (k as f64 * 1e-3).sin();
+                let q = stage.measure();
+                stage
+                    .command(black_box([5.0 * f, -3.0 * f, 0.01 * f]), q)
+                    .expect("allocation");
+                stage.advance(1e-4, substeps);
+            })
+        });
+    }
     group.bench_function("command", |b| {
         b.iter(|| {
             k += 1;

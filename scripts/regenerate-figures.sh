@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Regenerates every figure and table under docs/figures that the README shows: the paper
+# scenario (realistic set-up and --setup paper), hold vs interval compensation vs the
+# continuous-time loop, and the five sweeps. Takes a few seconds after the release build.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build -q --release -p apps
+geso=./target/release/geso
+$geso simulate --scenario paper --out docs/figures
+$geso simulate --scenario paper --setup paper --out docs/figures/paper-setup
+$geso simulate --scenario paper --compensation hold --out docs/figures/hold
+$geso simulate --scenario paper --observer continuous --timing continuous --out docs/figures/continuous
+$geso sweep eps --values 0.5,0.8,1,1.25,2 --out docs/figures
+$geso sweep bandwidth --values 100,200,300,500,1000 --out docs/figures
+$geso sweep order --values 1,2,3,5,7 --out docs/figures
+$geso sweep sample-time --values 5e-5,1e-4,2e-4,5e-4,1e-3 --out docs/figures
+$geso sweep noise --values 0,1e-9,1e-8,1e-7 --out docs/figures
+python3 scripts/compensation_table.py
