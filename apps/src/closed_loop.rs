@@ -362,7 +362,7 @@ impl Joint {
         substeps: u32,
         res: [f64; 3],
         mut law: Option<&mut ContinuousLaw<'_>>,
-    ) -> Result<(), String> {
+    ) -> Result<[f64; 3], String> {
         stage.refresh_angle_base();
         let quant = |x: &stage_model::stage::State| -> [f64; 3] {
             std::array::from_fn(|a| (x[a] / res[a]).round() * res[a])
@@ -374,6 +374,9 @@ impl Joint {
             Some(f) => f(stage, t, x, o),
             None => Ok(u),
         };
+        // the RK4-weighted average of the input over the span (the held u when there is no
+        // law): what the plant's velocity change over the span integrates
+        let mut mean = [0.0; 3];
         for _ in 0..substeps {
             let u1 = input(stage, t, &mut xp, &obs.x)?;
             let k1p = stage.rhs_fast(t, &xp);
@@ -399,6 +402,9 @@ impl Joint {
             let u4 = input(stage, t + h, &mut x4, &self.tmp)?;
             let k4p = stage.rhs_fast(t + h, &x4);
             obs.derivative(&self.tmp, quant(&x4), u4, &mut self.k[3]);
+            for a in 0..3 {
+                mean[a] += (u1[a] + 2.0 * (u2[a] + u3[a]) + u4[a]) / (6.0 * substeps as f64);
+            }
             xp += (k1p + (k2p + k3p) * 2.0 + k4p) * (h / 6.0);
             for i in 0..obs.x.len() {
                 obs.x[i] +=
@@ -407,7 +413,7 @@ impl Joint {
             t += h;
         }
         stage.set_state(xp, t);
-        Ok(())
+        Ok(mean)
     }
 }
 
@@ -603,6 +609,9 @@ pub fn run(
             ));
             break;
         }
+        // the input the plant met over the interval: the held force, or the continuous law's
+        // average over the RK4 stages
+        let mut met = applied;
         match (&mut continuous, &mut joint) {
             (Some(c), Some(j)) => {
                 let n = cfg.order + 2;
@@ -634,7 +643,7 @@ pub fn run(
                     ControlTiming::Continuous => Some(&mut law_at),
                     ControlTiming::Sampled => None,
                 };
-                if let Err(e) = j.advance(
+                match j.advance(
                     &mut stage,
                     c,
                     applied,
@@ -643,9 +652,12 @@ pub fn run(
                     res,
                     law_ref,
                 ) {
-                    diverged = true;
-                    message = Some(format!("stopped at t = {t:.4} s: {e}"));
-                    break;
+                    Ok(mean) => met = mean,
+                    Err(e) => {
+                        diverged = true;
+                        message = Some(format!("stopped at t = {t:.4} s: {e}"));
+                        break;
+                    }
                 }
             }
             _ => stage.advance(cfg.sample_time, cfg.substeps),
@@ -653,7 +665,7 @@ pub fn run(
         let mut sample = sample;
         let qd_next = stage.velocity();
         sample.f =
-            std::array::from_fn(|a| (qd_next[a] - qd[a]) / cfg.sample_time - applied[a] / mass[a]);
+            std::array::from_fn(|a| (qd_next[a] - qd[a]) / cfg.sample_time - met[a] / mass[a]);
         if !sample.f.iter().all(|v| v.is_finite()) {
             diverged = true;
             message = Some(format!(

@@ -12,7 +12,7 @@ fn main() {
         let q = s.measure();
         s.command([5.0 * f, -3.0 * f, 0.01 * f], q)
             .expect("allocation");
-        s.advance(1e-4, 4);
+        s.advance(1e-4, 2);
     }
     println!("{:?}", s.pose());
 }
