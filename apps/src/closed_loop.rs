@@ -14,8 +14,9 @@
 //! over the coming hold interval from the GESO's derivative estimates, or `xi^[k]` held
 //! (`Compensation::Hold`). The true lumped disturbance of the paper, `f = q'' - M^-1 tau`
 //! (what `xi` stands for), is logged as the interval average the held force meets,
-//! `f[k] = (q'(t_k + T) - q'(t_k)) / T - M^-1 tau_applied[k]`, beside the estimate the law
-//! used for that interval. A run whose state leaves 1 m (or 1 rad) or turns non-finite
+//! `f[k] = (q'(t_k + T) - q'(t_k)) / T - M^-1 tau_applied[k]` (for the continuous-time law,
+//! the applied force averaged over the RK4 stages), beside the estimate the law used for
+//! that interval. A run whose state leaves 1 m (or 1 rad) or turns non-finite
 //! stops at that sample with `diverged = true`; everything logged so far stays valid.
 //!
 //! ```
@@ -155,7 +156,8 @@ pub struct Sample {
     /// applied generalized force (after the commutation law)
     pub tau_applied: [f64; 3],
     /// true lumped disturbance averaged over the hold interval `[t, t + T]`:
-    /// `(q'(t + T) - q'(t)) / T - M^-1 tau_applied`
+    /// `(q'(t + T) - q'(t)) / T - M^-1 tau_applied` (the continuous-time law: the applied
+    /// force averaged over the interval's RK4 stages)
     pub f: [f64; 3],
     /// the disturbance estimate law (10) used for that interval (see [`Compensation`])
     pub f_hat: [f64; 3],
@@ -572,8 +574,8 @@ pub fn run(
             qdd_ref: r[2],
             tau_r,
             tau_applied: applied,
-            // the interval average, completed after the stage has advanced
-            f: std::array::from_fn(|a| qdd[a] - applied[a] / mass[a]),
+            // the interval average, set once the stage has advanced
+            f: [0.0; 3],
             f_hat: xi_logged,
             qd_hat: vel,
             y,
