@@ -1,0 +1,46 @@
+//! The real Schur step of the Lyapunov solver against nalgebra's Schur (the one it used
+//! before), and the whole dense solve, at n = 400 on the matrices of `lyapunov_timing`: the
+//! best of 15 alternating runs each (ms). Used by the README's "Against LAPACK" paragraph.
+//!
+//! Run: `cargo run --release -p observer-design --example schur_timing`
+
+use faer::Mat;
+use observer_design::lyapunov::solve_continuous;
+use observer_design::placement::SplitMix;
+use observer_design::schur::RealSchur;
+use std::time::Instant;
+
+fn main() {
+    let n = 400;
+    let mut rng = SplitMix(42);
+    let g = Mat::from_fn(n, n, |_, _| rng.normal());
+    let s = Mat::from_fn(n, n, |_, _| rng.normal());
+    let gg = &g * g.transpose() * (1.0 / n as f64);
+    let a = Mat::from_fn(n, n, |i, j| {
+        -(if i == j { 1.0 } else { 0.0 }) - gg[(i, j)] + 0.5 * (s[(i, j)] - s[(j, i)])
+    });
+    let q = Mat::<f64>::identity(n, n);
+    let best = |f: &mut dyn FnMut()| {
+        let t = Instant::now();
+        f();
+        t.elapsed().as_secs_f64() * 1e3
+    };
+    let (mut ours, mut theirs, mut whole) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    for _ in 0..15 {
+        ours = ours.min(best(&mut || {
+            std::hint::black_box(RealSchur::new(a.as_ref()).expect("converges"));
+        }));
+        let m = nalgebra::DMatrix::from_fn(n, n, |i, j| a[(i, j)]);
+        theirs = theirs.min(best(&mut || {
+            std::hint::black_box(nalgebra::linalg::Schur::try_new(
+                m.clone(),
+                f64::EPSILON,
+                100 * n,
+            ));
+        }));
+        whole = whole.min(best(&mut || {
+            std::hint::black_box(solve_continuous(a.as_ref(), q.as_ref()).expect("stable"));
+        }));
+    }
+    println!("n = {n}: Schur (faer Hessenberg + Francis QR) {ours:.1} ms, nalgebra Schur {theirs:.1} ms, whole Lyapunov solve {whole:.1} ms");
+}
