@@ -69,7 +69,8 @@ pub struct ClosedLoopConfig {
     pub observer: ObserverKind,
     /// controller sample time (s)
     pub sample_time: f64,
-    /// RK4 substeps per sample
+    /// RK4 substeps per sample; [`default_substeps`] gives the converged default of an
+    /// observer (1 for the default discrete one)
     pub substeps: u32,
     /// observer order m
     pub order: usize,
@@ -99,6 +100,20 @@ pub struct ClosedLoopConfig {
     pub params: StageParams,
 }
 
+/// The fewest RK4 substeps per 100 us sample that are converged over the paper run (the
+/// positions within 1 % of the 2.44 nm encoder step of a 16-substep run; a test pins it):
+/// 1 where the stage integrates itself ([`stage_model::stage::Stage::advance`] weighs the
+/// current loops' decay exactly), 2 for the plain joint RK4 of plant and continuous observer
+/// ([`ObserverKind::Continuous`]) when the current lag is on, whose transients plain RK4
+/// samples at the stage times.
+pub fn default_substeps(observer: ObserverKind, current_lag: bool) -> u32 {
+    if observer == ObserverKind::Continuous && current_lag {
+        2
+    } else {
+        1
+    }
+}
+
 impl Default for ClosedLoopConfig {
     fn default() -> Self {
         Self {
@@ -106,7 +121,7 @@ impl Default for ClosedLoopConfig {
             controller: ControllerKind::Geso,
             observer: ObserverKind::Discrete,
             sample_time: 1e-4,
-            substeps: 2,
+            substeps: 1,
             order: 5,
             bandwidth: 300.0,
             clutch_time: 0.0,
@@ -525,10 +540,10 @@ pub fn run(
                 })
             }
         };
-        let r = traj.eval(t).d;
+        let r = traj.motion(t);
         // the held force acts over [t, t + T]: its acceleration feed-forward is taken at the
         // middle of the interval (the ZOH-consistent sample of q''^r)
-        let r_ff = traj.eval(t + cfg.feedforward_lead).d[2];
+        let r_ff = traj.motion(t + cfg.feedforward_lead)[2];
         let pos = estimates.map(|e| e.0);
         let vel = estimates.map(|e| e.1);
         let xi = estimates.map(|e| e.2);
@@ -561,7 +576,9 @@ pub fn run(
             Some(g) => g.observer.predict(&applied).expect("three axes"),
             None => discrete.predict(applied),
         }
-        let qdd = stage.acceleration();
+        // q'' now: the first RK4 stage of the coming advance gives it, except when the
+        // stage is integrated jointly with the continuous observer
+        let qdd_now = joint.is_some().then(|| stage.acceleration());
         let q = stage.pose();
         let qd = stage.velocity();
         let sample = Sample {
@@ -570,7 +587,8 @@ pub fn run(
             q_ref: r[0],
             qd,
             qd_ref: r[1],
-            qdd,
+            // set once the stage has advanced
+            qdd: [0.0; 3],
             qdd_ref: r[2],
             tau_r,
             tau_applied: applied,
@@ -582,7 +600,6 @@ pub fn run(
             saturated: alloc.saturated,
         };
         let finite = [
-            &sample.qdd,
             &sample.tau_r,
             &sample.tau_applied,
             &sample.f,
@@ -623,7 +640,7 @@ pub fn run(
                                   x: &mut State,
                                   o: &[f64]|
                  -> Result<[f64; 3], String> {
-                    let r = traj.eval(ts).d;
+                    let r = traj.motion(ts);
                     let tau = law.force(
                         ts,
                         &[r[0], r[1], r[2]],
@@ -668,7 +685,10 @@ pub fn run(
         let qd_next = stage.velocity();
         sample.f =
             std::array::from_fn(|a| (qd_next[a] - qd[a]) / cfg.sample_time - met[a] / mass[a]);
-        if !sample.f.iter().all(|v| v.is_finite()) {
+        sample.qdd = qdd_now
+            .or(stage.start_acceleration())
+            .unwrap_or([f64::NAN; 3]);
+        if !sample.f.iter().chain(&sample.qdd).all(|v| v.is_finite()) {
             diverged = true;
             message = Some(format!(
                 "diverged at t = {t:.4} s: the acceleration over the interval is not finite"

@@ -5,6 +5,7 @@ use crate::report::{fig4, fig5, fig_runs, write_trace, AXES, PLOT_POINTS};
 use crate::Failure;
 use apps::closed_loop::{run, ClosedLoopConfig, RunStatus, Sample, Summary};
 use apps::control::ControllerKind;
+use apps::observers::ObserverKind;
 use apps::scenario::Scenario;
 use clap::{Args, ValueEnum};
 use observer_design::limits::num;
@@ -104,14 +105,15 @@ pub struct LoopArgs {
     #[arg(long, default_value_t = 5, allow_hyphen_values = true)]
     pub order: usize,
     /// Controller sample time in seconds, in [1e-7, 1e-2]; a run takes at most 6e5 RK4
-    /// steps (duration / T times --substeps), so T >= 5e-6 s in the paper scenario (1.5 s)
-    /// with the default 2 substeps.
+    /// steps (duration / T times --substeps), so T >= 2.5e-6 s in the paper scenario (1.5 s)
+    /// with the default single substep.
     #[arg(long, default_value_t = 1e-4, allow_hyphen_values = true)]
     pub sample_time: f64,
-    /// RK4 substeps per sample, in 1..=256; the default 2 is the fewest whose positions stay
-    /// within 1 % of the encoder step of a 16-substep run over the paper scenario.
-    #[arg(long, default_value_t = 2, allow_hyphen_values = true)]
-    pub substeps: u32,
+    /// RK4 substeps per sample, in 1..=256; the default is the fewest whose positions stay
+    /// within 1 % of the encoder step of a 16-substep run over the paper scenario: 1, or 2
+    /// with --observer continuous and the current lag on.
+    #[arg(long, allow_hyphen_values = true)]
+    pub substeps: Option<u32>,
     /// Simulation set-up: the realistic stage, or the paper's idealized simulation.
     #[arg(long, value_enum, default_value_t = SetupArg::Realistic)]
     pub setup: SetupArg,
@@ -180,6 +182,12 @@ impl LoopArgs {
                 )));
             }
         };
+        let observer = match self.observer {
+            _ if paper => ObserverKind::Continuous,
+            ObserverArg::Discrete => ObserverKind::Discrete,
+            ObserverArg::GpiPlus => ObserverKind::GpiPlus,
+            ObserverArg::Continuous => ObserverKind::Continuous,
+        };
         let cfg = ClosedLoopConfig {
             scenario: match self.scenario {
                 ScenarioArg::Paper => Scenario::Paper,
@@ -190,14 +198,14 @@ impl LoopArgs {
                 ControllerArg::Geso => ControllerKind::Geso,
                 ControllerArg::Pdff => ControllerKind::Pdff,
             },
-            observer: match self.observer {
-                _ if paper => apps::observers::ObserverKind::Continuous,
-                ObserverArg::Discrete => apps::observers::ObserverKind::Discrete,
-                ObserverArg::GpiPlus => apps::observers::ObserverKind::GpiPlus,
-                ObserverArg::Continuous => apps::observers::ObserverKind::Continuous,
-            },
+            observer,
             sample_time: self.sample_time,
-            substeps: self.substeps,
+            substeps: self.substeps.unwrap_or_else(|| {
+                apps::closed_loop::default_substeps(
+                    observer,
+                    params.disturbances.current_lag.enabled,
+                )
+            }),
             order: self.order,
             bandwidth: self.bandwidth,
             clutch_time: self.clutch,
@@ -226,24 +234,17 @@ impl LoopArgs {
             };
             Failure::usage(format!("{flag} {value}: {rule}"))
         })?;
+        // the stage weighs the current loops' decay exactly at any step; the joint RK4 of
+        // plant and continuous observer integrates them as ODEs, and RK4 on -1/tau goes
+        // unstable beyond h = 2.79 tau
         let lag = &cfg.params.disturbances.current_lag;
-        let h = self.sample_time / self.substeps as f64;
-        if lag.enabled && h > 2.0 * lag.time_constant {
-            let need = (self.sample_time / (2.0 * lag.time_constant)).ceil();
-            if self.observer == ObserverArg::Continuous {
-                // the joint RK4 of plant and continuous observer integrates the current
-                // loops too, and RK4 on -1/tau goes unstable beyond h = 2.79 tau
-                return Err(Failure::usage(format!(
-                    "--substeps {}: the RK4 step {:.3e} s exceeds twice the current-loop time constant ({:.3e} s); --observer continuous integrates the current loops by RK4, which goes unstable there; use --substeps >= {need}",
-                    self.substeps, h, lag.time_constant
-                )));
-            }
-            // otherwise the currents are exact (closed form): not a stability limit, but
-            // RK4 samples the force of their exponential transients too coarsely
-            eprintln!(
-                "warning: --substeps {}: the RK4 step {:.3e} s exceeds twice the current-loop time constant ({:.3e} s); the currents are exact, but RK4 under-resolves the force of their transients. --substeps >= {need} resolves them",
-                self.substeps, h, lag.time_constant
-            );
+        let h = cfg.sample_time / cfg.substeps as f64;
+        if lag.enabled && h > 2.0 * lag.time_constant && observer == ObserverKind::Continuous {
+            let need = (cfg.sample_time / (2.0 * lag.time_constant)).ceil();
+            return Err(Failure::usage(format!(
+                "--substeps {}: the RK4 step {:.3e} s exceeds twice the current-loop time constant ({:.3e} s); --observer continuous integrates the current loops by RK4, which goes unstable there; use --substeps >= {need}",
+                cfg.substeps, h, lag.time_constant
+            )));
         }
         Ok(cfg)
     }

@@ -478,8 +478,10 @@ fn design_synthesize_lmi_without_the_feature_says_how_to_get_it() {
 }
 
 #[test]
-fn simulate_warns_when_the_rk4_step_exceeds_twice_the_current_lag() {
-    // the currents are exact, so a coarse step is an accuracy warning, not an error
+fn a_step_over_twice_the_current_lag_is_refused_only_for_the_joint_rk4() {
+    // the stage weighs the currents' decay in closed form: a step of 20 time constants runs
+    // without a word (its accuracy: `one_substep_stays_converged_with_a_current_loop_far_
+    // faster_than_the_step` in closed_loop.rs)
     let dir = temp_dir("lag");
     std::fs::create_dir_all(&dir).unwrap();
     let config = dir.join("fast_lag.toml");
@@ -499,10 +501,7 @@ fn simulate_warns_when_the_rk4_step_exceeds_twice_the_current_lag() {
         out_dir.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{err}");
-    assert!(
-        err.contains("warning: --substeps 1") && err.contains("--substeps >= 10"),
-        "{err}"
-    );
+    assert!(!err.contains("warning"), "{err}");
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
             .unwrap();
@@ -521,7 +520,10 @@ fn simulate_warns_when_the_rk4_step_exceeds_twice_the_current_lag() {
         out_dir.to_str().unwrap(),
     ]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("--observer continuous"), "{err}");
+    assert!(
+        err.contains("--observer continuous") && err.contains("--substeps >= 10"),
+        "{err}"
+    );
     assert!(!out_dir.exists());
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -738,11 +738,11 @@ fn a_diverged_sweep_row_has_no_error_numbers() {
     check(&dir, &args, Some(0));
     let md = std::fs::read_to_string(dir.join("s/sweep_eps.md")).unwrap();
     assert!(
-        md.contains("| 0.2 | 2 | diverged | - | - | - | - | - |"),
+        md.contains("| 0.2 | 1 | diverged | - | - | - | - | - |"),
         "{md}"
     );
     let csv = std::fs::read_to_string(dir.join("s/sweep_eps.csv")).unwrap();
-    assert!(csv.contains("\n0.2,2,diverged,,,,,,,,,"), "{csv}");
+    assert!(csv.contains("\n0.2,1,diverged,,,,,,,,,"), "{csv}");
 }
 
 #[test]

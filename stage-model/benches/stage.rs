@@ -1,9 +1,11 @@
 //! Speed of the full stage model (every default disturbance on, current lag included).
 //!
-//! * `stage/sample_10khz_2_substeps`: one 100 us controller sample, commutation law and
-//!   the closed loop's default two RK4 substeps (8 right-hand-side evaluations). Simulated
-//!   seconds per wall-clock second = 1e-4 s / (time per sample);
-//! * `stage/sample_10khz_4_substeps`: the same with four substeps (16 evaluations);
+//! * `stage/sample_10khz_1_substeps`: one 100 us controller sample with the closed loop's
+//!   default single RK4 substep (4 right-hand sides): sensor, a PD force
+//!   ([`stage_model::drive::PdDrive`], which keeps the mover near its working point), the
+//!   commutation law and the substep. Simulated seconds per wall-clock second = 1e-4 s /
+//!   (time per sample);
+//! * `stage/sample_10khz_2_substeps`, `..._4_substeps`: the same with 2 and 4 substeps;
 //! * `stage/command`: the commutation law alone (allocation, current references);
 //! * `stage/advance_4_substeps`: the four RK4 substeps alone;
 //! * `stage/rhs`: one evaluation of the readable reference right-hand side;
@@ -12,6 +14,7 @@
 //! Run: `cargo bench -p stage-model --bench stage`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use stage_model::drive::PdDrive;
 use stage_model::params::StageParams;
 use stage_model::stage::Stage;
 use std::hint::black_box;
@@ -19,21 +22,18 @@ use std::hint::black_box;
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("stage");
     let mut stage = Stage::new(StageParams::default()).expect("default parameters");
-    stage.set_motion([0.01, -0.02, 1e-4], [0.1, 0.05, 0.0]);
-    let mut k = 0u64;
-    for substeps in [2, 4] {
+    stage.set_motion([0.01, -0.02, 1e-4], [0.0; 3]);
+    let drive = PdDrive::new(&stage);
+    for substeps in [1, 2, 4] {
         group.bench_function(format!("sample_10khz_{substeps}_substeps"), |b| {
             b.iter(|| {
-                k += 1;
-                let f = (k as f64 * 1e-3).sin();
-                let q = stage.measure();
-                stage
-                    .command(black_box([5.0 * f, -3.0 * f, 0.01 * f]), q)
-                    .expect("allocation");
-                stage.advance(1e-4, substeps);
+                drive
+                    .step(&mut stage, black_box(1e-4), substeps)
+                    .expect("allocation")
             })
         });
     }
+    let mut k = 0u64;
     group.bench_function("command", |b| {
         b.iter(|| {
             k += 1;

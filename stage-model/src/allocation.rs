@@ -23,7 +23,7 @@
 //! assert!((out.achieved[0] - 10.0).abs() < 1e-12);
 //! ```
 
-use crate::motors::Geometry;
+use crate::motors::{sin_cos_near4, AngleBase, Geometry};
 use crate::params::StageParams;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
@@ -67,6 +67,8 @@ pub struct Allocator {
     k: f64,
     limit: f64,
     offset: f64,
+    /// `(sin, cos)` of the commutation offset
+    offset_sc: (f64, f64),
     yaw_compensated: bool,
 }
 
@@ -82,6 +84,11 @@ impl Allocator {
                 c.offset.to_radians()
             } else {
                 0.0
+            },
+            offset_sc: if c.enabled {
+                c.offset.to_radians().sin_cos()
+            } else {
+                (0.0, 1.0)
             },
             yaw_compensated: !c.enabled || c.yaw_compensated,
         }
@@ -120,6 +127,28 @@ impl Allocator {
 
     /// Full commutation law: thrusts within the current limit, then phase currents.
     pub fn allocate(&self, tau: [f64; 3], pose: [f64; 3]) -> Result<Allocation, AllocationError> {
+        self.allocate_with(tau, pose, None)
+    }
+
+    /// [`Allocator::allocate`] with the sines and cosines of the commutation angles taken by
+    /// angle addition from `base` (the stage's [`AngleBase`]: yaw, then the four electrical
+    /// angles) where the angles lie within its series range, and rotated by the commutation
+    /// offset. The same currents to rounding; saves five `sin_cos` calls per sample.
+    pub fn allocate_near(
+        &self,
+        tau: [f64; 3],
+        pose: [f64; 3],
+        base: &AngleBase,
+    ) -> Result<Allocation, AllocationError> {
+        self.allocate_with(tau, pose, Some(base))
+    }
+
+    fn allocate_with(
+        &self,
+        tau: [f64; 3],
+        pose: [f64; 3],
+        base: Option<&AngleBase>,
+    ) -> Result<Allocation, AllocationError> {
         if tau.iter().chain(pose.iter()).any(|v| !v.is_finite()) {
             return Err(AllocationError::NonFinite(tau));
         }
@@ -144,9 +173,21 @@ impl Allocator {
         } else {
             [pose[0], pose[1], 0.0]
         };
-        let angles = self.geometry.electrical_angles(p);
+        let commutation: [(f64, f64); 4] = match base {
+            None => {
+                let angles = self.geometry.electrical_angles(p);
+                angles.map(|a| (a + self.offset).sin_cos())
+            }
+            Some(b) => {
+                let yaw = b.sin_cos(0, p[2]);
+                let angles = self.geometry.electrical_angles_with(p, yaw);
+                let (s, c) = sin_cos_near4(angles, &b.entries[1..5]);
+                let (so, co) = self.offset_sc;
+                std::array::from_fn(|k| (s[k] * co + c[k] * so, c[k] * co - s[k] * so))
+            }
+        };
         let currents = std::array::from_fn(|k| {
-            let (s, c) = (angles[k] + self.offset).sin_cos();
+            let (s, c) = commutation[k];
             let amp = thrust[k] / self.k;
             [amp * c, amp * s]
         });

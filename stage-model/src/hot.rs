@@ -89,7 +89,7 @@ impl Hot {
     }
 
     /// `x' = f(t, x)` with the held current references `i_ref`, angles near `base`.
-    #[inline]
+    #[inline(always)]
     pub fn rhs(&self, t: f64, x: &State, i_ref: &[f64; 8], base: &AngleBase) -> State {
         let q = Mech::from_fn(|k, _| x[k]);
         let currents: [f64; 8] = std::array::from_fn(|k| x[6 + k]);
@@ -112,8 +112,51 @@ impl Hot {
     }
 
     /// The mechanical part `(q', q'')` of the right-hand side for the phase `currents`.
-    #[inline]
+    #[inline(always)]
     pub fn mech_rhs(&self, t: f64, x: &Mech, currents: &[f64; 8], base: &AngleBase) -> Mech {
+        let local = self.local(x, base);
+        let thrust = self.law.thrust4(local.s1, local.c1, currents, t);
+        self.acceleration(&local, x, thrust)
+    }
+
+    /// [`Hot::mech_rhs`] and the part of `q''` proportional to the current deviation `gap`
+    /// (the phase currents minus `gap` give the rest): the force is affine in the phase
+    /// currents, so `q''(currents) = q''(currents - gap) + b` exactly, with `b` from the thrusts
+    /// of `gap` alone (no offsets, no ripple), the force geometry and the rigid body without
+    /// its velocity terms. One evaluation of the angles serves both; `at_base` says that `x`
+    /// is the state the base was taken at (the first stage of a sample), whose sines and
+    /// cosines are then the base's own, without a series.
+    #[inline(always)]
+    pub fn mech_rhs_split(
+        &self,
+        t: f64,
+        x: &Mech,
+        currents: &[f64; 8],
+        gap: &[f64; 8],
+        base: &AngleBase,
+        at_base: bool,
+    ) -> (Mech, [f64; 3]) {
+        let local = if at_base {
+            let e = &base.entries;
+            Local {
+                s: e[0].1,
+                c: e[0].2,
+                s1: std::array::from_fn(|m| e[1 + m].1),
+                c1: std::array::from_fn(|m| e[1 + m].2),
+                cog: [e[5], e[6]],
+            }
+        } else {
+            self.local(x, base)
+        };
+        let thrust = self.law.thrust4(local.s1, local.c1, currents, t);
+        let full = self.acceleration(&local, x, thrust);
+        let linear = self.law.thrust4_linear(local.s1, local.c1, gap);
+        (full, self.linear_acceleration(&local, x, linear))
+    }
+
+    /// The angles of one state: yaw and electrical angles by [`sin_cos_near`] from `base`.
+    #[inline(always)]
+    fn local(&self, x: &Mech, base: &AngleBase) -> Local {
         let (px, py, phi) = (x[0], x[1], x[2]);
         let e = &base.entries;
         let (s, c) = sin_cos_near(phi, e[0].0, e[0].1, e[0].2);
@@ -125,11 +168,25 @@ impl Hot {
             s * (d - px) + c * py,
             s * (-d - px) + c * py,
         ];
-        let (mut fx, mut fy, mut mz) = (0.0, 0.0, 0.0);
-        let coil = [[0.0, d], [0.0, -d], [d, 0.0], [-d, 0.0]];
         let theta = sigma.map(|s| self.wavenumber * s);
         let (s1, c1) = sin_cos_near4(theta, &e[1..5]);
-        let thrust = self.law.thrust4(s1, c1, currents, t);
+        Local {
+            s,
+            c,
+            s1,
+            c1,
+            cog: [e[5], e[6]],
+        }
+    }
+
+    /// The generalized force `(Fx, Fy, Mz)` of the four thrusts at the coils, about the
+    /// measured point.
+    #[inline(always)]
+    fn motor_force(&self, x: &Mech, thrust: [f64; 4]) -> (f64, f64, f64) {
+        let (px, py) = (x[0], x[1]);
+        let d = self.d;
+        let coil = [[0.0, d], [0.0, -d], [d, 0.0], [-d, 0.0]];
+        let (mut fx, mut fy, mut mz) = (0.0, 0.0, 0.0);
         for m in 0..4 {
             let f = thrust[m];
             let (ex, ey) = (f * self.dirs[m][0], f * self.dirs[m][1]);
@@ -137,6 +194,15 @@ impl Hot {
             fy += ey;
             mz += (coil[m][0] - px) * ey - (coil[m][1] - py) * ex;
         }
+        (fx, fy, mz)
+    }
+
+    /// `(q', q'')` for the motor thrusts `thrust`, with every other force of the model.
+    #[inline(always)]
+    fn acceleration(&self, local: &Local, x: &Mech, thrust: [f64; 4]) -> Mech {
+        let (px, py) = (x[0], x[1]);
+        let (fx, fy, mz) = self.motor_force(x, thrust);
+        let e = &local.cog;
         let (vx, vy, w) = (x[3], x[4], x[5]);
         let mut tx = self.eps[0] * fx - self.damping[0] * vx - self.eddy * vx + self.hose_f[0]
             - self.hose_k * px
@@ -146,22 +212,53 @@ impl Hot {
             + self.slope_f[1];
         let tz = self.eps[2] * mz - self.damping[2] * w;
         if let Some((force, k)) = self.cog {
-            tx += force * sin_near(k * px, e[5]);
-            ty += force * sin_near(k * py + 1.0, e[6]);
+            tx += force * sin_near(k * px, e[0]);
+            ty += force * sin_near(k * py + 1.0, e[1]);
         }
-        // rigid body with centre-of-mass offset (see `dynamics`)
-        let (cx, cy) = (
+        let (ax, ay, alpha) = self.body(local, tx, ty, tz);
+        let (cx, cy) = self.com_world(local);
+        Mech::new(vx, vy, w, ax + cx * w * w, ay + cy * w * w, alpha)
+    }
+
+    /// The part of `q''` that the thrusts `thrust` alone cause (linear in them).
+    #[inline(always)]
+    fn linear_acceleration(&self, local: &Local, x: &Mech, thrust: [f64; 4]) -> [f64; 3] {
+        let (fx, fy, mz) = self.motor_force(x, thrust);
+        let (ax, ay, alpha) =
+            self.body(local, self.eps[0] * fx, self.eps[1] * fy, self.eps[2] * mz);
+        [ax, ay, alpha]
+    }
+
+    /// The centre-of-mass offset in the world frame.
+    #[inline(always)]
+    fn com_world(&self, local: &Local) -> (f64, f64) {
+        let (s, c) = (local.s, local.c);
+        (
             c * self.com[0] - s * self.com[1],
             s * self.com[0] + c * self.com[1],
-        );
+        )
+    }
+
+    /// The rigid body with centre-of-mass offset (see `dynamics`) without its `phi'^2`
+    /// terms: `q''` from the generalized force, linear in it.
+    #[inline(always)]
+    fn body(&self, local: &Local, tx: f64, ty: f64, tz: f64) -> (f64, f64, f64) {
+        let (cx, cy) = self.com_world(local);
         let alpha = (tz - (cx * ty - cy * tx)) * self.inv_inertia;
-        Mech::new(
-            vx,
-            vy,
-            w,
-            tx * self.inv_mass + cy * alpha + cx * w * w,
-            ty * self.inv_mass - cx * alpha + cy * w * w,
+        (
+            tx * self.inv_mass + cy * alpha,
+            ty * self.inv_mass - cx * alpha,
             alpha,
         )
     }
+}
+
+/// The sines and cosines of one state's angles.
+struct Local {
+    s: f64,
+    c: f64,
+    s1: [f64; 4],
+    c1: [f64; 4],
+    /// the cogging angles' base entries
+    cog: [(f64, f64, f64); 2],
 }

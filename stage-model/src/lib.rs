@@ -17,6 +17,7 @@
 //! | [`integrator`] | fixed-step RK4 with integer substeps |
 //! | [`sensor`] | quantization, yaw from two encoders, noise, delay |
 //! | [`trajectory`] | point-to-point, scans, circles, Lissajous paths, chains |
+//! | [`drive`] | a PD positioning loop for benchmarks and profiles of the stage alone |
 //!
 //! ```
 //! use stage_model::{params::StageParams, stage::Stage, trajectory::{PointToPoint, Trajectory}};
@@ -27,13 +28,14 @@
 //!     let q = stage.measure();
 //!     let a = r.eval(t).d[2];
 //!     stage.command([8.0 * a[0], 8.0 * a[1], 0.1 * a[2]], q).unwrap(); // feedforward only
-//!     stage.advance(1e-4, 4);
+//!     stage.advance(1e-4, 1);
 //! }
 //! // feedforward alone gets close; the disturbances leave a millimetre-scale error
 //! assert!((stage.pose()[1] - 0.01).abs() < 5e-3);
 //! ```
 
 pub mod allocation;
+pub mod drive;
 pub mod dynamics;
 pub mod hot;
 pub mod integrator;

@@ -144,7 +144,7 @@ impl Geometry {
 /// `(sin a, cos a)` from `(sin a0, cos a0)` by the angle-addition formula, with the
 /// increment's sine and cosine from their Taylor series when `|a - a0| <= 0.02` (truncation
 /// below `0.02^8 / 8! = 6e-19`, i.e. exact to rounding); `sin_cos` otherwise.
-#[inline]
+#[inline(always)]
 pub fn sin_cos_near(a: f64, a0: f64, s0: f64, c0: f64) -> (f64, f64) {
     let d = a - a0;
     if d.abs() > 0.02 {
@@ -156,7 +156,7 @@ pub fn sin_cos_near(a: f64, a0: f64, s0: f64, c0: f64) -> (f64, f64) {
 
 /// `(sin d, cos d)` for `|d| <= 0.02` from their Taylor series to `d^7` and `d^8`, in Horner
 /// form with the reciprocals as constants (no division).
-#[inline]
+#[inline(always)]
 fn sin_cos_series(d: f64) -> (f64, f64) {
     const S3: f64 = 1.0 / 6.0;
     const S5: f64 = 1.0 / 20.0;
@@ -172,7 +172,7 @@ fn sin_cos_series(d: f64) -> (f64, f64) {
 }
 
 /// The sine part of [`sin_cos_near`] with the base `(a0, sin a0, cos a0)`.
-#[inline]
+#[inline(always)]
 pub fn sin_near(a: f64, (a0, s0, c0): (f64, f64, f64)) -> f64 {
     sin_cos_near(a, a0, s0, c0).0
 }
@@ -180,7 +180,7 @@ pub fn sin_near(a: f64, (a0, s0, c0): (f64, f64, f64)) -> f64 {
 /// [`sin_cos_near`] of four angles at once, written lane by lane without branches so that
 /// the compiler can vectorize it; if any increment exceeds the series range, every lane
 /// falls back to [`sin_cos_near`].
-#[inline]
+#[inline(always)]
 pub fn sin_cos_near4(a: [f64; 4], base: &[(f64, f64, f64)]) -> ([f64; 4], [f64; 4]) {
     let d: [f64; 4] = std::array::from_fn(|m| a[m] - base[m].0);
     if d.iter().any(|d| !(d.abs() <= 0.02)) {
@@ -225,16 +225,28 @@ impl AngleBase {
     /// samples so that the rounding of the chained angle additions (a few ulps per sample)
     /// cannot accumulate beyond about `1e-14`.
     pub fn moved_to(&self, angles: [f64; 7]) -> Self {
-        if self.chained >= Self::ANCHOR {
-            return Self::new(angles);
-        }
         let mut next = *self;
-        for (e, a) in next.entries.iter_mut().zip(angles) {
-            let (s, c) = sin_cos_near(a, e.0, e.1, e.2);
-            *e = (a, s, c);
-        }
-        next.chained += 1;
+        next.move_to(angles);
         next
+    }
+
+    /// [`AngleBase::moved_to`] in place.
+    pub fn move_to(&mut self, angles: [f64; 7]) {
+        if self.chained >= Self::ANCHOR {
+            *self = Self::new(angles);
+            return;
+        }
+        let e = &mut self.entries;
+        let theta = [angles[1], angles[2], angles[3], angles[4]];
+        let (s, c) = sin_cos_near4(theta, &e[1..5]);
+        for k in [0, 5, 6] {
+            let (s, c) = sin_cos_near(angles[k], e[k].0, e[k].1, e[k].2);
+            e[k] = (angles[k], s, c);
+        }
+        for m in 0..4 {
+            e[1 + m] = (theta[m], s[m], c[m]);
+        }
+        self.chained += 1;
     }
 
     /// Samples between two re-anchorings of [`AngleBase::moved_to`].
@@ -308,7 +320,7 @@ impl ForceLaw {
 
     /// The thrusts of all four motors from `sin`, `cos` of their electrical angles and the
     /// eight phase currents, lane by lane (the same arithmetic as [`ForceLaw::thrust_sc`]).
-    #[inline]
+    #[inline(always)]
     pub fn thrust4(&self, s1: [f64; 4], c1: [f64; 4], currents: &[f64; 8], t: f64) -> [f64; 4] {
         let (sp, cp) = self.phase_b;
         let mut f = [0.0; 4];
@@ -324,6 +336,22 @@ impl ForceLaw {
             let (s, c) = (s1[m], c1[m]);
             let (s3, c3) = (s * (3.0 - 4.0 * s * s), c * (4.0 * c * c - 3.0));
             f[m] = self.k * (ia * (c + self.h3 * c3) + ib * (s - self.h3 * s3));
+        }
+        f
+    }
+
+    /// The part of [`ForceLaw::thrust4`] that is linear in the phase currents (no offsets, no
+    /// ripple): `thrust4(c + g) = thrust4(c) + thrust4_linear(g)` up to rounding.
+    #[inline(always)]
+    pub fn thrust4_linear(&self, s1: [f64; 4], c1: [f64; 4], currents: &[f64; 8]) -> [f64; 4] {
+        let (sp, cp) = self.phase_b;
+        let mut f = [0.0; 4];
+        for m in 0..4 {
+            let (i0, i1) = (currents[2 * m], currents[2 * m + 1]);
+            let ib = (1.0 + self.gain_b) * (i1 * cp + i0 * sp);
+            let (s, c) = (s1[m], c1[m]);
+            let (s3, c3) = (s * (3.0 - 4.0 * s * s), c * (4.0 * c * c - 3.0));
+            f[m] = self.k * (i0 * (c + self.h3 * c3) + ib * (s - self.h3 * s3));
         }
         f
     }

@@ -11,6 +11,27 @@
 
 use crate::params;
 
+/// `x.round()` (half away from zero) without the library call that baseline x86-64 makes
+/// of it: truncation by integer conversion, then one step where the remainder, which is
+/// exact for `|x| < 2^52`, reaches a half. Larger or non-finite `x` take `f64::round`.
+#[inline]
+fn round(x: f64) -> f64 {
+    if !(x.abs() < 4_503_599_627_370_496.0) {
+        return x.round();
+    }
+    let t = x as i64 as f64;
+    let r = x - t;
+    let rounded = if r >= 0.5 {
+        t + 1.0
+    } else if r <= -0.5 {
+        t - 1.0
+    } else {
+        t
+    };
+    // the integer conversion drops the sign of a zero result
+    rounded.copysign(x)
+}
+
 /// Sensor state.
 #[derive(Clone, Debug)]
 pub struct Sensor {
@@ -53,7 +74,7 @@ impl Sensor {
         } else {
             v
         };
-        (noisy / self.resolution).round() * self.resolution
+        round(noisy / self.resolution) * self.resolution
     }
 
     /// Measures the true pose `(x, y, phi)`.
@@ -69,5 +90,41 @@ impl Sensor {
         } else {
             now
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn round_is_the_library_round() {
+        let mut cases = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            2.5,
+            -2.5,
+            0.49999999999999994,
+            -0.49999999999999994,
+            4_503_599_627_370_495.5,
+            4_503_599_627_370_496.0,
+            1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        let mut seed = 5u64;
+        for _ in 0..10_000 {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let u = (seed >> 11) as f64 / (1u64 << 53) as f64;
+            cases.push((u - 0.5) * 1e7);
+            cases.push((u - 0.5) * 10.0);
+        }
+        for x in cases {
+            assert_eq!(super::round(x).to_bits(), x.round().to_bits(), "{x}");
+        }
+        assert!(super::round(f64::NAN).is_nan());
     }
 }

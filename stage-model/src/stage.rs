@@ -22,6 +22,7 @@
 use crate::allocation::{Allocation, AllocationError, Allocator};
 use crate::dynamics::RigidBody;
 use crate::hot::{Hot, Mech};
+use crate::integrator::decay_weights;
 use crate::motors::{AngleBase, ForceLaw, Geometry};
 use crate::params::{ParamError, StageParams};
 use crate::sensor::Sensor;
@@ -32,6 +33,9 @@ pub type State = SVector<f64, 14>;
 
 /// Gravity (m/s^2), for the slope force.
 pub const G: f64 = 9.80665;
+
+/// `e^(-h / (2 tau_i))` and the [`decay_weights`] `(w_v, w_q)` of one substep length.
+type DecayWeights = (f64, [f64; 3], [f64; 3]);
 
 /// Breakdown of the generalized force at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -69,6 +73,10 @@ pub struct Stage {
     state: State,
     t: f64,
     i_ref: [f64; 8],
+    /// `q''` at the start of the last [`Stage::advance`]
+    start_acceleration: Option<[f64; 3]>,
+    /// `h / tau_i` of the last substeps with `e^(-h / (2 tau_i))` and [`decay_weights`]
+    decay: Option<(f64, DecayWeights)>,
 }
 
 impl Stage {
@@ -97,6 +105,8 @@ impl Stage {
             state: State::zeros(),
             t: 0.0,
             i_ref: [0.0; 8],
+            start_acceleration: None,
+            decay: None,
             params,
         })
     }
@@ -136,7 +146,8 @@ impl Stage {
     /// Re-centres the angle base of [`Stage::rhs_fast`] on the current state; call once per
     /// sample before integrating with `rhs_fast` directly.
     pub fn refresh_angle_base(&mut self) {
-        self.base = self.angle_base();
+        let angles = self.base_angles();
+        self.base.move_to(angles);
     }
 
     /// Sets pose and velocity (currents keep their values).
@@ -154,7 +165,7 @@ impl Stage {
         tau_r: [f64; 3],
         measured: [f64; 3],
     ) -> Result<Allocation, AllocationError> {
-        let a = self.allocator.allocate(tau_r, measured)?;
+        let a = self.allocator.allocate_near(tau_r, measured, &self.base)?;
         self.set_current_references(std::array::from_fn(|k| a.currents[k / 2][k % 2]));
         Ok(a)
     }
@@ -238,11 +249,14 @@ impl Stage {
         dx
     }
 
-    fn angle_base(&self) -> AngleBase {
+    /// The angles of the [`AngleBase`] at the current pose.
+    fn base_angles(&self) -> [f64; 7] {
         let pose = self.pose();
-        let theta = self.geometry.electrical_angles(pose);
+        let theta = self
+            .geometry
+            .electrical_angles_with(pose, self.base.sin_cos(0, pose[2]));
         let w = std::f64::consts::TAU / self.params.disturbances.cogging.period;
-        self.base.moved_to([
+        [
             pose[2],
             theta[0],
             theta[1],
@@ -250,7 +264,7 @@ impl Stage {
             theta[3],
             w * pose[0],
             w * pose[1] + 1.0,
-        ])
+        ]
     }
 
     /// The acceleration `q''` now.
@@ -261,48 +275,107 @@ impl Stage {
         [dq[3], dq[4], dq[5]]
     }
 
+    /// `q''` at the start of the last [`Stage::advance`] (its first RK4 stage: the
+    /// [`Stage::acceleration`] of the state and references it started from, up to rounding),
+    /// `None` before the first one. Saves the closed loop one right-hand side per sample.
+    pub fn start_acceleration(&self) -> Option<[f64; 3]> {
+        self.start_acceleration
+    }
+
     /// Integrates over `span` seconds in `substeps` RK4 steps with the references held.
     ///
     /// The RK4 steps integrate the mechanical state (6 entries); the phase currents of the
     /// held first-order current loop are linear and decoupled, so they are taken from their
     /// exact solution `i(t0 + s) = i_ref + (i0 - i_ref) e^(-s / tau_i)` at every RK stage
-    /// (one `exp` per call). This equals RK4 over all 14 states up to RK4's error in the
-    /// currents, which it removes. Nothing is allocated.
+    /// (one `exp` per call). Nothing is allocated.
+    ///
+    /// With the lag on, the force is affine in the currents, so the acceleration is
+    /// `q'' = a(q, q', s) = a_ref(q, q') + e^(-s / tau_i) b(q)` exactly, with `b` the
+    /// acceleration of the current deviation `i0 - i_ref` ([`Hot::mech_rhs_split`]). The
+    /// stages are RK4's; the update weighs the smooth part `a_ref` with RK4's weights and the
+    /// decaying part with [`decay_weights`], which integrate `e^(-s / tau_i)` times a quadratic
+    /// in closed form. Plain RK4 samples the exponential at the stage times and misses its
+    /// integral by 0.5 % at one step of `2 tau_i` (Simpson's rule on `e^-x` over `[0, 2]`);
+    /// with the exact weights one step per 100 us sample is converged. With the lag off (or
+    /// `tau_i` long) the weights are RK4's.
     pub fn advance(&mut self, span: f64, substeps: u32) {
-        self.base = self.angle_base();
+        self.refresh_angle_base();
         let steps = substeps.max(1);
         let h = span / steps as f64;
         let (hot, base) = (&self.hot, &self.base);
         let i_ref = self.i_ref;
-        let i0: [f64; 8] = std::array::from_fn(|k| self.state[6 + k]);
-        // the held first-order lag in closed form: i(t0 + s) = i_ref + (i0 - i_ref) e^(-s/tau)
-        let half = hot.lag_rate().map_or(0.0, |rate| (-0.5 * h * rate).exp());
-        let gap: [f64; 8] = std::array::from_fn(|k| i0[k] - i_ref[k]);
-        let currents =
-            |decay: f64| -> [f64; 8] { std::array::from_fn(|k| i_ref[k] + gap[k] * decay) };
         let mut q = Mech::from_fn(|k, _| self.state[k]);
-        let mut decay = 1.0;
-        for k in 0..steps {
-            let t = self.t + k as f64 * h;
-            let (i_0, i_half, i_1) = (
-                currents(decay),
-                currents(decay * half),
-                currents(decay * half * half),
-            );
-            let k1 = hot.mech_rhs(t, &q, &i_0, base);
-            let k2 = hot.mech_rhs(t + 0.5 * h, &(q + k1 * (0.5 * h)), &i_half, base);
-            let k3 = hot.mech_rhs(t + 0.5 * h, &(q + k2 * (0.5 * h)), &i_half, base);
-            let k4 = hot.mech_rhs(t + h, &(q + k3 * h), &i_1, base);
-            q += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
-            decay *= half * half;
+        let mut start = None;
+        match hot.lag_rate() {
+            None => {
+                // the currents follow their references at once: they stay as they are
+                let i: [f64; 8] = std::array::from_fn(|k| self.state[6 + k]);
+                for k in 0..steps {
+                    let t = self.t + k as f64 * h;
+                    let k1 = hot.mech_rhs(t, &q, &i, base);
+                    let k2 = hot.mech_rhs(t + 0.5 * h, &(q + k1 * (0.5 * h)), &i, base);
+                    let k3 = hot.mech_rhs(t + 0.5 * h, &(q + k2 * (0.5 * h)), &i, base);
+                    let k4 = hot.mech_rhs(t + h, &(q + k3 * h), &i, base);
+                    q += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
+                    start.get_or_insert([k1[3], k1[4], k1[5]]);
+                }
+            }
+            Some(rate) => {
+                let lambda = h * rate;
+                let (half, wv, wq) = match self.decay {
+                    Some((l, weights)) if l == lambda => weights,
+                    _ => {
+                        let (wv, wq) = decay_weights(lambda);
+                        let weights = ((-0.5 * lambda).exp(), wv, wq);
+                        self.decay = Some((lambda, weights));
+                        weights
+                    }
+                };
+                // the held first-order lag in closed form: i(t0 + s) = i_ref + gap e^(-s/tau),
+                // gap the deviation at the start of each substep
+                let mut gap: [f64; 8] = std::array::from_fn(|k| self.state[6 + k] - i_ref[k]);
+                let at = |g: &[f64; 8], e: f64| -> [f64; 8] {
+                    std::array::from_fn(|k| i_ref[k] + g[k] * e)
+                };
+                for k in 0..steps {
+                    let t = self.t + k as f64 * h;
+                    let (i_half, i_1) = (at(&gap, half), at(&gap, half * half));
+                    let i_0 = at(&gap, 1.0);
+                    // at k = 0 the base was taken at this very state
+                    let (k1, b1) = hot.mech_rhs_split(t, &q, &i_0, &gap, base, k == 0);
+                    let x2 = q + k1 * (0.5 * h);
+                    let (k2, b2) = hot.mech_rhs_split(t + 0.5 * h, &x2, &i_half, &gap, base, false);
+                    let x3 = q + k2 * (0.5 * h);
+                    let (k3, b3) = hot.mech_rhs_split(t + 0.5 * h, &x3, &i_half, &gap, base, false);
+                    let x4 = q + k3 * h;
+                    let (k4, b4) = hot.mech_rhs_split(t + h, &x4, &i_1, &gap, base, false);
+                    for j in 0..3 {
+                        // the smooth part a_ref at the stages, and the decaying part's b
+                        let a = [
+                            k1[3 + j] - b1[j],
+                            k2[3 + j] - half * b2[j],
+                            k3[3 + j] - half * b3[j],
+                            k4[3 + j] - half * half * b4[j],
+                        ];
+                        let b = [b1[j], 0.5 * (b2[j] + b3[j]), b4[j]];
+                        let decaying_v = wv[0] * b[0] + wv[1] * b[1] + wv[2] * b[2];
+                        let decaying_q = wq[0] * b[0] + wq[1] * b[1] + wq[2] * b[2];
+                        let v0 = q[3 + j];
+                        q[j] += h * v0 + h * h * ((a[0] + a[1] + a[2]) / 6.0 + decaying_q);
+                        q[3 + j] += h * ((a[0] + (a[1] + a[2]) * 2.0 + a[3]) / 6.0 + decaying_v);
+                    }
+                    start.get_or_insert([k1[3], k1[4], k1[5]]);
+                    gap = gap.map(|g| g * (half * half));
+                }
+                for k in 0..8 {
+                    self.state[6 + k] = i_ref[k] + gap[k];
+                }
+            }
         }
-        let i_end = currents(decay);
         for k in 0..6 {
             self.state[k] = q[k];
         }
-        for k in 0..8 {
-            self.state[6 + k] = i_end[k];
-        }
+        self.start_acceleration = start;
         self.t += span;
     }
 

@@ -32,6 +32,13 @@ pub struct Reference {
 pub trait Trajectory: Send + Sync {
     /// The reference at time `t`.
     fn eval(&self, t: f64) -> Reference;
+    /// Position, velocity and acceleration at `t`: the first three entries of
+    /// [`Trajectory::eval`], bit for bit, computed without the higher derivatives where a
+    /// trajectory overrides it (what a tracking law needs at every sample).
+    fn motion(&self, t: f64) -> [[f64; 3]; 3] {
+        let r = self.eval(t);
+        [r.d[0], r.d[1], r.d[2]]
+    }
     /// End time.
     fn end(&self) -> f64;
 }
@@ -39,13 +46,13 @@ pub trait Trajectory: Send + Sync {
 /// Coefficients (ascending) of the degree-9 smoothstep.
 const S9: [f64; 10] = [0.0, 0.0, 0.0, 0.0, 0.0, 126.0, -420.0, 540.0, -315.0, 70.0];
 
-/// Derivatives `0..ORDERS` of the polynomial `c` (ascending, at most 12 coefficients) at
-/// `u`, without allocation.
-fn poly_derivs(c: &[f64], u: f64) -> [f64; ORDERS] {
+/// Derivatives `0..N` of the polynomial `c` (ascending, at most 12 coefficients) at `u`,
+/// without allocation.
+fn poly_derivs<const N: usize>(c: &[f64], u: f64) -> [f64; N] {
     let mut coef = [0.0; 12];
     let len = c.len().min(12);
     coef[..len].copy_from_slice(&c[..len]);
-    let mut out = [0.0; ORDERS];
+    let mut out = [0.0; N];
     for (k, slot) in out.iter_mut().enumerate() {
         if k >= len {
             break;
@@ -83,7 +90,7 @@ impl Profile {
         for (i, c) in S9.iter().enumerate() {
             anti[i + 1] = c / (i + 1) as f64;
         }
-        let u = poly_derivs(&anti, t / self.ramp);
+        let u: [f64; ORDERS] = poly_derivs(&anti, t / self.ramp);
         std::array::from_fn(|k| self.speed * self.ramp * u[k] * self.ramp.powi(-(k as i32)))
     }
 
@@ -133,12 +140,15 @@ pub struct PointToPoint {
     pub duration: f64,
 }
 
-impl Trajectory for PointToPoint {
-    fn eval(&self, t: f64) -> Reference {
+impl PointToPoint {
+    /// Derivatives `0..N` of the reference at `t`.
+    #[inline]
+    fn derivatives<const N: usize>(&self, t: f64) -> [[f64; 3]; N] {
         let u = ((t - self.start) / self.duration).clamp(0.0, 1.0);
-        let s = poly_derivs(&S9, u);
-        let mut d = [[0.0; 3]; ORDERS];
-        for k in 0..ORDERS {
+        let s: [f64; N] = poly_derivs(&S9, u);
+        let mut d = [[0.0; 3]; N];
+        for k in 0..N {
+            let scale = self.duration.powi(-(k as i32));
             for a in 0..3 {
                 let delta = self.to[a] - self.from[a];
                 d[k][a] = if k == 0 {
@@ -146,11 +156,22 @@ impl Trajectory for PointToPoint {
                 } else if u <= 0.0 || u >= 1.0 {
                     0.0
                 } else {
-                    delta * s[k] * self.duration.powi(-(k as i32))
+                    delta * s[k] * scale
                 };
             }
         }
-        Reference { d }
+        d
+    }
+}
+
+impl Trajectory for PointToPoint {
+    fn eval(&self, t: f64) -> Reference {
+        Reference {
+            d: self.derivatives(t),
+        }
+    }
+    fn motion(&self, t: f64) -> [[f64; 3]; 3] {
+        self.derivatives(t)
     }
     fn end(&self) -> f64 {
         self.start + self.duration

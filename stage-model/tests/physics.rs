@@ -364,6 +364,8 @@ fn check_derivatives(traj: &dyn Trajectory, t0: f64, t1: f64) {
         let t = t0 + (t1 - t0) * s as f64 / n as f64;
         let (a, b) = (traj.eval(t - h), traj.eval(t + h));
         let mid = traj.eval(t);
+        // the cheap position-velocity-acceleration path is the full one's, bit for bit
+        assert_eq!(traj.motion(t), [mid.d[0], mid.d[1], mid.d[2]], "t={t}");
         for k in 0..4 {
             for axis in 0..3 {
                 let fd = (b.d[k][axis] - a.d[k][axis]) / (2.0 * h);
@@ -552,4 +554,56 @@ fn exact_current_lag_beats_rk4_on_the_currents() {
         err(&ours),
         err(&coarse)
     );
+}
+
+/// The decay-weighted RK4 of `advance` against a second method: the plain RK4 over all 14
+/// states (currents included) with 64 steps per sample, over 0.2 s of a PD-held run with
+/// every default disturbance and the 50 us current lag (fine sensor, so that no
+/// quantization level flips between the runs). One substep per 100 us sample stays under
+/// 1 % of the 2.44 nm encoder step (measured 1.3e-13 m); plain RK4 with 2 substeps, the
+/// earlier default, is 300x further off (4.0e-11 m), and the decay-weighted steps converge
+/// at 4th order (2 and 4 substeps: 7.7e-15 and 5.1e-16 m).
+#[test]
+fn one_decay_weighted_substep_matches_a_fine_rk4() {
+    use stage_model::{drive::PdDrive, integrator::rk4};
+    let mut p = StageParams::default();
+    let encoder_step = p.sensor.resolution;
+    p.sensor.resolution = 1e-15;
+    let mut start = Stage::new(p).unwrap();
+    start.set_motion([0.01, -0.02, 1e-4], [0.0; 3]);
+    let drive = PdDrive::new(&start);
+    let mut fine = start.clone();
+    let mut plain = start.clone();
+    let mut ours = [start.clone(), start.clone(), start];
+    let plain_rk4 = |s: &mut Stage, steps: u32| {
+        drive.command(s).unwrap();
+        s.refresh_angle_base();
+        let (mut x, t0) = (*s.state(), s.time());
+        rk4(|t, x| s.rhs_fast(t, x), t0, &mut x, 1e-4, steps);
+        s.set_state(x, t0 + 1e-4);
+    };
+    let mut dev = [0.0_f64; 3];
+    let mut plain_dev = 0.0_f64;
+    for _ in 0..2000 {
+        plain_rk4(&mut fine, 64);
+        plain_rk4(&mut plain, 2);
+        for (j, s) in ours.iter_mut().enumerate() {
+            drive.step(s, 1e-4, 1 << j).unwrap();
+        }
+        for k in 0..3 {
+            let q = fine.pose()[k];
+            plain_dev = plain_dev.max((plain.pose()[k] - q).abs());
+            for j in 0..3 {
+                dev[j] = dev[j].max((ours[j].pose()[k] - q).abs());
+            }
+        }
+    }
+    println!(
+        "max |q - q_fine| (m): decay-weighted with 1, 2, 4 substeps {:.2e}, {:.2e}, {:.2e}; plain RK4 with 2 substeps {plain_dev:.2e}",
+        dev[0], dev[1], dev[2]
+    );
+    assert!(dev[0] <= 0.01 * encoder_step, "{dev:?}");
+    assert!(plain_dev >= 100.0 * dev[0], "{plain_dev:e} vs {dev:?}");
+    // 4th order: halving the step divides the error by about 16
+    assert!(dev[1] <= dev[0] / 8.0 && dev[2] <= dev[1] / 8.0, "{dev:?}");
 }
