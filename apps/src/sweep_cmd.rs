@@ -73,7 +73,7 @@ fn apply(base: &ClosedLoopConfig, p: Parameter, v: f64) -> Result<ClosedLoopConf
             }
             c.sample_time = v;
             c.feedforward_lead = 0.5 * v;
-            // keep the RK4 step at most that of the base configuration (25 us by default), so
+            // keep the RK4 step at most that of the base configuration (100 us by default), so
             // that the sweep changes the controller's sample time and not the plant's accuracy
             // (and the continuous observer's joint RK4 of the 50 us current loop stays stable)
             let h = base.sample_time / base.substeps as f64;
