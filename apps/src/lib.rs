@@ -4,12 +4,14 @@
 //!
 //! | module | concept |
 //! |---|---|
+//! | [`analysis`] | the exact linear loop per axis (sampled and continuous), its stable range of `eps` |
 //! | [`control`] | the tracking law (10), PD+FF, saturation, smooth clutching |
 //! | [`closed_loop`] | controller at `T_s`, plant by RK4 substeps, sensor, signal log, summary |
 //! | [`observers`] | discrete ZOH GESO, GPI+ (integral injection), continuous-time (7) |
 //! | [`plots`] | PNG figures |
 //! | [`scenario`] | the reference scenarios (the paper's y-axis move, a scan, a circle) |
 
+pub mod analysis;
 pub mod closed_loop;
 pub mod control;
 pub mod observers;

@@ -1,0 +1,160 @@
+//! The linear loop model and its eps range against the simulator and independent checks.
+
+use apps::analysis::eps_range::stable_range;
+use apps::analysis::loop_model::AxisLoop;
+use apps::closed_loop::{run, ClosedLoopConfig, RunStatus};
+use apps::control::Compensation;
+use stage_model::params::StageParams;
+
+/// The paper's y axis as the simulator sees it with every nonlinear disturbance off.
+fn linear_stage(eps: f64, lag: bool) -> ClosedLoopConfig {
+    let mut params = StageParams::default().without_disturbances();
+    params.disturbances.current_lag.enabled = lag;
+    params.sensor.resolution = 1e-15;
+    params.mover.input_gain_error = [eps; 3];
+    // an ideal motor (the parameter file's range: beyond 1 m of magnet period there are no
+    // commutation effects): the commutation held over a sample while the mover moves scales
+    // the force by cos(2 pi v s / period), 1 - 7e-7 at the paper's speed and 32 mm period,
+    // a nonlinearity the linear model leaves out (it moves the RMS error by 3.7e-6 relative)
+    params.motors.magnet_period = 1e3;
+    ClosedLoopConfig {
+        params,
+        ..ClosedLoopConfig::default()
+    }
+}
+
+#[test]
+fn the_linear_model_reproduces_the_simulator() {
+    // With every nonlinear disturbance off (the damping stays), an ideal motor and a
+    // 1e-15 m sensor, the simulator's y axis is the linear loop: its tracking error over the
+    // paper run equals the linear model's, sample by sample, up to the 5e-16 m quantization
+    // and the RK4 error
+    for (eps, lag) in [(1.0, false), (0.85, true), (1.3, true)] {
+        let cfg = linear_stage(eps, lag);
+        let mut sim = Vec::new();
+        run(&cfg, |s| sim.push((s.t, s.q[1] - s.q_ref[1]))).unwrap();
+        let mut axis = AxisLoop::paper(eps, None).unwrap();
+        axis.damping = cfg.params.mover.damping[1];
+        axis.lag = lag.then_some(cfg.params.disturbances.current_lag.time_constant);
+        let model = axis.sampled().unwrap();
+        let (traj, _) = cfg.scenario.trajectory();
+        let inputs: Vec<[f64; 5]> = sim
+            .iter()
+            .map(|&(t, _)| {
+                let r = traj.motion(t);
+                let ff = traj.motion(t + cfg.feedforward_lead)[2];
+                [r[0][1], r[1][1], ff[1], 0.0, 0.0]
+            })
+            .collect();
+        let lin = model.simulate(&inputs);
+        let rms = |e: &mut dyn Iterator<Item = f64>| {
+            let v: Vec<f64> = e.collect();
+            (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
+        };
+        let window = |k: usize| sim[k].0 >= cfg.settle;
+        let rms_sim = rms(&mut (0..sim.len()).filter(|&k| window(k)).map(|k| sim[k].1));
+        let rms_lin = rms(&mut (0..sim.len()).filter(|&k| window(k)).map(|k| lin[k][0]));
+        let worst = (0..sim.len())
+            .map(|k| (sim[k].1 - lin[k][0]).abs())
+            .fold(0.0, f64::max);
+        println!(
+            "eps {eps}, lag {lag}: RMS e_y simulator {rms_sim:.6e} m, linear model {rms_lin:.6e} m (relative {:.1e}), worst sample {worst:.1e} m",
+            (rms_sim - rms_lin).abs() / rms_sim
+        );
+        assert!((rms_sim - rms_lin).abs() <= 1e-6 * rms_sim);
+    }
+}
+
+#[test]
+fn the_eps_range_matches_a_fine_scan_of_the_spectral_radius() {
+    // a second method: the spectral radius of A(eps) on a grid of 2000 points in [0.3, 4],
+    // whose sign changes bracket the crossings the Kronecker method finds
+    for lag in [None, Some(50e-6)] {
+        for comp in [Compensation::Hold, Compensation::Interval] {
+            let mut axis = AxisLoop::paper(1.0, lag).unwrap();
+            axis.compensation = comp;
+            let cl = axis.sampled().unwrap();
+            let r = stable_range(&cl).unwrap();
+            let radius = |eps: f64| {
+                cl.with_eps(eps)
+                    .eigenvalues()
+                    .unwrap()
+                    .iter()
+                    .map(|z| z.norm())
+                    .fold(0.0, f64::max)
+            };
+            check_scan(
+                r.low,
+                r.high,
+                radius,
+                1.0,
+                &format!("sampled, lag {lag:?}, {comp:?}"),
+            );
+            if comp == Compensation::Hold {
+                // the continuous-time loop: largest real part against 0
+                let cl = axis.continuous().unwrap();
+                let r = stable_range(&cl).unwrap();
+                let abscissa = |eps: f64| {
+                    cl.with_eps(eps)
+                        .eigenvalues()
+                        .unwrap()
+                        .iter()
+                        .map(|z| z.re)
+                        .fold(f64::NEG_INFINITY, f64::max)
+                };
+                check_scan(
+                    r.low,
+                    r.high,
+                    abscissa,
+                    0.0,
+                    &format!("continuous, lag {lag:?}"),
+                );
+            }
+        }
+    }
+}
+
+/// `margin(eps) < edge` is stability; its sign changes on a grid of 2000 points in [0.3, 4]
+/// bracket the crossings, and `(low, high)` must be the two of them, sharp to 1e-9.
+fn check_scan(low: f64, high: f64, margin: impl Fn(f64) -> f64, edge: f64, what: &str) {
+    let stable = |eps: f64| margin(eps) < edge;
+    let grid: Vec<f64> = (0..=2000).map(|i| 0.3 + 3.7 * i as f64 / 2000.0).collect();
+    let scan: Vec<(f64, f64)> = grid
+        .windows(2)
+        .filter(|w| stable(w[0]) != stable(w[1]))
+        .map(|w| (w[0], w[1]))
+        .collect();
+    println!("{what}: ({low:.6}, {high:.6}); scan brackets {scan:?}");
+    assert_eq!(scan.len(), 2, "{what}: {scan:?}");
+    assert!(scan[0].0 <= low && low <= scan[0].1, "{what}");
+    assert!(scan[1].0 <= high && high <= scan[1].1, "{what}");
+    assert!(
+        stable(low * (1.0 + 1e-9)) && !stable(low * (1.0 - 1e-9)),
+        "{what}"
+    );
+    assert!(
+        stable(high * (1.0 - 1e-9)) && !stable(high * (1.0 + 1e-9)),
+        "{what}"
+    );
+}
+
+#[test]
+fn the_simulator_confirms_the_eps_range() {
+    // the realistic stage (every disturbance, quantized encoders): just inside the lower end
+    // of the interval the run converges, just outside it grows (or saturates)
+    let axis = AxisLoop::paper(1.0, Some(50e-6)).unwrap();
+    let r = stable_range(&axis.sampled().unwrap()).unwrap();
+    let status = |eps: f64| {
+        let mut cfg = ClosedLoopConfig::default();
+        cfg.params.mover.input_gain_error = [1.0, eps, 1.0];
+        cfg.duration = Some(3.0);
+        run(&cfg, |_| {}).unwrap().status()
+    };
+    let (inside, outside) = (status(r.low * 1.05), status(r.low * 0.95));
+    println!(
+        "eps range ({:.4}, {:.4}); at 1.05 low {inside:?}, at 0.95 low {outside:?}",
+        r.low, r.high
+    );
+    assert_eq!(inside, RunStatus::Ok);
+    assert_ne!(outside, RunStatus::Ok);
+}
