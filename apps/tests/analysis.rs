@@ -158,3 +158,45 @@ fn the_simulator_confirms_the_eps_range() {
     assert_eq!(inside, RunStatus::Ok);
     assert_ne!(outside, RunStatus::Ok);
 }
+
+#[test]
+fn the_margins_agree_with_the_eps_range_and_the_characteristic_polynomial() {
+    for lag in [None, Some(50e-6)] {
+        let axis = AxisLoop::paper(1.0, lag).unwrap();
+        for cl in [axis.sampled().unwrap(), axis.continuous().unwrap()] {
+            let (m, range) = cl.margins(1.0).unwrap();
+            println!("lag {lag:?}, sampled {}: {m:?}", cl.sample_time.is_some());
+            // at the gain margin's frequency L is real and negative, of modulus 1 / margin
+            for g in [m.gain_db.unwrap(), m.gain_low_db.unwrap()] {
+                let l = cl.loop_gain(1.0, g.omega);
+                let ratio = 10f64.powf(g.value / 20.0);
+                assert!((l.norm() * ratio - 1.0).abs() < 1e-6, "{l} {ratio}");
+                assert!(l.re < 0.0 && l.im.abs() < 1e-6 * l.norm(), "{l}");
+            }
+            assert!((10f64.powf(m.gain_db.unwrap().value / 20.0) - range.high).abs() < 1e-12);
+            // 1 + L = det(zI - A) / det(zI - A_0), a second formula for the loop gain
+            let w = 37.0;
+            let z = match cl.sample_time {
+                Some(t) => num_complex::Complex64::from_polar(1.0, w * t),
+                None => num_complex::Complex64::new(0.0, w),
+            };
+            let det = |a: &faer::Mat<f64>| {
+                a.eigenvalues()
+                    .unwrap()
+                    .iter()
+                    .fold(num_complex::Complex64::new(1.0, 0.0), |p, lam| {
+                        p * (z - lam)
+                    })
+            };
+            let ratio = det(&cl.a) / det(&cl.a0);
+            let one_plus_l = 1.0 + cl.loop_gain(1.0, w);
+            assert!(
+                (ratio - one_plus_l).norm() < 1e-6 * one_plus_l.norm(),
+                "{ratio} vs {one_plus_l}"
+            );
+            let pm = m.phase_deg.unwrap();
+            assert!(pm.value > 0.0 && m.modulus.value > 0.0 && m.modulus.value < 1.0);
+            assert!((cl.loop_gain(1.0, pm.omega).norm() - 1.0).abs() < 1e-9);
+        }
+    }
+}

@@ -1,6 +1,8 @@
 //! Linear analysis of the closed loop, per axis: the exact sampled-data model of plant, hold,
 //! current lag, discrete GESO and law (10) ([`loop_model`]), and the range of input-gain
-//! errors `eps` it tolerates ([`eps_range`]).
+//! errors `eps` it tolerates ([`eps_range`]), its frequency responses and stability margins
+//! ([`response`]).
 
 pub mod eps_range;
 pub mod loop_model;
+pub mod response;
