@@ -5,11 +5,14 @@
 //! * `geso simulate`: the closed loop of Section V with its summary, trace and figures;
 //! * `geso sweep`: parameter sweeps (eps, bandwidth, order, sample time, noise);
 //! * `geso bound`: every bound of a design side by side.
-//! * `geso codegen`: the unrolled fixed-size observer as Rust source.
+//! * `geso codegen`: the unrolled fixed-size observer as Rust source;
+//! * `geso analyze`: the linear analysis of one axis (stable eps range, margins, poles,
+//!   frequency responses, noise) with a Bode figure.
 //!
 //! Exit codes: 0 on success, 2 on bad input (one line on stderr naming the value and the
 //! rule it breaks), 1 on any other failure.
 
+mod analyze_cmd;
 mod bound_cmd;
 mod codegen_cmd;
 mod design_cmd;
@@ -46,6 +49,8 @@ enum Command {
     Sweep(sweep_cmd::SweepArgs),
     /// Robust observer pole placement for any (A, C) read from a JSON or TOML file.
     Place(place_cmd::PlaceArgs),
+    /// Linear analysis of one axis: stable eps range, margins, poles, responses, noise.
+    Analyze(analyze_cmd::AnalyzeArgs),
 }
 
 /// Writes `text` to standard output; a closed pipe (`geso design | head`) ends the output
@@ -91,7 +96,7 @@ fn main() -> ExitCode {
             }
             if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
                 eprintln!(
-                    "error: a command is required: design, bound, codegen, simulate, sweep or place (`geso --help` describes them)"
+                    "error: a command is required: design, bound, codegen, simulate, sweep, place or analyze (`geso --help` describes them)"
                 );
                 return ExitCode::from(2);
             }
@@ -124,6 +129,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => simulate_cmd::run_simulate(&args),
         Command::Sweep(args) => sweep_cmd::run_sweep(&args),
         Command::Place(args) => place_cmd::run(&args),
+        Command::Analyze(args) => analyze_cmd::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

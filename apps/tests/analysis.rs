@@ -200,3 +200,38 @@ fn the_margins_agree_with_the_eps_range_and_the_characteristic_polynomial() {
         }
     }
 }
+
+#[test]
+fn the_predicted_noise_response_matches_the_simulator() {
+    // white sensor noise of 10 nm on the linear stage: the difference between runs with and
+    // without the noise is the loop's noise response, whose RMS over 3 s (30 000 samples)
+    // the Stein equation predicts. The x axis: its encoder reads the noise as it is (y is
+    // the mean of two encoders, whose noise is sigma / sqrt 2)
+    let sigma = 1e-8;
+    let trace = |noise: f64| {
+        let mut cfg = linear_stage(1.0, true);
+        cfg.params.sensor.noise = noise;
+        cfg.duration = Some(3.0);
+        let mut v = Vec::new();
+        run(&cfg, |s| v.push((s.q[0], s.tau_r[0]))).unwrap();
+        v
+    };
+    let (quiet, noisy) = (trace(0.0), trace(sigma));
+    let rms = |f: &dyn Fn(usize) -> f64| {
+        let n = quiet.len();
+        ((0..n).map(|k| f(k).powi(2)).sum::<f64>() / n as f64).sqrt()
+    };
+    let position = rms(&|k| noisy[k].0 - quiet[k].0);
+    let force = rms(&|k| noisy[k].1 - quiet[k].1);
+    let cfg = linear_stage(1.0, true);
+    let mut axis =
+        AxisLoop::paper(1.0, Some(cfg.params.disturbances.current_lag.time_constant)).unwrap();
+    axis.damping = cfg.params.mover.damping[0];
+    let predicted = apps::analysis::noise::noise_rms(&axis.sampled().unwrap(), sigma).unwrap();
+    println!(
+        "RMS from 10 nm sensor noise: position {position:.4e} m (predicted {:.4e}), force {force:.4e} N (predicted {:.4e})",
+        predicted.position, predicted.force
+    );
+    assert!((position / predicted.position - 1.0).abs() < 0.1);
+    assert!((force / predicted.force - 1.0).abs() < 0.1);
+}

@@ -706,6 +706,21 @@ fn the_readme_and_the_help_state_the_ranges() {
         ),
         ("sweep", &["1 to 16", "[0.1, 10]", "[0, 1e-3]"]),
         ("place", &["1..=64", "1..=n", "[1e-150, 1e150]", "1 MiB"]),
+        (
+            "analyze",
+            &[
+                "1..=12",
+                "[1e-3, 1e6]",
+                "[1e-7, 1e-2]",
+                "[1e-6, 1e6]",
+                "[0, 1e6]",
+                "[1e-3, 1e3]",
+                "[0, 1]",
+                "(0, 1e12]",
+                "(0, 1e6]",
+                "[0, 1e-3]",
+            ],
+        ),
     ];
     for (cmd, needles) in cases {
         let o = geso_in(&dir, &[cmd, "--help"]);

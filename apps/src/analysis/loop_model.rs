@@ -65,6 +65,9 @@ pub enum LoopError {
     /// An eigenvalue computation failed.
     #[error("the eigenvalues of the closed loop did not converge")]
     Eigen,
+    /// The loop is unstable where a stationary quantity was asked for.
+    #[error("the closed loop is unstable: no stationary response exists")]
+    Unstable,
 }
 
 impl From<DiscretizeError> for LoopError {

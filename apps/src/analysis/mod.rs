@@ -1,8 +1,9 @@
 //! Linear analysis of the closed loop, per axis: the exact sampled-data model of plant, hold,
 //! current lag, discrete GESO and law (10) ([`loop_model`]), and the range of input-gain
 //! errors `eps` it tolerates ([`eps_range`]), its frequency responses and stability margins
-//! ([`response`]).
+//! ([`response`]), and the RMS response to white sensor noise ([`noise`]).
 
 pub mod eps_range;
 pub mod loop_model;
+pub mod noise;
 pub mod response;
