@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Regenerates every figure and table under docs/figures that the README shows: the paper
 # scenario (realistic set-up and --setup paper), hold vs interval compensation vs the
-# continuous-time loop, and the five sweeps. Takes a few seconds after the release build.
+# continuous-time loop, the five sweeps, and the Bode figure and design table of geso
+# analyze. Takes about 20 s after the release build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build -q --release -p apps
@@ -16,3 +17,5 @@ $geso sweep order --values 1,2,3,5,7 --out docs/figures
 $geso sweep sample-time --values 5e-5,1e-4,2e-4,5e-4,1e-3 --out docs/figures
 $geso sweep noise --values 0,1e-9,1e-8,1e-7 --out docs/figures
 python3 scripts/compensation_table.py
+$geso analyze --out docs/figures/analyze
+python3 scripts/analyze_table.py
