@@ -90,6 +90,19 @@ pub struct AnalyzeArgs {
     /// position error and force it causes.
     #[arg(long, default_value_t = 1e-9, allow_hyphen_values = true)]
     pub noise: f64,
+    /// Frequency of a sinusoidal input force in rad/s, in [1e-3, 1e6]: the steady error
+    /// amplitude it causes. A force-ripple harmonic k of magnet period p at speed v lies at
+    /// 2 pi k v / p; default 78.5 rad/s, the 4th harmonic of the stage's 32 mm magnets at
+    /// 0.1 m/s.
+    #[arg(
+        long,
+        default_value_t = 78.539_816_339_744_83,
+        allow_hyphen_values = true
+    )]
+    pub ripple_frequency: f64,
+    /// Amplitude of that force in N, in [0, 1e6].
+    #[arg(long, default_value_t = 0.05, allow_hyphen_values = true)]
+    pub ripple_force: f64,
     /// Output format.
     #[arg(long, short = 'f', value_enum, default_value_t = AnalyzeFormat::Table)]
     pub format: AnalyzeFormat,
@@ -120,6 +133,19 @@ pub struct LoopReport {
     pub responses: Vec<String>,
     /// RMS response to white sensor noise (sampled loop only)
     pub noise: Option<NoiseRms>,
+    /// steady error for a sinusoidal input force (sampled loop only)
+    pub ripple: Option<Ripple>,
+}
+
+/// The steady response to a sinusoidal input force `F sin(w t)`.
+#[derive(Debug, Serialize)]
+pub struct Ripple {
+    /// rad/s
+    pub omega: f64,
+    /// N
+    pub force: f64,
+    /// amplitude of the tracking error at the samples (m)
+    pub error_amplitude: f64,
 }
 
 /// The report of `geso analyze`.
@@ -241,6 +267,22 @@ impl AnalyzeArgs {
         range_check("--eps", self.eps, 1e-3, 1e3, false, "[1e-3, 1e3]")?;
         range_check("--lag", self.lag, 0.0, 1.0, false, "[0, 1] s")?;
         range_check("--noise", self.noise, 0.0, 1e-3, false, "[0, 1e-3] m")?;
+        range_check(
+            "--ripple-frequency",
+            self.ripple_frequency,
+            1e-3,
+            1e6,
+            false,
+            "[1e-3, 1e6] rad/s",
+        )?;
+        range_check(
+            "--ripple-force",
+            self.ripple_force,
+            0.0,
+            1e6,
+            false,
+            "[0, 1e6] N",
+        )?;
         let w0 = 4.0 * std::f64::consts::PI;
         let kp = self.kp.unwrap_or(w0 * w0);
         let kd = self.kd.unwrap_or(1.4 * w0);
@@ -280,7 +322,12 @@ fn failed(e: LoopError) -> Failure {
     }
 }
 
-fn report(cl: &ClosedLoop, eps: f64, noise: f64) -> Result<LoopReport, Failure> {
+fn report(
+    cl: &ClosedLoop,
+    eps: f64,
+    noise: f64,
+    ripple: Option<Ripple>,
+) -> Result<LoopReport, Failure> {
     let (margins, range) = cl.margins(eps).map_err(failed)?;
     let top = cl.top_frequency() * 0.9999;
     let frequency_response = cl.responses(eps, (1e-5 * top).min(0.1), top, 400);
@@ -306,6 +353,7 @@ fn report(cl: &ClosedLoop, eps: f64, noise: f64) -> Result<LoopReport, Failure> 
         frequency_response,
         responses: RESPONSES.iter().map(|s| s.to_string()).collect(),
         noise,
+        ripple: ripple.filter(|_| cl.is_stable()),
     })
 }
 
@@ -332,8 +380,21 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
             compensation: format!("{:?}", args.compensation).to_lowercase(),
             controller: format!("{:?}", args.controller).to_lowercase(),
         },
-        sampled: report(&sampled, axis.eps, args.noise)?,
-        continuous: report(&continuous, axis.eps, args.noise)?,
+        sampled: report(
+            &sampled,
+            axis.eps,
+            args.noise,
+            Some(Ripple {
+                omega: args.ripple_frequency,
+                force: args.ripple_force,
+                error_amplitude: axis
+                    .sinusoidal_disturbance(args.ripple_frequency)
+                    .map_err(failed)?
+                    .norm()
+                    * args.ripple_force,
+            }),
+        )?,
+        continuous: report(&continuous, axis.eps, args.noise, None)?,
     };
     let value = serde_json::to_value(&rep).map_err(|e| Failure {
         code: 1,
@@ -348,6 +409,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
             "phase_deg",
             "delay_s",
             "noise",
+            "ripple",
             "eps_interval",
         ],
     )?;
@@ -459,6 +521,14 @@ fn table(rep: &AnalyzeReport) -> String {
             num(n.sigma),
             n.position,
             n.force
+        ));
+    }
+    if let Some(r) = &rep.sampled.ripple {
+        s.push_str(&format!(
+            "input force of {} N at {:.4} rad/s: steady error amplitude {:.4e} m (sampled loop)\n",
+            num(r.force),
+            r.omega,
+            r.error_amplitude
         ));
     }
     s

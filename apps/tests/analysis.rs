@@ -235,3 +235,51 @@ fn the_predicted_noise_response_matches_the_simulator() {
     assert!((position / predicted.position - 1.0).abs() < 0.1);
     assert!((force / predicted.force - 1.0).abs() < 0.1);
 }
+
+#[test]
+fn the_predicted_ripple_error_matches_the_simulator() {
+    // A sinusoidal force on y: PWM current ripple of 10 mA at 100 Hz on the linear stage
+    // (ideal motor, so every electrical angle stays near 0 and motor k's thrust gains
+    // K a sin(w t + k)); the Y motors (k = 2, 3) push y with K a (sin(w t + 2) + sin(w t + 3)).
+    // The steady error amplitude at rest after the move, from a least-squares fit of a
+    // constant and the sinusoid over 0.9-1.5 s, against the exact sampled response.
+    let (freq, amp) = (100.0, 0.01);
+    let mut cfg = linear_stage(1.0, true);
+    cfg.params.disturbances.pwm_ripple.enabled = true;
+    cfg.params.disturbances.pwm_ripple.frequency = freq;
+    cfg.params.disturbances.pwm_ripple.amplitude = amp;
+    let mut samples = Vec::new();
+    run(&cfg, |s| samples.push((s.t, s.q[1] - s.q_ref[1]))).unwrap();
+    let w = std::f64::consts::TAU * freq;
+    // normal equations of e = c0 + a cos(w t) + b sin(w t)
+    let mut n = [[0.0; 3]; 3];
+    let mut r = [0.0; 3];
+    for &(t, e) in samples.iter().filter(|s| s.0 >= 0.9) {
+        let f = [1.0, (w * t).cos(), (w * t).sin()];
+        for i in 0..3 {
+            r[i] += f[i] * e;
+            for j in 0..3 {
+                n[i][j] += f[i] * f[j];
+            }
+        }
+    }
+    let m = nalgebra::Matrix3::from_fn(|i, j| n[i][j]);
+    let x = m.lu().solve(&nalgebra::Vector3::from(r)).unwrap();
+    let measured = x[1].hypot(x[2]);
+    let k = cfg.params.motors.force_constant;
+    let j = num_complex::Complex64::new(0.0, 1.0);
+    let force = -j
+        * k
+        * amp
+        * (num_complex::Complex64::from_polar(1.0, 2.0)
+            + num_complex::Complex64::from_polar(1.0, 3.0));
+    let mut axis =
+        AxisLoop::paper(1.0, Some(cfg.params.disturbances.current_lag.time_constant)).unwrap();
+    axis.damping = cfg.params.mover.damping[1];
+    let predicted = (axis.sinusoidal_disturbance(w).unwrap() * force).norm();
+    println!(
+        "ripple {:.3} N at {w:.1} rad/s: error amplitude {measured:.4e} m simulated, {predicted:.4e} m predicted",
+        force.norm()
+    );
+    assert!((measured / predicted - 1.0).abs() < 0.05);
+}

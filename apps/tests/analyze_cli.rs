@@ -45,6 +45,12 @@ fn the_json_report_holds_the_contract_and_the_library_values() {
     assert!((interval[0].as_f64().unwrap() - range.low).abs() < 1e-12);
     assert!((interval[1].as_f64().unwrap() - range.high).abs() < 1e-12);
     assert!(v["sampled"]["noise"]["position"].as_f64().unwrap() > 0.0);
+    // the ripple line: 0.05 N at the 4th magnet harmonic at 0.1 m/s
+    let ripple = &v["sampled"]["ripple"];
+    let w = ripple["omega"].as_f64().unwrap();
+    assert!((w - std::f64::consts::TAU * 4.0 * 0.1 / 0.032).abs() < 1e-9);
+    let amplitude = axis.sinusoidal_disturbance(w).unwrap().norm() * 0.05;
+    assert!((ripple["error_amplitude"].as_f64().unwrap() - amplitude).abs() <= 1e-12 * amplitude);
     // TOML carries the same report
     let (code, out, _) = geso(&["analyze", "--format", "toml"]);
     assert_eq!(code, 0);
@@ -95,6 +101,10 @@ fn bad_input_names_the_value_and_the_rule() {
             "--kp 0: must be in (0, 1e12]",
         ),
         (&["analyze", "--noise", "nan"][..], "--noise NaN"),
+        (
+            &["analyze", "--ripple-frequency", "0"][..],
+            "--ripple-frequency 0: must be in [1e-3, 1e6] rad/s",
+        ),
     ] {
         let (code, out, err) = geso(args);
         assert_eq!(code, 2, "{args:?}: {err}");

@@ -719,6 +719,7 @@ fn the_readme_and_the_help_state_the_ranges() {
                 "(0, 1e12]",
                 "(0, 1e6]",
                 "[0, 1e-3]",
+                "[0, 1e6]",
             ],
         ),
     ];

@@ -40,6 +40,7 @@
 //! ```
 
 use crate::control::{Compensation, ControllerKind};
+use faer::linalg::solvers::Solve;
 use faer::Mat;
 use num_complex::Complex64;
 use observer_design::discrete::{axis_discrete, DiscretizeError};
@@ -126,6 +127,9 @@ pub struct ClosedLoop {
     pub k_row: Mat<f64>,
     /// `Some(T)` for the sampled loop, `None` for the continuous one
     pub sample_time: Option<f64>,
+    /// the balancing: the state is `z = diag(scale) z_b` with `z_b` the model's own
+    /// coordinates (plant `(q, q', [eps F])`, then the observer's)
+    pub scale: Vec<f64>,
 }
 
 /// The exogenous inputs of [`ClosedLoop`]: reference position, velocity and acceleration
@@ -404,8 +408,59 @@ impl AxisLoop {
             b_eps,
             k_row,
             sample_time,
+            scale: Vec::new(),
         }
         .balanced()
+    }
+}
+
+impl AxisLoop {
+    /// The steady tracking error at the samples of the sampled loop for a sinusoidal input
+    /// force `d(t) = Re(e^(j w t))` (N), not held: the complex amplitude `E` with
+    /// `e[k] = Re(E e^(j w k T))`.
+    ///
+    /// Exact for the continuous sinusoid: the plant's sampled input is
+    /// `int_0^T e^(A (T - s)) b_d e^(j w s) ds` (from the exponential of the plant augmented
+    /// with the oscillator `w' = [[0, -w], [w, 0]] w`), and the closed loop responds to it at
+    /// `z = e^(j w T)`. The observer does not see `d` but through the position.
+    pub fn sinusoidal_disturbance(&self, omega: f64) -> Result<Complex64, LoopError> {
+        if !(omega.is_finite() && omega > 0.0) {
+            return Err(LoopError::Parameter {
+                name: "omega",
+                value: omega,
+                rule: "must be a finite frequency > 0 (rad/s)",
+            });
+        }
+        let cl = self.sampled()?;
+        let t = self.sample_time;
+        let (ap, _, bd) = self.plant();
+        let np = ap.nrows();
+        let mut m = Mat::<f64>::zeros(np + 2, np + 2);
+        for i in 0..np {
+            for j in 0..np {
+                m[(i, j)] = ap[(i, j)] * t;
+            }
+            m[(i, np)] = bd[(i, 0)] * t;
+        }
+        m[(np, np + 1)] = -omega * t;
+        m[(np + 1, np)] = omega * t;
+        let e = expm(&m);
+        // columns for w(0) = (1, 0): cos, and (0, 1): -sin; e^(j w s) = cos + j sin
+        let n = cl.a.nrows();
+        let g = Mat::from_fn(n, 1, |i, _| {
+            if i < np {
+                Complex64::new(e[(i, np)], -e[(i, np + 1)]) / cl.scale[i]
+            } else {
+                Complex64::new(0.0, 0.0)
+            }
+        });
+        let z = Complex64::from_polar(1.0, omega * t);
+        let lhs = Mat::from_fn(n, n, |i, j| {
+            let d = if i == j { z } else { Complex64::new(0.0, 0.0) };
+            d - Complex64::new(cl.a[(i, j)], 0.0)
+        });
+        let x = lhs.partial_piv_lu().solve(&g);
+        Ok((0..n).map(|j| x[(j, 0)] * cl.c[(0, j)]).sum())
     }
 }
 
@@ -497,6 +552,7 @@ impl ClosedLoop {
             k_row: Mat::from_fn(1, n, |_, j| self.k_row[(0, j)] * d[j]),
             d: self.d,
             sample_time: self.sample_time,
+            scale: d.clone(),
         }
     }
 
