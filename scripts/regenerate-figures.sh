@@ -19,3 +19,4 @@ $geso sweep noise --values 0,1e-9,1e-8,1e-7 --out docs/figures
 python3 scripts/compensation_table.py
 $geso analyze --out docs/figures/analyze
 python3 scripts/analyze_table.py
+$geso tune --top 5

@@ -55,6 +55,25 @@ pub struct AnalyzeArgs {
     /// at -w_o.
     #[arg(long, short = 'w', default_value_t = 300.0, allow_hyphen_values = true)]
     pub bandwidth: f64,
+    /// The plant's input gain over the model's, eps, in [1e-3, 1e3], at which the margins,
+    /// poles and responses are taken.
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    pub eps: f64,
+    #[command(flatten)]
+    pub plant: PlantArgs,
+    /// Output format.
+    #[arg(long, short = 'f', value_enum, default_value_t = AnalyzeFormat::Table)]
+    pub format: AnalyzeFormat,
+    /// Folder for bode.png (magnitude and phase of every response, margins marked); no
+    /// figure without it.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// The plant, the law, the sample time and the stated noise and ripple: shared by `geso
+/// analyze` and `geso tune`.
+#[derive(Args, Debug)]
+pub struct PlantArgs {
     /// Sample time T in seconds, in [1e-7, 1e-2].
     #[arg(long, short = 't', default_value_t = 1e-4, allow_hyphen_values = true)]
     pub sample_time: f64,
@@ -66,10 +85,6 @@ pub struct AnalyzeArgs {
     /// damping plus its eddy currents.
     #[arg(long, default_value_t = 2.5, allow_hyphen_values = true)]
     pub damping: f64,
-    /// The plant's input gain over the model's, eps, in [1e-3, 1e3], at which the margins,
-    /// poles and responses are taken.
-    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
-    pub eps: f64,
     /// Current-loop time constant in seconds, in [0, 1] (0 = no lag); default the stage's
     /// 50 us.
     #[arg(long, default_value_t = 50e-6, allow_hyphen_values = true)]
@@ -103,13 +118,6 @@ pub struct AnalyzeArgs {
     /// Amplitude of that force in N, in [0, 1e6].
     #[arg(long, default_value_t = 0.05, allow_hyphen_values = true)]
     pub ripple_force: f64,
-    /// Output format.
-    #[arg(long, short = 'f', value_enum, default_value_t = AnalyzeFormat::Table)]
-    pub format: AnalyzeFormat,
-    /// Folder for bode.png (magnitude and phase of every response, margins marked); no
-    /// figure without it.
-    #[arg(long)]
-    pub out: Option<PathBuf>,
 }
 
 /// Everything `geso analyze` reports for one loop.
@@ -187,7 +195,7 @@ pub struct AxisSpec {
 }
 
 /// `lo <= v <= hi` (or `lo < v` when `open_lo`), else the flag, the value and `range`.
-fn range_check(
+pub fn range_check(
     name: &str,
     v: f64,
     lo: f64,
@@ -231,40 +239,28 @@ fn without_nulls(v: serde_json::Value) -> serde_json::Value {
     }
 }
 
-impl AnalyzeArgs {
-    fn axis(&self) -> Result<AxisLoop, Failure> {
-        if !(1..=12).contains(&self.order) {
+impl PlantArgs {
+    /// The loop of one axis with order `order`, bandwidth `bandwidth` and input-gain error
+    /// `eps`, every flag checked against its range.
+    pub fn axis(&self, order: usize, bandwidth: f64, eps: f64) -> Result<AxisLoop, Failure> {
+        if !(1..=12).contains(&order) {
             return Err(Failure::usage(format!(
-                "--order {}: must be an integer in 1..=12",
-                self.order
+                "--order {order}: must be an integer in 1..=12"
             )));
         }
-        range_check(
-            "--bandwidth",
-            self.bandwidth,
-            1e-3,
-            1e6,
-            false,
-            "[1e-3, 1e6]",
-        )?;
-        range_check(
-            "--sample-time",
-            self.sample_time,
-            1e-7,
-            1e-2,
-            false,
-            "[1e-7, 1e-2]",
-        )?;
-        if self.bandwidth * self.sample_time > 10.0 {
+        range_check("--bandwidth", bandwidth, 1e-3, 1e6, false, "[1e-3, 1e6]")?;
+        let t = self.sample_time;
+        range_check("--sample-time", t, 1e-7, 1e-2, false, "[1e-7, 1e-2]")?;
+        if bandwidth * t > 10.0 {
             return Err(Failure::usage(format!(
                 "--bandwidth {}: w_o T = {} must be <= 10",
-                num(self.bandwidth),
-                num(self.bandwidth * self.sample_time)
+                num(bandwidth),
+                num(bandwidth * t)
             )));
         }
         range_check("--mass", self.mass, 1e-6, 1e6, false, "[1e-6, 1e6]")?;
         range_check("--damping", self.damping, 0.0, 1e6, false, "[0, 1e6]")?;
-        range_check("--eps", self.eps, 1e-3, 1e3, false, "[1e-3, 1e3]")?;
+        range_check("--eps", eps, 1e-3, 1e3, false, "[1e-3, 1e3]")?;
         range_check("--lag", self.lag, 0.0, 1.0, false, "[0, 1] s")?;
         range_check("--noise", self.noise, 0.0, 1e-3, false, "[0, 1e-3] m")?;
         range_check(
@@ -289,11 +285,11 @@ impl AnalyzeArgs {
         range_check("--kp", kp, 0.0, 1e12, true, "(0, 1e12]")?;
         range_check("--kd", kd, 0.0, 1e6, true, "(0, 1e6]")?;
         Ok(AxisLoop {
-            order: self.order,
-            bandwidth: self.bandwidth,
+            order,
+            bandwidth,
             mass: self.mass,
             damping: self.damping,
-            eps: self.eps,
+            eps,
             lag: (self.lag > 0.0).then_some(self.lag),
             kp,
             kd,
@@ -312,7 +308,7 @@ impl AnalyzeArgs {
 
 /// One failure of the analysis as a one-line failure of the command (exit 1: the request
 /// was valid).
-fn failed(e: LoopError) -> Failure {
+pub fn failed(e: LoopError) -> Failure {
     match e {
         LoopError::Parameter { .. } => Failure::usage(e.to_string()),
         _ => Failure {
@@ -359,7 +355,8 @@ fn report(
 
 /// `geso analyze`.
 pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
-    let axis = args.axis()?;
+    let axis = args.plant.axis(args.order, args.bandwidth, args.eps)?;
+    let plant = &args.plant;
     let mut outputs = match &args.out {
         Some(dir) => reserve_in(dir, &["bode.png".to_string()], "--out")?,
         None => Vec::new(),
@@ -377,24 +374,24 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
             lag: axis.lag.unwrap_or(0.0),
             kp: axis.kp,
             kd: axis.kd,
-            compensation: format!("{:?}", args.compensation).to_lowercase(),
-            controller: format!("{:?}", args.controller).to_lowercase(),
+            compensation: format!("{:?}", plant.compensation).to_lowercase(),
+            controller: format!("{:?}", plant.controller).to_lowercase(),
         },
         sampled: report(
             &sampled,
             axis.eps,
-            args.noise,
+            plant.noise,
             Some(Ripple {
-                omega: args.ripple_frequency,
-                force: args.ripple_force,
+                omega: plant.ripple_frequency,
+                force: plant.ripple_force,
                 error_amplitude: axis
-                    .sinusoidal_disturbance(args.ripple_frequency)
+                    .sinusoidal_disturbance(plant.ripple_frequency)
                     .map_err(failed)?
                     .norm()
-                    * args.ripple_force,
+                    * plant.ripple_force,
             }),
         )?,
-        continuous: report(&continuous, axis.eps, args.noise, None)?,
+        continuous: report(&continuous, axis.eps, plant.noise, None)?,
     };
     let value = serde_json::to_value(&rep).map_err(|e| Failure {
         code: 1,

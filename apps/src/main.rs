@@ -7,7 +7,9 @@
 //! * `geso bound`: every bound of a design side by side.
 //! * `geso codegen`: the unrolled fixed-size observer as Rust source;
 //! * `geso analyze`: the linear analysis of one axis (stable eps range, margins, poles,
-//!   frequency responses, noise) with a Bode figure.
+//!   frequency responses, noise) with a Bode figure;
+//! * `geso tune`: the order and bandwidth with the least predicted error under a minimum
+//!   modulus margin and a range of eps that must stay stable.
 //!
 //! Exit codes: 0 on success, 2 on bad input (one line on stderr naming the value and the
 //! rule it breaks), 1 on any other failure.
@@ -23,6 +25,7 @@ mod report;
 mod simulate_cmd;
 mod sweep_cmd;
 mod synthesis;
+mod tune_cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -51,6 +54,8 @@ enum Command {
     Place(place_cmd::PlaceArgs),
     /// Linear analysis of one axis: stable eps range, margins, poles, responses, noise.
     Analyze(analyze_cmd::AnalyzeArgs),
+    /// The order and bandwidth with the least predicted error under robustness requirements.
+    Tune(tune_cmd::TuneArgs),
 }
 
 /// Writes `text` to standard output; a closed pipe (`geso design | head`) ends the output
@@ -96,7 +101,7 @@ fn main() -> ExitCode {
             }
             if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
                 eprintln!(
-                    "error: a command is required: design, bound, codegen, simulate, sweep, place or analyze (`geso --help` describes them)"
+                    "error: a command is required: design, bound, codegen, simulate, sweep, place, analyze or tune (`geso --help` describes them)"
                 );
                 return ExitCode::from(2);
             }
@@ -130,6 +135,7 @@ fn main() -> ExitCode {
         Command::Sweep(args) => sweep_cmd::run_sweep(&args),
         Command::Place(args) => place_cmd::run(&args),
         Command::Analyze(args) => analyze_cmd::run(&args),
+        Command::Tune(args) => tune_cmd::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -283,3 +283,18 @@ fn the_predicted_ripple_error_matches_the_simulator() {
     );
     assert!((measured / predicted - 1.0).abs() < 0.05);
 }
+
+#[test]
+fn debug_tune() {
+    use apps::analysis::tune::{tune, TuneSpec};
+    let t0 = std::time::Instant::now();
+    let spec = TuneSpec::new(AxisLoop::paper(1.0, Some(50e-6)).unwrap());
+    let c = tune(&spec);
+    println!("{} designs in {:?}", c.len(), t0.elapsed());
+    for x in c.iter().take(8) {
+        println!(
+            "{} {:.1} {:?} {:?} {:?} {:?}",
+            x.order, x.bandwidth, x.total_rms, x.modulus, x.eps_range, x.reason
+        );
+    }
+}

@@ -130,3 +130,141 @@ fn the_bode_figure_is_written_safely() {
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "keep");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_tuned_design_is_the_best_of_a_sweep_around_it() {
+    // The stated model made real in the simulator: a linear stage (nonlinear disturbances
+    // off, ideal motor, 1e-15 m encoders) with 10 nm of encoder noise (the y axis averages
+    // two encoders: 7.07 nm) and 10 mA of 100 Hz PWM current ripple (0.4388 N on y at
+    // 628.3 rad/s, see `analysis.rs`), sampled at 50 kHz (so that the best bandwidth for
+    // this ripple lies inside the grid, which ends at 0.3 / T). `geso tune` picks (m, w_o);
+    // `geso sweep bandwidth` at that m over w_o / 2, w_o, 2 w_o must find w_o best, near
+    // the predicted error.
+    let dir = std::env::temp_dir().join(format!("geso-tune-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut stage = String::new();
+    for d in [
+        "current_offset",
+        "gain_mismatch",
+        "field_distortion",
+        "commutation",
+        "cogging",
+        "eddy_current",
+        "hose",
+        "slope",
+        "misalignment",
+    ] {
+        stage.push_str(&format!("[disturbances.{d}]\nenabled = false\n"));
+    }
+    stage.push_str(
+        "[disturbances.pwm_ripple]\nenabled = true\nfrequency = 100.0\namplitude = 0.01\n",
+    );
+    stage
+        .push_str("[motors]\nmagnet_period = 1000.0\n[sensor]\nresolution = 1e-15\nnoise = 1e-8\n");
+    let config = dir.join("linear.toml");
+    std::fs::write(&config, stage).unwrap();
+    let (code, out, err) = geso(&[
+        "tune",
+        "--sample-time",
+        "2e-5",
+        "--damping",
+        "2",
+        "--noise",
+        "7.0710678e-9",
+        "--ripple-frequency",
+        "628.3185307",
+        "--ripple-force",
+        "0.4388",
+        "--max-order",
+        "6",
+        "--points",
+        "15",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let best = &v["candidates"][0];
+    let (m, w) = (
+        best["order"].as_u64().unwrap(),
+        best["bandwidth"].as_f64().unwrap(),
+    );
+    let predicted = best["total_rms"].as_f64().unwrap();
+    let values = format!("{},{},{}", w / 2.0, w, 2.0 * w);
+    let out_dir = dir.join("sweep");
+    let (code, _, err) = geso(&[
+        "sweep",
+        "bandwidth",
+        "--values",
+        &values,
+        "--order",
+        &m.to_string(),
+        "--sample-time",
+        "2e-5",
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let csv = std::fs::read_to_string(out_dir.join("sweep_bandwidth.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "rms_error_y").unwrap();
+    let rms: Vec<f64> = lines
+        .map(|l| l.split(',').nth(col).unwrap().parse().unwrap())
+        .collect();
+    println!("tune: m = {m}, w_o = {w:.1} rad/s, predicted {predicted:.4e} m; sweep at w_o/2, w_o, 2 w_o: {rms:?}");
+    assert!(w < 0.3 / 2e-5, "the optimum {w} is at the end of the grid");
+    assert!(rms[1] <= rms[0].min(rms[2]), "{rms:?}");
+    assert!(
+        (rms[1] / predicted - 1.0).abs() < 0.1,
+        "{} vs {predicted}",
+        rms[1]
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn tune_refuses_bad_requirements_and_says_when_nothing_fits() {
+    for (args, needle) in [
+        (
+            &["tune", "--min-modulus", "0"][..],
+            "--min-modulus 0: must be in (0, 1]",
+        ),
+        (
+            &["tune", "--eps-range", "0.5"][..],
+            "give two numbers LOW,HIGH",
+        ),
+        (
+            &["tune", "--eps-range", "2,3"][..],
+            "--eps-range LOW 2: must be in [1e-3, 1]",
+        ),
+        (
+            &["tune", "--max-order", "0"][..],
+            "--max-order 0: must be an integer in 1..=12",
+        ),
+        (
+            &["tune", "--points", "1"][..],
+            "--points 1: must be an integer in 2..=100",
+        ),
+    ] {
+        let (code, _, err) = geso(args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    // valid but infeasible: no GESO keeps eps in [0.05, 20] stable with this margin
+    let (code, _, err) = geso(&[
+        "tune",
+        "--eps-range",
+        "0.05,20",
+        "--max-order",
+        "3",
+        "--points",
+        "5",
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("no design of order 1..=3"), "{err}");
+    assert_eq!(err.lines().count(), 1);
+}

@@ -722,6 +722,17 @@ fn the_readme_and_the_help_state_the_ranges() {
                 "[0, 1e6]",
             ],
         ),
+        (
+            "tune",
+            &[
+                "(0, 1]",
+                "[1e-3, 1]",
+                "[1, 1e3]",
+                "1..=12",
+                "2..=100",
+                "1..=1000",
+            ],
+        ),
     ];
     for (cmd, needles) in cases {
         let o = geso_in(&dir, &[cmd, "--help"]);

@@ -231,6 +231,27 @@ impl ClosedLoop {
                 }
             }
         }
+        let modulus = self.modulus_margin_on(eps, &grid);
+        Ok((
+            Margins {
+                gain_db,
+                gain_low_db,
+                phase_deg: phase,
+                delay_s: delay,
+                modulus,
+            },
+            range,
+        ))
+    }
+
+    /// The modulus margin `min |1 + L|` over the seven decades below the top frequency
+    /// (`points` logarithmic grid points, the minimum refined by golden-section search).
+    pub fn modulus_margin(&self, eps: f64, points: usize) -> Margin {
+        let w_max = self.top_frequency() * 0.9999;
+        self.modulus_margin_on(eps, &log_grid(1e-7 * w_max, w_max, points))
+    }
+
+    fn modulus_margin_on(&self, eps: f64, grid: &[f64]) -> Margin {
         let sens = |w: f64| (Complex64::new(1.0, 0.0) + self.loop_gain(eps, w)).norm();
         let (k, _) = grid.iter().enumerate().map(|(k, &w)| (k, sens(w))).fold(
             (0, f64::INFINITY),
@@ -248,19 +269,10 @@ impl ClosedLoop {
             }
         }
         let w_s = 0.5 * (lo + hi);
-        Ok((
-            Margins {
-                gain_db,
-                gain_low_db,
-                phase_deg: phase,
-                delay_s: delay,
-                modulus: Margin {
-                    value: sens(w_s),
-                    omega: w_s,
-                },
-            },
-            range,
-        ))
+        Margin {
+            value: sens(w_s),
+            omega: w_s,
+        }
     }
 
     /// Distance of a pole to the stability boundary.
