@@ -12,6 +12,7 @@ use apps::control::{Compensation, ControllerKind};
 use apps::plots::{draw, Panel, Series};
 use clap::{Args, ValueEnum};
 use observer_design::limits::num;
+use observer_design::{Design, PoleSet};
 use serde::Serialize;
 use std::path::PathBuf;
 
@@ -55,6 +56,23 @@ pub struct AnalyzeArgs {
     /// at -w_o.
     #[arg(long, short = 'w', default_value_t = 300.0, allow_hyphen_values = true)]
     pub bandwidth: f64,
+    /// Explicit observer poles in rad/s instead of --bandwidth: m + 2 of them, comma
+    /// separated, complex ones as conjugate pairs ("-300,-400+100i,-400-100i,..."), every
+    /// |s| in [1e-3, 1e6] with max|s| T <= 10.
+    #[arg(
+        long,
+        short = 'p',
+        conflicts_with = "bandwidth",
+        allow_hyphen_values = true
+    )]
+    pub poles: Option<String>,
+    /// A design file written by `geso design --sample-time T -f json` (or toml): the order,
+    /// poles, input gain (the model mass is 1 / beta) and sample time of axis --axis.
+    #[arg(long, conflicts_with_all = ["order", "bandwidth", "poles", "sample_time", "mass"])]
+    pub design: Option<PathBuf>,
+    /// The axis of --design, from 0; default 1 (y) for a 3-axis design, else 0.
+    #[arg(long)]
+    pub axis: Option<usize>,
     /// The plant's input gain over the model's, eps, in [1e-3, 1e3], at which the margins,
     /// poles and responses are taken.
     #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
@@ -172,8 +190,10 @@ pub struct AnalyzeReport {
 pub struct AxisSpec {
     /// m
     pub order: usize,
-    /// rad/s
+    /// rad/s (when `poles` is null)
     pub bandwidth: f64,
+    /// the explicit observer poles `[re, im]` (rad/s), if any
+    pub poles: Option<Vec<[f64; 2]>>,
     /// s
     pub sample_time: f64,
     /// kg
@@ -287,6 +307,7 @@ impl PlantArgs {
         Ok(AxisLoop {
             order,
             bandwidth,
+            poles: None,
             mass: self.mass,
             damping: self.damping,
             eps,
@@ -353,9 +374,119 @@ fn report(
     })
 }
 
+/// The axis loop of the flags: `--design` (its order, poles, mass and sample time), or
+/// `--order` with `--bandwidth` or `--poles`.
+fn loop_of(args: &AnalyzeArgs) -> Result<AxisLoop, Failure> {
+    let plant = &args.plant;
+    let Some(path) = &args.design else {
+        let mut axis = plant.axis(args.order, args.bandwidth, args.eps)?;
+        if let Some(text) = &args.poles {
+            if text.len() > 4096 {
+                return Err(Failure::usage(format!(
+                    "--poles: the list is {} characters long; at most 4096",
+                    text.len()
+                )));
+            }
+            let poles = PoleSet::parse_list(text)
+                .map_err(|e| Failure::usage(format!("--poles {text:?}: {e}")))?;
+            check_poles(&poles, args.order, axis.sample_time, "--poles")?;
+            axis.poles = Some(poles);
+        }
+        if args.axis.is_some() {
+            return Err(Failure::usage("--axis: needs --design"));
+        }
+        return Ok(axis);
+    };
+    crate::output::check_input(path, "--design")?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Failure::usage(format!("--design {}: {e}", path.display())))?;
+    let design: Design = if path.extension().is_some_and(|e| e == "toml") {
+        toml::from_str(&text).map_err(|e| e.to_string())
+    } else {
+        serde_json::from_str(&text).map_err(|e| e.to_string())
+    }
+    .map_err(|e| {
+        let line = e.lines().next().unwrap_or("").to_string();
+        Failure::usage(format!(
+            "--design {}: not a design file: {line}",
+            path.display()
+        ))
+    })?;
+    let bad = |rule: String| Failure::usage(format!("--design {}: {rule}", path.display()));
+    let index = args.axis.unwrap_or(if design.axes == 3 { 1 } else { 0 });
+    if index >= design.axes || index >= design.poles.len() || index >= design.input_gain.len() {
+        return Err(Failure::usage(format!(
+            "--axis {index}: the design has {} axes (0..={})",
+            design.axes,
+            design.axes.saturating_sub(1)
+        )));
+    }
+    let Some(discrete) = &design.discrete else {
+        return Err(bad(
+            "the design has no sample time; design it with --sample-time".into(),
+        ));
+    };
+    range_check(
+        "--design sample time",
+        discrete.sample_time,
+        1e-7,
+        1e-2,
+        false,
+        "[1e-7, 1e-2] s",
+    )?;
+    let beta = design.input_gain[index];
+    if !(beta.is_finite() && (1e-6..=1e6).contains(&beta)) {
+        return Err(bad(format!(
+            "input gain {} of axis {index}: must be in [1e-6, 1e6] (a positive beta = 1 / mass)",
+            num(beta)
+        )));
+    }
+    let mut axis = AxisLoop {
+        sample_time: discrete.sample_time,
+        ..plant.axis(
+            design.order,
+            300.0f64.min(1.0 / discrete.sample_time),
+            args.eps,
+        )?
+    };
+    axis.mass = 1.0 / beta;
+    let poles = design.poles[index].clone();
+    check_poles(&poles, design.order, discrete.sample_time, "--design")?;
+    axis.poles = Some(poles);
+    Ok(axis)
+}
+
+/// `m + 2` poles of modulus in [1e-3, 1e6] with `max|s| T <= 10`.
+fn check_poles(poles: &PoleSet, order: usize, t: f64, flag: &str) -> Result<(), Failure> {
+    if poles.len() != order + 2 {
+        return Err(Failure::usage(format!(
+            "{flag}: {} poles for order {order}; give m + 2 = {}",
+            poles.len(),
+            order + 2
+        )));
+    }
+    for s in poles.as_slice() {
+        let r = s.norm();
+        if !(1e-3..=1e6).contains(&r) {
+            return Err(Failure::usage(format!(
+                "{flag}: the pole {} has modulus {}; every |s| must be in [1e-3, 1e6] rad/s",
+                observer_design::poles::format_pole(*s),
+                num(r)
+            )));
+        }
+    }
+    if poles.max_modulus() * t > 10.0 {
+        return Err(Failure::usage(format!(
+            "{flag}: max|s| T = {} must be <= 10",
+            num(poles.max_modulus() * t)
+        )));
+    }
+    Ok(())
+}
+
 /// `geso analyze`.
 pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
-    let axis = args.plant.axis(args.order, args.bandwidth, args.eps)?;
+    let axis = loop_of(args)?;
     let plant = &args.plant;
     let mut outputs = match &args.out {
         Some(dir) => reserve_in(dir, &["bode.png".to_string()], "--out")?,
@@ -367,6 +498,10 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
         axis: AxisSpec {
             order: axis.order,
             bandwidth: axis.bandwidth,
+            poles: axis
+                .poles
+                .as_ref()
+                .map(|p| p.as_slice().iter().map(|z| [z.re, z.im]).collect()),
             sample_time: axis.sample_time,
             mass: axis.mass,
             damping: axis.damping,
@@ -407,6 +542,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
             "delay_s",
             "noise",
             "ripple",
+            "poles",
             "eps_interval",
         ],
     )?;
@@ -448,9 +584,23 @@ fn nearest(poles: &[[f64; 2]], key: impl Fn(&[f64; 2]) -> f64) -> String {
 
 fn table(rep: &AnalyzeReport) -> String {
     let a = &rep.axis;
+    let observer = match &a.poles {
+        Some(p) => format!(
+            "poles {}",
+            p.iter()
+                .map(
+                    |z| observer_design::poles::format_pole(num_complex::Complex64::new(
+                        z[0], z[1]
+                    ))
+                )
+                .collect::<Vec<_>>()
+                .join(",")
+        ),
+        None => format!("w_o = {} rad/s", a.bandwidth),
+    };
     let mut s = format!(
-        "loop: m = {}, w_o = {} rad/s, T = {} s, M = {} kg, D = {} N s/m, eps = {}, lag = {} s, kp = {:.4}, kd = {:.4}, {} compensation, {}\n\n",
-        a.order, a.bandwidth, a.sample_time, a.mass, a.damping, a.eps, a.lag, a.kp, a.kd, a.compensation, a.controller
+        "loop: m = {}, {observer}, T = {} s, M = {} kg, D = {} N s/m, eps = {}, lag = {} s, kp = {:.4}, kd = {:.4}, {} compensation, {}\n\n",
+        a.order, a.sample_time, a.mass, a.damping, a.eps, a.lag, a.kp, a.kd, a.compensation, a.controller
     );
     s.push_str("| | sampled loop | continuous-time loop |\n|---|---|---|\n");
     let both = |f: &dyn Fn(&LoopReport) -> String| (f(&rep.sampled), f(&rep.continuous));

@@ -268,3 +268,55 @@ fn tune_refuses_bad_requirements_and_says_when_nothing_fits() {
     assert!(err.contains("no design of order 1..=3"), "{err}");
     assert_eq!(err.lines().count(), 1);
 }
+
+#[test]
+fn a_design_file_and_explicit_poles_give_the_same_loop() {
+    let dir = std::env::temp_dir().join(format!("geso-analyze-design-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("paper.json");
+    let (code, out, err) = geso(&["design", "--sample-time", "1e-4", "-f", "json"]);
+    assert_eq!(code, 0, "{err}");
+    std::fs::write(&file, out).unwrap();
+    let interval = |args: &[&str]| {
+        let mut all = vec!["analyze", "-f", "json"];
+        all.extend_from_slice(args);
+        let (code, out, err) = geso(&all);
+        assert_eq!(code, 0, "{args:?}: {err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        v["sampled"]["eps_interval"].clone()
+    };
+    let plain = interval(&[]);
+    // the design's y axis: 8 kg (beta = 1/8), all poles at -300, T = 1e-4
+    assert_eq!(interval(&["--design", file.to_str().unwrap()]), plain);
+    assert_eq!(
+        interval(&["--poles=-300,-300,-300,-300,-300,-300,-300"]),
+        plain
+    );
+    // the yaw axis of the same file has its own mass (0.1 kg m^2): another loop
+    assert_ne!(
+        interval(&["--design", file.to_str().unwrap(), "--axis", "2"]),
+        plain
+    );
+    for (args, needle) in [
+        (
+            vec!["analyze", "--design", file.to_str().unwrap(), "--axis", "3"],
+            "--axis 3: the design has 3 axes",
+        ),
+        (
+            vec!["analyze", "--design", file.to_str().unwrap(), "-m", "3"],
+            "cannot be used with",
+        ),
+        (vec!["analyze", "--axis", "1"], "--axis: needs --design"),
+        (vec!["analyze", "--poles=-300,-300"], "2 poles for order 5"),
+        (
+            vec!["analyze", "--design", dir.to_str().unwrap()],
+            "is not a regular file",
+        ),
+    ] {
+        let (code, _, err) = geso(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -82,8 +82,10 @@ impl From<DiscretizeError> for LoopError {
 pub struct AxisLoop {
     /// observer order m (the model has `m + 2` states)
     pub order: usize,
-    /// observer bandwidth `w_o` (rad/s): all poles at `-w_o`
+    /// observer bandwidth `w_o` (rad/s): all poles at `-w_o` (unless `poles` is given)
     pub bandwidth: f64,
+    /// explicit observer poles (`m + 2`, stable, conjugate pairs), replacing the bandwidth
+    pub poles: Option<PoleSet>,
     /// nominal mass `M` of the model and the law (kg or kg m^2)
     pub mass: f64,
     /// plant damping `D` (N s/m)
@@ -148,6 +150,7 @@ impl AxisLoop {
         let axis = Self {
             order: 5,
             bandwidth: 300.0,
+            poles: None,
             mass: 8.0,
             damping: 2.0,
             eps,
@@ -200,6 +203,20 @@ impl AxisLoop {
         Ok(())
     }
 
+    /// The observer's poles: `poles`, or all `m + 2` at `-w_o`.
+    fn observer_poles(&self) -> Result<PoleSet, LoopError> {
+        let n = self.order + 2;
+        match &self.poles {
+            Some(p) if p.len() != n => Err(LoopError::Parameter {
+                name: "poles",
+                value: p.len() as f64,
+                rule: "must be m + 2 poles",
+            }),
+            Some(p) => Ok(p.clone()),
+            None => Ok(PoleSet::bandwidth(n, self.bandwidth).map_err(DiscretizeError::from)?),
+        }
+    }
+
     /// Number of plant states: `(q, q')`, plus `eps F` with the lag.
     fn plant_states(&self) -> usize {
         2 + usize::from(self.lag.is_some())
@@ -250,7 +267,7 @@ impl AxisLoop {
         self.check()?;
         let t = self.sample_time;
         let n = self.order + 2;
-        let poles = PoleSet::bandwidth(n, self.bandwidth).map_err(DiscretizeError::from)?;
+        let poles = self.observer_poles()?;
         let lc = axis_discrete(&poles, t)?.gains;
         let (ap, bu, bd) = self.plant();
         let np = ap.nrows();
@@ -325,7 +342,7 @@ impl AxisLoop {
     pub fn continuous(&self) -> Result<ClosedLoop, LoopError> {
         self.check()?;
         let n = self.order + 2;
-        let poles = PoleSet::bandwidth(n, self.bandwidth).map_err(DiscretizeError::from)?;
+        let poles = self.observer_poles()?;
         let l = chain_gains(&poles);
         let (ap, bu, bd) = self.plant();
         let np = ap.nrows();

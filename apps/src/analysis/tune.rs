@@ -112,6 +112,7 @@ fn evaluate(spec: &TuneSpec, order: usize, bandwidth: f64) -> Candidate {
     let axis = AxisLoop {
         order,
         bandwidth,
+        poles: None,
         ..spec.base.clone()
     };
     let result = (|| -> Result<(), String> {
