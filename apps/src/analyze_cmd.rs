@@ -107,6 +107,9 @@ pub struct PlantArgs {
     /// 50 us.
     #[arg(long, default_value_t = 50e-6, allow_hyphen_values = true)]
     pub lag: f64,
+    /// The sensor delivers the position one sample late (the stage file's `sensor.delay`).
+    #[arg(long)]
+    pub delay: bool,
     /// Position gain kp of law (10) in 1/s^2, in (0, 1e12]; default the paper's (4 pi)^2.
     #[arg(long, allow_hyphen_values = true)]
     pub kp: Option<f64>,
@@ -204,6 +207,8 @@ pub struct AxisSpec {
     pub eps: f64,
     /// s, 0 = none
     pub lag: f64,
+    /// one-sample measurement delay (sampled loop)
+    pub measurement_delay: bool,
     /// 1/s^2
     pub kp: f64,
     /// 1/s
@@ -312,6 +317,7 @@ impl PlantArgs {
             damping: self.damping,
             eps,
             lag: (self.lag > 0.0).then_some(self.lag),
+            measurement_delay: self.delay,
             kp,
             kd,
             controller: match self.controller {
@@ -507,6 +513,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
             damping: axis.damping,
             eps: axis.eps,
             lag: axis.lag.unwrap_or(0.0),
+            measurement_delay: axis.measurement_delay,
             kp: axis.kp,
             kd: axis.kd,
             compensation: format!("{:?}", plant.compensation).to_lowercase(),

@@ -8,9 +8,15 @@ use stage_model::params::StageParams;
 
 /// The paper's y axis as the simulator sees it with every nonlinear disturbance off.
 fn linear_stage(eps: f64, lag: bool) -> ClosedLoopConfig {
+    linear_stage_with(eps, lag, false)
+}
+
+/// [`linear_stage`], the sensor one sample late when `delay`.
+fn linear_stage_with(eps: f64, lag: bool, delay: bool) -> ClosedLoopConfig {
     let mut params = StageParams::default().without_disturbances();
     params.disturbances.current_lag.enabled = lag;
     params.sensor.resolution = 1e-15;
+    params.sensor.delay = delay;
     params.mover.input_gain_error = [eps; 3];
     // an ideal motor (the parameter file's range: beyond 1 m of magnet period there are no
     // commutation effects): the commutation held over a sample while the mover moves scales
@@ -29,13 +35,19 @@ fn the_linear_model_reproduces_the_simulator() {
     // 1e-15 m sensor, the simulator's y axis is the linear loop: its tracking error over the
     // paper run equals the linear model's, sample by sample, up to the 5e-16 m quantization
     // and the RK4 error
-    for (eps, lag) in [(1.0, false), (0.85, true), (1.3, true)] {
-        let cfg = linear_stage(eps, lag);
+    for (eps, lag, delay) in [
+        (1.0, false, false),
+        (0.85, true, false),
+        (1.3, true, false),
+        (0.85, true, true),
+    ] {
+        let cfg = linear_stage_with(eps, lag, delay);
         let mut sim = Vec::new();
         run(&cfg, |s| sim.push((s.t, s.q[1] - s.q_ref[1]))).unwrap();
         let mut axis = AxisLoop::paper(eps, None).unwrap();
         axis.damping = cfg.params.mover.damping[1];
         axis.lag = lag.then_some(cfg.params.disturbances.current_lag.time_constant);
+        axis.measurement_delay = delay;
         let model = axis.sampled().unwrap();
         let (traj, _) = cfg.scenario.trajectory();
         let inputs: Vec<[f64; 5]> = sim
@@ -58,7 +70,7 @@ fn the_linear_model_reproduces_the_simulator() {
             .map(|k| (sim[k].1 - lin[k][0]).abs())
             .fold(0.0, f64::max);
         println!(
-            "eps {eps}, lag {lag}: RMS e_y simulator {rms_sim:.6e} m, linear model {rms_lin:.6e} m (relative {:.1e}), worst sample {worst:.1e} m",
+            "eps {eps}, lag {lag}, delay {delay}: RMS e_y simulator {rms_sim:.6e} m, linear model {rms_lin:.6e} m (relative {:.1e}), worst sample {worst:.1e} m",
             (rms_sim - rms_lin).abs() / rms_sim
         );
         assert!((rms_sim - rms_lin).abs() <= 1e-6 * rms_sim);

@@ -26,9 +26,13 @@
 //!
 //! with outputs the tracking error `e = q - q^r`, the position `q` and the force `u`.
 //!
+//! With `measurement_delay` the sensor's value is one sample old (`y[k] = q[k-1]`, a
+//! register in the plant state), as the stage's `sensor.delay` makes it.
+//!
 //! **The continuous-time loop of the paper** is the same with observer (7),
 //! `eta^' = A_e eta^ + B_e u + L (y - eta^_1)` (the continuous gains of the same poles), law
-//! (10) evaluated continuously (compensation `xi^`), and the plant without the hold.
+//! (10) evaluated continuously (compensation `xi^`), and the plant without the hold (and
+//! without the measurement delay, which is a sampled-data notion).
 //!
 //! ```
 //! use apps::analysis::loop_model::AxisLoop;
@@ -94,6 +98,9 @@ pub struct AxisLoop {
     pub eps: f64,
     /// current-loop time constant `tau_i` (s), `None` = no lag
     pub lag: Option<f64>,
+    /// the sensor delivers the position one sample late (`y[k] = q[k-1]`; sampled loop
+    /// only)
+    pub measurement_delay: bool,
     /// `k_p` (1/s^2)
     pub kp: f64,
     /// `k_d` (1/s)
@@ -155,6 +162,7 @@ impl AxisLoop {
             damping: 2.0,
             eps,
             lag,
+            measurement_delay: false,
             kp: w0 * w0,
             kd: 2.0 * 0.7 * w0,
             controller: ControllerKind::Geso,
@@ -270,8 +278,10 @@ impl AxisLoop {
         let poles = self.observer_poles()?;
         let lc = axis_discrete(&poles, t)?.gains;
         let (ap, bu, bd) = self.plant();
-        let np = ap.nrows();
         let (phi_p, gam_u, gam_d) = zoh(&ap, &bu, &bd, t);
+        // the measured state: q, or with the delay a register holding q[k-1]
+        let np = ap.nrows() + usize::from(self.measurement_delay);
+        let meas = if self.measurement_delay { np - 1 } else { 0 };
         // observer: Phi, Gamma of the chain with model gain 1 / M
         let phi = observer_design::discrete::chain_phi(n, t);
         let mut gamma = vec![0.0; n];
@@ -290,7 +300,7 @@ impl AxisLoop {
         let nz = np + n;
         // u = k_row z + g w
         let mut k_row = Mat::<f64>::zeros(1, nz);
-        k_row[(0, 0)] = -kl;
+        k_row[(0, meas)] = -kl;
         for j in 0..n {
             k_row[(0, np + j)] = ku_o[j];
         }
@@ -304,7 +314,7 @@ impl AxisLoop {
         // eta^ = H z + h w,  H = [L C_p, I - L C],  h = L nu
         let mut hmat = Mat::<f64>::zeros(n, nz);
         for i in 0..n {
-            hmat[(i, 0)] = lc[i];
+            hmat[(i, meas)] = lc[i];
             for j in 0..n {
                 let lcij = if j == 0 { lc[i] } else { 0.0 };
                 hmat[(i, np + j)] = if i == j { 1.0 } else { 0.0 } - lcij;
@@ -313,12 +323,16 @@ impl AxisLoop {
         let mut a0 = Mat::<f64>::zeros(nz, nz);
         let mut b = Mat::<f64>::zeros(nz, INPUTS.len());
         let mut b_eps = Mat::<f64>::zeros(nz, 1);
-        for i in 0..np {
-            for j in 0..np {
+        for i in 0..phi_p.nrows() {
+            for j in 0..phi_p.nrows() {
                 a0[(i, j)] = phi_p[(i, j)];
             }
             b_eps[(i, 0)] = gam_u[(i, 0)];
             b[(i, 4)] = gam_d[(i, 0)];
+        }
+        if self.measurement_delay {
+            // register[k+1] = q[k]
+            a0[(meas, 0)] = 1.0;
         }
         // eta-[k+1] = Phi (H z + h w) + Gamma (k_row z + g w)
         for i in 0..n {
