@@ -68,7 +68,7 @@ pub struct AnalyzeArgs {
     pub poles: Option<String>,
     /// A design file written by `geso design --sample-time T -f json` (or toml): the order,
     /// poles, input gain (the model mass is 1 / beta) and sample time of axis --axis.
-    #[arg(long, conflicts_with_all = ["order", "bandwidth", "poles", "sample_time", "mass"])]
+    #[arg(long, conflicts_with_all = ["order", "bandwidth", "poles", "sample_time", "mass", "input_gain"])]
     pub design: Option<PathBuf>,
     /// The axis of --design, from 0; default 1 (y) for a 3-axis design, else 0.
     #[arg(long)]
@@ -99,6 +99,10 @@ pub struct PlantArgs {
     /// [1e-6, 1e6]; default the stage's 8 kg mover.
     #[arg(long, default_value_t = 8.0, allow_hyphen_values = true)]
     pub mass: f64,
+    /// The model's input gain beta = 1 / M instead of --mass (as `geso design -b`, one
+    /// axis), in [1e-6, 1e6].
+    #[arg(long, short = 'b', conflicts_with = "mass", allow_hyphen_values = true)]
+    pub input_gain: Option<f64>,
     /// Plant viscous damping D in N s/m, in [0, 1e6]; default 2.5, the stage's lumped
     /// damping plus its eddy currents.
     #[arg(long, default_value_t = 2.5, allow_hyphen_values = true)]
@@ -284,6 +288,9 @@ impl PlantArgs {
             )));
         }
         range_check("--mass", self.mass, 1e-6, 1e6, false, "[1e-6, 1e6]")?;
+        if let Some(beta) = self.input_gain {
+            range_check("--input-gain", beta, 1e-6, 1e6, false, "[1e-6, 1e6]")?;
+        }
         range_check("--damping", self.damping, 0.0, 1e6, false, "[0, 1e6]")?;
         range_check("--eps", eps, 1e-3, 1e3, false, "[1e-3, 1e3]")?;
         range_check("--lag", self.lag, 0.0, 1.0, false, "[0, 1] s")?;
@@ -313,7 +320,7 @@ impl PlantArgs {
             order,
             bandwidth,
             poles: None,
-            mass: self.mass,
+            mass: self.input_gain.map_or(self.mass, |beta| 1.0 / beta),
             damping: self.damping,
             eps,
             lag: (self.lag > 0.0).then_some(self.lag),
