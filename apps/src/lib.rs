@@ -4,7 +4,7 @@
 //!
 //! | module | concept |
 //! |---|---|
-//! | [`analysis`] | the exact linear loop per axis (sampled and continuous), its stable range of `eps` |
+//! | [`analysis`] | the exact linear loop per axis (sampled and continuous): stable range of `eps`, margins, responses, noise, tuning |
 //! | [`control`] | the tracking law (10), PD+FF, saturation, smooth clutching |
 //! | [`closed_loop`] | controller at `T_s`, plant by RK4 substeps, sensor, signal log, summary |
 //! | [`observers`] | discrete ZOH GESO, GPI+ (integral injection), continuous-time (7) |
