@@ -38,7 +38,7 @@ pub struct TuneArgs {
     /// The highest order tried, in 1..=12 (every order from 1).
     #[arg(long, default_value_t = 8, allow_hyphen_values = true)]
     pub max_order: usize,
-    /// The bandwidths tried: this many, in 2..=100, logarithmically spaced from 10 rad/s to
+    /// The bandwidths tried: this many, in 2..=50, logarithmically spaced from 10 rad/s to
     /// 0.3 / T.
     #[arg(long, default_value_t = 25, allow_hyphen_values = true)]
     pub points: usize,
@@ -84,9 +84,9 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
             args.max_order
         )));
     }
-    if !(2..=100).contains(&args.points) {
+    if !(2..=50).contains(&args.points) {
         return Err(Failure::usage(format!(
-            "--points {}: must be an integer in 2..=100",
+            "--points {}: must be an integer in 2..=50",
             args.points
         )));
     }

@@ -247,7 +247,7 @@ fn tune_refuses_bad_requirements_and_says_when_nothing_fits() {
         ),
         (
             &["tune", "--points", "1"][..],
-            "--points 1: must be an integer in 2..=100",
+            "--points 1: must be an integer in 2..=50",
         ),
     ] {
         let (code, _, err) = geso(args);

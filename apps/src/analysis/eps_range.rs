@@ -6,17 +6,20 @@
 //! where an eigenvalue crosses the boundary:
 //!
 //! * sampled: `|lambda| = 1`. Then `lambda_i lambda_j = 1` for a pair (the eigenvalue and its
-//!   conjugate, or a real `+-1` with itself), so `A(eps) (x) A(eps) - I` is singular
-//!   (Kronecker product; its eigenvalues are `lambda_i lambda_j - 1`);
-//! * continuous: `Re lambda = 0`. Then `lambda_i + lambda_j = 0`, so the Kronecker sum
-//!   `A(eps) (+) A(eps) = A (x) I + I (x) A` is singular.
+//!   conjugate, or a real `+-1` with itself), so the Stein operator `X -> A X A^T - X` on
+//!   symmetric matrices is singular (its eigenvalues are `lambda_i lambda_j - 1`, `i <= j`,
+//!   with the eigenvectors `v_i v_j^T + v_j v_i^T`; the symmetric half of the Kronecker
+//!   product `A (x) A - I`, `n (n + 1) / 2` instead of `n^2` unknowns);
+//! * continuous: `Re lambda = 0`. Then `lambda_i + lambda_j = 0`, so the Lyapunov operator
+//!   `X -> A X + X A^T` on symmetric matrices (the Kronecker sum's symmetric half) is
+//!   singular.
 //!
 //! With `eps = e_0 + delta` around a point `e_0` where that matrix is regular, the singular
 //! points are a quadratic (sampled) or linear (continuous) eigenvalue problem in `delta`,
 //! solved as a standard eigenvalue problem in `mu = 1 / delta` (companion form of size
-//! `2 n^2`, or `n^2`). Every real root is a candidate; the ones across which the spectral
+//! `n (n + 1)`, or `n (n + 1) / 2`). Every real root is a candidate; the ones across which the spectral
 //! radius (or the largest real part) really passes the boundary are the crossings (the
-//! others come from pairs like `lambda`, `1 / lambda`, both real), each refined by 60
+//! others come from pairs like `lambda`, `1 / lambda`, both real), each refined by 30
 //! bisections of a bracket of `1e-7` relative. Stability is constant between crossings.
 //!
 //! ```
@@ -45,12 +48,21 @@ pub struct EpsRange {
     pub nominal_stable: bool,
 }
 
-/// `a (x) b`.
-fn kron(a: &Mat<f64>, b: &Mat<f64>) -> Mat<f64> {
-    let (ra, ca, rb, cb) = (a.nrows(), a.ncols(), b.nrows(), b.ncols());
-    Mat::from_fn(ra * rb, ca * cb, |i, j| {
-        a[(i / rb, j / cb)] * b[(i % rb, j % cb)]
-    })
+/// The matrix of a linear map `T` of symmetric `n x n` matrices to symmetric ones, in the
+/// coordinates of their upper triangles (`n (n + 1) / 2` of them, basis `E_ij + E_ji`).
+fn symmetric_operator(n: usize, t: impl Fn(&Mat<f64>) -> Mat<f64>) -> Mat<f64> {
+    let pairs: Vec<(usize, usize)> = (0..n).flat_map(|i| (i..n).map(move |j| (i, j))).collect();
+    let mut m = Mat::<f64>::zeros(pairs.len(), pairs.len());
+    for (col, &(i, j)) in pairs.iter().enumerate() {
+        let mut basis = Mat::<f64>::zeros(n, n);
+        basis[(i, j)] = 1.0;
+        basis[(j, i)] = 1.0;
+        let image = t(&basis);
+        for (row, &(p, q)) in pairs.iter().enumerate() {
+            m[(row, col)] = image[(p, q)];
+        }
+    }
+    m
 }
 
 /// The stable range of `eps` around `eps = 1` (see the module docs).
@@ -58,21 +70,22 @@ pub fn stable_range(cl: &ClosedLoop) -> Result<EpsRange, LoopError> {
     let n = cl.a0.nrows();
     let b1 = &cl.b_eps * &cl.k_row;
     let sampled = cl.sample_time.is_some();
-    let id = Mat::<f64>::identity(n, n);
     let mut candidates = Vec::new();
     // a regular expansion point: the nominal eps, nudged if the Kronecker matrix is singular
     for e0 in [1.0, 1.0 + 1e-3, 1.0 - 7e-4] {
         let a = cl.with_eps(e0);
+        // on symmetric X: A X A^T - X (eigenvalues lambda_i lambda_j - 1, i <= j) or
+        // A X + X A^T (lambda_i + lambda_j), with A = A(e0) + delta B
         let (k0, k1, k2) = if sampled {
             (
-                kron(&a, &a) - Mat::<f64>::identity(n * n, n * n),
-                kron(&a, &b1) + kron(&b1, &a),
-                Some(kron(&b1, &b1)),
+                symmetric_operator(n, |x| &a * x * a.transpose() - x),
+                symmetric_operator(n, |x| &a * x * b1.transpose() + &b1 * x * a.transpose()),
+                Some(symmetric_operator(n, |x| &b1 * x * b1.transpose())),
             )
         } else {
             (
-                kron(&a, &id) + kron(&id, &a),
-                kron(&b1, &id) + kron(&id, &b1),
+                symmetric_operator(n, |x| &a * x + x * a.transpose()),
+                symmetric_operator(n, |x| &b1 * x + x * b1.transpose()),
                 None,
             )
         };
@@ -81,7 +94,7 @@ pub fn stable_range(cl: &ClosedLoop) -> Result<EpsRange, LoopError> {
         if !x1.col_iter().all(|c| c.iter().all(|v| v.is_finite())) {
             continue;
         }
-        let nn = n * n;
+        let nn = k0.nrows();
         // mu = 1 / delta: mu^2 K0 + mu K1 + K2 = 0 (sampled), mu K0 + K1 = 0 (continuous)
         let companion = match &k2 {
             Some(k2) => {
@@ -128,7 +141,7 @@ pub fn stable_range(cl: &ClosedLoop) -> Result<EpsRange, LoopError> {
             continue;
         };
         let stable_lo = margin(lo) < 0.0;
-        for _ in 0..60 {
+        for _ in 0..30 {
             let mid = 0.5 * (lo + hi);
             if (margin(mid) < 0.0) == stable_lo {
                 lo = mid;
