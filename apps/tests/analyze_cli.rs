@@ -75,6 +75,17 @@ fn an_unstable_eps_is_reported_not_hidden() {
         table.contains("NO: the margins below describe an unstable loop"),
         "{table}"
     );
+    // a 1 s current lag: unstable at eps = 1 too, so there is no stable range around it
+    let (code, out, err) = geso(&["analyze", "--lag", "1", "--format", "json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(
+        v["sampled"]["eps_interval"],
+        serde_json::json!([null, null])
+    );
+    let (code, out, _) = geso(&["analyze", "--lag", "1", "--format", "toml"]);
+    assert_eq!(code, 0);
+    assert!(out.contains("eps_interval = [\"none\", \"none\"]"), "{out}");
 }
 
 #[test]
