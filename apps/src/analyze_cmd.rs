@@ -534,7 +534,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
                 omega: plant.ripple_frequency,
                 force: plant.ripple_force,
                 error_amplitude: axis
-                    .sinusoidal_disturbance(plant.ripple_frequency)
+                    .sinusoidal_disturbance_in(&sampled, plant.ripple_frequency)
                     .map_err(failed)?
                     .norm()
                     * plant.ripple_force,

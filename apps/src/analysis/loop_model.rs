@@ -455,6 +455,16 @@ impl AxisLoop {
     /// with the oscillator `w' = [[0, -w], [w, 0]] w`), and the closed loop responds to it at
     /// `z = e^(j w T)`. The observer does not see `d` but through the position.
     pub fn sinusoidal_disturbance(&self, omega: f64) -> Result<Complex64, LoopError> {
+        self.sinusoidal_disturbance_in(&self.sampled()?, omega)
+    }
+
+    /// [`AxisLoop::sinusoidal_disturbance`] in `cl`, this loop's [`AxisLoop::sampled`]
+    /// built already.
+    pub fn sinusoidal_disturbance_in(
+        &self,
+        cl: &ClosedLoop,
+        omega: f64,
+    ) -> Result<Complex64, LoopError> {
         if !(omega.is_finite() && omega > 0.0) {
             return Err(LoopError::Parameter {
                 name: "omega",
@@ -462,7 +472,6 @@ impl AxisLoop {
                 rule: "must be a finite frequency > 0 (rad/s)",
             });
         }
-        let cl = self.sampled()?;
         let t = self.sample_time;
         let (ap, _, bd) = self.plant();
         let np = ap.nrows();

@@ -131,7 +131,7 @@ fn evaluate(spec: &TuneSpec, order: usize, bandwidth: f64) -> Candidate {
             .map_err(|e| e.to_string())?
             .position;
         let ripple = axis
-            .sinusoidal_disturbance(spec.ripple.0)
+            .sinusoidal_disturbance_in(&cl, spec.ripple.0)
             .map_err(|e| e.to_string())?
             .norm()
             * spec.ripple.1;
