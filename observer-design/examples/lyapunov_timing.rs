@@ -4,20 +4,17 @@
 //!
 //! Run: `cargo run --release -p observer-design --example lyapunov_timing`
 
+#[path = "common/stable_matrix.rs"]
+mod stable_matrix;
+
 use faer::Mat;
 use observer_design::lyapunov::solve_continuous;
-use observer_design::placement::SplitMix;
+use stable_matrix::stable_matrix;
 use std::time::{Duration, Instant};
 
 fn main() {
     for &n in &[21usize, 100, 400] {
-        let mut rng = SplitMix(42);
-        let g = Mat::from_fn(n, n, |_, _| rng.normal());
-        let s = Mat::from_fn(n, n, |_, _| rng.normal());
-        let gg = &g * g.transpose() * (1.0 / n as f64);
-        let a = Mat::from_fn(n, n, |i, j| {
-            -(if i == j { 1.0 } else { 0.0 }) - gg[(i, j)] + 0.5 * (s[(i, j)] - s[(j, i)])
-        });
+        let a = stable_matrix(n);
         let q = Mat::<f64>::identity(n, n);
         let mut times = Vec::new();
         let start = Instant::now();

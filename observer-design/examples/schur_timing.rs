@@ -4,21 +4,18 @@
 //!
 //! Run: `cargo run --release -p observer-design --example schur_timing`
 
+#[path = "common/stable_matrix.rs"]
+mod stable_matrix;
+
 use faer::Mat;
 use observer_design::lyapunov::solve_continuous;
-use observer_design::placement::SplitMix;
 use observer_design::schur::RealSchur;
+use stable_matrix::stable_matrix;
 use std::time::Instant;
 
 fn main() {
     let n = 400;
-    let mut rng = SplitMix(42);
-    let g = Mat::from_fn(n, n, |_, _| rng.normal());
-    let s = Mat::from_fn(n, n, |_, _| rng.normal());
-    let gg = &g * g.transpose() * (1.0 / n as f64);
-    let a = Mat::from_fn(n, n, |i, j| {
-        -(if i == j { 1.0 } else { 0.0 }) - gg[(i, j)] + 0.5 * (s[(i, j)] - s[(j, i)])
-    });
+    let a = stable_matrix(n);
     let q = Mat::<f64>::identity(n, n);
     let best = |f: &mut dyn FnMut()| {
         let t = Instant::now();

@@ -220,17 +220,10 @@ impl AngleBase {
         }
     }
 
-    /// The base of the next sample: each entry by [`sin_cos_near`] from this one (the
-    /// angles move little in a sample), re-anchored on `sin_cos` every [`Self::ANCHOR`]
-    /// samples so that the rounding of the chained angle additions (a few ulps per sample)
-    /// cannot accumulate beyond about `1e-14`.
-    pub fn moved_to(&self, angles: [f64; 7]) -> Self {
-        let mut next = *self;
-        next.move_to(angles);
-        next
-    }
-
-    /// [`AngleBase::moved_to`] in place.
+    /// Moves the base to the next sample's `angles`, in place: each entry by
+    /// [`sin_cos_near`] from this one (the angles move little in a sample), re-anchored on
+    /// `sin_cos` every [`Self::ANCHOR`] samples so that the rounding of the chained angle
+    /// additions (a few ulps per sample) cannot accumulate beyond about `1e-14`.
     pub fn move_to(&mut self, angles: [f64; 7]) {
         if self.chained >= Self::ANCHOR {
             *self = Self::new(angles);
@@ -249,7 +242,7 @@ impl AngleBase {
         self.chained += 1;
     }
 
-    /// Samples between two re-anchorings of [`AngleBase::moved_to`].
+    /// Samples between two re-anchorings of [`AngleBase::move_to`].
     pub const ANCHOR: u32 = 64;
 
     /// `(sin, cos)` of `a`, near entry `k`.
