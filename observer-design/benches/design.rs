@@ -16,12 +16,8 @@ use std::hint::black_box;
 
 fn paper_spec(sample_time: Option<f64>) -> DesignSpec {
     DesignSpec {
-        order: 5,
-        axes: 3,
-        bandwidth: Some(300.0),
-        input_gain: vec![0.125, 0.125, 10.0],
         sample_time,
-        ..DesignSpec::default()
+        ..DesignSpec::paper()
     }
 }
 

@@ -6,14 +6,7 @@ fn main() {
         .nth(1)
         .and_then(|a| a.parse().ok())
         .unwrap_or(300);
-    let spec = DesignSpec {
-        order: 5,
-        axes: 3,
-        bandwidth: Some(300.0),
-        input_gain: vec![0.125, 0.125, 10.0],
-        sample_time: Some(1e-4),
-        ..DesignSpec::default()
-    };
+    let spec = DesignSpec::paper();
     let mut acc = 0.0;
     for _ in 0..n {
         acc += Design::new(&spec).unwrap().bound.radius_ultimate;

@@ -125,6 +125,28 @@ impl Default for DesignSpec {
     }
 }
 
+impl DesignSpec {
+    /// The paper's stage observer (Section V): `m = 5` for the axes x, y and phi, every pole
+    /// at `-w_o = -300` rad/s, sampled at 10 kHz, input gains `beta = 1/M` of the 8 kg mover
+    /// and its 0.1 kg m^2 inertia.
+    ///
+    /// ```
+    /// let d = observer_design::Design::new(&observer_design::DesignSpec::paper()).unwrap();
+    /// assert_eq!((d.order, d.axes), (5, 3));
+    /// assert!(d.discrete.is_some());
+    /// ```
+    pub fn paper() -> Self {
+        Self {
+            order: 5,
+            axes: 3,
+            bandwidth: Some(300.0),
+            input_gain: vec![0.125, 0.125, 10.0],
+            sample_time: Some(1e-4),
+            ..Self::default()
+        }
+    }
+}
+
 /// Bound (9) of a design plus the exact per-component worst case.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ContinuousBound {

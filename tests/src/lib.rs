@@ -135,18 +135,7 @@ pub fn rel_diff(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> f64 {
 pub fn snapshot_designs() -> Vec<(&'static str, &'static str, observer_design::DesignSpec)> {
     use observer_design::DesignSpec;
     vec![
-        (
-            "paper_m5",
-            "PaperObserver",
-            DesignSpec {
-                order: 5,
-                axes: 3,
-                bandwidth: Some(300.0),
-                input_gain: vec![0.125, 0.125, 10.0],
-                sample_time: Some(1e-4),
-                ..DesignSpec::default()
-            },
-        ),
+        ("paper_m5", "PaperObserver", DesignSpec::paper()),
         (
             "eso_m1",
             "Eso",
