@@ -14,8 +14,9 @@
 //! Keys: `order` (m >= 1), `axes` (default 1), exactly one of `bandwidth` (rad/s, all poles
 //! at `-w_o`) or `poles` (strings like `"-300"`, `"-250+100i"`: one list for every axis, or a
 //! list of lists, one per axis), `sample_time` (s, required), `input_gain` (one number for
-//! every axis or one per axis), `kappa` (default 1). The struct has exactly one field, of
-//! type `[[f64; m + 2]; axes]` or `[[f32; m + 2]; axes]`.
+//! every axis or one per axis), `kappa` (default 1), `fma` (default `false`: `true` fuses
+//! every multiply-add with `mul_add`, see [`crate::rust::Arithmetic::Fused`]). The struct has
+//! exactly one field, of type `[[f64; m + 2]; axes]` or `[[f32; m + 2]; axes]`.
 //!
 //! Every problem becomes a compile error at the offending token, naming the rule; all are
 //! reported together. With errors, an `impl` with the same method signatures (from the field
@@ -23,7 +24,7 @@
 
 use crate::coefficients::{coefficients, Float};
 use crate::rounding::rounding_bound;
-use crate::rust::{doc_lines, expand_impl, StateField};
+use crate::rust::{doc_lines, expand_impl, Arithmetic, StateField};
 use num_complex::Complex64;
 use observer_design::poles::{format_pole, parse_pole};
 use observer_design::{Design, DesignSpec, PoleSet};
@@ -32,7 +33,7 @@ use quote::{quote, ToTokens};
 use syn::punctuated::Punctuated;
 use syn::{Expr, Lit, MetaNameValue, Token, UnOp};
 
-const KEYS: &str = "order, axes, bandwidth, poles, sample_time, input_gain, kappa";
+const KEYS: &str = "order, axes, bandwidth, poles, sample_time, input_gain, kappa, fma";
 
 /// Errors collected over the whole input.
 #[derive(Default)]
@@ -65,6 +66,7 @@ struct Attrs {
     sample_time: Option<Located<f64>>,
     input_gain: Option<Located<Vec<f64>>>,
     kappa: Option<Located<f64>>,
+    fma: Option<Located<bool>>,
     /// `poles` was written (even if it had errors)
     poles_seen: bool,
     /// keys that an unknown key looks like (their absence is not reported again)
@@ -126,6 +128,16 @@ fn integer(e: &Expr) -> syn::Result<usize> {
             e,
             "expected a non-negative integer literal",
         )),
+    }
+}
+
+fn boolean(e: &Expr) -> syn::Result<bool> {
+    match e {
+        Expr::Lit(syn::ExprLit {
+            lit: Lit::Bool(b), ..
+        }) => Ok(b.value),
+        Expr::Group(g) => boolean(&g.expr),
+        _ => Err(syn::Error::new_spanned(e, "`fma` takes `true` or `false`")),
     }
 }
 
@@ -251,6 +263,7 @@ fn parse_attrs(input: &syn::DeriveInput, errors: &mut Errors) -> Attrs {
                 "sample_time" => set(&mut attrs.sample_time, nv, number(&nv.value), errors),
                 "kappa" => set(&mut attrs.kappa, nv, number(&nv.value), errors),
                 "input_gain" => set(&mut attrs.input_gain, nv, numbers(&nv.value), errors),
+                "fma" => set(&mut attrs.fma, nv, boolean(&nv.value), errors),
                 "poles" => {
                     attrs.poles_seen = true;
                     if let Some(p) = poles(&nv.value, errors) {
@@ -590,8 +603,20 @@ pub fn expand(input: TokenStream) -> TokenStream {
                 let c = coefficients(&design, f.float).map_err(|e| e.to_string())?;
                 let ops = c.ops();
                 let rounding = rounding_bound(&c).map_err(|e| e.to_string())?;
-                let docs = doc_lines(&design, &c, ops, &rounding);
-                Ok(expand_impl(&design, &c, &input.ident, &f.access, &docs))
+                let mut docs = doc_lines(&design, &c, ops, &rounding);
+                let arith = if attrs.fma.as_ref().is_some_and(|f| f.value) {
+                    docs.extend([
+                        String::new(),
+                        " Multiply-adds are fused (`fma = true`): `mul_add` needs `std`, and is fast"
+                            .to_string(),
+                        " only with the target's FMA enabled (`-C target-feature=+fma` on x86-64)."
+                            .to_string(),
+                    ]);
+                    Arithmetic::Fused
+                } else {
+                    Arithmetic::Separate
+                };
+                Ok(expand_impl(&design, &c, &input.ident, &f.access, &docs, arith))
             });
         match generated {
             Ok(tokens) => return tokens,

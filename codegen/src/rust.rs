@@ -99,6 +99,29 @@ pub(crate) fn doc_lines(
     lines
 }
 
+/// How the generated step evaluates `a * b + c`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Arithmetic {
+    /// a multiplication and an addition, each rounded (`no_std`, bit-identical on every
+    /// IEEE 754 target: the default)
+    #[default]
+    Separate,
+    /// one fused multiply-add, rounded once (`b.mul_add(c, a)`, which needs `std`; fast only
+    /// where the target's FMA instruction is enabled at compile time, for example
+    /// `-C target-feature=+fma` on x86-64, otherwise a library call). The first-order rounding
+    /// bound of [`crate::rounding`] still holds: a fused term rounds once where the bound
+    /// allows two roundings.
+    Fused,
+}
+
+/// `a + b * c` in the chosen arithmetic.
+fn multiply_add(arith: Arithmetic, a: TokenStream, b: TokenStream, c: TokenStream) -> TokenStream {
+    match arith {
+        Arithmetic::Separate => quote! { #a + #b * #c },
+        Arithmetic::Fused => quote! { #b.mul_add(#c, #a) },
+    }
+}
+
 /// The `impl` block for `ident` with its state in `field`.
 pub fn expand_impl(
     design: &Design,
@@ -106,6 +129,7 @@ pub fn expand_impl(
     ident: &syn::Ident,
     field: &StateField,
     docs: &[String],
+    arith: Arithmetic,
 ) -> TokenStream {
     let (axes, n) = (design.axes, c.n);
     let f = c.float;
@@ -120,7 +144,7 @@ pub fn expand_impl(
         let terms = (0..n).map(|i| {
             let l = lit(f, ax.gains[i]);
             let x = &xs[i];
-            quote! { #x + #l * e }
+            multiply_add(arith, quote! { #x }, quote! { #l }, quote! { e })
         });
         correct.push(quote! {
             {
@@ -129,28 +153,26 @@ pub fn expand_impl(
                 #state[#ai] = [#(#terms),*];
             }
         });
-        // predict: x_i' = sum_{j >= i} phi_(j-i) x_j + Gamma_i u
+        // predict: x_i' = sum_{j >= i} phi_(j-i) x_j + Gamma_i u, summed left to right (no
+        // measured speed-up from a pairwise tree: the step is bound by throughput, not by
+        // this chain; the runtime observer sums in this order)
         let rows = (0..n).map(|i| {
             let x = &xs[i];
-            let mut terms = vec![quote! { #x }];
+            let mut row = quote! { #x };
             for j in i + 1..n {
                 let x = &xs[j];
-                terms.push(if ax.phi[j - i] == 1.0 {
-                    quote! { #x }
+                row = if ax.phi[j - i] == 1.0 {
+                    quote! { #row + #x }
                 } else {
                     let p = lit(f, ax.phi[j - i]);
-                    quote! { #p * #x }
-                });
+                    multiply_add(arith, row, quote! { #p }, quote! { #x })
+                };
             }
             if ax.gamma[i] != 0.0 {
                 let g = lit(f, ax.gamma[i]);
-                terms.push(quote! { #g * u[#ai] });
+                row = multiply_add(arith, row, quote! { #g }, quote! { u[#ai] });
             }
-            // left to right: no measured speed-up from a pairwise tree (the step is bound by
-            // throughput, not by this chain), and the runtime observer sums in this order
-            let mut it = terms.into_iter();
-            let first = it.next().unwrap_or_default();
-            it.fold(first, |acc, t| quote! { #acc + #t })
+            row
         });
         predict.push(quote! {
             {
@@ -324,7 +346,7 @@ pub fn generate_float(
     let rounding = rounding_bound(&c)?;
     let docs = doc_lines(design, &c, ops, &rounding);
     let field = StateField::Named(format_ident!("x"));
-    let body = expand_impl(design, &c, &ident, &field, &[]);
+    let body = expand_impl(design, &c, &ident, &field, &[], Arithmetic::Separate);
     let ft = float_type(float);
     let (n, axes) = (
         Literal::usize_unsuffixed(c.n),

@@ -28,8 +28,11 @@
 //!
 //! Keys of `#[geso(...)]`: `order`, `axes` (default 1), `bandwidth` or `poles`
 //! (`["-300", "-250+100i", "-250-100i", ...]`, or one such list per axis), `sample_time`,
-//! `input_gain` (one number or one per axis), `kappa` (default 1). Mistakes are compile
-//! errors at the offending token:
+//! `input_gain` (one number or one per axis), `kappa` (default 1), `fma` (default `false`;
+//! `fma = true` fuses every multiply-add with `mul_add`, which needs `std` and pays off only
+//! where the target's FMA instruction is enabled at compile time, such as `-C
+//! target-feature=+fma` on x86-64; elsewhere `mul_add` is a slow library call). Mistakes are
+//! compile errors at the offending token:
 //!
 //! ```compile_fail
 //! use gpio_macros::Geso;

@@ -5,13 +5,16 @@
 //! reported time by 1000 for one step.
 //!
 //! Run: `cargo bench -p tests --bench observer_step`; instruction counts:
-//! `scripts/callgrind-observer.sh`.
+//! `scripts/callgrind-observer.sh`. `generated_fma` (`fma = true`) needs the target's FMA:
+//! `RUSTFLAGS="-C target-feature=+fma" cargo bench -p tests --bench observer_step
+//! --target-dir target/fma` (without it each `mul_add` is a call of libm's `fma`).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use observer_design::Design;
 use std::hint::black_box;
 use tests::observer_step::{
-    inputs, paper_spec, DenseAllocating, DenseDynamic, DenseFaer, Generated, GenericFixed, Step,
+    inputs, paper_spec, DenseAllocating, DenseDynamic, DenseFaer, Generated, GeneratedFma,
+    GenericFixed, Step,
 };
 
 const STEPS: usize = 1000;
@@ -29,6 +32,8 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("observer_step_x1000");
     let mut generated = Generated::new([[0.0; 7]; 3]);
     group.bench_function("generated", |b| b.iter(|| run(&mut generated)));
+    let mut fused = GeneratedFma::new([[0.0; 7]; 3]);
+    group.bench_function("generated_fma", |b| b.iter(|| run(&mut fused)));
     let mut fixed = GenericFixed::<7, 3>::new(&design);
     group.bench_function("nalgebra_smatrix", |b| b.iter(|| run(&mut fixed)));
     let mut dense = DenseDynamic::new(&design);

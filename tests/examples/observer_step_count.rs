@@ -2,12 +2,13 @@
 //! (`scripts/callgrind-observer.sh` runs two step counts and takes the difference, which
 //! removes start-up and the design):
 //!
-//! `observer_step_count generated|smatrix|dmatrix|dmatrix-alloc|faer STEPS`
+//! `observer_step_count generated|generated-fma|smatrix|dmatrix|dmatrix-alloc|faer STEPS`
 
 use observer_design::Design;
 use std::hint::black_box;
 use tests::observer_step::{
-    inputs, paper_spec, DenseAllocating, DenseDynamic, DenseFaer, Generated, GenericFixed, Step,
+    inputs, paper_spec, DenseAllocating, DenseDynamic, DenseFaer, Generated, GeneratedFma,
+    GenericFixed, Step,
 };
 
 fn run(o: &mut impl Step, steps: usize) -> f64 {
@@ -20,7 +21,8 @@ fn run(o: &mut impl Step, steps: usize) -> f64 {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let usage = "usage: observer_step_count generated|smatrix|dmatrix|dmatrix-alloc|faer STEPS";
+    let usage =
+        "usage: observer_step_count generated|generated-fma|smatrix|dmatrix|dmatrix-alloc|faer STEPS";
     let (Some(which), Some(steps)) = (args.get(1), args.get(2).and_then(|s| s.parse().ok())) else {
         eprintln!("{usage}");
         std::process::exit(2);
@@ -28,6 +30,7 @@ fn main() {
     let design = Design::new(&paper_spec()).expect("the paper design");
     let out = match which.as_str() {
         "generated" => run(&mut Generated::new([[0.0; 7]; 3]), steps),
+        "generated-fma" => run(&mut GeneratedFma::new([[0.0; 7]; 3]), steps),
         "smatrix" => run(&mut GenericFixed::<7, 3>::new(&design), steps),
         "dmatrix" => run(&mut DenseDynamic::new(&design), steps),
         "dmatrix-alloc" => run(&mut DenseAllocating::new(&design), steps),

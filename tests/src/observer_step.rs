@@ -3,6 +3,9 @@
 //! the instruction counts of `scripts/callgrind-observer.sh`:
 //!
 //! * [`Generated`]: the unrolled code of `#[derive(Geso)]`;
+//! * [`GeneratedFma`]: the same with `fma = true` (`mul_add`; built with
+//!   `-C target-feature=+fma` it is one FMA instruction each, otherwise a call of libm's
+//!   `fma`);
 //! * [`DenseDynamic`]: nalgebra `DMatrix`/`DVector`, the 21-state model as one dense system,
 //!   allocation-free (`gemv` into buffers allocated once), the fastest dense form;
 //! * [`DenseFaer`]: the same dense system with faer `Mat`s and `matmul` into buffers
@@ -39,6 +42,25 @@ pub struct Generated {
 }
 
 impl Step for Generated {
+    #[inline]
+    fn step(&mut self, y: [f64; 3], u: [f64; 3]) {
+        self.correct(y);
+        self.predict(u);
+    }
+    fn state(&self) -> [[f64; 7]; 3] {
+        self.x
+    }
+}
+
+/// The generated code with fused multiply-adds.
+#[derive(Geso)]
+#[geso(order = 5, axes = 3, bandwidth = 300.0, sample_time = 1e-4,
+       input_gain = [0.125, 0.125, 10.0], fma = true)]
+pub struct GeneratedFma {
+    x: [[f64; 7]; 3],
+}
+
+impl Step for GeneratedFma {
     #[inline]
     fn step(&mut self, y: [f64; 3], u: [f64; 3]) {
         self.correct(y);

@@ -23,6 +23,21 @@ struct Paper32 {
     x: [[f32; 7]; 3],
 }
 
+// ... and with fused multiply-adds (`fma = true`)
+#[derive(Geso)]
+#[geso(order = 5, axes = 3, bandwidth = 300.0, sample_time = 1e-4,
+       input_gain = [0.125, 0.125, 10.0], fma = true)]
+struct PaperFma {
+    x: [[f64; 7]; 3],
+}
+
+#[derive(Geso)]
+#[geso(order = 5, axes = 3, bandwidth = 300.0, sample_time = 1e-4,
+       input_gain = [0.125, 0.125, 10.0], fma = true)]
+struct Paper32Fma {
+    x: [[f32; 7]; 3],
+}
+
 #[derive(Geso)]
 #[geso(order = 1, bandwidth = 100.0, sample_time = 1e-3, input_gain = 1.0)]
 struct Eso([[f64; 3]; 1]);
@@ -208,6 +223,56 @@ fn derived_f32_stays_within_its_stated_rounding_bound() {
     assert!((x[2] - eso.0[0][2] / 1e-6).abs() <= 1e-6 * x[2].abs());
 }
 
+/// `fma = true`: each multiply-add rounds once, so the `f64` code still equals the runtime
+/// observer to 1e-12 and the `f32` code stays within the bound stated for two roundings; and
+/// it is a different computation (the states differ from the unfused code's in the last bits).
+#[test]
+fn fused_multiply_adds_stay_within_the_bounds() {
+    let design = Design::new(&snapshot_designs()[0].2).unwrap();
+    let mut runtime = design.observer().unwrap();
+    let (mut fused, mut plain) = (PaperFma::new([[0.0; 7]; 3]), Paper::new([[0.0; 7]; 3]));
+    let mut next = signals(3, 1e-4, 21);
+    let (mut scale, mut diff) = ([[0.0_f64; 7]; 3], [[0.0_f64; 7]; 3]);
+    let mut differs = false;
+    for k in 0..STEPS {
+        let (y, u) = next(k);
+        runtime.correct(&y).unwrap();
+        runtime.predict(&u).unwrap();
+        fused.correct([y[0], y[1], y[2]]);
+        fused.predict([u[0], u[1], u[2]]);
+        plain.correct([y[0], y[1], y[2]]);
+        plain.predict([u[0], u[1], u[2]]);
+        differs |= fused.x != plain.x;
+        for a in 0..3 {
+            for i in 0..7 {
+                let r = runtime.state()[a * 7 + i];
+                scale[a][i] = scale[a][i].max(r.abs());
+                diff[a][i] = diff[a][i].max((r - fused.x[a][i]).abs());
+            }
+        }
+    }
+    let worst = (0..21)
+        .map(|j| diff[j / 7][j % 7] / scale[j / 7][j % 7])
+        .fold(0.0, f64::max);
+    println!("fused f64 vs runtime, largest relative difference: {worst:e}");
+    assert!(worst <= 1e-12, "{worst:e}");
+    assert!(
+        differs,
+        "fma = true computed exactly what the unfused code computes"
+    );
+    let mut fused32 = Paper32Fma::new([[0.0; 7]; 3]);
+    let (ratio, _) = f32_against_bound::<7, 3>(
+        &snapshot_designs()[0].2,
+        |y, u| {
+            fused32.correct([y[0] as f32, y[1] as f32, y[2] as f32]);
+            fused32.predict([u[0] as f32, u[1] as f32, u[2] as f32]);
+            fused32.x
+        },
+        11,
+    );
+    println!("fused f32: error / bound <= {ratio:.3}");
+}
+
 #[derive(Geso)]
 #[geso(order = 8, bandwidth = 1e4, sample_time = 1e-5, input_gain = 0.125)]
 struct HighBandwidth32 {
@@ -284,20 +349,23 @@ fn bumpless_reinit_keeps_the_compensation() {
 #[test]
 fn benchmarked_implementations_agree() {
     use tests::observer_step::{
-        inputs, paper_spec, DenseAllocating, DenseDynamic, DenseFaer, Generated, GenericFixed, Step,
+        inputs, paper_spec, DenseAllocating, DenseDynamic, DenseFaer, Generated, GeneratedFma,
+        GenericFixed, Step,
     };
     let design = Design::new(&paper_spec()).unwrap();
     let mut g = Generated::new([[0.0; 7]; 3]);
+    let mut gf = GeneratedFma::new([[0.0; 7]; 3]);
     let mut s = GenericFixed::<7, 3>::new(&design);
     let mut d = DenseDynamic::new(&design);
     let mut n = DenseAllocating::new(&design);
     let mut f = DenseFaer::new(&design);
     // differences relative to each component's largest magnitude over the run
     let mut scale = [[0.0_f64; 7]; 3];
-    let mut diff = [[[0.0_f64; 7]; 3]; 4];
+    let mut diff = [[[0.0_f64; 7]; 3]; 5];
     for k in 0..5000 {
         let (y, u) = inputs(k);
         g.step(y, u);
+        gf.step(y, u);
         s.step(y, u);
         d.step(y, u);
         n.step(y, u);
@@ -310,12 +378,19 @@ fn benchmarked_implementations_agree() {
                 diff[1][a][i] = diff[1][a][i].max((gs[a][i] - ds[a][i]).abs());
                 diff[2][a][i] = diff[2][a][i].max((gs[a][i] - ns[a][i]).abs());
                 diff[3][a][i] = diff[3][a][i].max((gs[a][i] - fs[a][i]).abs());
+                diff[4][a][i] = diff[4][a][i].max((gs[a][i] - gf.state()[a][i]).abs());
             }
         }
     }
-    for (name, diff) in ["smatrix", "dmatrix", "dmatrix-alloc", "faer"]
-        .iter()
-        .zip(&diff)
+    for (name, diff) in [
+        "smatrix",
+        "dmatrix",
+        "dmatrix-alloc",
+        "faer",
+        "generated-fma",
+    ]
+    .iter()
+    .zip(&diff)
     {
         for a in 0..3 {
             for i in 0..7 {

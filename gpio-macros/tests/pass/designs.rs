@@ -13,7 +13,18 @@ struct Eso {
     state: [[f64; 3]; 1],
 }
 
+/// Fused multiply-adds (`mul_add`, std).
+#[derive(Geso)]
+#[geso(order = 2, bandwidth = 100.0, sample_time = 1e-3, input_gain = 1.0, fma = true)]
+struct Fused {
+    x: [[f32; 4]; 1],
+}
+
 fn main() {
+    let mut f = Fused::new([[0.0; 4]]);
+    f.correct([1.0]);
+    f.predict([0.5]);
+    assert!(f.position(0) > 0.0);
     let mut a = TwoAxes::new([[0.0; 4]; 2]);
     a.correct([1.0, 2.0]);
     a.predict([0.0, 0.0]);

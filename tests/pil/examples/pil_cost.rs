@@ -4,7 +4,8 @@
 //! with every executed instruction logged, and prints per step (`correct` + `predict`) the
 //! instructions, the FPU operations of the generated code, the instructions per FPU
 //! operation, the estimated cycles and their share of a 10 kHz control cycle, for the
-//! generated observer and the `SMatrix` one (see `pil::host::cost` for the method).
+//! generated observer and the `SMatrix` one (see `pil::host::cost` for the method): first
+//! the summary, then every function.
 //!
 //! `cargo run --release -p pil --example pil_cost` (or `scripts/pil-cost.sh`); it needs what
 //! the PIL test needs (`scripts/install-test-deps.sh`).
@@ -25,40 +26,37 @@ fn main() {
     }
 }
 
-fn row(
-    core: &str,
-    float: &str,
-    implementation: &str,
-    steps: &[Step],
-    ops: usize,
-    clock: f64,
-    m7: bool,
-) -> (f64, String) {
-    let total: f64 = steps.iter().map(|s| s.dynamic_instructions).sum();
-    let counts = match steps {
-        [one] => format!("{:.0}", one.dynamic_instructions),
-        _ => format!(
-            "{:.0} + {:.0} = {total:.0}",
-            steps[0].dynamic_instructions, steps[1].dynamic_instructions
-        ),
-    };
+/// The totals of one implementation: instructions, estimated cycles, FPU arithmetic and
+/// load-store instructions.
+struct Totals {
+    instructions: f64,
+    cycles: f64,
+    arithmetic: f64,
+    memory: f64,
+    counts: String,
+}
+
+fn totals(steps: &[Step], m7: bool) -> Totals {
+    let instructions: f64 = steps.iter().map(|s| s.dynamic_instructions).sum();
     let kind = |k: Kind| -> f64 { steps.iter().filter_map(|s| s.by_kind.get(&k)).sum() };
-    let cycles = if m7 {
-        total
-    } else {
-        steps.iter().map(|s| s.m4_cycles).sum()
-    };
-    let budget = clock / 1e4;
-    (
-        total,
-        format!(
-            "| {core} | {float} | {implementation} | {counts} | {ops} | {:.2} | {:.0} / {:.0} | {cycles:.0} | {:.2} % |",
-            total / ops as f64,
-            kind(Kind::FpuArithmetic),
-            kind(Kind::FpuMemory),
-            100.0 * cycles / budget,
-        ),
-    )
+    Totals {
+        instructions,
+        // the M7 estimate: one cycle per instruction (see pil::host::cost)
+        cycles: if m7 {
+            instructions
+        } else {
+            steps.iter().map(|s| s.m4_cycles).sum()
+        },
+        arithmetic: kind(Kind::FpuArithmetic),
+        memory: kind(Kind::FpuMemory),
+        counts: match steps {
+            [one] => format!("{:.0}", one.dynamic_instructions),
+            _ => format!(
+                "{:.0} + {:.0} = {instructions:.0}",
+                steps[0].dynamic_instructions, steps[1].dynamic_instructions
+            ),
+        },
+    }
 }
 
 fn run() -> Result<(), String> {
@@ -94,13 +92,13 @@ fn run() -> Result<(), String> {
             &["f64", "f32"],
         ),
     ];
-    println!("| core, build | float | implementation | instructions per step | FPU operations | instructions per FPU operation | FPU arithmetic / load-store instructions | cycles (estimate) | share of a 10 kHz cycle |");
-    println!("|---|---|---|---|---|---|---|---|---|");
-    let mut checks = Vec::new();
+    let mut summary = Vec::new();
+    let mut details = Vec::new();
     for (board, cpu, label, floats) in builds {
         let tag = cpu.unwrap_or("armv7em");
         eprintln!("building and tracing {label} ...");
         let elf = build_firmware(cpu, tag)?;
+        let (m7, budget) = (board == Board::M7, board.clock() / 1e4);
         for float in floats.iter().copied() {
             let names = |which: &str| {
                 [
@@ -126,38 +124,60 @@ fn run() -> Result<(), String> {
                 Float::F64
             };
             let ops = generated_ops(f)?;
-            let m7 = board == Board::M7;
-            let clock = board.clock();
             let rows = [
-                ("generated", &steps[2..3], ops),
+                ("generated step", &steps[2..3], ops),
                 ("generated, out of line", &steps[0..2], ops),
-                ("nalgebra `SMatrix`", &steps[5..6], 3 * SMATRIX_OPS_PER_AXIS),
+                ("`SMatrix` step", &steps[5..6], 3 * SMATRIX_OPS_PER_AXIS),
                 (
                     "`SMatrix`, out of line",
                     &steps[3..5],
                     3 * SMATRIX_OPS_PER_AXIS,
                 ),
             ];
-            let mut totals = Vec::new();
-            for (implementation, steps, ops) in rows {
-                let (total, line) = row(label, float, implementation, steps, ops, clock, m7);
-                println!("{line}");
-                totals.push(total);
+            let t: Vec<Totals> = rows.iter().map(|(_, s, _)| totals(s, m7)).collect();
+            for ((implementation, _, ops), t) in rows.iter().zip(&t) {
+                details.push(format!(
+                    "| {label} | {float} | {implementation} | {} | {ops} | {:.2} | {:.0} / {:.0} | {:.0} | {:.2} % |",
+                    t.counts,
+                    t.instructions / *ops as f64,
+                    t.arithmetic,
+                    t.memory,
+                    t.cycles,
+                    100.0 * t.cycles / budget
+                ));
             }
-            checks.push(format!(
-                "{label}, {float}: generated step {:.2} instructions per FPU operation, {:.2}x fewer instructions than the SMatrix step ({:.2}x out of line)",
-                totals[0] / ops as f64,
-                totals[2] / totals[0],
-                totals[3] / totals[1],
+            let (g, s) = (&t[0], &t[2]);
+            summary.push(format!(
+                "| {label} | {float} | {:.0} | {ops} | {:.2} | {:.0} | {:.2}x | {:.0} / {:.0} | {:.2} % / {:.2} % |",
+                g.instructions,
+                g.instructions / ops as f64,
+                s.instructions,
+                s.instructions / g.instructions,
+                g.cycles,
+                s.cycles,
+                100.0 * g.cycles / budget,
+                100.0 * s.cycles / budget,
             ));
         }
     }
+    println!("One observer step (correct + predict, paper design, m = 5, 3 axes), executed instructions:");
     println!();
-    for c in checks {
-        println!("{c}");
+    println!("| core, build | float | generated: instructions | FPU operations | instructions per FPU operation | `SMatrix`: instructions | `SMatrix` / generated | cycles (estimate): generated / `SMatrix` | share of a 10 kHz cycle: generated / `SMatrix` |");
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for line in summary {
+        println!("{line}");
     }
+    println!();
+    println!("Every function (out of line: `correct` and `predict` each in its own function):");
+    println!();
+    println!("| core, build | float | implementation | instructions | FPU operations | instructions per FPU operation | FPU arithmetic / load-store instructions | cycles (estimate) | share of a 10 kHz cycle |");
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for line in details {
+        println!("{line}");
+    }
+    println!();
     println!(
-        "(budget: 10 kHz at {:.0} MHz (M4F) and {:.0} MHz (M7); cycles: the M4 TRM's issue cycles, one per instruction on the M7)",
+        "Budget: 10 kHz at {:.0} MHz (M4F) and {:.0} MHz (M7). Cycles: the Cortex-M4 TRM's issue cycles without load/store pipelining (M4F), one per instruction (M7); QEMU models no timing.",
         Board::M4f.clock() / 1e6,
         Board::M7.clock() / 1e6
     );
