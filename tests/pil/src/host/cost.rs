@@ -12,7 +12,7 @@
 //! The cycle estimate of the Cortex-M4 charges each executed instruction its issue cycles
 //! from the Cortex-M4 Technical Reference Manual (ARM DDI 0439, tables 3-1 and 7-1: `VADD`,
 //! `VSUB`, `VMUL`, `VMOV` 1; `VMLA`, `VMLS`, `VFMA` 3; `VLDR`, `VSTR` 2; `VPUSH`, `VPOP`,
-//! `VLDM`, `VSTM`, `PUSH`, `POP` 1 + registers; `LDR`, `STR` 2; other integer instructions 1;
+//! `VLDM`, `VSTM`, `PUSH`, `POP` 1 + the 32-bit registers moved; `LDR`, `STR` 2; other integer instructions 1;
 //! a taken branch or return 3), without the pipelining of neighbouring loads and stores, so
 //! it errs high. The Cortex-M7 can issue two instructions per cycle and its timing is not
 //! published at that level: its estimate is one cycle per instruction. QEMU models no
@@ -62,7 +62,11 @@ pub fn disassemble(elf: &Path) -> Result<Vec<Function>, String> {
             String::from_utf8_lossy(&out.stderr).trim()
         ));
     }
-    let text = String::from_utf8_lossy(&out.stdout);
+    Ok(parse_disassembly(&String::from_utf8_lossy(&out.stdout)))
+}
+
+/// The functions of objdump's output `text` (see [`disassemble`]).
+pub fn parse_disassembly(text: &str) -> Vec<Function> {
     let mut functions: Vec<Function> = Vec::new();
     for line in text.lines() {
         // `00002a60 <pil::generated_f32_predict>:`
@@ -111,7 +115,7 @@ pub fn disassemble(elf: &Path) -> Result<Vec<Function>, String> {
             f.instructions.pop();
         }
     }
-    Ok(functions)
+    functions
 }
 
 /// What an instruction is, for the table.
@@ -172,8 +176,9 @@ fn is_branch(base: &str, operands: &str) -> bool {
         || ((base == "pop" || base.starts_with("ldr")) && operands.contains("pc"))
 }
 
+/// The 32-bit registers of a register list: `{r4, r5, r7, lr}` is 4, `{d8-d15}` 16 (a double
+/// register is two words, and the load/store multiples take a cycle per word).
 fn registers(operands: &str) -> u32 {
-    // `{r4, r5, r7, lr}` or `{d8-d15}`
     let Some(list) = operands.split('{').nth(1).and_then(|s| s.split('}').next()) else {
         return 1;
     };
@@ -191,7 +196,12 @@ fn registers(operands: &str) -> u32 {
             }
             None => 1,
         })
-        .sum()
+        .sum::<u32>()
+        * if list.trim_start().starts_with('d') {
+            2
+        } else {
+            1
+        }
 }
 
 /// Issue cycles of one execution of `i` on the Cortex-M4 (see the module docs).
@@ -352,4 +362,64 @@ pub fn measure(board: Board, elf: &Path, dir: &Path, names: &[&str]) -> Result<V
         });
     }
     Ok(steps)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TEXT: &str = "\
+00001f34 <pil::generated_f32_predict>:
+    1f34:\tpush\t{r7, lr}
+    1f36:\tmov\tr7, sp
+    1f38:\tvpush\t{d8-d9}
+    1f3c:\tvldr\ts0, [pc, #8]\t@ 1f48 <pil::generated_f32_predict+0x14>
+    1f40:\tvmla.f32\ts1, s0, s2
+    1f44:\tb.w\t3138 <pil::PaperF32::predict>
+    1f48:\tnop
+    1f4a:\t.word\t0x3e2aaaab
+
+00003138 <pil::PaperF32::predict>:
+    3138:\tvadd.f32\ts1, s1, s2
+    313c:\tbne.n\t3138 <pil::PaperF32::predict>
+    313e:\tpop\t{r7, pc}
+";
+
+    #[test]
+    fn the_disassembly_is_read_by_function_and_kind() {
+        let f = parse_disassembly(TEXT);
+        assert_eq!(f.len(), 2);
+        assert_eq!(
+            (f[0].name.as_str(), f[0].start, f[0].end),
+            ("pil::generated_f32_predict", 0x1f34, 0x3138)
+        );
+        // literal-pool data and its alignment nop are not instructions
+        let m: Vec<&str> = f[0]
+            .instructions
+            .iter()
+            .map(|i| i.mnemonic.as_str())
+            .collect();
+        assert_eq!(m, ["push", "mov", "vpush", "vldr", "vmla.f32", "b.w"]);
+        let kinds: Vec<Kind> = f[0].instructions.iter().map(kind).collect();
+        use Kind::*;
+        assert_eq!(
+            kinds,
+            [
+                Integer,
+                Integer,
+                FpuMemory,
+                FpuMemory,
+                FpuArithmetic,
+                Branch
+            ]
+        );
+        let cycles: Vec<u32> = f[0].instructions.iter().map(m4_cycles).collect();
+        assert_eq!(cycles, [3, 1, 5, 2, 3, 3]);
+        assert_eq!(kind(&f[1].instructions[1]), Branch);
+        assert_eq!(m4_cycles(&f[1].instructions[2]), 1 + 2 + 2);
+        // the tail call is allowed, the loop in the callee is not
+        let (set, straight) = closure(&f, 0);
+        assert_eq!(set, [0, 1]);
+        assert!(!straight);
+    }
 }

@@ -171,3 +171,16 @@ pub fn build_firmware(cpu: Option<&str>, tag: &str) -> Result<PathBuf, String> {
         .map_err(|e| format!("{}: {e}", elf.display()))?;
     Ok(elf)
 }
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_missing_tool_is_an_error_naming_it() {
+        let e =
+            super::require("geso-no-such-tool", "install it with `apt-get install x`").unwrap_err();
+        assert!(
+            e.starts_with("geso-no-such-tool is needed") && e.contains("apt-get install x"),
+            "{e}"
+        );
+    }
+}
