@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs what the tests need beyond the Rust toolchain, where it is missing (idempotent):
-# * gcc: the generated-C tests compile and run the C on the host;
+# * gcc, g++: the generated-C tests compile and run the C on the host, also from C++;
 # * libopenblas-dev, libgfortran-12-dev: the `lmi` feature (clarabel's SDP cones);
 # * qemu-system-arm, gcc-arm-none-eabi, libnewlib-arm-none-eabi: the processor-in-the-loop
 #   test (tests/pil) runs the firmware on QEMU's MPS2 boards and cross-compiles the C;
@@ -9,6 +9,7 @@
 set -euo pipefail
 need=()
 command -v gcc >/dev/null 2>&1 || need+=(gcc libc6-dev)
+command -v g++ >/dev/null 2>&1 || need+=(g++)
 dpkg -s libopenblas-dev >/dev/null 2>&1 || need+=(libopenblas-dev)
 dpkg -s libgfortran-12-dev >/dev/null 2>&1 || need+=(libgfortran-12-dev)
 command -v qemu-system-arm >/dev/null 2>&1 || need+=(qemu-system-arm)

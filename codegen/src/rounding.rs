@@ -83,6 +83,17 @@ impl RoundingBound {
     }
 }
 
+/// The advice the `f32` code's docs carry: how far rounding the measurement alone can move
+/// the disturbance estimate `xi^` per unit of `max |y|` (the bound's `y` term of component 2
+/// in natural units, `c_2 u / T^2`), and the remedy, re-centring the measurement.
+pub fn recentring_advice(bound: &RoundingBound, c: &Coefficients) -> String {
+    let per_unit =
+        bound.measurement_gain().get(2).copied().unwrap_or(0.0) * bound.unit_roundoff / c.scale(2);
+    format!(
+        "Rounding y alone can move the disturbance estimate by up to {per_unit:.2e} (units of q'')\nper unit of max|y| (a worst case over the signs of the rounding errors; typical errors are\nfar smaller): keep |y| small by measuring from a working point near the motion (subtract\nit from y, add it back to the position estimate) rather than from a far origin."
+    )
+}
+
 fn gamma(k: usize, u: f64) -> f64 {
     let ku = k as f64 * u;
     ku / (1.0 - ku)

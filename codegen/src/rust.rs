@@ -95,6 +95,11 @@ pub(crate) fn doc_lines(
                 .to_string(),
             format!(" c = [{}].", b.join(", ")),
         ]);
+        lines.extend(
+            crate::rounding::recentring_advice(rounding, c)
+                .lines()
+                .map(|l| format!(" {l}")),
+        );
     }
     lines
 }

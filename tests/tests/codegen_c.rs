@@ -142,3 +142,146 @@ fn generated_c_float_matches_the_rust_f32_code() {
         }
     }
 }
+
+#[derive(Geso)]
+#[geso(order = 5, axes = 3, bandwidth = 300.0, sample_time = 1e-4,
+       input_gain = [0.125, 0.125, 10.0])]
+struct Paper64 {
+    x: [[f64; 7]; 3],
+}
+
+/// The C API at parity with the Rust one, called from C++ (`g++ -std=c++17 -Wall -Wextra
+/// -Werror`, the generated source compiled as C99 by gcc and linked in: without the
+/// `extern "C"` guards this does not link): the constants, `reset`, `reinit_bumpless`, the
+/// accessors and their refusal of out-of-range indices, against the derived Rust observer.
+#[test]
+fn generated_c_is_at_parity_with_rust_and_links_from_cpp() {
+    let design = Design::new(&snapshot_designs()[0].2).unwrap();
+    let c = codegen::c::generate_c_float(&design, "PaperObserver", Float::F64).unwrap();
+    let dir = std::env::temp_dir().join(format!("geso-cpp-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("paper_observer.h"), &c.header).unwrap();
+    std::fs::write(dir.join("paper_observer.c"), &c.source).unwrap();
+    let steps = 3000;
+    let harness = format!(
+        r#"#include <cmath>
+#include <cstdio>
+#include "paper_observer.h"
+int main() {{
+    paper_observer_t o;
+    double start[PAPER_OBSERVER_AXES][PAPER_OBSERVER_DIM] = {{}};
+    start[1][0] = 0.01;
+    start[2][2] = 0.5;
+    paper_observer_init(&o, start);
+    for (int k = 0; k < {steps}; ++k) {{
+        double y[3], u[3];
+        for (int a = 0; a < 3; ++a) {{
+            y[a] = 1e-3 * std::sin(1e-3 * k * (a + 1));
+            u[a] = std::cos(0.37 * k + a);
+        }}
+        paper_observer_correct(&o, y);
+        if (k == {steps} / 2) {{
+            const double jump[3] = {{0.02, -0.01, 0.003}};
+            paper_observer_reinit_bumpless(&o, jump);
+        }}
+        paper_observer_predict(&o, u);
+    }}
+    double v = -7.0, est[PAPER_OBSERVER_DIM];
+    for (int a = 0; a < PAPER_OBSERVER_AXES; ++a) {{
+        paper_observer_position(&o, a, &v); std::printf("%.17g\n", v);
+        paper_observer_velocity(&o, a, &v); std::printf("%.17g\n", v);
+        for (int k = 0; k < PAPER_OBSERVER_ORDER; ++k) {{
+            paper_observer_disturbance(&o, a, k, &v); std::printf("%.17g\n", v);
+        }}
+        paper_observer_estimate(&o, a, est); std::printf("%.17g\n", est[6]);
+    }}
+    v = -7.0;
+    int bad = paper_observer_position(&o, 3, &v) + paper_observer_velocity(&o, -1, &v)
+        + paper_observer_disturbance(&o, 0, 5, &v) + paper_observer_disturbance(&o, 0, -1, &v)
+        + paper_observer_estimate(&o, 3, est);
+    std::printf("%d %.17g\n", bad, v);
+    std::printf("%.17g %d %d %d\n", PAPER_OBSERVER_SAMPLE_TIME, PAPER_OBSERVER_AXES,
+                PAPER_OBSERVER_ORDER, PAPER_OBSERVER_DIM);
+    for (int a = 0; a < 3; ++a) {{
+        std::printf("%.17g", paper_observer_input_gain[a]);
+        for (int i = 0; i < 7; ++i) std::printf(" %.17g", paper_observer_gains[a][i]);
+        std::printf("\n");
+    }}
+    paper_observer_reset(&o, start);
+    paper_observer_velocity(&o, 1, &v); std::printf("%.17g\n", v);
+    return 0;
+}}
+"#
+    );
+    std::fs::write(dir.join("main.cpp"), harness).unwrap();
+    let run = |cmd: &mut Command| {
+        let out = cmd
+            .current_dir(&dir)
+            .output()
+            .expect("gcc and g++ are installed (see .ci/run)");
+        assert!(
+            out.status.success(),
+            "{cmd:?}:\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    run(Command::new("gcc").args([
+        "-std=c99",
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        "-O2",
+        "-c",
+        "paper_observer.c",
+    ]));
+    run(Command::new("g++").args([
+        "-std=c++17",
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        "-O2",
+        "main.cpp",
+        "paper_observer.o",
+        "-o",
+        "parity",
+    ]));
+    let out = Command::new(dir.join("parity")).output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut lines = text.lines();
+    // the same run in Rust
+    let mut start = [[0.0; 7]; 3];
+    start[1][0] = 0.01;
+    start[2][2] = 0.5;
+    let mut o = Paper64::new(start);
+    for k in 0..steps {
+        let y: [f64; 3] = std::array::from_fn(|a| 1e-3 * (1e-3 * k as f64 * (a + 1) as f64).sin());
+        let u: [f64; 3] = std::array::from_fn(|a| (0.37 * k as f64 + a as f64).cos());
+        o.correct(y);
+        if k == steps / 2 {
+            o.reinit_bumpless([0.02, -0.01, 0.003]);
+        }
+        o.predict(u);
+    }
+    let mut next = || -> f64 { lines.next().unwrap().parse().unwrap() };
+    let close = |c: f64, r: f64| (c - r).abs() <= 1e-12 * r.abs().max(1e-300);
+    for a in 0..3 {
+        assert!(close(next(), o.position(a)), "position {a}");
+        assert!(close(next(), o.velocity(a)), "velocity {a}");
+        for k in 0..5 {
+            assert!(close(next(), o.disturbance(a, k)), "xi^({k}) of axis {a}");
+        }
+        assert!(close(next(), o.estimate(a)[6]), "estimate {a}");
+    }
+    let rest: Vec<String> = lines.map(str::to_string).collect();
+    // five refusals (-1 each), and `out` untouched
+    assert_eq!(rest[0], "-5 -7", "out-of-range accessors");
+    assert_eq!(rest[1], "0.0001 3 5 7");
+    for a in 0..3 {
+        let row: Vec<f64> = rest[2 + a].split(' ').map(|v| v.parse().unwrap()).collect();
+        assert_eq!(row[0], Paper64::INPUT_GAIN[a]);
+        assert_eq!(&row[1..], &Paper64::GAINS[a][..], "gains of axis {a}");
+    }
+    assert_eq!(rest[5], "0", "reset to the start state");
+}
