@@ -517,9 +517,14 @@ pub fn run(
             (Some(g), _) => {
                 g.correct(y);
                 let o = &g.observer;
+                // three axes and j < m: every accessor answers
                 std::array::from_fn(|a| {
-                    let xi = comp.estimate(m, ts, |j| o.disturbance(a, j));
-                    (o.position(a), o.velocity(a), xi)
+                    let xi = comp.estimate(m, ts, |j| o.disturbance(a, j).unwrap_or(0.0));
+                    (
+                        o.position(a).unwrap_or(0.0),
+                        o.velocity(a).unwrap_or(0.0),
+                        xi,
+                    )
                 })
             }
             (None, Some(c)) => std::array::from_fn(|a| {

@@ -113,20 +113,22 @@ impl SampledGeso {
         )
     }
 
-    /// Position estimate of `axis`.
+    /// Position estimate of `axis` (0 for an axis past the third).
     pub fn position(&self, axis: usize) -> f64 {
         match self {
             Self::Generated(g) => g.position(axis),
             Self::Runtime(r) => r.position(axis),
         }
+        .unwrap_or(0.0)
     }
 
-    /// Velocity estimate of `axis`.
+    /// Velocity estimate of `axis` (0 for an axis past the third).
     pub fn velocity(&self, axis: usize) -> f64 {
         match self {
             Self::Generated(g) => g.velocity(axis),
             Self::Runtime(r) => r.velocity(axis),
         }
+        .unwrap_or(0.0)
     }
 
     /// Estimate of the `k`-th derivative of the disturbance of `axis` (0 for `k >= m`).
@@ -135,6 +137,7 @@ impl SampledGeso {
             Self::Generated(g) => g.disturbance(axis, k),
             Self::Runtime(r) => r.disturbance(axis, k),
         }
+        .unwrap_or(0.0)
     }
 }
 

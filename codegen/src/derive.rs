@@ -557,10 +557,13 @@ fn fallback(ident: &syn::Ident, f: &Field) -> TokenStream {
             pub fn predict(&mut self, u: [#ft; #axes]) {}
             pub fn reset(&mut self, x: [[#ft; #n]; #axes]) {}
             pub fn reinit_bumpless(&mut self, y: [#ft; #axes]) {}
-            pub fn position(&self, axis: usize) -> #ft { 0.0 }
-            pub fn velocity(&self, axis: usize) -> #ft { 0.0 }
-            pub fn disturbance(&self, axis: usize, k: usize) -> #ft { 0.0 }
-            pub fn estimate(&self, axis: usize) -> [#ft; #n] { [0.0; #n] }
+            pub fn position(&self, axis: usize) -> Option<#ft> { None }
+            pub fn velocity(&self, axis: usize) -> Option<#ft> { None }
+            pub fn disturbance(&self, axis: usize, k: usize) -> Option<#ft> { None }
+            pub fn estimate(&self, axis: usize) -> Option<[#ft; #n]> { None }
+            pub fn positions(&self) -> [#ft; #axes] { [0.0; #axes] }
+            pub fn velocities(&self) -> [#ft; #axes] { [0.0; #axes] }
+            pub fn disturbances(&self) -> [#ft; #axes] { [0.0; #axes] }
         }
     }
 }

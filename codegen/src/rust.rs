@@ -72,7 +72,9 @@ pub(crate) fn doc_lines(
         ),
         " Update order: `correct(y[k])`, compute `u[k]`, `predict(u[k])` with the applied input."
             .to_string(),
-        " Accessor indices wrap around (`axis % AXES`, `k % ORDER`), so nothing can panic."
+        " Accessors return `None` for an axis or derivative index out of range, and"
+            .to_string(),
+        " `positions()`, `velocities()`, `disturbances()` give every axis: nothing can panic."
             .to_string(),
     ];
     if c.float == Float::F32 {
@@ -206,68 +208,103 @@ pub fn expand_impl(
         quote! { [#(#rows),*] }
     };
     let constructed = field.construct(scaled.clone());
-    // index expressions without `% 1` (clippy-clean for one axis or order one)
-    let (axis_arg, axis_ix) = if axes == 1 {
-        (quote! { _axis }, quote! { 0 })
-    } else {
-        (quote! { axis }, quote! { axis % Self::AXES })
-    };
-    let (k_arg, k_ix) = if design.order == 1 {
-        (quote! { _k }, quote! { 2 })
-    } else {
-        (quote! { k }, quote! { 2 + k % Self::ORDER })
-    };
-    let scaled_items = if f == Float::F64 {
-        quote! {
-            /// Velocity estimate of `axis`.
-            pub fn velocity(&self, #axis_arg: usize) -> f64 {
-                #state[#axis_ix][1]
-            }
-
-            /// Estimate of `xi^(k)` of `axis` (`k < m`).
-            pub fn disturbance(&self, #axis_arg: usize, #k_arg: usize) -> f64 {
-                #state[#axis_ix][#k_ix]
-            }
-
-            /// The estimate of `axis`: `q, q', xi, ..., xi^(m-1)`.
-            pub fn estimate(&self, #axis_arg: usize) -> [f64; #n] {
-                #state[#axis_ix]
-            }
-        }
-    } else {
-        let inv = c.inv_scale_parts.iter().map(|[a, b]| {
-            let (a, b) = (lit(f, *a), lit(f, *b));
-            quote! { [#a, #b] }
+    // the natural value of stored component `i` from `z = state[a]`, and the per-axis arrays
+    let (inv_items, natural): (TokenStream, Box<dyn Fn(TokenStream, usize) -> TokenStream>) =
+        if f == Float::F64 {
+            (
+                TokenStream::new(),
+                Box::new(|z, i| {
+                    let i = Literal::usize_unsuffixed(i);
+                    quote! { #z[#i] }
+                }),
+            )
+        } else {
+            let inv = c.inv_scale_parts.iter().map(|[a, b]| {
+                let (a, b) = (lit(f, *a), lit(f, *b));
+                quote! { [#a, #b] }
+            });
+            let n_lit = Literal::usize_unsuffixed(n);
+            (
+                quote! {
+                    /// `x_i = x[a][i] * INV_SCALE[i][0] * INV_SCALE[i][1]`: natural units from
+                    /// the stored scaled state (`T^-i` in two factors, each a normal `f32`).
+                    pub const INV_SCALE: [[f32; 2]; #n_lit] = [#(#inv),*];
+                },
+                Box::new(|z, i| {
+                    let il = Literal::usize_unsuffixed(i);
+                    match i {
+                        0 => quote! { #z[0] },
+                        _ => quote! { #z[#il] * Self::INV_SCALE[#il][0] * Self::INV_SCALE[#il][1] },
+                    }
+                }),
+            )
+        };
+    let per_axis = |i: usize| {
+        let values = (0..axes).map(|a| {
+            let al = Literal::usize_unsuffixed(a);
+            natural(quote! { #state[#al] }, i)
         });
-        let inv_t = lit(f, c.inv_scale(1));
-        let n_lit = Literal::usize_unsuffixed(n);
+        quote! { [#(#values),*] }
+    };
+    let (positions, velocities, disturbances) = (per_axis(0), per_axis(1), per_axis(2));
+    let z = quote! { z };
+    let (position_of, velocity_of) = (natural(z.clone(), 0), natural(z.clone(), 1));
+    let n_lit = Literal::usize_unsuffixed(n);
+    let axes_lit = Literal::usize_unsuffixed(axes);
+    let estimate_body = if f == Float::F64 {
+        quote! { #state.get(axis).copied() }
+    } else {
         quote! {
-            /// `x_i = x[a][i] * INV_SCALE[i][0] * INV_SCALE[i][1]`: natural units from the
-            /// stored scaled state (`T^-i` in two factors, each a normal `f32`).
-            pub const INV_SCALE: [[f32; 2]; #n_lit] = [#(#inv),*];
-
-            /// Velocity estimate of `axis`.
-            pub fn velocity(&self, #axis_arg: usize) -> f32 {
-                #state[#axis_ix][1] * #inv_t
+            let z = #state.get(axis)?;
+            let mut out = *z;
+            let mut i = 1;
+            while i < #n_lit {
+                out[i] = z[i] * Self::INV_SCALE[i][0] * Self::INV_SCALE[i][1];
+                i += 1;
             }
+            Some(out)
+        }
+    };
+    let scaled_items = quote! {
+        #inv_items
 
-            /// Estimate of `xi^(k)` of `axis` (`k < m`).
-            pub fn disturbance(&self, #axis_arg: usize, #k_arg: usize) -> f32 {
-                let i = #k_ix;
-                #state[#axis_ix][i] * Self::INV_SCALE[i][0] * Self::INV_SCALE[i][1]
-            }
+        /// Position estimate of `axis`; `None` when `axis >= AXES`.
+        pub fn position(&self, axis: usize) -> Option<#ft> {
+            let z = #state.get(axis)?;
+            Some(#position_of)
+        }
 
-            /// The estimate of `axis` in natural units: `q, q', xi, ..., xi^(m-1)`.
-            pub fn estimate(&self, #axis_arg: usize) -> [f32; #n_lit] {
-                let z = #state[#axis_ix];
-                let mut out = [0.0f32; #n_lit];
-                let mut i = 0;
-                while i < #n_lit {
-                    out[i] = z[i] * Self::INV_SCALE[i][0] * Self::INV_SCALE[i][1];
-                    i += 1;
-                }
-                out
-            }
+        /// Velocity estimate of `axis`; `None` when `axis >= AXES`.
+        pub fn velocity(&self, axis: usize) -> Option<#ft> {
+            let z = #state.get(axis)?;
+            Some(#velocity_of)
+        }
+
+        /// Estimate of `xi^(k)` of `axis` (`k = 0`: the lumped disturbance); `None` when
+        /// `axis >= AXES` or `k >= ORDER`.
+        pub fn disturbance(&self, axis: usize, k: usize) -> Option<#ft> {
+            self.estimate(axis)?.get(2 + k).copied().filter(|_| k < Self::ORDER)
+        }
+
+        /// The estimate of `axis` in natural units, `q, q', xi, ..., xi^(m-1)`; `None` when
+        /// `axis >= AXES`.
+        pub fn estimate(&self, axis: usize) -> Option<[#ft; #n_lit]> {
+            #estimate_body
+        }
+
+        /// The position estimates of every axis.
+        pub fn positions(&self) -> [#ft; #axes_lit] {
+            #positions
+        }
+
+        /// The velocity estimates of every axis.
+        pub fn velocities(&self) -> [#ft; #axes_lit] {
+            #velocities
+        }
+
+        /// The disturbance estimates `xi^` of every axis (what law (10) compensates).
+        pub fn disturbances(&self) -> [#ft; #axes_lit] {
+            #disturbances
         }
     };
     let t = lit(f, design.discrete.as_ref().map_or(0.0, |d| d.sample_time));
@@ -326,11 +363,6 @@ pub fn expand_impl(
             /// are kept, and the next innovation is zero.
             pub fn reinit_bumpless(&mut self, y: [#ft; #axes]) {
                 #(#reinit)*
-            }
-
-            /// Position estimate of `axis`.
-            pub fn position(&self, #axis_arg: usize) -> #ft {
-                #state[#axis_ix][0]
             }
 
             #scaled_items

@@ -23,7 +23,9 @@
 //!     obs.correct([0.0, 0.25 * t * t, 0.0]);
 //!     obs.predict([0.0; 3]);
 //! }
-//! assert!((obs.disturbance(1, 0) - 0.5).abs() < 1e-6);
+//! assert!((obs.disturbance(1, 0).unwrap() - 0.5).abs() < 1e-6);
+//! assert_eq!(obs.disturbance(3, 0), None); // there is no fourth axis: no wrap, no panic
+//! let xi = obs.disturbances();             // every axis at once, for the control law
 //! ```
 //!
 //! Keys of `#[geso(...)]`: `order`, `axes` (default 1), `bandwidth` or `poles`
@@ -44,7 +46,8 @@
 use proc_macro::TokenStream;
 
 /// Derives the observer methods (`new`, `correct`, `predict`, `reset`, `reinit_bumpless`,
-/// `position`, `velocity`, `disturbance`, `estimate`) and constants (`AXES`, `ORDER`,
+/// `position`, `velocity`, `disturbance`, `estimate`, which return `None` out of range, and
+/// `positions`, `velocities`, `disturbances` for every axis) and constants (`AXES`, `ORDER`,
 /// `SAMPLE_TIME`) from `#[geso(...)]`; see the crate docs.
 #[proc_macro_derive(Geso, attributes(geso))]
 pub fn derive_geso(input: TokenStream) -> TokenStream {

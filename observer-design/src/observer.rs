@@ -17,8 +17,9 @@
 //!     obs.predict(&[0.0]).unwrap();
 //! }
 //! obs.correct(&[0.5 * 2.0 * 2.0]).unwrap();
-//! assert!((obs.velocity(0) - 2.0).abs() < 1e-6);
-//! assert!((obs.disturbance(0, 0) - 1.0).abs() < 1e-6);
+//! assert!((obs.velocity(0).unwrap() - 2.0).abs() < 1e-6);
+//! assert!((obs.disturbance(0, 0).unwrap() - 1.0).abs() < 1e-6);
+//! assert_eq!(obs.disturbance(0, 2), None); // m = 2: xi and xi' only
 //! ```
 
 /// Errors of the runtime observer.
@@ -224,16 +225,22 @@ impl DiscreteObserver {
     pub fn state(&self) -> &[f64] {
         &self.x
     }
-    /// Position estimate of an axis.
-    pub fn position(&self, axis: usize) -> f64 {
-        self.x[axis * self.n + self.offset]
+    /// Component `i` of an axis' chain (`q, q', xi, ...`); `None` out of range.
+    fn component(&self, axis: usize, i: usize) -> Option<f64> {
+        let at = self.offset.checked_add(i).filter(|at| *at < self.n)?;
+        (axis < self.axes).then(|| self.x[axis * self.n + at])
     }
-    /// Velocity estimate of an axis.
-    pub fn velocity(&self, axis: usize) -> f64 {
-        self.x[axis * self.n + self.offset + 1]
+    /// Position estimate of an axis; `None` when `axis` is not one.
+    pub fn position(&self, axis: usize) -> Option<f64> {
+        self.component(axis, 0)
     }
-    /// Estimate of `xi^(k)` of an axis (`k = 0` is the disturbance itself, `k < m`).
-    pub fn disturbance(&self, axis: usize, k: usize) -> f64 {
-        self.x[axis * self.n + self.offset + 2 + k]
+    /// Velocity estimate of an axis; `None` when `axis` is not one.
+    pub fn velocity(&self, axis: usize) -> Option<f64> {
+        self.component(axis, 1)
+    }
+    /// Estimate of `xi^(k)` of an axis (`k = 0` is the disturbance itself); `None` unless
+    /// `k < m` and `axis` is one.
+    pub fn disturbance(&self, axis: usize, k: usize) -> Option<f64> {
+        self.component(axis, k.checked_add(2)?)
     }
 }

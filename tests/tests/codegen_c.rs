@@ -132,7 +132,7 @@ fn generated_c_float_matches_the_rust_f32_code() {
         o.predict(u.map(|v| v as f32));
     }
     for a in 0..3 {
-        let est = o.estimate(a);
+        let est = o.estimate(a).unwrap();
         for i in 0..7 {
             let (r, g) = (est[i] as f64, values[a * 7 + i]);
             assert!(
@@ -267,12 +267,15 @@ int main() {{
     let mut next = || -> f64 { lines.next().unwrap().parse().unwrap() };
     let close = |c: f64, r: f64| (c - r).abs() <= 1e-12 * r.abs().max(1e-300);
     for a in 0..3 {
-        assert!(close(next(), o.position(a)), "position {a}");
-        assert!(close(next(), o.velocity(a)), "velocity {a}");
+        assert!(close(next(), o.position(a).unwrap()), "position {a}");
+        assert!(close(next(), o.velocity(a).unwrap()), "velocity {a}");
         for k in 0..5 {
-            assert!(close(next(), o.disturbance(a, k)), "xi^({k}) of axis {a}");
+            assert!(
+                close(next(), o.disturbance(a, k).unwrap()),
+                "xi^({k}) of axis {a}"
+            );
         }
-        assert!(close(next(), o.estimate(a)[6]), "estimate {a}");
+        assert!(close(next(), o.estimate(a).unwrap()[6]), "estimate {a}");
     }
     let rest: Vec<String> = lines.map(str::to_string).collect();
     // five refusals (-1 each), and `out` untouched

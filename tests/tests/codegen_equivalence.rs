@@ -83,7 +83,7 @@ fn derived_f64_equals_the_runtime_observer() {
         runtime.predict(&u).unwrap();
         generated.predict([u[0], u[1], u[2]]);
         for a in 0..3 {
-            let est = generated.estimate(a);
+            let est = generated.estimate(a).unwrap();
             for i in 0..7 {
                 let r = runtime.state()[a * 7 + i];
                 scale[a][i] = scale[a][i].max(r.abs());
@@ -97,8 +97,19 @@ fn derived_f64_equals_the_runtime_observer() {
         .fold(0.0, f64::max);
     println!("derived f64 vs runtime, largest relative difference over 1e5 steps: {worst:e}");
     assert!(worst <= 1e-12, "largest relative difference {worst:e}");
-    let r = runtime.disturbance(2, 4);
-    assert!((generated.disturbance(2, 4) - r).abs() <= 1e-12 * scale[2][6]);
+    let r = runtime.disturbance(2, 4).unwrap();
+    assert!((generated.disturbance(2, 4).unwrap() - r).abs() <= 1e-12 * scale[2][6]);
+    // indices out of range are refused, not wrapped
+    assert_eq!(generated.position(3), None);
+    assert_eq!(generated.disturbance(0, 5), None);
+    assert_eq!(generated.estimate(7), None);
+    assert_eq!(runtime.disturbance(0, 5), None);
+    assert_eq!(runtime.velocity(3), None);
+    assert_eq!(generated.positions()[2], generated.position(2).unwrap());
+    assert_eq!(
+        generated.disturbances()[1],
+        generated.disturbance(1, 0).unwrap()
+    );
 
     // the small design, a tuple struct
     let design = Design::new(&snapshot_designs()[1].2).unwrap();
@@ -115,7 +126,7 @@ fn derived_f64_equals_the_runtime_observer() {
         for i in 0..3 {
             let r = runtime.state()[i];
             scale[i] = scale[i].max(r.abs());
-            diff[i] = diff[i].max((r - small.estimate(0)[i]).abs());
+            diff[i] = diff[i].max((r - small.estimate(0).unwrap()[i]).abs());
         }
     }
     let worst = (0..3).map(|i| diff[i] / scale[i]).fold(0.0, f64::max);
@@ -218,8 +229,10 @@ fn derived_f32_stays_within_its_stated_rounding_bound() {
     );
     println!("eso f32: error / bound <= {ratio:.3}, error / component magnitude <= {relative:.2e}");
     // natural-unit accessors read the scaled state back
-    let x = eso.estimate(0);
-    assert_eq!(x[1], eso.velocity(0));
+    let x = eso.estimate(0).unwrap();
+    assert_eq!(x[1], eso.velocity(0).unwrap());
+    assert_eq!([x[1]], eso.velocities());
+    assert_eq!(eso.disturbance(0, 1), None);
     assert!((x[2] - eso.0[0][2] / 1e-6).abs() <= 1e-6 * x[2].abs());
 }
 
@@ -335,14 +348,14 @@ fn bumpless_reinit_keeps_the_compensation() {
         o.correct([0.0, 0.3 * t * t, 0.0]);
         o.predict([0.0; 3]);
     }
-    let before = o.estimate(1);
+    let before = o.estimate(1).unwrap();
     o.reinit_bumpless([0.0, 0.25, 0.0]);
-    let after = o.estimate(1);
+    let after = o.estimate(1).unwrap();
     assert_eq!(after[0], 0.25);
     assert_eq!(&after[1..], &before[1..]);
     // the next innovation is zero: a correct with the same measurement changes nothing
     o.correct([0.0, 0.25, 0.0]);
-    assert_eq!(o.estimate(1), after);
+    assert_eq!(o.estimate(1), Some(after));
 }
 
 /// The three benchmarked implementations compute the same observer.

@@ -329,8 +329,8 @@ fn discrete_observer_is_exact_on_polynomial_disturbances() {
         let y: Vec<f64> = x.iter().map(|s| s[0]).collect();
         obs.correct(&y).unwrap();
         for a in 0..2 {
-            let v_err = (obs.velocity(a) - x[a][1]).abs();
-            let xi_err = (obs.disturbance(a, 0) - x[a][2]).abs();
+            let v_err = (obs.velocity(a).unwrap() - x[a][1]).abs();
+            let xi_err = (obs.disturbance(a, 0).unwrap() - x[a][2]).abs();
             assert!(
                 v_err <= 1e-8 * (1.0 + x[a][1].abs()),
                 "m={m} axis {a}: velocity error {v_err:e}"
@@ -513,15 +513,15 @@ fn gpi_plus_is_exact_on_polynomial_disturbances() {
         }
         obs.correct(&[x[0]]).unwrap();
         assert!(
-            (obs.position(0) - x[1]).abs() <= 1e-9 * (1.0 + x[1].abs()),
+            (obs.position(0).unwrap() - x[1]).abs() <= 1e-9 * (1.0 + x[1].abs()),
             "m={m}"
         );
         assert!(
-            (obs.velocity(0) - x[2]).abs() <= 1e-8 * (1.0 + x[2].abs()),
+            (obs.velocity(0).unwrap() - x[2]).abs() <= 1e-8 * (1.0 + x[2].abs()),
             "m={m}"
         );
         assert!(
-            (obs.disturbance(0, 0) - x[3]).abs() <= 1e-7 * (1.0 + x[3].abs()),
+            (obs.disturbance(0, 0).unwrap() - x[3]).abs() <= 1e-7 * (1.0 + x[3].abs()),
             "m={m}"
         );
     }

@@ -24,7 +24,7 @@ fn main() {
     let mut f = Fused::new([[0.0; 4]]);
     f.correct([1.0]);
     f.predict([0.5]);
-    assert!(f.position(0) > 0.0);
+    assert!(f.position(0).unwrap() > 0.0);
     let mut a = TwoAxes::new([[0.0; 4]; 2]);
     a.correct([1.0, 2.0]);
     a.predict([0.0, 0.0]);
@@ -33,6 +33,6 @@ fn main() {
     let mut e = Eso::new([[0.0; 3]]);
     e.correct([1.0]);
     e.predict([0.0]);
-    assert!(e.position(0) > 0.0 && e.estimate(0)[0] == e.position(0));
+    assert!(e.position(0).unwrap() > 0.0 && e.estimate(0).map(|x| x[0]) == e.position(0));
     assert_eq!(Eso::ORDER, 1);
 }

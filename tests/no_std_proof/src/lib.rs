@@ -34,12 +34,11 @@ pub fn control_step(
     const MASS: [f64; 3] = [8.0, 8.0, 0.1];
     obs.correct(y);
     let (kp, kd) = gains;
+    let (q_hat, qd_hat, xi_hat) = (obs.positions(), obs.velocities(), obs.disturbances());
     let mut tau = [0.0; 3];
     for a in 0..3 {
         let [q, qd, qdd] = reference[a];
-        tau[a] = MASS[a]
-            * (qdd + kd * (qd - obs.velocity(a)) + kp * (q - obs.position(a))
-                - obs.disturbance(a, 0));
+        tau[a] = MASS[a] * (qdd + kd * (qd - qd_hat[a]) + kp * (q - q_hat[a]) - xi_hat[a]);
     }
     obs.predict(tau);
     tau
@@ -65,11 +64,12 @@ mod tests {
                 qd[a] += acc * t;
             }
         }
-        assert!((obs.disturbance(1, 0) - 0.2).abs() < 1e-9);
+        assert!((obs.disturbance(1, 0).unwrap() - 0.2).abs() < 1e-9);
         assert!(q[1].abs() < 1e-9, "{}", q[1]);
         let mut small = StageObserverF32::new([[0.0; 7]; 3]);
         small.correct([0.0; 3]);
         small.predict([0.0; 3]);
-        assert_eq!(small.position(0), 0.0);
+        assert_eq!(small.position(0), Some(0.0));
+        assert_eq!(small.position(3), None);
     }
 }
