@@ -69,7 +69,8 @@ struct Attrs {
     fma: Option<Located<bool>>,
     /// `poles` was written (even if it had errors)
     poles_seen: bool,
-    /// keys that an unknown key looks like (their absence is not reported again)
+    /// keys that an unknown key looks like, and keys given with a bad value (their absence
+    /// is not reported again)
     misspelled: Vec<&'static str>,
     /// the first `#[geso]` attribute, for errors about missing keys
     first: Option<TokenStream>,
@@ -100,17 +101,53 @@ fn type_text(ty: &syn::Type) -> String {
         .replace("< ", "<")
 }
 
+/// A number: a literal, or a constant expression of literals with `+ - * /`, unary minus
+/// and parentheses (`1.0 / 8.0`, `2.0 * 150.0`). A path such as `TS` cannot be read by a
+/// derive (it runs before constants are evaluated) and is refused with that reason.
 fn number(e: &Expr) -> syn::Result<f64> {
-    let bad = || syn::Error::new_spanned(e, "expected a number literal, like 300.0 or 1e-4");
-    match e {
+    let bad = || {
+        syn::Error::new_spanned(
+            e,
+            "expected a number: a literal like 300.0 or 1e-4, or an expression of literals like 1.0 / 8.0",
+        )
+    };
+    let value = match e {
         Expr::Lit(l) => match &l.lit {
-            Lit::Float(f) => f.base10_parse::<f64>(),
-            Lit::Int(i) => i.base10_parse::<f64>(),
-            _ => Err(bad()),
+            Lit::Float(f) => f.base10_parse::<f64>()?,
+            Lit::Int(i) => i.base10_parse::<f64>()?,
+            _ => return Err(bad()),
         },
-        Expr::Unary(u) if matches!(u.op, UnOp::Neg(_)) => number(&u.expr).map(|v| -v),
-        Expr::Group(g) => number(&g.expr),
-        _ => Err(bad()),
+        Expr::Unary(u) if matches!(u.op, UnOp::Neg(_)) => -number(&u.expr)?,
+        Expr::Group(g) => number(&g.expr)?,
+        Expr::Paren(p) => number(&p.expr)?,
+        Expr::Binary(b) => {
+            let (l, r) = (number(&b.left)?, number(&b.right)?);
+            match b.op {
+                syn::BinOp::Add(_) => l + r,
+                syn::BinOp::Sub(_) => l - r,
+                syn::BinOp::Mul(_) => l * r,
+                syn::BinOp::Div(_) => l / r,
+                _ => return Err(bad()),
+            }
+        }
+        Expr::Path(p) => {
+            return Err(syn::Error::new_spanned(
+                e,
+                format!(
+                    "`{}` is a name: #[geso] needs the value itself (a derive runs before constants are evaluated); write the number, or an expression of literals like 1.0 / 8.0",
+                    p.to_token_stream().to_string().replace(' ', "")
+                ),
+            ))
+        }
+        _ => return Err(bad()),
+    };
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(syn::Error::new_spanned(
+            e,
+            format!("this expression is {value}, not a finite number"),
+        ))
     }
 }
 
@@ -256,6 +293,10 @@ fn parse_attrs(input: &syn::DeriveInput, errors: &mut Errors) -> Attrs {
                 .get_ident()
                 .map(|i| i.to_string())
                 .unwrap_or_default();
+            // a key given with a bad value is reported there, not again as missing
+            if let Some(k) = KEYS.split(", ").find(|k| *k == key) {
+                attrs.misspelled.push(k);
+            }
             match key.as_str() {
                 "order" => set(&mut attrs.order, nv, integer(&nv.value), errors),
                 "axes" => set(&mut attrs.axes, nv, integer(&nv.value), errors),

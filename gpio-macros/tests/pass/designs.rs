@@ -20,7 +20,18 @@ struct Fused {
     x: [[f32; 4]; 1],
 }
 
+/// Constant expressions of literals.
+#[derive(Geso)]
+#[geso(order = 5, axes = 3, bandwidth = 2.0 * 150.0, sample_time = 1.0 / 10_000.0,
+       input_gain = [1.0 / 8.0, 1.0 / 8.0, -(-10.0)])]
+struct Expressions {
+    x: [[f64; 7]; 3],
+}
+
 fn main() {
+    assert_eq!(Expressions::INPUT_GAIN, [0.125, 0.125, 10.0]);
+    assert_eq!(Expressions::SAMPLE_TIME, 1e-4);
+    let _ = Expressions::new([[0.0; 7]; 3]);
     let mut f = Fused::new([[0.0; 4]]);
     f.correct([1.0]);
     f.predict([0.5]);

@@ -14,4 +14,11 @@ struct TooHigh {
     x: [[f64; 15]; 1],
 }
 
+// w_o T = 3000: the discrete poles e^(-w_o T) underflow towards 0 (max |s| T must be <= 10)
+#[derive(Geso)]
+#[geso(order = 1, bandwidth = 3e5, sample_time = 1e-2, input_gain = 1.0)]
+struct SampledTooSlowly {
+    x: [[f64; 3]; 1],
+}
+
 fn main() {}
