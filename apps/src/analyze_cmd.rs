@@ -12,7 +12,7 @@ use apps::control::{Compensation, ControllerKind};
 use apps::plots::{draw, Panel, Series};
 use clap::{Args, ValueEnum};
 use observer_design::limits::num;
-use observer_design::{Design, PoleSet};
+use observer_design::PoleSet;
 use serde::Serialize;
 use std::path::PathBuf;
 
@@ -66,8 +66,9 @@ pub struct AnalyzeArgs {
         allow_hyphen_values = true
     )]
     pub poles: Option<String>,
-    /// A design file written by `geso design --sample-time T -f json` (or toml): the order,
-    /// poles, input gain (the model mass is 1 / beta) and sample time of axis --axis.
+    /// A design file written by `geso design --sample-time T -o FILE` (JSON, or TOML when
+    /// FILE ends in `.toml`): the order, poles, input gain (the model mass is 1 / beta) and
+    /// sample time of axis --axis.
     #[arg(long, conflicts_with_all = ["order", "bandwidth", "poles", "sample_time", "mass", "input_gain"])]
     pub design: Option<PathBuf>,
     /// The axis of --design, from 0; default 1 (y) for a 3-axis design, else 0.
@@ -410,21 +411,7 @@ fn loop_of(args: &AnalyzeArgs) -> Result<AxisLoop, Failure> {
         }
         return Ok(axis);
     };
-    crate::output::check_input(path, "--design")?;
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Failure::usage(format!("--design {}: {e}", path.display())))?;
-    let design: Design = if path.extension().is_some_and(|e| e == "toml") {
-        toml::from_str(&text).map_err(|e| e.to_string())
-    } else {
-        serde_json::from_str(&text).map_err(|e| e.to_string())
-    }
-    .map_err(|e| {
-        let line = e.lines().next().unwrap_or("").to_string();
-        Failure::usage(format!(
-            "--design {}: not a design file: {line}",
-            path.display()
-        ))
-    })?;
+    let design = crate::design_cmd::read_design_file(path, "--design")?.design;
     let bad = |rule: String| Failure::usage(format!("--design {}: {rule}", path.display()));
     let index = args.axis.unwrap_or(if design.axes == 3 { 1 } else { 0 });
     if index >= design.axes || index >= design.poles.len() || index >= design.input_gain.len() {

@@ -68,6 +68,28 @@ pub struct SpecArgs {
     /// discrete worst cases then span about 1/(alpha T) samples, summed in doubling blocks).
     #[arg(long, short = 't', allow_hyphen_values = true)]
     pub sample_time: Option<f64>,
+    /// A design file written by `geso design -o FILE` (JSON, or TOML when FILE ends in
+    /// `.toml`): its spec replaces every flag above, and its stored gains must be the spec's.
+    #[arg(
+        long,
+        conflicts_with_all = ["order", "axes", "bandwidth", "poles", "input_gain", "kappa", "sample_time"]
+    )]
+    pub design: Option<std::path::PathBuf>,
+}
+
+/// Reads a design file for `flag` (see `observer_design::design_file`): bad input (exit 2)
+/// when it cannot be read, is not a design file, has another format version or numbers
+/// that are not its spec's design.
+pub fn read_design_file(
+    path: &std::path::Path,
+    flag: &str,
+) -> Result<observer_design::design_file::DesignFile, Failure> {
+    use observer_design::design_file::{DesignFile, FileFormat};
+    crate::output::check_input(path, flag)?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Failure::usage(format!("{flag} {}: {e}", path.display())))?;
+    DesignFile::parse(&text, FileFormat::of_path(path))
+        .map_err(|e| Failure::usage(format!("{flag} {}: {e}", path.display())))
 }
 
 /// Gain synthesis methods of `geso design --synthesize`.
@@ -84,7 +106,7 @@ pub struct SynthesisArgs {
     /// Synthesize the poles instead of placing them at -w_o: `lmi` minimizes the certified
     /// invariant-ellipsoid bound of --component subject to Re s <= -alpha_min and
     /// |s| <= --disk (needs `--features lmi`).
-    #[arg(long, value_enum, conflicts_with = "poles")]
+    #[arg(long, value_enum, conflicts_with_all = ["poles", "design"])]
     pub synthesize: Option<Synthesizer>,
     /// With --synthesize: the half-plane Re s <= -alpha_min of the pole region, in rad/s,
     /// in [--disk / 1e3, --disk) (default: a third of --disk).
@@ -179,15 +201,25 @@ fn check_synthesis(
 pub struct DesignArgs {
     #[command(flatten)]
     pub spec: SpecArgs,
-    /// Output format.
-    #[arg(long, short = 'f', value_enum, default_value_t = Format::Table)]
-    pub format: Format,
+    /// Output format: a table, or the versioned design file in JSON or TOML (what every
+    /// `--design FILE` reads). With --out the default is the file, JSON unless FILE ends in
+    /// `.toml`.
+    #[arg(long, short = 'f', value_enum)]
+    pub format: Option<Format>,
     #[command(flatten)]
     pub synthesis: SynthesisArgs,
+    /// Write the design file to FILE (through a temporary file and a rename; only a regular
+    /// file is replaced) instead of standard output.
+    #[arg(long, short = 'o')]
+    pub out: Option<std::path::PathBuf>,
 }
 
-/// Builds the spec from the arguments (errors name the flag).
+/// Builds the spec from the arguments, or takes it from `--design FILE` (errors name the
+/// flag).
 pub fn spec_from_args(args: &SpecArgs) -> Result<DesignSpec, Failure> {
+    if let Some(path) = &args.design {
+        return Ok(read_design_file(path, "--design")?.spec);
+    }
     let poles = match &args.poles {
         Some(text) if text.len() > 4096 => {
             return Err(Failure::usage(format!(
@@ -257,31 +289,57 @@ pub fn design_failure(e: DesignError) -> Failure {
 
 /// `geso design`.
 pub fn run(args: &DesignArgs) -> Result<(), Failure> {
+    use observer_design::design_file::{DesignFile, FileFormat};
+    let format = match (args.format, &args.out) {
+        (Some(Format::Table), Some(_)) => {
+            return Err(Failure::usage(
+                "--format table: --out writes a design file; use --format json or toml",
+            ))
+        }
+        (Some(f), _) => f,
+        (None, Some(out)) => match FileFormat::of_path(out) {
+            FileFormat::Toml => Format::Toml,
+            FileFormat::Json => Format::Json,
+        },
+        (None, None) => Format::Table,
+    };
+    if let Some(out) = &args.out {
+        crate::output::check_file(out, "--out")?;
+    }
     let mut spec = spec_from_args(&args.spec)?;
     let synthesis = args.synthesis.apply(&mut spec, args.spec.bandwidth)?;
     let design = Design::new(&spec).map_err(design_failure)?;
     check_design(&design)?;
     if let Some(s) = &synthesis {
         let summary = s.report(&design, args.synthesis.component);
-        if args.format == Format::Table {
+        if format == Format::Table {
             crate::print_out(&format!("{}\n{summary}", table(&design)))?;
             return Ok(());
         }
         // stdout stays a design file; the summary goes to stderr
         eprint!("{summary}");
     }
-    let text = match args.format {
-        Format::Json => serde_json::to_string_pretty(&design).map_err(|e| Failure {
-            code: 1,
-            message: e.to_string(),
-        })?,
-        Format::Toml => toml::to_string(&design).map_err(|e| Failure {
-            code: 1,
-            message: e.to_string(),
-        })?,
-        Format::Table => table(&design),
+    let file = DesignFile {
+        format_version: observer_design::design_file::FORMAT_VERSION,
+        spec,
+        design,
     };
-    crate::print_out(&format!("{text}\n"))?;
+    let failure = |e: observer_design::design_file::DesignFileError| Failure {
+        code: 1,
+        message: e.to_string(),
+    };
+    let text = match format {
+        Format::Json => file.to_text(FileFormat::Json).map_err(failure)?,
+        Format::Toml => file.to_text(FileFormat::Toml).map_err(failure)?,
+        Format::Table => table(&file.design),
+    };
+    match &args.out {
+        Some(out) => {
+            crate::output::Output::reserve(out, "--out")?.write(format!("{text}\n").as_bytes())?;
+            eprintln!("wrote {}", out.display());
+        }
+        None => crate::print_out(&format!("{text}\n"))?,
+    }
     Ok(())
 }
 

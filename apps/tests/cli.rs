@@ -527,3 +527,95 @@ fn a_step_over_twice_the_current_lag_is_refused_only_for_the_joint_rk4() {
     assert!(!out_dir.exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// One design file from design to code: `geso design -o FILE` writes the versioned file
+/// (its spec, gains, discrete data and bounds, no `null`), and `codegen`, `bound` and
+/// `design` given `--design FILE` print exactly what the same flags print; a file that is
+/// not versioned, of another version, edited, or given beside the flags is refused (exit 2).
+#[test]
+fn a_design_file_carries_the_design_to_every_command() {
+    let dir = std::env::temp_dir().join(format!("geso-design-file-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let flags = [
+        "-m",
+        "3",
+        "-n",
+        "2",
+        "--poles=-200,-250,-300+40i,-300-40i,-350",
+        "-b",
+        "0.5,2",
+        "-t",
+        "2e-4",
+    ];
+    for ext in ["json", "toml"] {
+        let file = dir.join(format!("d.{ext}"));
+        let f = file.to_str().unwrap();
+        let mut args = vec!["design"];
+        args.extend(flags);
+        args.extend(["-o", f]);
+        let (code, out, err) = geso(&args);
+        assert_eq!((code, out.as_str()), (0, ""), "{err}");
+        let text = std::fs::read_to_string(&file).unwrap();
+        assert!(
+            text.contains("format_version") && !text.contains("null"),
+            "{text}"
+        );
+        for cmd in [
+            vec!["codegen"],
+            vec!["codegen", "--lang", "c", "--float", "f32"],
+            vec!["bound"],
+            vec!["design", "-f", "json"],
+        ] {
+            let mut from_flags = cmd.clone();
+            from_flags.extend(flags);
+            let mut from_file = cmd.clone();
+            from_file.extend(["--design", f]);
+            let (a, b) = (geso(&from_flags), geso(&from_file));
+            assert_eq!(a.0, 0, "{from_flags:?}: {}", a.2);
+            assert_eq!(a, b, "{cmd:?} from the flags and from {f}");
+        }
+    }
+    let json = std::fs::read_to_string(dir.join("d.json")).unwrap();
+    let write = |name: &str, text: String| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let cases = [
+        (
+            write("old.json", json.replacen("\"format_version\": 1,", "", 1)),
+            "no format_version",
+        ),
+        (
+            write(
+                "v2.json",
+                json.replacen("\"format_version\": 1", "\"format_version\": 2", 1),
+            ),
+            "format_version 2",
+        ),
+        (
+            write(
+                "edited.json",
+                json.replacen(
+                    "\"input_gain\": [\n    0.5",
+                    "\"input_gain\": [\n    0.25",
+                    1,
+                ),
+            ),
+            "differ from the design of its spec",
+        ),
+        (write("junk.json", "{".into()), "not a design file"),
+    ];
+    for (path, needle) in &cases {
+        let (code, out, err) = geso(&["codegen", "--design", path]);
+        assert_eq!((code, out.as_str()), (2, ""), "{path}: {err}");
+        assert!(
+            err.contains(needle) && err.lines().count() == 1,
+            "{path}: {err}"
+        );
+    }
+    let (code, _, err) = geso(&["codegen", "--design", &cases[0].0, "-m", "4"]);
+    assert_eq!(code, 2, "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

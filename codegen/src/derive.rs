@@ -11,7 +11,9 @@
 //! }
 //! ```
 //!
-//! Keys: `order` (m >= 1), `axes` (default 1), exactly one of `bandwidth` (rad/s, all poles
+//! Keys: `design = "design.json"` (a file of `geso design -o`, relative to the crate's
+//! `Cargo.toml`, JSON or TOML by extension; it replaces every other design key), or:
+//! `order` (m >= 1), `axes` (default 1), exactly one of `bandwidth` (rad/s, all poles
 //! at `-w_o`) or `poles` (strings like `"-300"`, `"-250+100i"`: one list for every axis, or a
 //! list of lists, one per axis), `sample_time` (s, required), `input_gain` (one number for
 //! every axis or one per axis), `kappa` (default 1), `fma` (default `false`: `true` fuses
@@ -33,7 +35,7 @@ use quote::{quote, ToTokens};
 use syn::punctuated::Punctuated;
 use syn::{Expr, Lit, MetaNameValue, Token, UnOp};
 
-const KEYS: &str = "order, axes, bandwidth, poles, sample_time, input_gain, kappa, fma";
+const KEYS: &str = "order, axes, bandwidth, poles, sample_time, input_gain, kappa, fma, design";
 
 /// Errors collected over the whole input.
 #[derive(Default)]
@@ -67,6 +69,7 @@ struct Attrs {
     input_gain: Option<Located<Vec<f64>>>,
     kappa: Option<Located<f64>>,
     fma: Option<Located<bool>>,
+    design: Option<Located<String>>,
     /// `poles` was written (even if it had errors)
     poles_seen: bool,
     /// keys that an unknown key looks like, and keys given with a bad value (their absence
@@ -175,6 +178,19 @@ fn boolean(e: &Expr) -> syn::Result<bool> {
         }) => Ok(b.value),
         Expr::Group(g) => boolean(&g.expr),
         _ => Err(syn::Error::new_spanned(e, "`fma` takes `true` or `false`")),
+    }
+}
+
+fn string(e: &Expr) -> syn::Result<String> {
+    match e {
+        Expr::Lit(syn::ExprLit {
+            lit: Lit::Str(s), ..
+        }) => Ok(s.value()),
+        Expr::Group(g) => string(&g.expr),
+        _ => Err(syn::Error::new_spanned(
+            e,
+            "expected the design file's path as a string, like \"design.json\"",
+        )),
     }
 }
 
@@ -305,6 +321,7 @@ fn parse_attrs(input: &syn::DeriveInput, errors: &mut Errors) -> Attrs {
                 "kappa" => set(&mut attrs.kappa, nv, number(&nv.value), errors),
                 "input_gain" => set(&mut attrs.input_gain, nv, numbers(&nv.value), errors),
                 "fma" => set(&mut attrs.fma, nv, boolean(&nv.value), errors),
+                "design" => set(&mut attrs.design, nv, string(&nv.value), errors),
                 "poles" => {
                     attrs.poles_seen = true;
                     if let Some(p) = poles(&nv.value, errors) {
@@ -414,12 +431,113 @@ fn parse_field(input: &syn::DeriveInput, errors: &mut Errors) -> Option<Field> {
 }
 
 /// Validates the keys; `Some(spec)` when everything needed for a design is there and sane.
+/// The absolute path of a design file named relative to the crate's `Cargo.toml`.
+fn design_path(name: &str) -> std::path::PathBuf {
+    let path = std::path::Path::new(name);
+    match std::env::var_os("CARGO_MANIFEST_DIR") {
+        Some(dir) if path.is_relative() => std::path::Path::new(&dir).join(path),
+        _ => path.to_path_buf(),
+    }
+}
+
+/// The spec of `design = "FILE"`: read, version-checked and re-designed by
+/// `observer_design::design_file`; the other design keys must be absent.
+fn design_file_spec(
+    d: &Located<String>,
+    attrs: &Attrs,
+    field: Option<&Field>,
+    errors: &mut Errors,
+) -> Option<DesignSpec> {
+    let given: Vec<&str> = [
+        ("order", attrs.order.is_some()),
+        ("axes", attrs.axes.is_some()),
+        ("bandwidth", attrs.bandwidth.is_some()),
+        ("poles", attrs.poles_seen),
+        ("sample_time", attrs.sample_time.is_some()),
+        ("input_gain", attrs.input_gain.is_some()),
+        ("kappa", attrs.kappa.is_some()),
+    ]
+    .into_iter()
+    .filter_map(|(k, g)| g.then_some(k))
+    .collect();
+    if !given.is_empty() {
+        errors.at(
+            &d.tokens,
+            format!(
+                "`design` gives the whole observer spec: remove `{}`",
+                given.join("`, `")
+            ),
+        );
+        return None;
+    }
+    let path = design_path(&d.value);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) => {
+            errors.at(
+                &d.tokens,
+                format!(
+                    "design = {:?}: cannot read it (relative to the crate's Cargo.toml): {e}",
+                    d.value
+                ),
+            );
+            return None;
+        }
+    };
+    let format = observer_design::design_file::FileFormat::of_path(&path);
+    let file = match observer_design::design_file::DesignFile::parse(&text, format) {
+        Ok(f) => f,
+        Err(e) => {
+            errors.at(&d.tokens, format!("design = {:?}: {e}", d.value));
+            return None;
+        }
+    };
+    let spec = file.spec;
+    if spec.sample_time.is_none() {
+        errors.at(
+            &d.tokens,
+            format!(
+                "design = {:?}: the design has no sample time; the generated observer is discrete-time (geso design --sample-time T)",
+                d.value
+            ),
+        );
+        return None;
+    }
+    if let Some(f) = field {
+        if f.n != spec.order + 2 || f.axes != spec.axes {
+            errors.at(
+                &f.ty,
+                format!(
+                    "the state field must have type `[[{ft}; {n}]; {axes}]` for the design in {:?} (order m = {m}, {axes} axes); found `{}`",
+                    d.value,
+                    type_text(&f.ty),
+                    ft = f.float.rust_name(),
+                    n = spec.order + 2,
+                    m = spec.order,
+                    axes = spec.axes
+                ),
+            );
+            return None;
+        }
+    }
+    if errors.0.is_some() || field.is_none() {
+        return None;
+    }
+    Some(spec)
+}
+
 fn validate(
     input: &syn::DeriveInput,
     attrs: &Attrs,
     field: Option<&Field>,
     errors: &mut Errors,
 ) -> Option<DesignSpec> {
+    if let Some(d) = &attrs.design {
+        return design_file_spec(d, attrs, field, errors);
+    }
+    if attrs.misspelled.contains(&"design") {
+        return None; // `design` with a bad value: reported there, nothing is missing
+    }
     let missing_at: TokenStream = attrs
         .first
         .clone()
@@ -663,7 +781,15 @@ pub fn expand(input: TokenStream) -> TokenStream {
                 Ok(expand_impl(&design, &c, &input.ident, &f.access, &docs, arith))
             });
         match generated {
-            Ok(tokens) => return tokens,
+            Ok(tokens) => {
+                // a design file is read by the macro: include it, so that cargo rebuilds the
+                // crate when the file changes
+                let track = attrs.design.as_ref().map(|d| {
+                    let path = design_path(&d.value).to_string_lossy().into_owned();
+                    quote! { const _: &[u8] = include_bytes!(#path); }
+                });
+                return quote! { #tokens #track };
+            }
             Err(msg) => errors.at(&at, msg),
         }
     }

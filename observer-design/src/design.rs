@@ -88,10 +88,10 @@ pub struct DesignSpec {
     /// Number of axes `n >= 1`.
     pub axes: usize,
     /// Bandwidth `w_o` in rad/s: all `m + 2` poles of every axis at `-w_o`.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bandwidth: Option<f64>,
     /// Explicit poles (rad/s): one list for all axes, or one list per axis.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub poles: Option<Vec<PoleSet>>,
     /// Input gains `beta` (1/kg for a stage axis).
     pub input_gain: Vec<f64>,
@@ -99,10 +99,10 @@ pub struct DesignSpec {
     #[serde(default = "one")]
     pub kappa: f64,
     /// Weight `Q` of the Lyapunov equation (default: identity), row-major rows.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub q: Option<Vec<Vec<f64>>>,
     /// Sample time in seconds for the discrete design.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sample_time: Option<f64>,
 }
 

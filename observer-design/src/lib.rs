@@ -41,6 +41,7 @@ pub mod bang_bang;
 pub mod bound;
 pub mod dense;
 pub mod design;
+pub mod design_file;
 pub mod discrete;
 pub mod ellipsoid;
 pub mod householder;

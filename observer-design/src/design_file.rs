@@ -1,0 +1,219 @@
+//! The design file: one versioned file that carries a design from `geso design` through
+//! every command that takes `--design FILE` (`codegen`, `simulate`, `bound`, `analyze`) to
+//! the derive (`#[geso(design = "design.json")]`).
+//!
+//! The file is the [`Design`] (gains, poles, discrete data, bounds: the fields of a design
+//! at the top level, as `geso design -f json` has always written them) plus
+//! `format_version` ([`FORMAT_VERSION`]) and the [`DesignSpec`] it came from. The spec is
+//! authoritative: [`DesignFile::parse`] designs it again and requires every stored number to
+//! match (relative 1e-9) and everything else to be equal, so that a file edited by hand, or
+//! written by a version whose numerics differ, is refused rather than silently used with
+//! other numbers.
+//!
+//! ```
+//! use observer_design::design_file::{DesignFile, FileFormat};
+//! use observer_design::DesignSpec;
+//! let file = DesignFile::new(&DesignSpec::paper()).unwrap();
+//! let text = file.to_text(FileFormat::Json).unwrap();
+//! let back = DesignFile::parse(&text, FileFormat::Json).unwrap();
+//! assert_eq!(back.spec, DesignSpec::paper());
+//! assert_eq!(back.design.gains, file.design.gains);
+//! ```
+
+use crate::design::{Design, DesignError, DesignSpec};
+use serde::{Deserialize, Serialize};
+
+/// The version of the layout this library writes and reads.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// JSON or TOML.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FileFormat {
+    /// JSON (`.json`)
+    Json,
+    /// TOML (`.toml`)
+    Toml,
+}
+
+impl FileFormat {
+    /// TOML for a path ending in `.toml`, JSON otherwise.
+    pub fn of_path(path: &std::path::Path) -> Self {
+        if path.extension().is_some_and(|e| e == "toml") {
+            FileFormat::Toml
+        } else {
+            FileFormat::Json
+        }
+    }
+}
+
+/// Errors of reading a design file.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum DesignFileError {
+    /// Not JSON/TOML of a design file (the first line of the parser's message).
+    #[error("not a design file: {0}")]
+    Syntax(String),
+    /// No `format_version`: a design written before the format was versioned.
+    #[error("no format_version: not a versioned design file (write it again with `geso design -o FILE`)")]
+    Unversioned,
+    /// A version this library does not read.
+    #[error("format_version {found}: this version reads format_version {FORMAT_VERSION}")]
+    Version {
+        /// the file's version
+        found: u64,
+    },
+    /// The spec does not design.
+    #[error("its spec does not design: {0}")]
+    Spec(#[from] DesignError),
+    /// The stored design is not the spec's design.
+    #[error("its numbers differ from the design of its spec at {at}: the file was edited or written by other numerics; write it again with `geso design -o`")]
+    Stale {
+        /// where, and the two values
+        at: String,
+    },
+    /// Serialization failed (not expected for a computed design).
+    #[error("cannot write the design file: {0}")]
+    Write(String),
+}
+
+/// A versioned design file (see module docs).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DesignFile {
+    /// [`FORMAT_VERSION`]
+    pub format_version: u32,
+    /// the request the design came from
+    pub spec: DesignSpec,
+    /// the design
+    #[serde(flatten)]
+    pub design: Design,
+}
+
+/// The first place where two JSON values differ: a number by more than 1e-9 relative, or
+/// anything else at all; `None` when they agree.
+fn first_difference(
+    stored: &serde_json::Value,
+    fresh: &serde_json::Value,
+    at: &str,
+) -> Option<String> {
+    use serde_json::Value;
+    match (stored, fresh) {
+        (Value::Number(a), Value::Number(b)) => {
+            let (a, b) = (a.as_f64()?, b.as_f64()?);
+            let scale = a.abs().max(b.abs()).max(f64::MIN_POSITIVE);
+            ((a - b).abs() / scale > 1e-9).then(|| format!("{at} = {a:e} (its spec designs {b:e})"))
+        }
+        (Value::Array(a), Value::Array(b)) if a.len() == b.len() => a
+            .iter()
+            .zip(b)
+            .enumerate()
+            .find_map(|(i, (x, y))| first_difference(x, y, &format!("{at}[{i}]"))),
+        (Value::Object(a), Value::Object(b)) if a.len() == b.len() => {
+            a.iter().find_map(|(k, x)| {
+                let name = if at.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{at}.{k}")
+                };
+                match b.get(k) {
+                    Some(y) => first_difference(x, y, &name),
+                    None => Some(format!("{name} (not in the design of its spec)")),
+                }
+            })
+        }
+        (a, b) if a == b => None,
+        _ => Some(format!(
+            "{} (its spec designs another value)",
+            if at.is_empty() { "the design" } else { at }
+        )),
+    }
+}
+
+impl DesignFile {
+    /// Designs `spec` and wraps it.
+    pub fn new(spec: &DesignSpec) -> Result<Self, DesignError> {
+        Ok(Self {
+            format_version: FORMAT_VERSION,
+            spec: spec.clone(),
+            design: Design::new(spec)?,
+        })
+    }
+
+    /// The file's text.
+    pub fn to_text(&self, format: FileFormat) -> Result<String, DesignFileError> {
+        match format {
+            FileFormat::Json => serde_json::to_string_pretty(self)
+                .map_err(|e| DesignFileError::Write(e.to_string())),
+            FileFormat::Toml => {
+                toml::to_string(self).map_err(|e| DesignFileError::Write(e.to_string()))
+            }
+        }
+    }
+
+    /// Reads a design file: the version, the spec, and the stored gains against the spec's
+    /// design (see module docs). The design returned is the one computed from the spec.
+    pub fn parse(text: &str, format: FileFormat) -> Result<Self, DesignFileError> {
+        let first = |e: String| DesignFileError::Syntax(e.lines().next().unwrap_or("").to_string());
+        let value: serde_json::Value = match format {
+            FileFormat::Json => serde_json::from_str(text).map_err(|e| first(e.to_string()))?,
+            FileFormat::Toml => {
+                let t: toml::Value = toml::from_str(text).map_err(|e| first(e.to_string()))?;
+                serde_json::to_value(t).map_err(|e| first(e.to_string()))?
+            }
+        };
+        match value.get("format_version") {
+            None => return Err(DesignFileError::Unversioned),
+            Some(v) if v.as_u64() == Some(FORMAT_VERSION as u64) => {}
+            Some(v) => {
+                return Err(DesignFileError::Version {
+                    found: v.as_u64().unwrap_or(u64::MAX),
+                })
+            }
+        }
+        let stored: DesignFile = serde_json::from_value(value).map_err(|e| first(e.to_string()))?;
+        let fresh = Self::new(&stored.spec)?;
+        let as_value =
+            |d: &Design| serde_json::to_value(d).map_err(|e| DesignFileError::Write(e.to_string()));
+        if let Some(at) =
+            first_difference(&as_value(&stored.design)?, &as_value(&fresh.design)?, "")
+        {
+            return Err(DesignFileError::Stale { at });
+        }
+        Ok(fresh)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn both_formats_round_trip_and_edits_are_refused() {
+        let file = DesignFile::new(&DesignSpec::paper()).unwrap();
+        for format in [FileFormat::Json, FileFormat::Toml] {
+            let text = file.to_text(format).unwrap();
+            assert_eq!(DesignFile::parse(&text, format).unwrap(), file);
+        }
+        let json = file.to_text(FileFormat::Json).unwrap();
+        let edited = json.replacen("2100.0", "2200.0", 1);
+        assert_ne!(edited, json);
+        match DesignFile::parse(&edited, FileFormat::Json) {
+            Err(DesignFileError::Stale { at }) => {
+                assert!(at.starts_with("gains[0][0] = 2.2e3"), "{at}")
+            }
+            other => panic!("{other:?}"),
+        }
+        let old = json.replacen("\"format_version\": 1,", "", 1);
+        assert_eq!(
+            DesignFile::parse(&old, FileFormat::Json),
+            Err(DesignFileError::Unversioned)
+        );
+        let future = json.replacen("\"format_version\": 1,", "\"format_version\": 2,", 1);
+        assert_eq!(
+            DesignFile::parse(&future, FileFormat::Json),
+            Err(DesignFileError::Version { found: 2 })
+        );
+        assert!(matches!(
+            DesignFile::parse("{", FileFormat::Json),
+            Err(DesignFileError::Syntax(_))
+        ));
+    }
+}
