@@ -12,8 +12,8 @@
 //! The cycle estimate of the Cortex-M4 charges each executed instruction its issue cycles
 //! from the Cortex-M4 Technical Reference Manual (ARM DDI 0439, tables 3-1 and 7-1: `VADD`,
 //! `VSUB`, `VMUL`, `VMOV` 1; `VMLA`, `VMLS`, `VFMA` 3; `VLDR`, `VSTR` 2; `VPUSH`, `VPOP`,
-//! `VLDM`, `VSTM`, `PUSH`, `POP` 1 + the 32-bit registers moved; `LDR`, `STR` 2; other integer instructions 1;
-//! a taken branch or return 3), without the pipelining of neighbouring loads and stores, so
+//! `VLDM`, `VSTM`, `PUSH`, `POP` 1 + the 32-bit registers moved; `LDR`, `STR` 2; other
+//! integer instructions 1; a taken branch or return 3), without the pipelining of neighbouring loads and stores, so
 //! it errs high. The Cortex-M7 can issue two instructions per cycle and its timing is not
 //! published at that level: its estimate is one cycle per instruction. QEMU models no
 //! timing; these are estimates, the instruction counts are exact.
