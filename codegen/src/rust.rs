@@ -249,6 +249,11 @@ pub fn expand_impl(
     let (positions, velocities, disturbances) = (per_axis(0), per_axis(1), per_axis(2));
     let z = quote! { z };
     let (position_of, velocity_of) = (natural(z.clone(), 0), natural(z.clone(), 1));
+    // component 2 + k of `z`, k < ORDER checked first (no estimate of the whole axis)
+    let disturbance_of = match f {
+        Float::F64 => quote! { z[2 + k] },
+        Float::F32 => quote! { z[2 + k] * Self::INV_SCALE[2 + k][0] * Self::INV_SCALE[2 + k][1] },
+    };
     let n_lit = Literal::usize_unsuffixed(n);
     let axes_lit = Literal::usize_unsuffixed(axes);
     let estimate_body = if f == Float::F64 {
@@ -283,7 +288,11 @@ pub fn expand_impl(
         /// Estimate of `xi^(k)` of `axis` (`k = 0`: the lumped disturbance); `None` when
         /// `axis >= AXES` or `k >= ORDER`.
         pub fn disturbance(&self, axis: usize, k: usize) -> Option<#ft> {
-            self.estimate(axis)?.get(2 + k).copied().filter(|_| k < Self::ORDER)
+            if k >= Self::ORDER {
+                return None;
+            }
+            let z = #state.get(axis)?;
+            Some(#disturbance_of)
         }
 
         /// The estimate of `axis` in natural units, `q, q', xi, ..., xi^(m-1)`; `None` when
