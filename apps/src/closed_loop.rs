@@ -90,9 +90,13 @@ pub struct ClosedLoopConfig {
     pub timing: ControlTiming,
     /// simulated time (s); `None` = the scenario's
     pub duration: Option<f64>,
-    /// true initial pose of the mover; the observer starts from a zero estimate, so a
-    /// non-zero pose produces the initial peaking of Fig. 5
-    pub initial_pose: [f64; 3],
+    /// true initial pose of the mover; `None` (the default) starts it at rest at the
+    /// reference's start pose `q^r(0)`. The observer starts as [`ObserverStart`] says, so a
+    /// pose away from the reference's start produces the initial peaking of Fig. 5
+    pub initial_pose: Option<[f64; 3]>,
+    /// where the observer's position estimates start (velocity and disturbance estimates
+    /// start at zero)
+    pub observer_start: ObserverStart,
     /// run the compile-time generated observer (`observers::PaperGeso`) when the design
     /// equals its design (the default); `false` forces the runtime observer
     pub generated_observer: bool,
@@ -130,11 +134,27 @@ impl Default for ClosedLoopConfig {
             compensation: Compensation::Interval,
             timing: ControlTiming::Sampled,
             duration: None,
-            initial_pose: [0.0; 3],
+            initial_pose: None,
+            observer_start: ObserverStart::Reference,
             generated_observer: true,
             params: StageParams::default(),
         }
     }
+}
+
+/// Where the observer's position estimates start; its velocity and disturbance estimates
+/// start at zero.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ObserverStart {
+    /// at the reference's start pose `q^r(0)` (the default): where the mover starts unless
+    /// [`ClosedLoopConfig::initial_pose`] puts it elsewhere, which then shows the
+    /// observer's initial peaking (Fig. 5)
+    #[default]
+    Reference,
+    /// at the first measurement `y[0]`: the estimate is within a sensor step of the mover
+    /// wherever it starts, and there is no initial peaking
+    Measurement,
 }
 
 /// When the control law is evaluated.
@@ -241,8 +261,10 @@ pub enum RunStatus {
     Saturated,
     /// finished unsaturated, but the tracking error of an axis grows: its peak rises from
     /// each of the last three tenths of the run to the next, by [`GROWTH_FACTOR`] or more in
-    /// all, to above [`GROWTH_FLOOR`] sensor steps. An unstable loop that has not reached
-    /// the current limit or 1 m yet; its errors are not a tracking result
+    /// all, to above its peak over the first seven tenths and above [`GROWTH_FLOOR`] sensor
+    /// steps. An unstable loop that has not reached the current limit or 1 m yet; its errors
+    /// are not a tracking result. (An error that returns to a steady offset after a
+    /// motion, as PD+FF's does after the circle, rises at the end but sets no new peak.)
     Unstable,
     /// stopped early (see `message`): its errors are not a tracking result
     Diverged,
@@ -329,7 +351,10 @@ pub fn check(cfg: &ClosedLoopConfig) -> Result<(), RangeViolation> {
     if !(cfg.clutch_time >= 0.0 && cfg.clutch_time <= 10.0) {
         return bad("clutch_time", "must be in [0, 10] s".into());
     }
-    if !cfg.initial_pose.iter().all(|x| x.abs() <= 0.05) {
+    if !cfg
+        .initial_pose
+        .is_none_or(|p| p.iter().all(|x| x.abs() <= 0.05))
+    {
         return bad(
             "initial_pose",
             "each entry must be in [-0.05, 0.05] (m, m, rad)".into(),
@@ -490,8 +515,25 @@ pub fn run(
         p.sensor.resolution,
         p.sensor.resolution / p.sensor.yaw_baseline,
     ];
+    let (traj, scenario_duration) = cfg.scenario.trajectory();
+    let start = traj.motion(0.0)[0];
     let mut stage = Stage::new(p.clone())?;
-    stage.set_motion(cfg.initial_pose, [0.0; 3]);
+    stage.set_motion(cfg.initial_pose.unwrap_or(start), [0.0; 3]);
+    let start_observers = |pose: [f64; 3],
+                           discrete: &mut SampledGeso,
+                           gpi: &mut Option<GpiPlus>,
+                           continuous: &mut Option<ContinuousObserver>| {
+        discrete.start_at(pose);
+        if let Some(g) = gpi {
+            g.start_at(pose);
+        }
+        if let Some(c) = continuous {
+            c.start_at(pose);
+        }
+    };
+    if cfg.observer_start == ObserverStart::Reference {
+        start_observers(start, &mut discrete, &mut gpi, &mut continuous);
+    }
     let limit_force = stage.allocator().thrust_limit();
     let limit = [
         2.0 * limit_force,
@@ -499,7 +541,6 @@ pub fn run(
         4.0 * limit_force * p.motors.lever_arm,
     ];
     let law = TrackingLaw::paper(cfg.controller, mass, limit, cfg.clutch_time);
-    let (traj, scenario_duration) = cfg.scenario.trajectory();
     let duration = cfg.duration.unwrap_or(scenario_duration);
     let steps = (duration / cfg.sample_time).round() as usize;
     let mut acc: [Acc; 3] = Default::default();
@@ -512,6 +553,9 @@ pub fn run(
     for k in 0..steps {
         let t = k as f64 * cfg.sample_time;
         let y = stage.measure();
+        if k == 0 && cfg.observer_start == ObserverStart::Measurement {
+            start_observers(y, &mut discrete, &mut gpi, &mut continuous);
+        }
         let (m, ts, comp) = (cfg.order, cfg.sample_time, cfg.compensation);
         let estimates: [(f64, f64, f64); 3] = match (&mut gpi, &continuous) {
             (Some(g), _) => {
@@ -724,7 +768,12 @@ pub fn run(
     let growing = samples == steps
         && (0..3).any(|a| {
             let [p7, p8, p9] = [tenths[a][7], tenths[a][8], tenths[a][9]];
-            p7 < p8 && p8 < p9 && p9 >= GROWTH_FACTOR * p7 && p9 > GROWTH_FLOOR * res[a]
+            let earlier = tenths[a][..7].iter().fold(0.0_f64, |m, p| m.max(*p));
+            p7 < p8
+                && p8 < p9
+                && p9 >= GROWTH_FACTOR * p7
+                && p9 > earlier
+                && p9 > GROWTH_FLOOR * res[a]
         });
     let [x, yy, ph] = acc.map(|mut a| {
         a.s.rms_error = if a.n > 0 {

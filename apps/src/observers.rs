@@ -83,6 +83,26 @@ impl SampledGeso {
         })
     }
 
+    /// Restarts the observer at the position estimates `pose`, velocity and disturbance
+    /// estimates zero.
+    pub fn start_at(&mut self, pose: [f64; 3]) {
+        match self {
+            Self::Generated(g) => g.reset(pose.map(|q| {
+                let mut x = [0.0; 7];
+                x[0] = q;
+                x
+            })),
+            Self::Runtime(r) => {
+                let n = r.axis_dim();
+                let mut x = vec![0.0; r.state().len()];
+                for (a, q) in pose.iter().enumerate() {
+                    x[a * n] = *q;
+                }
+                r.reset(&x).expect("the observer's own state length");
+            }
+        }
+    }
+
     /// Whether this is the generated code.
     pub fn is_generated(&self) -> bool {
         matches!(self, Self::Generated(_))
@@ -171,6 +191,14 @@ impl ContinuousObserver {
         })
     }
 
+    /// Restarts at the position estimates `pose`, velocity and disturbance estimates zero.
+    pub fn start_at(&mut self, pose: [f64; 3]) {
+        self.x.fill(0.0);
+        for (a, q) in pose.iter().enumerate().take(self.axes) {
+            self.x[a * self.n] = *q;
+        }
+    }
+
     /// `d/dt eta^` into `out` for the measurement `y` and input `u`.
     pub fn derivative(&self, x: &[f64], y: [f64; 3], u: [f64; 3], out: &mut [f64]) {
         let n = self.n;
@@ -226,6 +254,21 @@ impl GpiPlus {
             last_y: None,
             t,
         })
+    }
+
+    /// Restarts at the position estimates `pose`: the integral of the position and its
+    /// estimate start at zero, as do the velocity and disturbance estimates.
+    pub fn start_at(&mut self, pose: [f64; 3]) {
+        let n = self.observer.axis_dim();
+        let mut x = vec![0.0; self.observer.state().len()];
+        for (a, q) in pose.iter().enumerate() {
+            x[a * n + 1] = *q;
+        }
+        self.observer
+            .reset(&x)
+            .expect("the observer's own state length");
+        self.z = [0.0; 3];
+        self.last_y = None;
     }
 
     /// Correction with the new measurement `y[k]` (integrated first).

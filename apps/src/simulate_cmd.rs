@@ -62,6 +62,15 @@ pub enum TimingArg {
     Continuous,
 }
 
+/// Where the observer starts, on the command line.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum ObserverStartArg {
+    /// at the reference's start pose
+    Reference,
+    /// at the first measurement
+    Measurement,
+}
+
 /// The simulation set-up on the command line.
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
 pub enum SetupArg {
@@ -127,10 +136,16 @@ pub struct LoopArgs {
     /// Smooth-clutch time of the disturbance compensation in seconds, in [0, 10] (0 = off).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub clutch: f64,
-    /// True initial pose "x,y,phi" (m, m, rad), each in [-0.05, 0.05]; the observer starts
-    /// from zero, so a non-zero pose shows the initial peaking that --clutch removes.
+    /// True initial pose "x,y,phi" (m, m, rad), each in [-0.05, 0.05]; default: at rest at
+    /// the reference's start. The observer starts at the reference's start (see
+    /// --observer-start), so a pose away from it shows the initial peaking that --clutch
+    /// removes.
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub initial_pose: Option<Vec<f64>>,
+    /// Where the observer's position estimates start: at the reference's start pose, or at
+    /// the first measurement (no initial peaking wherever the mover starts).
+    #[arg(long, value_enum, default_value_t = ObserverStartArg::Reference)]
+    pub observer_start: ObserverStartArg,
     /// Run the runtime observer even where the compile-time generated one (the paper's
     /// design, `apps::observers::PaperGeso`) applies.
     #[arg(long)]
@@ -166,10 +181,10 @@ impl LoopArgs {
             params.disturbances.current_lag.enabled = false;
         }
         let initial_pose = match &self.initial_pose {
-            None if paper => PAPER_SETUP_INITIAL_POSE,
-            None => [0.0; 3],
+            None if paper => Some(PAPER_SETUP_INITIAL_POSE),
+            None => None,
             Some(v) if v.len() == 3 && v.iter().all(|x| x.is_finite() && x.abs() <= 0.05) => {
-                [v[0], v[1], v[2]]
+                Some([v[0], v[1], v[2]])
             }
             Some(v) => {
                 let shown = if v.len() == 3 {
@@ -220,6 +235,10 @@ impl LoopArgs {
                 CompensationArg::Hold => apps::control::Compensation::Hold,
             },
             initial_pose,
+            observer_start: match self.observer_start {
+                ObserverStartArg::Reference => apps::closed_loop::ObserverStart::Reference,
+                ObserverStartArg::Measurement => apps::closed_loop::ObserverStart::Measurement,
+            },
             generated_observer: !self.runtime_observer,
             params,
             ..ClosedLoopConfig::default()

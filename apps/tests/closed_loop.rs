@@ -73,7 +73,7 @@ fn overestimating_the_input_gain_is_more_critical_than_underestimating_it() {
 fn smooth_clutching_cuts_the_initial_peaking() {
     // the mover starts 0.1 mm away from the observer's zero estimate
     let base = ClosedLoopConfig {
-        initial_pose: [0.0, 1e-4, 0.0],
+        initial_pose: Some([0.0, 1e-4, 0.0]),
         duration: Some(0.3),
         ..ClosedLoopConfig::default()
     };
@@ -391,6 +391,82 @@ fn the_interval_compensated_sampled_loop_matches_the_continuous_time_loop() {
         assert!(
             (sampled / continuous - 1.0).abs() < 0.1,
             "eps = {eps}: {sampled:e} vs {continuous:e}"
+        );
+    }
+}
+
+/// The RMS error of the axis the scenario moves (y for the paper's move, x otherwise).
+fn moving_axis_rms(s: &apps::closed_loop::Summary) -> f64 {
+    match s.scenario {
+        apps::scenario::Scenario::Paper => s.y.rms_error,
+        _ => s.x.rms_error,
+    }
+}
+
+#[test]
+fn every_built_in_scenario_has_the_geso_at_least_100x_better_than_pd_ff() {
+    // The mover starts at rest at the reference's start and so does the observer, in every
+    // scenario (the scan starts at x = -20 mm). Measured: paper 27289x, scan 3731x, circle
+    // about 5e5x; before the fix the scan gave 1.03x (the mover and the observer started at
+    // 0, 20 mm from the reference).
+    use apps::closed_loop::RunStatus;
+    use apps::scenario::Scenario;
+    for scenario in [Scenario::Paper, Scenario::Scan, Scenario::Circle] {
+        let summary = |controller| {
+            let cfg = ClosedLoopConfig {
+                scenario,
+                controller,
+                ..ClosedLoopConfig::default()
+            };
+            run(&cfg, |_| {}).unwrap()
+        };
+        let geso = summary(ControllerKind::Geso);
+        let pdff = summary(ControllerKind::Pdff);
+        for s in [&geso, &pdff] {
+            assert_eq!(s.status(), RunStatus::Ok, "{scenario:?} {:?}", s.controller);
+        }
+        let ratio = moving_axis_rms(&pdff) / moving_axis_rms(&geso);
+        eprintln!("{scenario:?}: PD+FF / GESO RMS error = {ratio:.0}x");
+        assert!(ratio >= 100.0, "{scenario:?}: only {ratio:.2}x");
+    }
+}
+
+#[test]
+fn the_observer_starts_at_the_first_measurement_when_asked() {
+    // The scan with the mover 20 mm from the reference's start: an observer started at the
+    // reference's start peaks and saturates, one started at the first measurement does not.
+    use apps::closed_loop::ObserverStart;
+    use apps::scenario::Scenario;
+    let run_from = |observer_start, observer| {
+        let cfg = ClosedLoopConfig {
+            scenario: Scenario::Scan,
+            initial_pose: Some([0.0; 3]),
+            observer_start,
+            observer,
+            duration: Some(0.1),
+            substeps: default_substeps(observer, true),
+            ..ClosedLoopConfig::default()
+        };
+        simulate(&cfg)
+    };
+    for observer in [
+        ObserverKind::Discrete,
+        ObserverKind::GpiPlus,
+        ObserverKind::Continuous,
+    ] {
+        let (from_reference, _) = run_from(ObserverStart::Reference, observer);
+        let (from_measurement, samples) = run_from(ObserverStart::Measurement, observer);
+        assert!(
+            from_reference.saturated_samples > 0,
+            "{observer:?}: {from_reference:?}"
+        );
+        assert_eq!(from_measurement.saturated_samples, 0, "{observer:?}");
+        // the first velocity estimate is the one the observer started with plus its first
+        // correction, from a zero innovation up to a sensor step
+        assert!(
+            samples[0].qd_hat[0].abs() < 1e-3,
+            "{observer:?}: {:?}",
+            samples[0]
         );
     }
 }

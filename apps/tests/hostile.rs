@@ -868,7 +868,7 @@ fn the_library_refuses_out_of_range_runs_before_running() {
         (
             "initial_pose",
             ClosedLoopConfig {
-                initial_pose: [1.0, 0.0, 0.0],
+                initial_pose: Some([1.0, 0.0, 0.0]),
                 ..base()
             },
         ),
