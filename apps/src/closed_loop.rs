@@ -28,15 +28,18 @@
 //! assert!(!summary.diverged);
 //! ```
 
-use crate::control::{Compensation, ControllerKind, TrackingLaw};
-use crate::observers::{ContinuousObserver, GpiPlus, ObserverKind, SampledGeso};
+use crate::control::TrackingLaw;
+use crate::control::{Compensation, ControllerKind, LawGains};
+use crate::observers::{ContinuousObserver, ObserverKind};
+use crate::plant::Plant;
+use crate::sampled_loop::{drive, leaves_range, Metrics, Outcome, SampledObserver};
 use crate::scenario::Scenario;
-use observer_design::discrete::axis_discrete;
 use observer_design::model::ExtendedModel;
 use observer_design::{DesignError, PoleSet};
 use serde::{Deserialize, Serialize};
 use stage_model::params::StageParams;
 use stage_model::stage::{Stage, State};
+use stage_model::trajectory::Trajectory;
 
 /// Errors that stop a run before it starts or inside the actuator chain.
 #[derive(Debug, thiserror::Error)]
@@ -97,6 +100,12 @@ pub struct ClosedLoopConfig {
     /// where the observer's position estimates start (velocity and disturbance estimates
     /// start at zero)
     pub observer_start: ObserverStart,
+    /// the tracking law's gains (default: the paper's, `w0 = 4 pi`, `zeta = 0.7`)
+    pub law: LawGains,
+    /// explicit current-observer gains `L_c` per axis (`m + 2` each, from a design file,
+    /// `observer_design::Design::discrete`); `None` = the bandwidth design of `order` and
+    /// `bandwidth`. Only for the discrete observer
+    pub observer_gains: Option<Vec<Vec<f64>>>,
     /// run the compile-time generated observer (`observers::PaperGeso`) when the design
     /// equals its design (the default); `false` forces the runtime observer
     pub generated_observer: bool,
@@ -136,6 +145,8 @@ impl Default for ClosedLoopConfig {
             duration: None,
             initial_pose: None,
             observer_start: ObserverStart::Reference,
+            law: LawGains::paper(),
+            observer_gains: None,
             generated_observer: true,
             params: StageParams::default(),
         }
@@ -284,15 +295,31 @@ pub const SATURATION_LIMIT: f64 = 0.01;
 impl Summary {
     /// How the run ended (see [`RunStatus`]).
     pub fn status(&self) -> RunStatus {
-        if self.diverged {
-            RunStatus::Diverged
-        } else if self.saturated_samples as f64 > SATURATION_LIMIT * self.samples.max(1) as f64 {
-            RunStatus::Saturated
-        } else if self.growing {
-            RunStatus::Unstable
-        } else {
-            RunStatus::Ok
-        }
+        status_of(
+            self.diverged,
+            self.saturated_samples,
+            self.samples,
+            self.growing,
+        )
+    }
+}
+
+/// The [`RunStatus`] of a run that stopped early or not, with so many saturated samples of
+/// all its samples, and whose error grows or not.
+pub fn status_of(
+    diverged: bool,
+    saturated_samples: usize,
+    samples: usize,
+    growing: bool,
+) -> RunStatus {
+    if diverged {
+        RunStatus::Diverged
+    } else if saturated_samples as f64 > SATURATION_LIMIT * samples.max(1) as f64 {
+        RunStatus::Saturated
+    } else if growing {
+        RunStatus::Unstable
+    } else {
+        RunStatus::Ok
     }
 }
 
@@ -315,8 +342,22 @@ pub struct RangeViolation {
 /// `max|s| T <= 10`), 1..=256 substeps, at most [`MAX_RK4_STEPS`] RK4 steps in the run, a
 /// duration in (0, 100] s, a clutch time in [0, 10] s, an initial pose within 0.05 (m, m,
 /// rad), a settle time in [0, 100] s and a feed-forward lead in [0, T]. [`run`] calls
-/// it; the stage parameters check themselves ([`StageParams::validate`]).
+/// it; the stage parameters check themselves ([`StageParams::validate`]). Law gains
+/// `k_p` in (0, 1e12] 1/s^2 and `k_d` in [0, 1e6] 1/s; explicit observer gains: `m + 2`
+/// finite numbers per axis, three axes, the discrete observer only.
 pub fn check(cfg: &ClosedLoopConfig) -> Result<(), RangeViolation> {
+    let duration = cfg.duration.unwrap_or_else(|| cfg.scenario.trajectory().1);
+    check_with(cfg, duration, 0.05, 3)
+}
+
+/// [`check`] for a run of `duration` seconds (before the default is taken) around a plant of
+/// `axes` axes whose initial position may reach `pose_limit` (m or rad).
+pub fn check_with(
+    cfg: &ClosedLoopConfig,
+    duration: f64,
+    pose_limit: f64,
+    axes: usize,
+) -> Result<(), RangeViolation> {
     use observer_design::limits;
     let bad = |key: &'static str, rule: String| Err(RangeViolation { key, rule });
     let range =
@@ -332,7 +373,6 @@ pub fn check(cfg: &ClosedLoopConfig) -> Result<(), RangeViolation> {
     if !(1..=256).contains(&cfg.substeps) {
         return bad("substeps", "must be an integer in 1..=256".into());
     }
-    let duration = cfg.duration.unwrap_or_else(|| cfg.scenario.trajectory().1);
     if !(duration > 0.0 && duration <= 100.0) {
         return bad(
             "duration",
@@ -353,12 +393,45 @@ pub fn check(cfg: &ClosedLoopConfig) -> Result<(), RangeViolation> {
     }
     if !cfg
         .initial_pose
-        .is_none_or(|p| p.iter().all(|x| x.abs() <= 0.05))
+        .is_none_or(|p| p.iter().all(|x| x.abs() <= pose_limit))
     {
         return bad(
             "initial_pose",
-            "each entry must be in [-0.05, 0.05] (m, m, rad)".into(),
+            format!("each entry must be in [-{pose_limit}, {pose_limit}] (m or rad)"),
         );
+    }
+    let gains_ok = cfg.law.kp.iter().all(|k| *k > 0.0 && *k <= 1e12)
+        && cfg.law.kd.iter().all(|k| *k >= 0.0 && *k <= 1e6);
+    if !gains_ok {
+        return bad(
+            "law",
+            format!(
+                "kp {:?}, kd {:?}: each kp must be in (0, 1e12] 1/s^2 and each kd in [0, 1e6] 1/s",
+                cfg.law.kp, cfg.law.kd
+            ),
+        );
+    }
+    if let Some(g) = &cfg.observer_gains {
+        if cfg.observer != ObserverKind::Discrete {
+            return bad(
+                "observer_gains",
+                "explicit observer gains are for the discrete observer (observer = discrete)"
+                    .into(),
+            );
+        }
+        let shape = g.len() == axes
+            && g.iter()
+                .all(|l| l.len() == cfg.order + 2 && l.iter().all(|v| v.is_finite()));
+        if !shape {
+            return bad(
+                "observer_gains",
+                format!(
+                    "need {axes} axes of m + 2 = {} finite gains each, got {:?} gains per axis",
+                    cfg.order + 2,
+                    g.iter().map(Vec::len).collect::<Vec<_>>()
+                ),
+            );
+        }
     }
     if !(cfg.settle >= 0.0 && cfg.settle <= 100.0) {
         return bad("settle", "must be in [0, 100] s".into());
@@ -465,130 +538,110 @@ impl Joint {
 type ContinuousLaw<'a> =
     dyn FnMut(&mut Stage, f64, &mut State, &[f64]) -> Result<[f64; 3], String> + 'a;
 
-#[derive(Default)]
-struct Acc {
-    sq: f64,
-    n: usize,
-    s: AxisSummary,
-}
-
-/// Runs the closed loop, handing every sample to `on_sample`.
-pub fn run(
-    cfg: &ClosedLoopConfig,
-    mut on_sample: impl FnMut(&Sample),
-) -> Result<Summary, SimError> {
+/// Runs the closed loop around the built-in stage, handing every sample to `on_sample`: the
+/// sampled observers through [`crate::sampled_loop`] (the stage is a
+/// [`crate::plant::Plant`]), the continuous-time observer integrated jointly with the stage.
+pub fn run(cfg: &ClosedLoopConfig, on_sample: impl FnMut(&Sample)) -> Result<Summary, SimError> {
     check(cfg)?;
-    let p = &cfg.params;
-    let mass = [p.mover.mass, p.mover.mass, p.mover.inertia];
+    let mut stage = Stage::new(cfg.params.clone())?;
+    let mass = Plant::nominal_mass(&stage);
     let beta = mass.map(|m| 1.0 / m);
-    // the bandwidth design's discrete gains, without the bounds of `Design::new` (which
-    // computes the same gains with `axis_discrete`, plus 3-4 ms of bounds per run)
     ExtendedModel::new(3, cfg.order, beta.to_vec()).map_err(DesignError::from)?;
-    let poles = PoleSet::bandwidth(cfg.order + 2, cfg.bandwidth).map_err(DesignError::from)?;
-    let l_c = axis_discrete(&poles, cfg.sample_time)
-        .map_err(DesignError::from)?
-        .gains;
-    let mut discrete = SampledGeso::for_gains(
-        cfg.order,
-        &[l_c.clone(), l_c.clone(), l_c],
-        &beta,
-        cfg.sample_time,
-        cfg.generated_observer,
-    )?;
-    let mut gpi = match cfg.observer {
-        ObserverKind::GpiPlus => Some(
-            GpiPlus::new(cfg.order, cfg.bandwidth, &beta, cfg.sample_time)
-                .map_err(SimError::ObserverDesign)?,
-        ),
-        _ => None,
-    };
-    let mut continuous = match cfg.observer {
-        ObserverKind::Continuous => Some(
-            ContinuousObserver::new(cfg.order, cfg.bandwidth, &beta)
-                .map_err(|e| SimError::ObserverDesign(e.to_string()))?,
-        ),
-        _ => None,
-    };
-    let mut joint = continuous.as_ref().map(|c| Joint::new(c.x.len()));
-    let res = [
-        p.sensor.resolution,
-        p.sensor.resolution,
-        p.sensor.resolution / p.sensor.yaw_baseline,
-    ];
     let (traj, scenario_duration) = cfg.scenario.trajectory();
-    let start = traj.motion(0.0)[0];
-    let mut stage = Stage::new(p.clone())?;
-    stage.set_motion(cfg.initial_pose.unwrap_or(start), [0.0; 3]);
-    let start_observers = |pose: [f64; 3],
-                           discrete: &mut SampledGeso,
-                           gpi: &mut Option<GpiPlus>,
-                           continuous: &mut Option<ContinuousObserver>| {
-        discrete.start_at(pose);
-        if let Some(g) = gpi {
-            g.start_at(pose);
-        }
-        if let Some(c) = continuous {
-            c.start_at(pose);
-        }
-    };
-    if cfg.observer_start == ObserverStart::Reference {
-        start_observers(start, &mut discrete, &mut gpi, &mut continuous);
-    }
-    let limit_force = stage.allocator().thrust_limit();
-    let limit = [
-        2.0 * limit_force,
-        2.0 * limit_force,
-        4.0 * limit_force * p.motors.lever_arm,
-    ];
-    let law = TrackingLaw::paper(cfg.controller, mass, limit, cfg.clutch_time);
     let duration = cfg.duration.unwrap_or(scenario_duration);
     let steps = (duration / cfg.sample_time).round() as usize;
-    let mut acc: [Acc; 3] = Default::default();
-    // peak |q - q^r| per axis in each tenth of the run, for the growth test
-    let mut tenths = [[0.0_f64; 10]; 3];
+    let start = traj.motion(0.0)[0];
+    stage.set_motion(cfg.initial_pose.unwrap_or(start), [0.0; 3]);
+    let law = cfg.law.tracking_law(
+        cfg.controller,
+        mass,
+        crate::plant::stage::force_limit(&stage),
+        cfg.clutch_time,
+    );
+    let (outcome, generated) = if cfg.observer == ObserverKind::Continuous {
+        let outcome = run_continuous(
+            &mut stage,
+            traj.as_ref(),
+            cfg,
+            steps,
+            start,
+            &law,
+            beta,
+            on_sample,
+        )?;
+        (outcome, false)
+    } else {
+        let mut observer = SampledObserver::for_config(cfg, 3, &beta)?;
+        if cfg.observer_start == ObserverStart::Reference {
+            observer.start_at(start);
+        }
+        let outcome = drive(
+            &mut stage,
+            traj.as_ref(),
+            cfg,
+            steps,
+            &mut observer,
+            &law,
+            on_sample,
+        );
+        (outcome, observer.is_generated())
+    };
+    let [x, y, phi] = outcome.axes;
+    Ok(Summary {
+        scenario: cfg.scenario,
+        controller: cfg.controller,
+        x,
+        y,
+        phi,
+        diverged: outcome.diverged,
+        message: outcome.message,
+        samples: outcome.samples,
+        saturated_samples: outcome.saturated_samples,
+        generated_observer: generated,
+        growing: outcome.growing,
+    })
+}
+
+/// The loop with the continuous-time observer (7), integrated with the stage by the joint
+/// RK4 of [`Joint`]; the law sampled (force held) or continuous (inside the RK4 stages).
+#[allow(clippy::too_many_arguments)]
+fn run_continuous(
+    stage: &mut Stage,
+    traj: &dyn Trajectory,
+    cfg: &ClosedLoopConfig,
+    steps: usize,
+    start: [f64; 3],
+    law: &TrackingLaw,
+    beta: [f64; 3],
+    mut on_sample: impl FnMut(&Sample),
+) -> Result<Outcome, SimError> {
+    let mut c = ContinuousObserver::new(cfg.order, cfg.bandwidth, &beta)
+        .map_err(|e| SimError::ObserverDesign(e.to_string()))?;
+    if cfg.observer_start == ObserverStart::Reference {
+        c.start_at(start);
+    }
+    let mut joint = Joint::new(c.x.len());
+    let res = Plant::resolution(stage);
+    let mass = Plant::nominal_mass(stage);
+    let mut metrics = Metrics::new(3, steps, cfg.settle);
     let mut diverged = false;
     let mut message = None;
-    let mut saturated_samples = 0;
-    let mut samples = 0;
+    let (m, ts, comp) = (cfg.order, cfg.sample_time, cfg.compensation);
+    let continuous_law = cfg.timing == ControlTiming::Continuous;
     for k in 0..steps {
-        let t = k as f64 * cfg.sample_time;
+        let t = k as f64 * ts;
         let y = stage.measure();
         if k == 0 && cfg.observer_start == ObserverStart::Measurement {
-            start_observers(y, &mut discrete, &mut gpi, &mut continuous);
+            c.start_at(y);
         }
-        let (m, ts, comp) = (cfg.order, cfg.sample_time, cfg.compensation);
-        let estimates: [(f64, f64, f64); 3] = match (&mut gpi, &continuous) {
-            (Some(g), _) => {
-                g.correct(y);
-                let o = &g.observer;
-                // three axes and j < m: every accessor answers
-                std::array::from_fn(|a| {
-                    let xi = comp.estimate(m, ts, |j| o.disturbance(a, j).unwrap_or(0.0));
-                    (
-                        o.position(a).unwrap_or(0.0),
-                        o.velocity(a).unwrap_or(0.0),
-                        xi,
-                    )
-                })
+        let estimates: [(f64, f64, f64); 3] = std::array::from_fn(|a| {
+            let (q, qd, xi) = c.estimate(a);
+            if continuous_law {
+                (q, qd, xi)
+            } else {
+                (q, qd, comp.estimate(m, ts, |j| c.disturbance(a, j)))
             }
-            (None, Some(c)) => std::array::from_fn(|a| {
-                let (q, qd, xi) = c.estimate(a);
-                match cfg.timing {
-                    ControlTiming::Sampled => {
-                        (q, qd, comp.estimate(m, ts, |j| c.disturbance(a, j)))
-                    }
-                    ControlTiming::Continuous => (q, qd, xi),
-                }
-            }),
-            (None, None) => {
-                discrete.correct(y);
-                let d = &discrete;
-                std::array::from_fn(|a| {
-                    let xi = comp.estimate(m, ts, |j| d.disturbance(a, j));
-                    (d.position(a), d.velocity(a), xi)
-                })
-            }
-        };
+        });
         let r = traj.motion(t);
         // the held force acts over [t, t + T]: its acceleration feed-forward is taken at the
         // middle of the interval (the ZOH-consistent sample of q''^r)
@@ -596,7 +649,6 @@ pub fn run(
         let pos = estimates.map(|e| e.0);
         let vel = estimates.map(|e| e.1);
         let xi = estimates.map(|e| e.2);
-        let continuous_law = cfg.timing == ControlTiming::Continuous;
         let tau_r = law.force(
             t,
             &[r[0], r[1], if continuous_law { r[2] } else { r_ff }],
@@ -606,11 +658,10 @@ pub fn run(
         );
         // the estimate compared with the interval-average disturbance: the one the law used
         // over the interval (sampled), or the interval average of the estimate (continuous)
-        let xi_logged: [f64; 3] = match (&continuous, cfg.timing) {
-            (Some(c), ControlTiming::Continuous) => std::array::from_fn(|a| {
-                Compensation::Interval.estimate(m, ts, |j| c.disturbance(a, j))
-            }),
-            _ => xi,
+        let xi_logged: [f64; 3] = if continuous_law {
+            std::array::from_fn(|a| Compensation::Interval.estimate(m, ts, |j| c.disturbance(a, j)))
+        } else {
+            xi
         };
         let alloc = match stage.command(tau_r, y) {
             Ok(a) => a,
@@ -621,23 +672,18 @@ pub fn run(
             }
         };
         let applied = alloc.achieved;
-        match &mut gpi {
-            Some(g) => g.observer.predict(&applied).expect("three axes"),
-            None => discrete.predict(applied),
-        }
-        // q'' now: the first RK4 stage of the coming advance gives it, except when the
-        // stage is integrated jointly with the continuous observer
-        let qdd_now = joint.is_some().then(|| stage.acceleration());
+        // q'' now: the stage is integrated jointly with the observer, which the first RK4
+        // stage of its own advance does not report
+        let qdd_now = stage.acceleration();
         let q = stage.pose();
         let qd = stage.velocity();
-        let sample = Sample {
+        let mut sample = Sample {
             t,
             q,
             q_ref: r[0],
             qd,
             qd_ref: r[1],
-            // set once the stage has advanced
-            qdd: [0.0; 3],
+            qdd: qdd_now,
             qdd_ref: r[2],
             tau_r,
             tau_applied: applied,
@@ -648,96 +694,51 @@ pub fn run(
             y,
             saturated: alloc.saturated,
         };
-        let finite = [
-            &sample.tau_r,
-            &sample.tau_applied,
-            &sample.f,
-            &sample.f_hat,
-            &sample.qd_hat,
-            &sample.y,
-        ]
-        .iter()
-        .all(|v| v.iter().all(|x| x.is_finite()));
-        if !finite {
+        if let Some(why) = leaves_range(&sample) {
             diverged = true;
-            message = Some(format!(
-                "diverged at t = {t:.4} s: a force, acceleration or estimate is not finite"
-            ));
+            message = Some(format!("diverged at t = {t:.4} s: {why}"));
             break;
         }
-        if sample
-            .q
-            .iter()
-            .chain(&sample.qd)
-            .any(|v| !v.is_finite() || v.abs() > 1.0)
-        {
-            diverged = true;
-            message = Some(format!(
-                "diverged at t = {t:.4} s: |q| or |q'| left 1 m (rad)"
-            ));
-            break;
-        }
-        // the input the plant met over the interval: the held force, or the continuous law's
-        // average over the RK4 stages
-        let mut met = applied;
-        match (&mut continuous, &mut joint) {
-            (Some(c), Some(j)) => {
-                let n = cfg.order + 2;
-                let lag = cfg.params.disturbances.current_lag.enabled;
-                let mut law_at = |st: &mut Stage,
-                                  ts: f64,
-                                  x: &mut State,
-                                  o: &[f64]|
-                 -> Result<[f64; 3], String> {
-                    let r = traj.motion(ts);
-                    let tau = law.force(
-                        ts,
-                        &[r[0], r[1], r[2]],
-                        std::array::from_fn(|a| o[a * n]),
-                        std::array::from_fn(|a| o[a * n + 1]),
-                        std::array::from_fn(|a| o[a * n + 2]),
-                    );
-                    let alloc = st
-                        .command(tau, [x[0], x[1], x[2]])
-                        .map_err(|e| e.to_string())?;
-                    if !lag {
-                        for k in 6..14 {
-                            x[k] = st.state()[k];
-                        }
-                    }
-                    Ok(alloc.achieved)
-                };
-                let law_ref: Option<&mut ContinuousLaw<'_>> = match cfg.timing {
-                    ControlTiming::Continuous => Some(&mut law_at),
-                    ControlTiming::Sampled => None,
-                };
-                match j.advance(
-                    &mut stage,
-                    c,
-                    applied,
-                    cfg.sample_time,
-                    cfg.substeps,
-                    res,
-                    law_ref,
-                ) {
-                    Ok(mean) => met = mean,
-                    Err(e) => {
-                        diverged = true;
-                        message = Some(format!("stopped at t = {t:.4} s: {e}"));
-                        break;
+        let n = cfg.order + 2;
+        let lag = cfg.params.disturbances.current_lag.enabled;
+        let mut law_at =
+            |st: &mut Stage, ts: f64, x: &mut State, o: &[f64]| -> Result<[f64; 3], String> {
+                let r = traj.motion(ts);
+                let tau = law.force(
+                    ts,
+                    &[r[0], r[1], r[2]],
+                    std::array::from_fn(|a| o[a * n]),
+                    std::array::from_fn(|a| o[a * n + 1]),
+                    std::array::from_fn(|a| o[a * n + 2]),
+                );
+                let alloc = st
+                    .command(tau, [x[0], x[1], x[2]])
+                    .map_err(|e| e.to_string())?;
+                if !lag {
+                    for k in 6..14 {
+                        x[k] = st.state()[k];
                     }
                 }
+                Ok(alloc.achieved)
+            };
+        let law_ref: Option<&mut ContinuousLaw<'_>> = if continuous_law {
+            Some(&mut law_at)
+        } else {
+            None
+        };
+        // the input the plant met over the interval: the held force, or the continuous law's
+        // average over the RK4 stages
+        let met = match joint.advance(stage, &mut c, applied, ts, cfg.substeps, res, law_ref) {
+            Ok(mean) => mean,
+            Err(e) => {
+                diverged = true;
+                message = Some(format!("stopped at t = {t:.4} s: {e}"));
+                break;
             }
-            _ => stage.advance(cfg.sample_time, cfg.substeps),
-        }
-        let mut sample = sample;
+        };
         let qd_next = stage.velocity();
-        sample.f =
-            std::array::from_fn(|a| (qd_next[a] - qd[a]) / cfg.sample_time - met[a] / mass[a]);
-        sample.qdd = qdd_now
-            .or(stage.start_acceleration())
-            .unwrap_or([f64::NAN; 3]);
-        if !sample.f.iter().chain(&sample.qdd).all(|v| v.is_finite()) {
+        sample.f = std::array::from_fn(|a| (qd_next[a] - qd[a]) / ts - met[a] / mass[a]);
+        if !sample.f.iter().all(|v| v.is_finite()) {
             diverged = true;
             message = Some(format!(
                 "diverged at t = {t:.4} s: the acceleration over the interval is not finite"
@@ -745,55 +746,16 @@ pub fn run(
             break;
         }
         on_sample(&sample);
-        samples += 1;
-        saturated_samples += usize::from(alloc.saturated);
-        let tenth = (10 * k / steps.max(1)).min(9);
-        for a in 0..3 {
-            tenths[a][tenth] = tenths[a][tenth].max((q[a] - r[0][a]).abs());
-            let s = &mut acc[a].s;
-            s.peak_force = s.peak_force.max(tau_r[a].abs());
-            if t >= cfg.settle {
-                let e = q[a] - r[0][a];
-                acc[a].sq += e * e;
-                acc[a].n += 1;
-                s.max_error = s.max_error.max(e.abs());
-                s.max_velocity_error = s.max_velocity_error.max((qd[a] - vel[a]).abs());
-                s.max_disturbance_error = s
-                    .max_disturbance_error
-                    .max((sample.f[a] - xi_logged[a]).abs());
-            }
-        }
+        metrics.add(k, &sample, xi_logged);
     }
-    // only a run that reached its end can show growth over its last tenths
-    let growing = samples == steps
-        && (0..3).any(|a| {
-            let [p7, p8, p9] = [tenths[a][7], tenths[a][8], tenths[a][9]];
-            let earlier = tenths[a][..7].iter().fold(0.0_f64, |m, p| m.max(*p));
-            p7 < p8
-                && p8 < p9
-                && p9 >= GROWTH_FACTOR * p7
-                && p9 > earlier
-                && p9 > GROWTH_FLOOR * res[a]
-        });
-    let [x, yy, ph] = acc.map(|mut a| {
-        a.s.rms_error = if a.n > 0 {
-            (a.sq / a.n as f64).sqrt()
-        } else {
-            0.0
-        };
-        a.s
-    });
-    Ok(Summary {
-        scenario: cfg.scenario,
-        controller: cfg.controller,
-        x,
-        y: yy,
-        phi: ph,
+    let (samples, saturated_samples) = (metrics.samples, metrics.saturated_samples);
+    let (axes, growing) = metrics.finish(res);
+    Ok(Outcome {
+        axes,
         diverged,
         message,
         samples,
         saturated_samples,
-        generated_observer: discrete.is_generated() && gpi.is_none() && continuous.is_none(),
         growing,
     })
 }

@@ -84,6 +84,63 @@ impl Compensation {
     }
 }
 
+/// The gains `k_p`, `k_d` of the tracking law per axis (entries past a plant's axes are
+/// not used).
+///
+/// ```
+/// use apps::control::LawGains;
+/// // the ADRC literature's closed-loop bandwidth w_c: both poles at -w_c
+/// let g = LawGains::bandwidth(20.0, 1.0);
+/// assert_eq!((g.kp[0], g.kd[0]), (400.0, 40.0));
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LawGains {
+    /// `k_p` per axis (1/s^2)
+    pub kp: [f64; 3],
+    /// `k_d` per axis (1/s)
+    pub kd: [f64; 3],
+}
+
+impl LawGains {
+    /// The paper's gains: `w0 = 4 pi`, `zeta = 0.7`.
+    pub fn paper() -> Self {
+        Self::bandwidth(4.0 * std::f64::consts::PI, 0.7)
+    }
+
+    /// `k_p = w0^2`, `k_d = 2 zeta w0` on every axis (`zeta = 1`: the closed-loop bandwidth
+    /// `w_c = w0` of the ADRC literature, both poles at `-w_c`).
+    pub fn bandwidth(w0: f64, zeta: f64) -> Self {
+        Self {
+            kp: [w0 * w0; 3],
+            kd: [2.0 * zeta * w0; 3],
+        }
+    }
+
+    /// The law of `kind` with these gains.
+    pub fn tracking_law(
+        &self,
+        kind: ControllerKind,
+        mass: [f64; 3],
+        limit: [f64; 3],
+        clutch_time: f64,
+    ) -> TrackingLaw {
+        TrackingLaw {
+            kind,
+            kp: self.kp,
+            kd: self.kd,
+            mass,
+            limit,
+            clutch_time,
+        }
+    }
+}
+
+impl Default for LawGains {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
 /// The tracking law with its gains.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrackingLaw {
@@ -104,14 +161,7 @@ pub struct TrackingLaw {
 impl TrackingLaw {
     /// The paper's gains: `w0 = 4 pi`, `zeta = 0.7`.
     pub fn paper(kind: ControllerKind, mass: [f64; 3], limit: [f64; 3], clutch_time: f64) -> Self {
-        Self::with_bandwidth(
-            kind,
-            4.0 * std::f64::consts::PI,
-            0.7,
-            mass,
-            limit,
-            clutch_time,
-        )
+        LawGains::paper().tracking_law(kind, mass, limit, clutch_time)
     }
 
     /// Gains `k_p = w0^2`, `k_d = 2 zeta w0` on every axis.
@@ -123,14 +173,7 @@ impl TrackingLaw {
         limit: [f64; 3],
         clutch_time: f64,
     ) -> Self {
-        Self {
-            kind,
-            kp: [w0 * w0; 3],
-            kd: [2.0 * zeta * w0; 3],
-            mass,
-            limit,
-            clutch_time,
-        }
+        LawGains::bandwidth(w0, zeta).tracking_law(kind, mass, limit, clutch_time)
     }
 
     /// Clutch factor `c(t)`.

@@ -8,12 +8,18 @@
 //! | [`control`] | the tracking law (10), PD+FF, saturation, smooth clutching |
 //! | [`closed_loop`] | controller at `T_s`, plant by RK4 substeps, sensor, signal log, summary |
 //! | [`observers`] | discrete ZOH GESO, GPI+ (integral injection), continuous-time (7) |
+//! | [`plant`] | what the loop drives: the planar stage, or a user's own axis from a plant file |
+//! | [`sampled_loop`] | the sampled loop around any plant and any reference |
 //! | [`plots`] | PNG figures |
+//! | [`trajectory_file`] | a reference from a CSV file |
 //! | [`scenario`] | the reference scenarios (the paper's y-axis move, a scan, a circle) |
 
 pub mod analysis;
 pub mod closed_loop;
 pub mod control;
 pub mod observers;
+pub mod plant;
 pub mod plots;
+pub mod sampled_loop;
 pub mod scenario;
+pub mod trajectory_file;

@@ -95,7 +95,7 @@ impl SampledGeso {
             Self::Runtime(r) => {
                 let n = r.axis_dim();
                 let mut x = vec![0.0; r.state().len()];
-                for (a, q) in pose.iter().enumerate() {
+                for (a, q) in pose.iter().enumerate().take(r.axes()) {
                     x[a * n] = *q;
                 }
                 r.reset(&x).expect("the observer's own state length");
@@ -108,11 +108,22 @@ impl SampledGeso {
         matches!(self, Self::Generated(_))
     }
 
+    /// Number of axes (1..=3; entries of `y` and `u` past them are ignored).
+    pub fn axes(&self) -> usize {
+        match self {
+            Self::Generated(_) => PaperGeso::AXES,
+            Self::Runtime(r) => r.axes().min(3),
+        }
+    }
+
     /// Measurement update.
     pub fn correct(&mut self, y: [f64; 3]) {
         match self {
             Self::Generated(g) => g.correct(y),
-            Self::Runtime(r) => r.correct(&y).expect("three axes"),
+            Self::Runtime(r) => {
+                let axes = r.axes().min(3);
+                r.correct(&y[..axes]).expect("the observer's own axes")
+            }
         }
     }
 
@@ -120,7 +131,10 @@ impl SampledGeso {
     pub fn predict(&mut self, u: [f64; 3]) {
         match self {
             Self::Generated(g) => g.predict(u),
-            Self::Runtime(r) => r.predict(&u).expect("three axes"),
+            Self::Runtime(r) => {
+                let axes = r.axes().min(3);
+                r.predict(&u[..axes]).expect("the observer's own axes")
+            }
         }
     }
 
@@ -261,7 +275,7 @@ impl GpiPlus {
     pub fn start_at(&mut self, pose: [f64; 3]) {
         let n = self.observer.axis_dim();
         let mut x = vec![0.0; self.observer.state().len()];
-        for (a, q) in pose.iter().enumerate() {
+        for (a, q) in pose.iter().enumerate().take(self.observer.axes()) {
             x[a * n + 1] = *q;
         }
         self.observer
@@ -279,6 +293,17 @@ impl GpiPlus {
             }
         }
         self.last_y = Some(y);
-        self.observer.correct(&self.z).expect("three axes");
+        let axes = self.observer.axes().min(3);
+        self.observer
+            .correct(&self.z[..axes])
+            .expect("the observer's own axes");
+    }
+
+    /// Time update with the applied input.
+    pub fn predict(&mut self, u: [f64; 3]) {
+        let axes = self.observer.axes().min(3);
+        self.observer
+            .predict(&u[..axes])
+            .expect("the observer's own axes");
     }
 }

@@ -17,6 +17,7 @@
 //! | [`integrator`] | fixed-step RK4 with integer substeps |
 //! | [`sensor`] | quantization, yaw from two encoders, noise, delay |
 //! | [`trajectory`] | point-to-point, scans, circles, Lissajous paths, chains |
+//! | [`tabulated`] | a reference from a table of samples (a trajectory file): Hermite and spline interpolation |
 //! | [`drive`] | a PD positioning loop for benchmarks and profiles of the stage alone |
 //!
 //! ```
@@ -43,4 +44,5 @@ pub mod motors;
 pub mod params;
 pub mod sensor;
 pub mod stage;
+pub mod tabulated;
 pub mod trajectory;

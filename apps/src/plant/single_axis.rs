@@ -1,0 +1,518 @@
+//! A user's own axis: `M q'' + D q' = u + d(t, q, q')`, read from a plant file.
+//!
+//! The disturbance is the sum of the terms the file lists:
+//!
+//! ```text
+//! d(t, q, q') = constant
+//!             + sum A_k sin(2 pi f_k t + phi_k)             (sinusoids in time)
+//!             + sum A_k sin(2 pi q / p_k + phi_k)           (ripple periodic in position)
+//!             - F_c tanh(q' / v_c)                           (Coulomb friction)
+//! ```
+//!
+//! The Coulomb term is regularized over `v_c` (`coulomb_velocity`) so that a fixed-step
+//! integrator is well defined: below `v_c` it acts like a damper of `F_c / v_c`. The applied
+//! force is the command clipped to `force_limit` (reported as saturated when it reaches
+//! it), and `u` is held
+//! over each sample. The sensor rounds `q` plus Gaussian noise to its resolution. The axis
+//! is integrated by RK4 with [`SingleAxis::default_substeps`] steps per sample (at least
+//! one step per unit of the stiffest rate, `h (D + F_c / v_c) / M <= 1`). For a rotary axis
+//! read kg m^2, N m, rad for kg, N, m.
+//!
+//! A plant file, with every key, its unit, default and range (a key left out takes its
+//! default; an unknown key is an error):
+//!
+//! ```toml
+//! name = "z"              # axis name, 1..=16 letters, digits or _; default "q"
+//! mass = 2.0              # kg, the true mass, [1e-6, 1e6]
+//! nominal_mass = 2.2      # kg, what the controller and the observer assume; default = mass
+//! damping = 5.0           # N s/m, [0, 1e6]; default 0
+//! force_limit = 50.0      # N, (0, 1e9]
+//!
+//! [sensor]
+//! resolution = 1e-8       # m, [1e-12, 1e-3]; default 1e-9
+//! noise = 0.0             # m, standard deviation, [0, 1e-3]; default 0
+//! seed = 1                # noise generator seed; default 1
+//!
+//! [disturbance]           # every term defaults to none
+//! constant = 0.5          # N, |.| <= 1e9
+//! coulomb = 0.3           # N, F_c, [0, 1e9]
+//! coulomb_velocity = 1e-3 # m/s, v_c, [1e-9, 1]; default 1e-3
+//!
+//! [[disturbance.sinusoid]] # at most 16
+//! amplitude = 0.2         # N, |.| <= 1e9
+//! frequency = 5.0         # Hz, [0, 1e5]
+//! phase = 0.0             # rad, |.| <= 1e3; default 0
+//!
+//! [[disturbance.ripple]]   # at most 16
+//! amplitude = 0.1         # N, |.| <= 1e9
+//! period = 0.02           # m, [1e-6, 10]
+//! phase = 0.0             # rad, |.| <= 1e3; default 0
+//! ```
+
+use super::{Actuation, Plant};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::TAU;
+
+/// The plant file: the axis, its sensor and its disturbances (see the module docs).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AxisParams {
+    /// axis name
+    #[serde(default = "default_name")]
+    pub name: String,
+    /// true mass (kg)
+    pub mass: f64,
+    /// the mass the controller and the observer assume (kg); `None` = `mass`
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nominal_mass: Option<f64>,
+    /// viscous damping (N s/m)
+    #[serde(default)]
+    pub damping: f64,
+    /// largest applied force (N)
+    pub force_limit: f64,
+    /// the sensor
+    #[serde(default)]
+    pub sensor: AxisSensor,
+    /// the disturbance terms
+    #[serde(default)]
+    pub disturbance: Disturbance,
+}
+
+fn default_name() -> String {
+    "q".into()
+}
+
+/// The sensor of the axis.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AxisSensor {
+    /// quantization step (m)
+    #[serde(default = "default_resolution")]
+    pub resolution: f64,
+    /// standard deviation of additive Gaussian noise (m)
+    #[serde(default)]
+    pub noise: f64,
+    /// noise generator seed
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+}
+
+fn default_resolution() -> f64 {
+    1e-9
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+impl Default for AxisSensor {
+    fn default() -> Self {
+        Self {
+            resolution: default_resolution(),
+            noise: 0.0,
+            seed: default_seed(),
+        }
+    }
+}
+
+/// The disturbance `d(t, q, q')` (see the module docs).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Disturbance {
+    /// constant force (N)
+    #[serde(default)]
+    pub constant: f64,
+    /// Coulomb friction level `F_c` (N)
+    #[serde(default)]
+    pub coulomb: f64,
+    /// regularization velocity `v_c` of the friction (m/s)
+    #[serde(default = "default_coulomb_velocity")]
+    pub coulomb_velocity: f64,
+    /// sinusoids in time
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sinusoid: Vec<Sinusoid>,
+    /// position-periodic ripple
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub ripple: Vec<Ripple>,
+}
+
+fn default_coulomb_velocity() -> f64 {
+    1e-3
+}
+
+impl Default for Disturbance {
+    fn default() -> Self {
+        Self {
+            constant: 0.0,
+            coulomb: 0.0,
+            coulomb_velocity: default_coulomb_velocity(),
+            sinusoid: Vec::new(),
+            ripple: Vec::new(),
+        }
+    }
+}
+
+/// `A sin(2 pi f t + phi)`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sinusoid {
+    /// amplitude (N)
+    pub amplitude: f64,
+    /// frequency (Hz)
+    pub frequency: f64,
+    /// phase (rad)
+    #[serde(default)]
+    pub phase: f64,
+}
+
+/// `A sin(2 pi q / p + phi)`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ripple {
+    /// amplitude (N)
+    pub amplitude: f64,
+    /// spatial period (m)
+    pub period: f64,
+    /// phase (rad)
+    #[serde(default)]
+    pub phase: f64,
+}
+
+/// A plant file that cannot be read or breaks a range.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PlantFileError {
+    /// not TOML of the format
+    #[error("{0}")]
+    Format(String),
+    /// a value outside its range
+    #[error("{key} = {value}: {rule}")]
+    Range {
+        /// the key, with its table (`disturbance.sinusoid[1].frequency`)
+        key: String,
+        /// the value as written
+        value: String,
+        /// the rule
+        rule: &'static str,
+    },
+}
+
+/// The most sinusoid or ripple terms.
+pub const MAX_TERMS: usize = 16;
+
+impl AxisParams {
+    /// Checks every value against its range (the module docs).
+    pub fn validate(&self) -> Result<(), PlantFileError> {
+        let bad = |key: &str, value: String, rule: &'static str| {
+            Err(PlantFileError::Range {
+                key: key.to_string(),
+                value,
+                rule,
+            })
+        };
+        let num = observer_design::limits::num;
+        let name_ok = (1..=16).contains(&self.name.len())
+            && self
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_');
+        if !name_ok {
+            return bad(
+                "name",
+                format!("{:?}", self.name),
+                "1..=16 ASCII letters, digits or _",
+            );
+        }
+        let within = |v: f64, lo: f64, hi: f64| v.is_finite() && v >= lo && v <= hi;
+        let checks: [(&str, f64, f64, f64, &'static str); 11] = [
+            ("mass", self.mass, 1e-6, 1e6, "must be in [1e-6, 1e6] kg"),
+            (
+                "nominal_mass",
+                self.nominal_mass.unwrap_or(self.mass),
+                1e-6,
+                1e6,
+                "must be in [1e-6, 1e6] kg",
+            ),
+            (
+                "damping",
+                self.damping,
+                0.0,
+                1e6,
+                "must be in [0, 1e6] N s/m",
+            ),
+            (
+                "force_limit",
+                self.force_limit,
+                f64::MIN_POSITIVE,
+                1e9,
+                "must be in (0, 1e9] N",
+            ),
+            (
+                "sensor.resolution",
+                self.sensor.resolution,
+                1e-12,
+                1e-3,
+                "must be in [1e-12, 1e-3] m",
+            ),
+            (
+                "sensor.noise",
+                self.sensor.noise,
+                0.0,
+                1e-3,
+                "must be in [0, 1e-3] m",
+            ),
+            (
+                "disturbance.constant",
+                self.disturbance.constant,
+                -1e9,
+                1e9,
+                "must be in [-1e9, 1e9] N",
+            ),
+            (
+                "disturbance.coulomb",
+                self.disturbance.coulomb,
+                0.0,
+                1e9,
+                "must be in [0, 1e9] N",
+            ),
+            (
+                "disturbance.coulomb_velocity",
+                self.disturbance.coulomb_velocity,
+                1e-9,
+                1.0,
+                "must be in [1e-9, 1] m/s",
+            ),
+            (
+                "disturbance.sinusoid",
+                self.disturbance.sinusoid.len() as f64,
+                0.0,
+                MAX_TERMS as f64,
+                "at most 16 terms",
+            ),
+            (
+                "disturbance.ripple",
+                self.disturbance.ripple.len() as f64,
+                0.0,
+                MAX_TERMS as f64,
+                "at most 16 terms",
+            ),
+        ];
+        for (key, v, lo, hi, rule) in checks {
+            if !within(v, lo, hi) {
+                return bad(key, num(v), rule);
+            }
+        }
+        for (i, s) in self.disturbance.sinusoid.iter().enumerate() {
+            let key = |k: &str| format!("disturbance.sinusoid[{i}].{k}");
+            if !within(s.amplitude, -1e9, 1e9) {
+                return bad(
+                    &key("amplitude"),
+                    num(s.amplitude),
+                    "must be in [-1e9, 1e9] N",
+                );
+            }
+            if !within(s.frequency, 0.0, 1e5) {
+                return bad(
+                    &key("frequency"),
+                    num(s.frequency),
+                    "must be in [0, 1e5] Hz",
+                );
+            }
+            if !within(s.phase, -1e3, 1e3) {
+                return bad(&key("phase"), num(s.phase), "must be in [-1e3, 1e3] rad");
+            }
+        }
+        for (i, r) in self.disturbance.ripple.iter().enumerate() {
+            let key = |k: &str| format!("disturbance.ripple[{i}].{k}");
+            if !within(r.amplitude, -1e9, 1e9) {
+                return bad(
+                    &key("amplitude"),
+                    num(r.amplitude),
+                    "must be in [-1e9, 1e9] N",
+                );
+            }
+            if !within(r.period, 1e-6, 10.0) {
+                return bad(&key("period"), num(r.period), "must be in [1e-6, 10] m");
+            }
+            if !within(r.phase, -1e3, 1e3) {
+                return bad(&key("phase"), num(r.phase), "must be in [-1e3, 1e3] rad");
+            }
+        }
+        Ok(())
+    }
+
+    /// `d(t, q, q')` (N).
+    pub fn disturbance(&self, t: f64, q: f64, qd: f64) -> f64 {
+        let d = &self.disturbance;
+        let mut f = d.constant;
+        for s in &d.sinusoid {
+            f += s.amplitude * (TAU * s.frequency * t + s.phase).sin();
+        }
+        for r in &d.ripple {
+            f += r.amplitude * (TAU * q / r.period + r.phase).sin();
+        }
+        if d.coulomb > 0.0 {
+            f -= d.coulomb * (qd / d.coulomb_velocity).tanh();
+        }
+        f
+    }
+
+    /// The stiffest rate of the dynamics (1/s): `(D + F_c / v_c + sum 2 pi |A_k| / p_k) / M`,
+    /// the damper, the friction's slope at rest and the ripple's spring.
+    pub fn stiffest_rate(&self) -> f64 {
+        let d = &self.disturbance;
+        let ripple: f64 = d
+            .ripple
+            .iter()
+            .map(|r| TAU * r.amplitude.abs() / r.period)
+            .sum();
+        (self.damping + d.coulomb / d.coulomb_velocity + ripple) / self.mass
+    }
+}
+
+/// The axis of a plant file, with its state.
+#[derive(Clone, Debug)]
+pub struct SingleAxis {
+    params: AxisParams,
+    t: f64,
+    q: f64,
+    qd: f64,
+    u: f64,
+    start_acceleration: Option<f64>,
+    rng: observer_design::placement::SplitMix,
+}
+
+impl SingleAxis {
+    /// The axis of validated parameters, at rest at 0.
+    pub fn new(params: AxisParams) -> Result<Self, PlantFileError> {
+        params.validate()?;
+        let seed = params.sensor.seed;
+        Ok(Self {
+            params,
+            t: 0.0,
+            q: 0.0,
+            qd: 0.0,
+            u: 0.0,
+            start_acceleration: None,
+            rng: observer_design::placement::SplitMix(seed),
+        })
+    }
+
+    /// Reads a plant file's text (see the module docs).
+    pub fn from_toml(text: &str) -> Result<Self, PlantFileError> {
+        let params: AxisParams =
+            toml::from_str(text).map_err(|e| PlantFileError::Format(e.message().to_string()))?;
+        Self::new(params)
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &AxisParams {
+        &self.params
+    }
+
+    /// Time (s).
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    fn acceleration(&self, t: f64, q: f64, qd: f64) -> f64 {
+        let p = &self.params;
+        (self.u + p.disturbance(t, q, qd) - p.damping * qd) / p.mass
+    }
+}
+
+impl Plant for SingleAxis {
+    fn axes(&self) -> usize {
+        1
+    }
+
+    fn axis_name(&self, _axis: usize) -> String {
+        self.params.name.clone()
+    }
+
+    fn nominal_mass(&self) -> [f64; 3] {
+        [
+            self.params.nominal_mass.unwrap_or(self.params.mass),
+            0.0,
+            0.0,
+        ]
+    }
+
+    fn force_limit(&self) -> [f64; 3] {
+        [self.params.force_limit, 0.0, 0.0]
+    }
+
+    fn resolution(&self) -> [f64; 3] {
+        [self.params.sensor.resolution, 0.0, 0.0]
+    }
+
+    fn set_motion(&mut self, position: [f64; 3], velocity: [f64; 3]) {
+        self.q = position[0];
+        self.qd = velocity[0];
+    }
+
+    fn measure(&mut self) -> [f64; 3] {
+        let s = &self.params.sensor;
+        let noisy = if s.noise > 0.0 {
+            self.q + s.noise * self.rng.normal()
+        } else {
+            self.q
+        };
+        [(noisy / s.resolution).round() * s.resolution, 0.0, 0.0]
+    }
+
+    fn command(&mut self, tau_r: [f64; 3], _y: [f64; 3]) -> Result<Actuation, String> {
+        let limit = self.params.force_limit;
+        self.u = tau_r[0].clamp(-limit, limit);
+        Ok(Actuation {
+            force: [self.u, 0.0, 0.0],
+            saturated: tau_r[0].abs() >= limit,
+        })
+    }
+
+    fn advance(&mut self, span: f64, substeps: u32) {
+        let steps = substeps.max(1);
+        let h = span / steps as f64;
+        let (mut q, mut v) = (self.q, self.qd);
+        self.start_acceleration = None;
+        for k in 0..steps {
+            let t = self.t + k as f64 * h;
+            let a1 = self.acceleration(t, q, v);
+            let (q2, v2) = (q + 0.5 * h * v, v + 0.5 * h * a1);
+            let a2 = self.acceleration(t + 0.5 * h, q2, v2);
+            let (q3, v3) = (q + 0.5 * h * v2, v + 0.5 * h * a2);
+            let a3 = self.acceleration(t + 0.5 * h, q3, v3);
+            let (q4, v4) = (q + h * v3, v + h * a3);
+            let a4 = self.acceleration(t + h, q4, v4);
+            q += h / 6.0 * (v + 2.0 * (v2 + v3) + v4);
+            v += h / 6.0 * (a1 + 2.0 * (a2 + a3) + a4);
+            self.start_acceleration.get_or_insert(a1);
+        }
+        self.q = q;
+        self.qd = v;
+        self.t += span;
+    }
+
+    fn position(&self) -> [f64; 3] {
+        [self.q, 0.0, 0.0]
+    }
+
+    fn velocity(&self) -> [f64; 3] {
+        [self.qd, 0.0, 0.0]
+    }
+
+    fn start_acceleration(&self) -> Option<[f64; 3]> {
+        self.start_acceleration.map(|a| [a, 0.0, 0.0])
+    }
+
+    /// `ceil(T * stiffest_rate)`, at least 1: RK4 steps of at most one time constant of the
+    /// stiffest rate (RK4 is stable to 2.78 on a real rate; 1 keeps the error at the
+    /// fourth-order level). Above 256 the loop refuses the run, naming the rate.
+    fn default_substeps(&self, sample_time: f64) -> u32 {
+        let n = (sample_time * self.params.stiffest_rate()).ceil();
+        if n.is_finite() && n >= 1.0 {
+            n.min(u32::MAX as f64) as u32
+        } else {
+            1
+        }
+    }
+}
