@@ -23,6 +23,7 @@ mod output;
 mod place_cmd;
 mod report;
 mod simulate_cmd;
+mod simulate_plant;
 mod sweep_cmd;
 mod synthesis;
 mod tune_cmd;

@@ -230,16 +230,21 @@ pub const MAX_INPUT_BYTES: u64 = 1 << 20;
 /// Checks that `path` can be read as an input file: a regular file (links followed) of at
 /// most [`MAX_INPUT_BYTES`]; a FIFO or device would block or never end.
 pub fn check_input(path: &Path, flag: &str) -> Result<(), Failure> {
+    check_input_sized(path, flag, MAX_INPUT_BYTES)
+}
+
+/// [`check_input`] with another size limit (a trajectory file may be larger).
+pub fn check_input_sized(path: &Path, flag: &str, max_bytes: u64) -> Result<(), Failure> {
     match std::fs::metadata(path) {
         Ok(m) if !m.is_file() => Err(bad(
             flag,
             path,
             "is not a regular file (a folder, device, FIFO or socket)",
         )),
-        Ok(m) if m.len() > MAX_INPUT_BYTES => Err(bad(
+        Ok(m) if m.len() > max_bytes => Err(bad(
             flag,
             path,
-            &format!("is {} bytes; the limit is {MAX_INPUT_BYTES}", m.len()),
+            &format!("is {} bytes; the limit is {max_bytes}", m.len()),
         )),
         Ok(_) => Ok(()),
         Err(e) => Err(bad(flag, path, &format!("cannot be read: {e}"))),

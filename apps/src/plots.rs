@@ -84,17 +84,59 @@ pub fn unplottable(panels: &[Panel]) -> Option<String> {
     None
 }
 
-/// Draws `panels` stacked vertically into a PNG at `path`. Data that cannot be plotted
-/// ([`unplottable`]) are not drawn: the result is `Ok(Some(reason))` and nothing is written.
+/// The y scale of a figure's panels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Scale {
+    /// the values as they are
+    Linear,
+    /// `|y|` on a logarithmic axis, so that curves orders of magnitude apart all show (the
+    /// runs of a sweep); values below `1e-12` of the largest are drawn at that floor
+    LogMagnitude,
+}
+
+/// The tick label of `v` on an axis spanning `span`: `0` for a value within `1e-9` of the
+/// span of zero (the rounding noise of the tick computation, such as `-5.551e-17`), else
+/// three significant digits.
+pub fn tick_label(v: f64, span: f64) -> String {
+    if v.abs() <= 1e-9 * span.abs() {
+        "0".into()
+    } else {
+        format!("{v:.3e}")
+    }
+}
+
+/// Draws `panels` stacked vertically into a PNG at `path` on linear axes (see
+/// [`draw_scaled`]).
 pub fn draw(
     path: &Path,
     title: &str,
     xlabel: &str,
     panels: &[Panel],
 ) -> Result<Option<String>, String> {
+    draw_scaled(path, title, xlabel, panels, Scale::Linear)
+}
+
+/// Draws `panels` stacked vertically into a PNG at `path` with y axes of `scale`. Data that
+/// cannot be plotted ([`unplottable`]) are not drawn: the result is `Ok(Some(reason))` and
+/// nothing is written.
+pub fn draw_scaled(
+    path: &Path,
+    title: &str,
+    xlabel: &str,
+    panels: &[Panel],
+    scale: Scale,
+) -> Result<Option<String>, String> {
     if let Some(reason) = unplottable(panels) {
         return Ok(Some(reason));
     }
+    let log_panels: Vec<Panel>;
+    let panels = match scale {
+        Scale::Linear => panels,
+        Scale::LogMagnitude => {
+            log_panels = panels.iter().map(log_magnitude).collect();
+            &log_panels
+        }
+    };
     register_font();
     let height = 60 + 220 * panels.len() as u32;
     let root = BitMapBackend::new(path, (1000, height)).into_drawing_area();
@@ -143,7 +185,10 @@ pub fn draw(
             .configure_mesh()
             .x_desc(xlabel)
             .y_desc(panel.ylabel.as_str())
-            .y_label_formatter(&|v| format!("{v:.3e}"))
+            .y_label_formatter(&|v| match scale {
+                Scale::Linear => tick_label(*v, y1 - y0 + 2.0 * pad),
+                Scale::LogMagnitude => format!("{:.1e}", 10f64.powf(*v)),
+            })
             .label_style(("sans-serif", 13))
             .draw()
             .map_err(|e| err(&e))?;
@@ -170,4 +215,73 @@ pub fn draw(
     }
     root.present().map_err(|e| err(&e))?;
     Ok(None)
+}
+
+/// The panel with `log10 |y|`, floored at `1e-12` of its largest `|y|`.
+fn log_magnitude(p: &Panel) -> Panel {
+    let top = p
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|(_, y)| y.abs()))
+        .fold(0.0_f64, f64::max);
+    let floor = (top * 1e-12).max(f64::MIN_POSITIVE);
+    Panel {
+        ylabel: format!("|{}| (log)", p.ylabel),
+        series: p
+            .series
+            .iter()
+            .map(|s| Series {
+                label: s.label.clone(),
+                points: s
+                    .points
+                    .iter()
+                    .map(|&(x, y)| (x, y.abs().max(floor).log10()))
+                    .collect(),
+            })
+            .collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tick_labels_show_zero_not_rounding_noise() {
+        assert_eq!(tick_label(-5.551e-17, 2.0), "0");
+        assert_eq!(tick_label(-6.617e-24, 1e-7), "0");
+        assert_eq!(tick_label(2.5e-2, 0.03), "2.500e-2");
+        // a tiny but real value on a tiny axis keeps its digits
+        assert_eq!(tick_label(1e-12, 4e-12), "1.000e-12");
+    }
+
+    #[test]
+    fn the_log_magnitude_panel_shows_curves_orders_of_magnitude_apart() {
+        let p = Panel {
+            ylabel: "e (m)".into(),
+            series: vec![
+                Series {
+                    label: "stable".into(),
+                    points: vec![(0.0, 1e-9), (1.0, -2e-9)],
+                },
+                Series {
+                    label: "unstable".into(),
+                    points: vec![(0.0, 0.0), (1.0, 1e-2)],
+                },
+            ],
+        };
+        let l = log_magnitude(&p);
+        assert_eq!(l.series[0].points[1].1, (2e-9f64).log10());
+        // zero is floored at 1e-12 of the largest
+        assert!((l.series[1].points[0].1 - (-14.0)).abs() < 1e-12);
+        let dir = std::env::temp_dir().join(format!("geso-log-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("log.png");
+        assert_eq!(
+            draw_scaled(&path, "t", "t (s)", &[p], Scale::LogMagnitude).unwrap(),
+            None
+        );
+        assert!(std::fs::metadata(&path).unwrap().len() > 1000);
+        std::fs::remove_dir_all(dir).unwrap();
+    }
 }

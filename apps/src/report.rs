@@ -3,18 +3,18 @@
 //! estimates and estimation errors of one axis).
 
 use apps::closed_loop::Sample;
-use apps::plots::{draw, thin, Panel, Series};
-use std::io::Write;
+use apps::plots::{draw, draw_scaled, thin, Panel, Scale, Series};
 use std::path::Path;
 
 /// Axis names.
 pub const AXES: [&str; 3] = ["x", "y", "phi"];
 
-/// Writes all samples as CSV (SI units: m, rad, s, N, N m).
-pub fn write_trace(path: &Path, samples: &[Sample]) -> Result<(), String> {
-    let file = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut w = std::io::BufWriter::new(file);
-    let err = |e: std::io::Error| format!("{}: {e}", path.display());
+/// Writes all samples as CSV (SI units: m, rad, s, N, N m): column `t`, then per axis in
+/// `names` (the first `names.len()` entries of each sample) `q_<axis>`, ..., `y_<axis>`,
+/// then `saturated`.
+pub fn write_trace(path: &Path, samples: &[Sample], names: &[&str]) -> Result<(), String> {
+    let err = |e: csv::Error| format!("{}: {e}", path.display());
+    let mut w = csv::Writer::from_path(path).map_err(err)?;
     let cols = [
         "q",
         "q_ref",
@@ -30,16 +30,18 @@ pub fn write_trace(path: &Path, samples: &[Sample]) -> Result<(), String> {
         "y",
     ];
     let mut header = vec!["t".to_string()];
-    for a in AXES {
+    for a in names {
         for c in cols {
             header.push(format!("{c}_{a}"));
         }
     }
     header.push("saturated".into());
-    writeln!(w, "{}", header.join(",")).map_err(err)?;
+    w.write_record(&header).map_err(err)?;
+    let mut row: Vec<String> = Vec::with_capacity(header.len());
     for s in samples {
-        let mut row = format!("{:.6}", s.t);
-        for a in 0..3 {
+        row.clear();
+        row.push(format!("{:.6}", s.t));
+        for a in 0..names.len().min(3) {
             for v in [
                 s.q[a],
                 s.q_ref[a],
@@ -54,13 +56,13 @@ pub fn write_trace(path: &Path, samples: &[Sample]) -> Result<(), String> {
                 s.qd_hat[a],
                 s.y[a],
             ] {
-                row.push_str(&format!(",{v:.9e}"));
+                row.push(format!("{v:.9e}"));
             }
         }
-        row.push_str(if s.saturated { ",1" } else { ",0" });
-        writeln!(w, "{row}").map_err(err)?;
+        row.push(if s.saturated { "1" } else { "0" }.into());
+        w.write_record(&row).map_err(err)?;
     }
-    w.flush().map_err(err)
+    w.flush().map_err(|e| format!("{}: {e}", path.display()))
 }
 
 fn series(label: &str, samples: &[Sample], f: impl Fn(&Sample) -> f64) -> Series {
@@ -70,8 +72,9 @@ fn series(label: &str, samples: &[Sample], f: impl Fn(&Sample) -> f64) -> Series
     }
 }
 
-fn units(axis: usize) -> (&'static str, &'static str) {
-    if axis == 2 {
+/// The position and force units of an axis by its name (`phi` is the stage's yaw).
+fn units(name: &str) -> (&'static str, &'static str) {
+    if name == "phi" {
         ("rad", "N m")
     } else {
         ("m", "N")
@@ -83,11 +86,12 @@ pub fn fig5(
     path: &Path,
     samples: &[Sample],
     axis: usize,
+    name: &str,
     title: &str,
 ) -> Result<Option<String>, String> {
-    let (u, f) = units(axis);
+    let (u, f) = units(name);
     let a = axis;
-    let n = AXES[a];
+    let n = name;
     draw(
         path,
         title,
@@ -141,9 +145,10 @@ pub fn fig4(
     geso: &[Sample],
     pdff: &[Sample],
     axis: usize,
+    name: &str,
 ) -> Result<Option<String>, String> {
-    let (u, _) = units(axis);
-    let n = AXES[axis];
+    let (u, _) = units(name);
+    let n = name;
     draw(
         path,
         &format!("Tracking error e_{n}: GESO (10) vs PD + acceleration feed-forward"),
@@ -174,10 +179,10 @@ pub fn fig_runs(
     path: &Path,
     title: &str,
     runs: &[(String, Vec<(f64, f64)>)],
-    axis: usize,
+    name: &str,
 ) -> Result<Option<String>, String> {
-    let (u, _) = units(axis);
-    let n = AXES[axis];
+    let (u, _) = units(name);
+    let n = name;
     let panel = Panel {
         ylabel: format!("e_{n} ({u})"),
         series: runs
@@ -188,5 +193,7 @@ pub fn fig_runs(
             })
             .collect(),
     };
-    draw(path, title, "t (s)", &[panel])
+    // the runs' errors can lie orders of magnitude apart (a stable eps beside a saturated
+    // one): on a log scale of |e| every curve shows
+    draw_scaled(path, title, "t (s)", &[panel], Scale::LogMagnitude)
 }

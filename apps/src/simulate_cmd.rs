@@ -4,12 +4,17 @@ use crate::output::{reserve_in, Output};
 use crate::report::{fig4, fig5, fig_runs, write_trace, AXES, PLOT_POINTS};
 use crate::Failure;
 use apps::closed_loop::{run, ClosedLoopConfig, RunStatus, Sample, Summary};
-use apps::control::ControllerKind;
+use apps::control::{ControllerKind, LawGains};
 use apps::observers::ObserverKind;
+use apps::plant::single_axis::SingleAxis;
+use apps::plant::Plant;
 use apps::scenario::Scenario;
 use clap::{Args, ValueEnum};
 use observer_design::limits::num;
 use stage_model::params::StageParams;
+use stage_model::stage::Stage;
+use stage_model::tabulated::Tabulated;
+use stage_model::trajectory::Trajectory;
 use std::path::PathBuf;
 
 /// Scenario names on the command line.
@@ -150,15 +155,200 @@ pub struct LoopArgs {
     /// design, `apps::observers::PaperGeso`) applies.
     #[arg(long)]
     pub runtime_observer: bool,
+    /// A user's own axis from a plant file (TOML: mass, damping, force limit, sensor and
+    /// disturbances; see the README): the sampled loop runs around it instead of the stage.
+    #[arg(long, conflicts_with_all = ["config", "setup"])]
+    pub plant: Option<PathBuf>,
+    /// A reference trajectory from a CSV file (columns t, then per axis its position and
+    /// optionally <axis>_vel, <axis>_acc; see the README) instead of --scenario.
+    #[arg(long)]
+    pub trajectory: Option<PathBuf>,
+    /// A design file written by `geso design -o FILE` with --sample-time: the observer's
+    /// order, discrete gains and sample time come from it (instead of --order, --bandwidth
+    /// and --sample-time); its axes and input gains must be the plant's (beta = 1 / nominal
+    /// mass, to 1e-9).
+    #[arg(long, conflicts_with_all = ["order", "bandwidth", "sample_time"])]
+    pub design: Option<PathBuf>,
+    /// Tracking-law stiffness k_p in 1/s^2, one value for every axis or one per axis, each
+    /// in (0, 1e12]; needs --kd. Default: the paper's w0 = 4 pi, zeta = 0.7
+    /// (k_p = 157.9, k_d = 17.59).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        requires = "kd",
+        conflicts_with = "wc",
+        allow_hyphen_values = true
+    )]
+    pub kp: Option<Vec<f64>>,
+    /// Tracking-law damping k_d in 1/s, one value or one per axis, each in [0, 1e6]; needs
+    /// --kp.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        requires = "kp",
+        conflicts_with = "wc",
+        allow_hyphen_values = true
+    )]
+    pub kd: Option<Vec<f64>>,
+    /// Closed-loop bandwidth w_c in rad/s, in (0, 1e6]: k_p = w_c^2, k_d = 2 w_c (both
+    /// tracking poles at -w_c, as in the ADRC literature).
+    #[arg(long, allow_hyphen_values = true)]
+    pub wc: Option<f64>,
     /// Output folder, created if missing (links to a folder are followed); the files in it
     /// are replaced only if they are regular files.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
 }
 
+/// The tracking-law gains of `--kp/--kd` or `--wc` (default: the paper's).
+fn law_gains(args: &LoopArgs) -> Result<LawGains, Failure> {
+    let per_axis = |flag: &str, v: &[f64], ok: &dyn Fn(f64) -> bool, rule: &str| {
+        let shown = v.iter().map(|x| num(*x)).collect::<Vec<_>>().join(",");
+        if !(v.len() == 1 || v.len() == 3) || !v.iter().all(|x| ok(*x)) {
+            return Err(Failure::usage(format!(
+                "{flag} {shown}: give one value for every axis or three (x,y,phi), each {rule}"
+            )));
+        }
+        Ok(std::array::from_fn(|a| v[a.min(v.len() - 1)]))
+    };
+    match (&args.kp, &args.kd, args.wc) {
+        (Some(kp), Some(kd), _) => Ok(LawGains {
+            kp: per_axis("--kp", kp, &|x| x > 0.0 && x <= 1e12, "in (0, 1e12] 1/s^2")?,
+            kd: per_axis("--kd", kd, &|x| (0.0..=1e6).contains(&x), "in [0, 1e6] 1/s")?,
+        }),
+        (_, _, Some(wc)) if wc > 0.0 && wc <= 1e6 => Ok(LawGains::bandwidth(wc, 1.0)),
+        (_, _, Some(wc)) => Err(Failure::usage(format!(
+            "--wc {}: must be in (0, 1e6] rad/s",
+            num(wc)
+        ))),
+        _ => Ok(LawGains::paper()),
+    }
+}
+
+/// The observer of a design file for a plant of `nominal_mass` per axis (`axes` of them):
+/// its order, sample time and current-observer gains.
+pub fn design_observer(
+    path: &std::path::Path,
+    axes: usize,
+    nominal_mass: [f64; 3],
+) -> Result<(usize, f64, Vec<Vec<f64>>), Failure> {
+    let file = crate::design_cmd::read_design_file(path, "--design")?;
+    let d = &file.design;
+    let shown = path.display();
+    let Some(discrete) = &d.discrete else {
+        return Err(Failure::usage(format!(
+            "--design {shown}: has no discrete design; write it with `geso design --sample-time T -o FILE`"
+        )));
+    };
+    if d.axes != axes {
+        return Err(Failure::usage(format!(
+            "--design {shown}: {} axes, the plant has {axes}",
+            d.axes
+        )));
+    }
+    for a in 0..axes {
+        let want = 1.0 / nominal_mass[a];
+        let got = d.input_gain[a];
+        if !((got - want).abs() <= 1e-9 * want.abs()) {
+            return Err(Failure::usage(format!(
+                "--design {shown}: input gain {} of axis {a} is not 1 / nominal mass = {} of the plant; design for the plant's nominal mass (geso design --input-gain)",
+                num(got),
+                num(want)
+            )));
+        }
+    }
+    Ok((d.order, discrete.sample_time, discrete.gains.clone()))
+}
+
+/// What `geso simulate` runs: the configuration, and the user's plant and trajectory when
+/// `--plant` and `--trajectory` give them.
+pub struct Setup {
+    /// the configuration (for a plant or trajectory run: `scenario` and, with a plant,
+    /// `params` unused)
+    pub cfg: ClosedLoopConfig,
+    /// the user's axis
+    pub plant: Option<SingleAxis>,
+    /// the reference from the CSV file
+    pub trajectory: Option<Tabulated>,
+}
+
+impl Setup {
+    /// Whether this runs through [`apps::sampled_loop::run_plant`] (a plant file or a
+    /// trajectory file), not the built-in stage scenarios.
+    pub fn is_custom(&self) -> bool {
+        self.plant.is_some() || self.trajectory.is_some()
+    }
+
+    /// A fresh plant of the run: the user's axis, or the stage of the configuration.
+    pub fn new_plant(&self) -> Result<Box<dyn Plant>, Failure> {
+        Ok(match &self.plant {
+            Some(p) => Box::new(p.clone()),
+            None => Box::new(
+                Stage::new(self.cfg.params.clone()).map_err(|e| Failure::usage(e.to_string()))?,
+            ),
+        })
+    }
+
+    /// The reference: the trajectory file, or the scenario's (for a user's single axis, the
+    /// scenario's moving axis).
+    pub fn reference(&self) -> Box<dyn Trajectory> {
+        match (&self.trajectory, &self.plant) {
+            (Some(t), _) => Box::new(t.clone()),
+            (None, Some(_)) => Box::new(AxisOf {
+                inner: self.cfg.scenario.trajectory().0,
+                axis: main_axis(self.cfg.scenario),
+            }),
+            (None, None) => self.cfg.scenario.trajectory().0,
+        }
+    }
+}
+
+/// One axis of a trajectory as the first entry (a scenario's moving axis for a single-axis
+/// plant).
+struct AxisOf {
+    inner: Box<dyn Trajectory>,
+    axis: usize,
+}
+
+impl Trajectory for AxisOf {
+    fn eval(&self, t: f64) -> stage_model::trajectory::Reference {
+        let mut r = self.inner.eval(t);
+        for d in r.d.iter_mut() {
+            *d = [d[self.axis], 0.0, 0.0];
+        }
+        r
+    }
+
+    fn end(&self) -> f64 {
+        self.inner.end()
+    }
+}
+
+/// The largest trajectory file (bytes): about 1e6 rows of seven numbers.
+pub const MAX_TRAJECTORY_BYTES: u64 = 64 << 20;
+
 impl LoopArgs {
     /// Validated configuration (errors name the flag; nothing is written before this).
     pub fn config(&self) -> Result<ClosedLoopConfig, Failure> {
+        Ok(self.setup()?.cfg)
+    }
+
+    /// The user's plant of `--plant`, read and validated.
+    fn read_plant(&self) -> Result<Option<SingleAxis>, Failure> {
+        let Some(path) = &self.plant else {
+            return Ok(None);
+        };
+        crate::output::check_input(path, "--plant")?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Failure::usage(format!("--plant {}: {e}", path.display())))?;
+        SingleAxis::from_toml(&text)
+            .map(Some)
+            .map_err(|e| Failure::usage(format!("--plant {}: {e}", path.display())))
+    }
+
+    /// Validated configuration with the plant and the trajectory of `--plant` and
+    /// `--trajectory` (errors name the flag; nothing is written before this).
+    pub fn setup(&self) -> Result<Setup, Failure> {
         let mut params = match &self.config {
             None => StageParams::default(),
             Some(p) => {
@@ -180,21 +370,89 @@ impl LoopArgs {
             params.sensor.delay = false;
             params.disturbances.current_lag.enabled = false;
         }
+        let plant = self.read_plant()?;
+        let custom = plant.is_some() || self.trajectory.is_some();
+        if custom {
+            let refused = [
+                (paper, "--setup paper"),
+                (
+                    self.observer == ObserverArg::Continuous,
+                    "--observer continuous",
+                ),
+                (self.timing == TimingArg::Continuous, "--timing continuous"),
+            ];
+            if let Some((_, flag)) = refused.iter().find(|(on, _)| *on) {
+                return Err(Failure::usage(format!(
+                    "{flag}: --plant and --trajectory run the sampled loop (--observer discrete or gpi-plus, --timing sampled, --setup realistic)"
+                )));
+            }
+        }
+        let axes = plant.as_ref().map_or(3, |p| p.axes());
+        let nominal_mass = match &plant {
+            Some(p) => p.nominal_mass(),
+            None => [params.mover.mass, params.mover.mass, params.mover.inertia],
+        };
+        // a user's axis may start anywhere in the loop's range; the stage within its travel
+        let pose_limit = if plant.is_some() {
+            apps::sampled_loop::MAX_INITIAL_POSITION
+        } else {
+            0.05
+        };
         let initial_pose = match &self.initial_pose {
             None if paper => Some(PAPER_SETUP_INITIAL_POSE),
             None => None,
-            Some(v) if v.len() == 3 && v.iter().all(|x| x.is_finite() && x.abs() <= 0.05) => {
+            Some(v)
+                if v.len() == 1 && axes == 1 && v[0].is_finite() && v[0].abs() <= pose_limit =>
+            {
+                Some([v[0], 0.0, 0.0])
+            }
+            Some(v) if v.len() == 3 && v.iter().all(|x| x.is_finite() && x.abs() <= pose_limit) => {
                 Some([v[0], v[1], v[2]])
             }
             Some(v) => {
-                let shown = if v.len() == 3 {
+                let shown = if v.len() <= 3 {
                     v.iter().map(|x| num(*x)).collect::<Vec<_>>().join(",")
                 } else {
                     format!("({} numbers)", v.len())
                 };
+                let what = if axes == 1 {
+                    "one number (the axis' position)"
+                } else {
+                    "three numbers x,y,phi"
+                };
                 return Err(Failure::usage(format!(
-                    "--initial-pose {shown}: give three numbers x,y,phi, each in [-0.05, 0.05] (m, m, rad)"
+                    "--initial-pose {shown}: give {what}, each in [-{pose_limit}, {pose_limit}] (m or rad)"
                 )));
+            }
+        };
+        let law = law_gains(self)?;
+        let (order, sample_time, observer_gains) = match &self.design {
+            Some(path) => {
+                if self.observer != ObserverArg::Discrete {
+                    return Err(Failure::usage(
+                        "--design: a design file gives the discrete observer's gains (--observer discrete)",
+                    ));
+                }
+                let (m, t, g) = design_observer(path, axes, nominal_mass)?;
+                (m, t, Some(g))
+            }
+            None => (self.order, self.sample_time, None),
+        };
+        let trajectory = match &self.trajectory {
+            None => None,
+            Some(path) => {
+                crate::output::check_input_sized(path, "--trajectory", MAX_TRAJECTORY_BYTES)?;
+                let names: Vec<String> = match &plant {
+                    Some(p) => vec![p.axis_name(0)],
+                    None => AXES.iter().map(|a| a.to_string()).collect(),
+                };
+                let file = std::fs::File::open(path)
+                    .map_err(|e| Failure::usage(format!("--trajectory {}: {e}", path.display())))?;
+                Some(
+                    apps::trajectory_file::parse(std::io::BufReader::new(file), &names).map_err(
+                        |e| Failure::usage(format!("--trajectory {}: {e}", path.display())),
+                    )?,
+                )
             }
         };
         let observer = match self.observer {
@@ -214,17 +472,19 @@ impl LoopArgs {
                 ControllerArg::Pdff => ControllerKind::Pdff,
             },
             observer,
-            sample_time: self.sample_time,
-            substeps: self.substeps.unwrap_or_else(|| {
-                apps::closed_loop::default_substeps(
+            sample_time,
+            substeps: match (self.substeps, &plant) {
+                (Some(n), _) => n,
+                (None, Some(p)) => p.default_substeps(sample_time),
+                (None, None) => apps::closed_loop::default_substeps(
                     observer,
                     params.disturbances.current_lag.enabled,
-                )
-            }),
-            order: self.order,
+                ),
+            },
+            order,
             bandwidth: self.bandwidth,
             clutch_time: self.clutch,
-            feedforward_lead: 0.5 * self.sample_time,
+            feedforward_lead: 0.5 * sample_time,
             timing: match self.timing {
                 _ if paper => apps::closed_loop::ControlTiming::Continuous,
                 TimingArg::Sampled => apps::closed_loop::ControlTiming::Sampled,
@@ -240,15 +500,36 @@ impl LoopArgs {
                 ObserverStartArg::Measurement => apps::closed_loop::ObserverStart::Measurement,
             },
             generated_observer: !self.runtime_observer,
+            law,
+            observer_gains,
             params,
             ..ClosedLoopConfig::default()
         };
-        check_loop(&cfg).map_err(|(flag, rule)| {
+        if let (Some(p), None) = (&plant, self.substeps) {
+            if cfg.substeps > 256 {
+                return Err(Failure::usage(format!(
+                    "--plant {}: its stiffest rate {:.3e} 1/s ((damping + coulomb / coulomb_velocity + ripple) / mass) needs {} RK4 substeps per sample of {} s, more than 256: raise disturbance.coulomb_velocity or shorten --sample-time",
+                    self.plant.as_deref().unwrap_or(std::path::Path::new("")).display(),
+                    p.params().stiffest_rate(),
+                    cfg.substeps,
+                    num(sample_time)
+                )));
+            }
+        }
+        let duration = match &trajectory {
+            Some(t) => t.end(),
+            None => cfg.scenario.trajectory().1,
+        };
+        let checked = apps::closed_loop::check_with(&cfg, duration, pose_limit, axes);
+        checked.map_err(range_flag).map_err(|(flag, rule)| {
             let value = match flag {
                 "--bandwidth" => num(cfg.bandwidth),
                 "--order" => cfg.order.to_string(),
                 "--sample-time" => num(cfg.sample_time),
                 "--timing" => "continuous".to_string(),
+                "--initial-pose" => format!("{:?}", cfg.initial_pose.unwrap_or_default()),
+                "--trajectory" => format!("(ends at {} s)", num(duration)),
+                "--kp/--kd/--wc" | "--design" => String::new(),
                 _ => cfg.substeps.to_string(),
             };
             Failure::usage(format!("{flag} {value}: {rule}"))
@@ -265,14 +546,23 @@ impl LoopArgs {
                 cfg.substeps, h, lag.time_constant
             )));
         }
-        Ok(cfg)
+        Ok(Setup {
+            cfg,
+            plant,
+            trajectory,
+        })
     }
 }
 
 /// The range checks of a closed-loop run ([`apps::closed_loop::check`]) as the flag of the
 /// command line and the rule.
 pub fn check_loop(cfg: &ClosedLoopConfig) -> Result<(), (&'static str, String)> {
-    apps::closed_loop::check(cfg).map_err(|v| {
+    apps::closed_loop::check(cfg).map_err(range_flag)
+}
+
+/// A range violation as the flag of the command line and the rule.
+fn range_flag(v: apps::closed_loop::RangeViolation) -> (&'static str, String) {
+    {
         let flag = match v.key {
             "order" => "--order",
             "bandwidth" => "--bandwidth",
@@ -281,10 +571,13 @@ pub fn check_loop(cfg: &ClosedLoopConfig) -> Result<(), (&'static str, String)> 
             "clutch_time" => "--clutch",
             "initial_pose" => "--initial-pose",
             "timing" => "--timing",
+            "duration" => "--trajectory",
+            "law" => "--kp/--kd/--wc",
+            "observer_gains" => "--design",
             other => other,
         };
         (flag, v.rule)
-    })
+    }
 }
 
 /// Arguments of `geso simulate`.
@@ -381,7 +674,16 @@ pub fn ratio_text(r: f64) -> String {
 
 /// `geso simulate`.
 pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
-    let cfg = args.common.config()?;
+    let setup = args.common.setup()?;
+    if setup.is_custom() {
+        return crate::simulate_plant::run(
+            &setup,
+            &args.common.out,
+            args.common.plant.as_deref(),
+            args.common.trajectory.as_deref(),
+        );
+    }
+    let cfg = setup.cfg;
     let out = &args.common.out;
     let paper_setup = args.common.setup == SetupArg::Paper;
     let mut names: Vec<String> = FILES.iter().map(|f| f.to_string()).collect();
@@ -398,7 +700,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
     };
     let (summary, samples) = collect(&cfg)?;
     let axis = main_axis(cfg.scenario);
-    write_trace(trace.tmp_path(), &samples).map_err(io)?;
+    write_trace(trace.tmp_path(), &samples, &AXES).map_err(io)?;
     trace.commit()?;
     // the other controller for Fig. 4, the same gains
     let other = ClosedLoopConfig {
@@ -426,13 +728,14 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
             p,
             &samples,
             axis,
+            name,
             &format!(
                 "{:?} scenario, {:?} controller: axis {name}",
                 cfg.scenario, cfg.controller
             ),
         )
     })?;
-    figure(f4, |p| fig4(p, geso, pdff, axis))?;
+    figure(f4, |p| fig4(p, geso, pdff, axis, name))?;
     // the paper set-up's peaking run again with the smooth clutch, beside Fig. 5
     let clutch_time = if cfg.clutch_time > 0.0 {
         cfg.clutch_time
@@ -451,6 +754,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
                     p,
                     &c_samples,
                     axis,
+                    name,
                     &format!(
                         "{:?} scenario, {:?} controller, clutch {clutch_time} s: axis {name}",
                         cfg.scenario, cfg.controller
@@ -480,7 +784,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
             p,
             &format!("Tracking error e_{name} for input-gain errors eps (GESO)"),
             &runs,
-            axis,
+            name,
         )
     })?;
     let json = serde_json::json!({

@@ -97,7 +97,20 @@ fn apply(base: &ClosedLoopConfig, p: Parameter, v: f64) -> Result<ClosedLoopConf
     Ok(c)
 }
 
+/// Whether a sweep of `p` leaves a design file's observer as it is.
+fn p_keeps_design(p: Parameter) -> bool {
+    matches!(p, Parameter::Eps | Parameter::Noise)
+}
+
 impl Parameter {
+    /// The parameter's name on the command line (`sample-time`), also in the file names
+    /// `sweep_<name>.*`.
+    pub fn cli_name(self) -> String {
+        self.to_possible_value()
+            .map(|v| v.get_name().to_string())
+            .unwrap_or_default()
+    }
+
     /// The option of `geso simulate` the parameter stands for.
     fn flag(self) -> &'static str {
         match self {
@@ -114,6 +127,23 @@ pub const MAX_VALUES: usize = 16;
 
 /// `geso sweep`.
 pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
+    if let Some(flag) = [
+        (args.common.plant.is_some(), "--plant"),
+        (args.common.trajectory.is_some(), "--trajectory"),
+    ]
+    .iter()
+    .find_map(|(on, flag)| on.then_some(flag))
+    {
+        return Err(Failure::usage(format!(
+            "{flag}: geso sweep runs the built-in stage and its scenarios; run a user's plant or trajectory with geso simulate"
+        )));
+    }
+    if args.common.design.is_some() && !p_keeps_design(args.parameter) {
+        return Err(Failure::usage(format!(
+            "--design: the design file fixes the observer's order, gains and sample time; sweep eps or noise with it, not {}",
+            args.parameter.cli_name()
+        )));
+    }
     let base = args.common.config()?;
     if args.values.len() > MAX_VALUES {
         return Err(Failure::usage(format!(
@@ -127,7 +157,7 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
         .map(|&v| apply(&base, args.parameter, v).map(|c| (v, c)))
         .collect::<Result<Vec<_>, _>>()?;
     let out = &args.common.out;
-    let name = format!("{:?}", args.parameter).to_lowercase();
+    let name = args.parameter.cli_name();
     let names: Vec<String> = ["csv", "md", "png"]
         .iter()
         .map(|e| format!("sweep_{name}.{e}"))
@@ -204,12 +234,7 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
     csv_file.write(csv.as_bytes())?;
     md_file.write(md.as_bytes())?;
     figure(png_file, |p| {
-        fig_runs(
-            p,
-            &format!("Tracking error e_{an} over {name}"),
-            &runs,
-            axis,
-        )
+        fig_runs(p, &format!("Tracking error e_{an} over {name}"), &runs, an)
     })?;
     crate::print_out(&format!(
         "{md}wrote {}/sweep_{name}.csv, .md, .png\n",

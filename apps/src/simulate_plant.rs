@@ -1,0 +1,188 @@
+//! `geso simulate --plant FILE` and `--trajectory FILE`: the sampled loop around a user's
+//! axis or the stage, along a trajectory file or a scenario, GESO beside PD+FF.
+
+use crate::output::reserve_in;
+use crate::report::{fig4, fig5, write_trace};
+use crate::simulate_cmd::{figure, ratio_text, Setup};
+use crate::Failure;
+use apps::closed_loop::{ClosedLoopConfig, RunStatus, Sample, SimError};
+use apps::control::ControllerKind;
+use apps::sampled_loop::{run_plant, PlantSummary};
+use std::path::Path;
+
+/// The files written into `--out`.
+const FILES: [&str; 4] = [
+    "trace.csv",
+    "summary.json",
+    "fig5_signals.png",
+    "fig4_geso_vs_pdff.png",
+];
+
+/// One run of the setup with `controller`, its samples kept.
+fn collect(
+    setup: &Setup,
+    controller: ControllerKind,
+) -> Result<(PlantSummary, Vec<Sample>), Failure> {
+    let cfg = ClosedLoopConfig {
+        controller,
+        ..setup.cfg.clone()
+    };
+    let mut plant = setup.new_plant()?;
+    let reference = setup.reference();
+    let mut samples = Vec::new();
+    let summary = run_plant(plant.as_mut(), reference.as_ref(), &cfg, |s| {
+        samples.push(s.clone())
+    })
+    .map_err(|e| match e {
+        // the ranges were checked with the flags' names before; what is left is a valid
+        // request that cannot be carried out
+        SimError::Range(r) => Failure::usage(r.to_string()),
+        other => Failure {
+            code: 1,
+            message: other.to_string(),
+        },
+    })?;
+    Ok((summary, samples))
+}
+
+/// The axis the figures show: the one whose reference moves the most (the first on a tie).
+fn moving_axis(samples: &[Sample], axes: usize) -> usize {
+    let range = |a: usize| {
+        let (lo, hi) = samples.iter().fold((f64::MAX, f64::MIN), |(lo, hi), s| {
+            (lo.min(s.q_ref[a]), hi.max(s.q_ref[a]))
+        });
+        hi - lo
+    };
+    (0..axes).fold(0, |best, a| if range(a) > range(best) { a } else { best })
+}
+
+/// Runs the setup (`setup.is_custom()`), writes the trace, the summary and two figures.
+pub fn run(
+    setup: &Setup,
+    out: &Path,
+    plant_file: Option<&Path>,
+    trajectory: Option<&Path>,
+) -> Result<(), Failure> {
+    let names: Vec<String> = FILES.iter().map(|f| f.to_string()).collect();
+    let mut files = reserve_in(out, &names, "--out")?.into_iter();
+    let mut next = || files.next().expect("one reservation per file");
+    let (trace, summary_file, f5, f4) = (next(), next(), next(), next());
+    let io = |m: String| Failure {
+        code: 1,
+        message: m,
+    };
+    let cfg = &setup.cfg;
+    let (summary, samples) = collect(setup, cfg.controller)?;
+    let other = match cfg.controller {
+        ControllerKind::Geso => ControllerKind::Pdff,
+        ControllerKind::Pdff => ControllerKind::Geso,
+    };
+    let (other_summary, other_samples) = collect(setup, other)?;
+    let axis_names: Vec<String> = summary.axes.iter().map(|a| a.name.clone()).collect();
+    let name_refs: Vec<&str> = axis_names.iter().map(String::as_str).collect();
+    write_trace(trace.tmp_path(), &samples, &name_refs).map_err(io)?;
+    trace.commit()?;
+    let (geso, pdff, gs, ps) = match cfg.controller {
+        ControllerKind::Geso => (&samples, &other_samples, &summary, &other_summary),
+        ControllerKind::Pdff => (&other_samples, &samples, &other_summary, &summary),
+    };
+    let axis = moving_axis(&samples, axis_names.len());
+    let name = axis_names[axis].as_str();
+    let plant_text = match plant_file {
+        Some(p) => format!("plant {}", p.display()),
+        None => "the stage".to_string(),
+    };
+    let reference_text = match trajectory {
+        Some(t) => format!("trajectory {}", t.display()),
+        None => format!("{:?} scenario", cfg.scenario).to_lowercase(),
+    };
+    figure(f5, |p| {
+        fig5(
+            p,
+            &samples,
+            axis,
+            name,
+            &format!(
+                "{plant_text}, {reference_text}, {:?}: axis {name}",
+                cfg.controller
+            ),
+        )
+    })?;
+    figure(f4, |p| fig4(p, geso, pdff, axis, name))?;
+    let compared = gs.status() == RunStatus::Ok && ps.status() == RunStatus::Ok;
+    let (g_rms, p_rms) = (
+        gs.axes[axis].summary.rms_error,
+        ps.axes[axis].summary.rms_error,
+    );
+    let ratio = p_rms / g_rms;
+    let json = serde_json::json!({
+        "plant": plant_file.map(|p| p.display().to_string()).unwrap_or_else(|| "stage".into()),
+        "reference": trajectory.map(|p| p.display().to_string()).unwrap_or_else(|| format!("{:?}", cfg.scenario).to_lowercase()),
+        "controller": summary.controller,
+        "status": summary.status(),
+        "axes": summary.axes,
+        "diverged": summary.diverged,
+        "message": summary.message,
+        "samples": summary.samples,
+        "saturated_samples": summary.saturated_samples,
+        "law": { "kp": &cfg.law.kp[..axis_names.len()], "kd": &cfg.law.kd[..axis_names.len()] },
+        "observer": {
+            "order": cfg.order,
+            "sample_time": cfg.sample_time,
+            "gains": if cfg.observer_gains.is_some() { "design file" } else { "bandwidth" },
+            "bandwidth": cfg.observer_gains.is_none().then_some(cfg.bandwidth),
+        },
+        "substeps": cfg.substeps,
+        "comparison": {
+            "axis": name,
+            "geso_status": gs.status(),
+            "pdff_status": ps.status(),
+            "geso_rms_error": g_rms,
+            "pdff_rms_error": p_rms,
+            "pdff_over_geso": if compared && ratio.is_finite() { Some(ratio) } else { None },
+        },
+    });
+    let text = serde_json::to_string_pretty(&json).map_err(|e| io(e.to_string()))?;
+    crate::honest::check_json(
+        &json,
+        "summary.json",
+        &["message", "pdff_over_geso", "bandwidth"],
+    )?;
+    summary_file.write(text.as_bytes())?;
+    let s = &summary.axes[axis].summary;
+    let status = match summary.status() {
+        RunStatus::Ok => String::new(),
+        st => format!(" [{st:?}: not a tracking result]").to_lowercase(),
+    };
+    crate::print_out(&format!(
+        "{plant_text}, {reference_text}, {:?} controller, axis {name}: RMS error {:.3e}, max {:.3e}, peak force {:.3}, max velocity error {:.3e}, max disturbance error {:.3e}{status}\n",
+        cfg.controller, s.rms_error, s.max_error, s.peak_force, s.max_velocity_error, s.max_disturbance_error
+    ))?;
+    crate::print_out(&format!(
+        "GESO vs PD+FF RMS error on {name}: {g_rms:.3e} vs {p_rms:.3e} ({})\n",
+        if compared {
+            ratio_text(ratio)
+        } else {
+            format!(
+                "not compared: GESO {:?}, PD+FF {:?}",
+                gs.status(),
+                ps.status()
+            )
+            .to_lowercase()
+        }
+    ))?;
+    crate::print_out(&format!(
+        "wrote {}/summary.json, trace.csv, fig4_geso_vs_pdff.png, fig5_signals.png\n",
+        out.display()
+    ))?;
+    if summary.diverged {
+        return Err(Failure {
+            code: 1,
+            message: summary
+                .message
+                .clone()
+                .unwrap_or_else(|| "the run diverged".into()),
+        });
+    }
+    Ok(())
+}
