@@ -672,6 +672,21 @@ pub fn ratio_text(r: f64) -> String {
     }
 }
 
+/// The line comparing the GESO's RMS error on axis `name` with PD+FF's (`rms` and `status`
+/// in that order): their ratio when both runs are `ok`, else why not.
+pub fn comparison_line(name: &str, rms: [f64; 2], status: [RunStatus; 2]) -> String {
+    let compared = status.iter().all(|s| *s == RunStatus::Ok);
+    let verdict = if compared {
+        ratio_text(rms[1] / rms[0])
+    } else {
+        format!("not compared: GESO {:?}, PD+FF {:?}", status[0], status[1]).to_lowercase()
+    };
+    format!(
+        "GESO vs PD+FF RMS error on {name}: {:.3e} vs {:.3e} ({verdict})\n",
+        rms[0], rms[1]
+    )
+}
+
 /// `geso simulate`.
 pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
     let setup = args.common.setup()?;
@@ -840,20 +855,10 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
             "runtime"
         }
     ))?;
-    crate::print_out(&format!(
-        "GESO vs PD+FF RMS error on {name}: {:.3e} vs {:.3e} ({})\n",
-        axis_of(gs).rms_error,
-        axis_of(ps).rms_error,
-        if compared {
-            ratio_text(ratio)
-        } else {
-            format!(
-                "not compared: GESO {:?}, PD+FF {:?}",
-                gs.status(),
-                ps.status()
-            )
-            .to_lowercase()
-        }
+    crate::print_out(&comparison_line(
+        name,
+        [axis_of(gs).rms_error, axis_of(ps).rms_error],
+        [gs.status(), ps.status()],
     ))?;
     if let Some(c) = &clutch_summary {
         crate::print_out(&format!(

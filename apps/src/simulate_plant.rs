@@ -3,7 +3,7 @@
 
 use crate::output::reserve_in;
 use crate::report::{fig4, fig5, write_trace};
-use crate::simulate_cmd::{figure, ratio_text, Setup};
+use crate::simulate_cmd::{comparison_line, figure, Setup};
 use crate::Failure;
 use apps::closed_loop::{ClosedLoopConfig, RunStatus, Sample, SimError};
 use apps::control::ControllerKind;
@@ -158,18 +158,10 @@ pub fn run(
         "{plant_text}, {reference_text}, {:?} controller, axis {name}: RMS error {:.3e}, max {:.3e}, peak force {:.3}, max velocity error {:.3e}, max disturbance error {:.3e}{status}\n",
         cfg.controller, s.rms_error, s.max_error, s.peak_force, s.max_velocity_error, s.max_disturbance_error
     ))?;
-    crate::print_out(&format!(
-        "GESO vs PD+FF RMS error on {name}: {g_rms:.3e} vs {p_rms:.3e} ({})\n",
-        if compared {
-            ratio_text(ratio)
-        } else {
-            format!(
-                "not compared: GESO {:?}, PD+FF {:?}",
-                gs.status(),
-                ps.status()
-            )
-            .to_lowercase()
-        }
+    crate::print_out(&comparison_line(
+        name,
+        [g_rms, p_rms],
+        [gs.status(), ps.status()],
     ))?;
     crate::print_out(&format!(
         "wrote {}/summary.json, trace.csv, fig4_geso_vs_pdff.png, fig5_signals.png\n",
