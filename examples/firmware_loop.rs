@@ -6,8 +6,8 @@
 //!
 //! `cargo run --release -p geso-examples --example firmware_loop`
 
-use apps::plant::single_axis::SingleAxis;
-use apps::plant::Plant;
+use geso::plant::single_axis::SingleAxis;
+use geso::plant::Plant;
 use gpio_macros::Geso;
 use stage_model::trajectory::{PointToPoint, Trajectory};
 

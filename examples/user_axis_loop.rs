@@ -4,11 +4,11 @@
 //!
 //! `cargo run --release -p geso-examples --example user_axis_loop`
 
-use apps::closed_loop::ClosedLoopConfig;
-use apps::control::{ControllerKind, LawGains};
-use apps::plant::single_axis::SingleAxis;
-use apps::plant::Plant;
-use apps::sampled_loop::run_plant;
+use geso::closed_loop::ClosedLoopConfig;
+use geso::control::{ControllerKind, LawGains};
+use geso::plant::single_axis::SingleAxis;
+use geso::plant::Plant;
+use geso::sampled_loop::run_plant;
 use geso_examples::data_dir;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -21,7 +21,7 @@ pub fn run() -> Result<[f64; 2], Box<dyn std::error::Error>> {
     let axis = SingleAxis::from_toml(&std::fs::read_to_string(dir.join("axis.toml"))?)?;
     let names = [axis.axis_name(0)];
     let reference =
-        apps::trajectory_file::parse(std::fs::File::open(dir.join("move.csv"))?, &names)?;
+        geso::trajectory_file::parse(std::fs::File::open(dir.join("move.csv"))?, &names)?;
     let mut rms = Vec::new();
     for controller in [ControllerKind::Geso, ControllerKind::Pdff] {
         let cfg = ClosedLoopConfig {

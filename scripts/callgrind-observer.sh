@@ -25,7 +25,7 @@ table() {
         awk -v n="$impl" -v p="$per" -v g="$gen" 'BEGIN { printf "%-16s %10d          %6.2fx\n", n, p, p / g }'
     done
 }
-fma=$(cargo run -q -p apps --bin geso -- codegen -m 5 -n 3 -t 1e-4 | sed -n 's/.*step (correct + predict): \([0-9]*\) multiplications.*/\1/p')
+fma=$(cargo run -q -p geso --bin geso -- codegen -m 5 -n 3 -t 1e-4 | sed -n 's/.*step (correct + predict): \([0-9]*\) multiplications.*/\1/p')
 echo "default x86-64 build (SSE2)"
 echo "implementation   instructions/step   vs generated"
 table ./target/release/examples/observer_step_count generated smatrix dmatrix dmatrix-alloc faer generated-fma

@@ -5,7 +5,7 @@
 # analyze. Takes about 20 s after the release build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build -q --release -p apps
+cargo build -q --release -p geso
 geso=./target/release/geso
 $geso simulate --scenario paper --out docs/figures
 $geso simulate --scenario paper --setup paper --out docs/figures/paper-setup

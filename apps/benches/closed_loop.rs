@@ -6,10 +6,10 @@
 //! start-up) of the paper scenario; simulated seconds per wall-clock second = 1 s / (reported
 //! time).
 //!
-//! Run: `cargo bench -p apps --bench closed_loop`.
+//! Run: `cargo bench -p geso --bench closed_loop`.
 
-use apps::closed_loop::{run, ClosedLoopConfig};
 use criterion::{criterion_group, criterion_main, Criterion};
+use geso::closed_loop::{run, ClosedLoopConfig};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {

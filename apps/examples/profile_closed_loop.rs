@@ -1,6 +1,6 @@
 //! Profiling aid: one closed-loop run of the paper scenario (for callgrind):
 //! `valgrind --tool=callgrind target/release/examples/profile_closed_loop 1.0`.
-use apps::closed_loop::{run, ClosedLoopConfig};
+use geso::closed_loop::{run, ClosedLoopConfig};
 fn main() {
     let duration: f64 = std::env::args()
         .nth(1)

@@ -1,16 +1,16 @@
-//! `geso analyze`: the linear analysis of one axis of the loop (`apps::analysis`): the
+//! `geso analyze`: the linear analysis of one axis of the loop (`geso::analysis`): the
 //! stable range of the input-gain error, margins at the plant input, closed-loop poles,
 //! frequency responses, the RMS response to sensor noise, and a Bode figure.
 
 use crate::output::reserve_in;
 use crate::simulate_cmd::figure;
 use crate::Failure;
-use apps::analysis::loop_model::{AxisLoop, ClosedLoop, LoopError};
-use apps::analysis::noise::{noise_rms, NoiseRms};
-use apps::analysis::response::{Margins, Responses, RESPONSES};
-use apps::control::{Compensation, ControllerKind};
-use apps::plots::{draw, Panel, Series};
 use clap::{Args, ValueEnum};
+use geso::analysis::loop_model::{AxisLoop, ClosedLoop, LoopError};
+use geso::analysis::noise::{noise_rms, NoiseRms};
+use geso::analysis::response::{Margins, Responses, RESPONSES};
+use geso::control::{Compensation, ControllerKind};
+use geso::plots::{draw, Panel, Series};
 use observer_design::limits::num;
 use observer_design::PoleSet;
 use serde::Serialize;
@@ -567,7 +567,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
     crate::print_out(&text)
 }
 
-fn margin_text(m: &Option<apps::analysis::response::Margin>, unit: &str) -> String {
+fn margin_text(m: &Option<geso::analysis::response::Margin>, unit: &str) -> String {
     match m {
         Some(m) if unit == "s" => format!("{:.4e} {unit} at {:.1} rad/s", m.value, m.omega),
         Some(m) => format!("{:.4} {unit} at {:.1} rad/s", m.value, m.omega),

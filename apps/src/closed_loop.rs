@@ -20,8 +20,8 @@
 //! stops at that sample with `diverged = true`; everything logged so far stays valid.
 //!
 //! ```
-//! use apps::closed_loop::{run, ClosedLoopConfig};
-//! use apps::control::ControllerKind;
+//! use geso::closed_loop::{run, ClosedLoopConfig};
+//! use geso::control::ControllerKind;
 //! let mut cfg = ClosedLoopConfig::default();
 //! cfg.duration = Some(0.05);
 //! let summary = run(&cfg, |_| {}).unwrap();

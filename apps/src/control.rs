@@ -13,7 +13,7 @@
 //! the caller feeds the *applied* force to the observer.
 //!
 //! ```
-//! use apps::control::{ControllerKind, TrackingLaw};
+//! use geso::control::{ControllerKind, TrackingLaw};
 //! let law = TrackingLaw::paper(ControllerKind::Geso, [8.0, 8.0, 0.1], [1e3; 3], 0.0);
 //! // at the reference with an estimated disturbance of 0.5 m/s^2: tau = -M xi^
 //! let tau = law.force(0.0, &[[0.0; 3]; 3], [0.0; 3], [0.0; 3], [0.5, 0.0, 0.0]);
@@ -44,7 +44,7 @@ pub enum ControllerKind {
 /// ```
 ///
 /// ```
-/// use apps::control::Compensation;
+/// use geso::control::Compensation;
 /// // xi = 1 + 2 s over an interval of 0.1 s averages 1 + 2 * 0.05
 /// let xi = [1.0, 2.0, 0.0];
 /// assert!((Compensation::Interval.estimate(3, 0.1, |j| xi[j]) - 1.1).abs() < 1e-15);
@@ -88,7 +88,7 @@ impl Compensation {
 /// not used).
 ///
 /// ```
-/// use apps::control::LawGains;
+/// use geso::control::LawGains;
 /// // the ADRC literature's closed-loop bandwidth w_c: both poles at -w_c
 /// let g = LawGains::bandwidth(20.0, 1.0);
 /// assert_eq!((g.kp[0], g.kd[0]), (400.0, 40.0));

@@ -2,8 +2,8 @@
 //! paper (Fig. 3: tracking error for several eps; Fig. 4: GESO vs PD+FF; Fig. 5: signals,
 //! estimates and estimation errors of one axis).
 
-use apps::closed_loop::Sample;
-use apps::plots::{draw, draw_scaled, thin, Panel, Scale, Series};
+use geso::closed_loop::Sample;
+use geso::plots::{draw, draw_scaled, thin, Panel, Scale, Series};
 use std::path::Path;
 
 /// Axis names.
@@ -81,7 +81,7 @@ fn units(name: &str) -> (&'static str, &'static str) {
     }
 }
 
-/// Fig. 5: signals of one axis (`Ok(Some(reason))`: not drawn, see [`apps::plots::draw`]).
+/// Fig. 5: signals of one axis (`Ok(Some(reason))`: not drawn, see [`geso::plots::draw`]).
 pub fn fig5(
     path: &Path,
     samples: &[Sample],

@@ -11,9 +11,9 @@
 //! [`crate::closed_loop`] ([`Sample`], [`AxisSummary`], [`RunStatus`]).
 //!
 //! ```
-//! use apps::closed_loop::ClosedLoopConfig;
-//! use apps::plant::single_axis::SingleAxis;
-//! use apps::sampled_loop::run_plant;
+//! use geso::closed_loop::ClosedLoopConfig;
+//! use geso::plant::single_axis::SingleAxis;
+//! use geso::sampled_loop::run_plant;
 //! use stage_model::trajectory::PointToPoint;
 //! // a 2 kg axis with 5 N s/m of damping, 1 N of Coulomb friction and a 0.5 N offset
 //! let mut axis = SingleAxis::from_toml(

@@ -3,13 +3,13 @@
 use crate::output::{reserve_in, Output};
 use crate::report::{fig4, fig5, fig_runs, write_trace, AXES, PLOT_POINTS};
 use crate::Failure;
-use apps::closed_loop::{run, ClosedLoopConfig, RunStatus, Sample, Summary};
-use apps::control::{ControllerKind, LawGains};
-use apps::observers::ObserverKind;
-use apps::plant::single_axis::SingleAxis;
-use apps::plant::Plant;
-use apps::scenario::Scenario;
 use clap::{Args, ValueEnum};
+use geso::closed_loop::{run, ClosedLoopConfig, RunStatus, Sample, Summary};
+use geso::control::{ControllerKind, LawGains};
+use geso::observers::ObserverKind;
+use geso::plant::single_axis::SingleAxis;
+use geso::plant::Plant;
+use geso::scenario::Scenario;
 use observer_design::limits::num;
 use stage_model::params::StageParams;
 use stage_model::stage::Stage;
@@ -152,7 +152,7 @@ pub struct LoopArgs {
     #[arg(long, value_enum, default_value_t = ObserverStartArg::Reference)]
     pub observer_start: ObserverStartArg,
     /// Run the runtime observer even where the compile-time generated one (the paper's
-    /// design, `apps::observers::PaperGeso`) applies.
+    /// design, `geso::observers::PaperGeso`) applies.
     #[arg(long)]
     pub runtime_observer: bool,
     /// A user's own axis from a plant file (TOML: mass, damping, force limit, sensor and
@@ -273,7 +273,7 @@ pub struct Setup {
 }
 
 impl Setup {
-    /// Whether this runs through [`apps::sampled_loop::run_plant`] (a plant file or a
+    /// Whether this runs through [`geso::sampled_loop::run_plant`] (a plant file or a
     /// trajectory file), not the built-in stage scenarios.
     pub fn is_custom(&self) -> bool {
         self.plant.is_some() || self.trajectory.is_some()
@@ -394,7 +394,7 @@ impl LoopArgs {
         };
         // a user's axis may start anywhere in the loop's range; the stage within its travel
         let pose_limit = if plant.is_some() {
-            apps::sampled_loop::MAX_INITIAL_POSITION
+            geso::sampled_loop::MAX_INITIAL_POSITION
         } else {
             0.05
         };
@@ -449,7 +449,7 @@ impl LoopArgs {
                 let file = std::fs::File::open(path)
                     .map_err(|e| Failure::usage(format!("--trajectory {}: {e}", path.display())))?;
                 Some(
-                    apps::trajectory_file::parse(std::io::BufReader::new(file), &names).map_err(
+                    geso::trajectory_file::parse(std::io::BufReader::new(file), &names).map_err(
                         |e| Failure::usage(format!("--trajectory {}: {e}", path.display())),
                     )?,
                 )
@@ -476,7 +476,7 @@ impl LoopArgs {
             substeps: match (self.substeps, &plant) {
                 (Some(n), _) => n,
                 (None, Some(p)) => p.default_substeps(sample_time),
-                (None, None) => apps::closed_loop::default_substeps(
+                (None, None) => geso::closed_loop::default_substeps(
                     observer,
                     params.disturbances.current_lag.enabled,
                 ),
@@ -486,18 +486,18 @@ impl LoopArgs {
             clutch_time: self.clutch,
             feedforward_lead: 0.5 * sample_time,
             timing: match self.timing {
-                _ if paper => apps::closed_loop::ControlTiming::Continuous,
-                TimingArg::Sampled => apps::closed_loop::ControlTiming::Sampled,
-                TimingArg::Continuous => apps::closed_loop::ControlTiming::Continuous,
+                _ if paper => geso::closed_loop::ControlTiming::Continuous,
+                TimingArg::Sampled => geso::closed_loop::ControlTiming::Sampled,
+                TimingArg::Continuous => geso::closed_loop::ControlTiming::Continuous,
             },
             compensation: match self.compensation {
-                CompensationArg::Interval => apps::control::Compensation::Interval,
-                CompensationArg::Hold => apps::control::Compensation::Hold,
+                CompensationArg::Interval => geso::control::Compensation::Interval,
+                CompensationArg::Hold => geso::control::Compensation::Hold,
             },
             initial_pose,
             observer_start: match self.observer_start {
-                ObserverStartArg::Reference => apps::closed_loop::ObserverStart::Reference,
-                ObserverStartArg::Measurement => apps::closed_loop::ObserverStart::Measurement,
+                ObserverStartArg::Reference => geso::closed_loop::ObserverStart::Reference,
+                ObserverStartArg::Measurement => geso::closed_loop::ObserverStart::Measurement,
             },
             generated_observer: !self.runtime_observer,
             law,
@@ -520,7 +520,7 @@ impl LoopArgs {
             Some(t) => t.end(),
             None => cfg.scenario.trajectory().1,
         };
-        let checked = apps::closed_loop::check_with(&cfg, duration, pose_limit, axes);
+        let checked = geso::closed_loop::check_with(&cfg, duration, pose_limit, axes);
         checked.map_err(range_flag).map_err(|(flag, rule)| {
             let value = match flag {
                 "--bandwidth" => num(cfg.bandwidth),
@@ -554,14 +554,14 @@ impl LoopArgs {
     }
 }
 
-/// The range checks of a closed-loop run ([`apps::closed_loop::check`]) as the flag of the
+/// The range checks of a closed-loop run ([`geso::closed_loop::check`]) as the flag of the
 /// command line and the rule.
 pub fn check_loop(cfg: &ClosedLoopConfig) -> Result<(), (&'static str, String)> {
-    apps::closed_loop::check(cfg).map_err(range_flag)
+    geso::closed_loop::check(cfg).map_err(range_flag)
 }
 
 /// A range violation as the flag of the command line and the rule.
-fn range_flag(v: apps::closed_loop::RangeViolation) -> (&'static str, String) {
+fn range_flag(v: geso::closed_loop::RangeViolation) -> (&'static str, String) {
     {
         let flag = match v.key {
             "order" => "--order",
@@ -850,7 +850,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
     crate::print_out(&format!(
         "observer: {}\n",
         if summary.generated_observer {
-            "generated at compile time (apps::observers::PaperGeso)"
+            "generated at compile time (geso::observers::PaperGeso)"
         } else {
             "runtime"
         }

@@ -5,9 +5,9 @@ use crate::output::reserve_in;
 use crate::report::{fig4, fig5, write_trace};
 use crate::simulate_cmd::{comparison_line, figure, Setup};
 use crate::Failure;
-use apps::closed_loop::{ClosedLoopConfig, RunStatus, Sample, SimError};
-use apps::control::ControllerKind;
-use apps::sampled_loop::{run_plant, PlantSummary};
+use geso::closed_loop::{ClosedLoopConfig, RunStatus, Sample, SimError};
+use geso::control::ControllerKind;
+use geso::sampled_loop::{run_plant, PlantSummary};
 use std::path::Path;
 
 /// The files written into `--out`.

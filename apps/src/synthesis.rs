@@ -105,6 +105,6 @@ pub fn synthesize(
 ) -> Result<Synthesized, Failure> {
     Err(Failure::usage(
         "--synthesize lmi needs the `lmi` feature (clarabel with OpenBLAS): \
-         cargo run --release -p apps --features lmi --bin geso -- design --synthesize lmi ...",
+         cargo run --release -p geso --features lmi --bin geso -- design --synthesize lmi ...",
     ))
 }

@@ -14,7 +14,7 @@
 //! rests there.
 //!
 //! ```
-//! use apps::trajectory_file::parse;
+//! use geso::trajectory_file::parse;
 //! use stage_model::trajectory::Trajectory;
 //! let csv = "t,q\n0,0\n0.1,0.001\n0.2,0.002\n0.3,0.002\n";
 //! let r = parse(csv.as_bytes(), &["q".to_string()]).unwrap();

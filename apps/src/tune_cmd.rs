@@ -1,11 +1,11 @@
 //! `geso tune`: the order and bandwidth that minimize the predicted RMS tracking error
 //! under the stated noise and ripple, subject to a minimum modulus margin and a range of
-//! eps that must stay stable (`apps::analysis::tune`).
+//! eps that must stay stable (`geso::analysis::tune`).
 
 use crate::analyze_cmd::{range_check, PlantArgs};
 use crate::Failure;
-use apps::analysis::tune::{tune, Candidate, TuneSpec};
 use clap::{Args, ValueEnum};
+use geso::analysis::tune::{tune, Candidate, TuneSpec};
 use observer_design::limits::num;
 use serde::Serialize;
 

@@ -1,9 +1,9 @@
 //! The linear loop model and its eps range against the simulator and independent checks.
 
-use apps::analysis::eps_range::stable_range;
-use apps::analysis::loop_model::AxisLoop;
-use apps::closed_loop::{run, ClosedLoopConfig, RunStatus};
-use apps::control::Compensation;
+use geso::analysis::eps_range::stable_range;
+use geso::analysis::loop_model::AxisLoop;
+use geso::closed_loop::{run, ClosedLoopConfig, RunStatus};
+use geso::control::Compensation;
 use stage_model::params::StageParams;
 
 /// The paper's y axis as the simulator sees it with every nonlinear disturbance off.
@@ -239,7 +239,7 @@ fn the_predicted_noise_response_matches_the_simulator() {
     let mut axis =
         AxisLoop::paper(1.0, Some(cfg.params.disturbances.current_lag.time_constant)).unwrap();
     axis.damping = cfg.params.mover.damping[0];
-    let predicted = apps::analysis::noise::noise_rms(&axis.sampled().unwrap(), sigma).unwrap();
+    let predicted = geso::analysis::noise::noise_rms(&axis.sampled().unwrap(), sigma).unwrap();
     println!(
         "RMS from 10 nm sensor noise: position {position:.4e} m (predicted {:.4e}), force {force:.4e} N (predicted {:.4e})",
         predicted.position, predicted.force
@@ -298,7 +298,7 @@ fn the_predicted_ripple_error_matches_the_simulator() {
 
 #[test]
 fn debug_tune() {
-    use apps::analysis::tune::{tune, TuneSpec};
+    use geso::analysis::tune::{tune, TuneSpec};
     let t0 = std::time::Instant::now();
     let spec = TuneSpec::new(AxisLoop::paper(1.0, Some(50e-6)).unwrap());
     let c = tune(&spec);

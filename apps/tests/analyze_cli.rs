@@ -38,9 +38,9 @@ fn the_json_report_holds_the_contract_and_the_library_values() {
         assert_eq!(fr["values"][0].as_array().unwrap().len(), n);
     }
     // the library's numbers for the same loop (the defaults: the paper's y axis, D = 2.5)
-    let mut axis = apps::analysis::loop_model::AxisLoop::paper(1.0, Some(50e-6)).unwrap();
+    let mut axis = geso::analysis::loop_model::AxisLoop::paper(1.0, Some(50e-6)).unwrap();
     axis.damping = 2.5;
-    let range = apps::analysis::eps_range::stable_range(&axis.sampled().unwrap()).unwrap();
+    let range = geso::analysis::eps_range::stable_range(&axis.sampled().unwrap()).unwrap();
     let interval = &v["sampled"]["eps_interval"];
     assert!((interval[0].as_f64().unwrap() - range.low).abs() < 1e-12);
     assert!((interval[1].as_f64().unwrap() - range.high).abs() < 1e-12);

@@ -1,11 +1,11 @@
 //! Acceptance of the closed loop on the paper's scenario (issue: GESO vs PD+FF, estimates,
 //! the eps claim, clutching, divergence handling).
 
-use apps::closed_loop::{default_substeps, run, ClosedLoopConfig, Sample};
-use apps::control::{Compensation, ControllerKind};
-use apps::observers::ObserverKind;
+use geso::closed_loop::{default_substeps, run, ClosedLoopConfig, Sample};
+use geso::control::{Compensation, ControllerKind};
+use geso::observers::ObserverKind;
 
-fn simulate(cfg: &ClosedLoopConfig) -> (apps::closed_loop::Summary, Vec<Sample>) {
+fn simulate(cfg: &ClosedLoopConfig) -> (geso::closed_loop::Summary, Vec<Sample>) {
     let mut samples = Vec::new();
     let s = run(cfg, |x| samples.push(x.clone())).unwrap();
     (s, samples)
@@ -171,7 +171,7 @@ fn the_paper_loop_runs_the_generated_observer_and_matches_the_runtime_one() {
     // sensor resolution until a rounding difference flips a quantization level of the
     // encoder; from then on the two loops see measurements one step apart now and then, and
     // their positions differ by a fraction of that step
-    let diff = |x: &apps::closed_loop::Sample, y: &apps::closed_loop::Sample| {
+    let diff = |x: &geso::closed_loop::Sample, y: &geso::closed_loop::Sample| {
         (0..3).map(|i| (x.q[i] - y.q[i]).abs()).fold(0.0, f64::max)
     };
     let flip = a
@@ -316,7 +316,7 @@ fn interval_compensation_gains_over_hold_under_gain_errors() {
             };
             cfg.params.mover.input_gain_error = [eps; 3];
             let (s, _) = simulate(&cfg);
-            assert_eq!(s.status(), apps::closed_loop::RunStatus::Ok);
+            assert_eq!(s.status(), geso::closed_loop::RunStatus::Ok);
             s.y.rms_error
         };
         let (hold, interval) = (rms(Compensation::Hold), rms(Compensation::Interval));
@@ -362,8 +362,8 @@ fn a_slowly_growing_loop_is_reported_unstable_not_as_a_small_error() {
         assert_eq!(s.saturated_samples, 0, "eps = {eps}");
         s.status()
     };
-    assert_eq!(status(0.6), apps::closed_loop::RunStatus::Unstable);
-    assert_eq!(status(0.62), apps::closed_loop::RunStatus::Ok);
+    assert_eq!(status(0.6), geso::closed_loop::RunStatus::Unstable);
+    assert_eq!(status(0.62), geso::closed_loop::RunStatus::Ok);
 }
 
 #[test]
@@ -381,10 +381,10 @@ fn the_interval_compensated_sampled_loop_matches_the_continuous_time_loop() {
             };
             cfg.params.mover.input_gain_error = [eps; 3];
             let (s, _) = simulate(&cfg);
-            assert_eq!(s.status(), apps::closed_loop::RunStatus::Ok, "eps = {eps}");
+            assert_eq!(s.status(), geso::closed_loop::RunStatus::Ok, "eps = {eps}");
             s.y.rms_error
         };
-        use apps::closed_loop::ControlTiming;
+        use geso::closed_loop::ControlTiming;
         let sampled = rms(ObserverKind::Discrete, ControlTiming::Sampled);
         let continuous = rms(ObserverKind::Continuous, ControlTiming::Continuous);
         println!("eps = {eps}: sampled (interval) {sampled:e} m, continuous-time {continuous:e} m");
@@ -396,9 +396,9 @@ fn the_interval_compensated_sampled_loop_matches_the_continuous_time_loop() {
 }
 
 /// The RMS error of the axis the scenario moves (y for the paper's move, x otherwise).
-fn moving_axis_rms(s: &apps::closed_loop::Summary) -> f64 {
+fn moving_axis_rms(s: &geso::closed_loop::Summary) -> f64 {
     match s.scenario {
-        apps::scenario::Scenario::Paper => s.y.rms_error,
+        geso::scenario::Scenario::Paper => s.y.rms_error,
         _ => s.x.rms_error,
     }
 }
@@ -409,8 +409,8 @@ fn every_built_in_scenario_has_the_geso_at_least_100x_better_than_pd_ff() {
     // scenario (the scan starts at x = -20 mm). Measured: paper 27289x, scan 3731x, circle
     // about 5e5x; before the fix the scan gave 1.03x (the mover and the observer started at
     // 0, 20 mm from the reference).
-    use apps::closed_loop::RunStatus;
-    use apps::scenario::Scenario;
+    use geso::closed_loop::RunStatus;
+    use geso::scenario::Scenario;
     for scenario in [Scenario::Paper, Scenario::Scan, Scenario::Circle] {
         let summary = |controller| {
             let cfg = ClosedLoopConfig {
@@ -435,8 +435,8 @@ fn every_built_in_scenario_has_the_geso_at_least_100x_better_than_pd_ff() {
 fn the_observer_starts_at_the_first_measurement_when_asked() {
     // The scan with the mover 20 mm from the reference's start: an observer started at the
     // reference's start peaks and saturates, one started at the first measurement does not.
-    use apps::closed_loop::ObserverStart;
-    use apps::scenario::Scenario;
+    use geso::closed_loop::ObserverStart;
+    use geso::scenario::Scenario;
     let run_from = |observer_start, observer| {
         let cfg = ClosedLoopConfig {
             scenario: Scenario::Scan,

@@ -488,7 +488,7 @@ fn broken_stage_files_are_rejected_before_anything_is_written() {
 /// non-finite sample: it finishes (exit 0 territory) or stops with a message.
 #[test]
 fn stage_files_at_the_edges_of_the_ranges_run_or_stop_cleanly() {
-    use apps::closed_loop::{run, ClosedLoopConfig};
+    use geso::closed_loop::{run, ClosedLoopConfig};
     for r in stage_model::params::RANGES {
         for v in [r.min, r.max] {
             let (section, key) = r.name.rsplit_once('.').unwrap();
@@ -806,7 +806,7 @@ fn a_full_disk_on_stdout_is_an_error_and_a_closed_pipe_is_not() {
 
 #[test]
 fn the_library_refuses_out_of_range_runs_before_running() {
-    use apps::closed_loop::{run, ClosedLoopConfig, SimError};
+    use geso::closed_loop::{run, ClosedLoopConfig, SimError};
     let base = ClosedLoopConfig::default;
     let cases = [
         (

@@ -1,13 +1,13 @@
 //! The plant abstraction: the stage through `run_plant` is the stage through `run`; the
 //! single axis against closed-form solutions; the loop around a user's axis.
 
-use apps::closed_loop::{run, ClosedLoopConfig, ObserverStart, RunStatus, Sample};
-use apps::control::{ControllerKind, LawGains};
-use apps::observers::ObserverKind;
-use apps::plant::single_axis::{PlantFileError, SingleAxis};
-use apps::plant::Plant;
-use apps::sampled_loop::run_plant;
-use apps::scenario::Scenario;
+use geso::closed_loop::{run, ClosedLoopConfig, ObserverStart, RunStatus, Sample};
+use geso::control::{ControllerKind, LawGains};
+use geso::observers::ObserverKind;
+use geso::plant::single_axis::{PlantFileError, SingleAxis};
+use geso::plant::Plant;
+use geso::sampled_loop::run_plant;
+use geso::scenario::Scenario;
 use stage_model::stage::Stage;
 use stage_model::trajectory::PointToPoint;
 

@@ -80,6 +80,24 @@ pub enum DesignError {
 }
 
 /// What to design. `input_gain` has one entry per axis, or a single entry for all axes.
+///
+/// ```
+/// use observer_design::{Design, DesignSpec, PoleSet};
+/// // one axis of a 2 kg carriage: m = 3, explicit poles, sampled at 5 kHz
+/// let spec = DesignSpec {
+///     order: 3,
+///     axes: 1,
+///     poles: Some(vec![PoleSet::parse_list("-200,-250,-300+40i,-300-40i,-350").unwrap()]),
+///     input_gain: vec![0.5],
+///     sample_time: Some(2e-4),
+///     ..DesignSpec::default()
+/// };
+/// let design = Design::new(&spec).unwrap();
+/// assert_eq!(design.gains[0].len(), 5);
+/// // a spec out of range is an error naming the rule, not a panic
+/// let bad = DesignSpec { order: 0, ..spec };
+/// assert!(Design::new(&bad).unwrap_err().to_string().contains("order"));
+/// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DesignSpec {
@@ -204,6 +222,21 @@ pub struct DiscreteDesign {
 }
 
 /// A complete observer design.
+///
+/// ```
+/// use observer_design::{Design, DesignSpec};
+/// let d = Design::new(&DesignSpec::paper()).unwrap();
+/// // all poles at -300: the gains are the binomial coefficients times powers of w_o
+/// assert_eq!(d.gains[1][0], 7.0 * 300.0);
+/// assert_eq!(d.gains[1][1], 21.0 * 300.0 * 300.0);
+/// // the exact worst case of the disturbance estimate error is far inside bound (9)
+/// let xi_worst = d.bound.component_worst_case[1][2];
+/// assert!(xi_worst < d.bound.radius_ultimate);
+/// // the discrete design runs as the runtime observer
+/// let mut obs = d.observer().unwrap();
+/// obs.correct(&[0.0, 1e-6, 0.0]).unwrap();
+/// assert!(obs.position(1).unwrap() > 0.0);
+/// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Design {
     /// `m`.

@@ -37,6 +37,7 @@
 //! assert!(design.bound.component_worst_case[1][2] < design.bound.radius_ultimate);
 //! ```
 
+#![cfg_attr(docsrs, feature(doc_cfg))]
 pub mod bang_bang;
 pub mod bound;
 pub mod dense;
@@ -48,6 +49,7 @@ pub mod householder;
 pub mod l1;
 pub mod limits;
 #[cfg(feature = "lmi")]
+#[cfg_attr(docsrs, doc(cfg(feature = "lmi")))]
 pub mod lmi;
 pub mod lyapunov;
 pub mod model;

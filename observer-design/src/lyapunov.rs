@@ -174,6 +174,17 @@ fn check(a: MatRef<'_, f64>, q: MatRef<'_, f64>) -> Result<(), LyapunovError> {
 }
 
 /// Solves `A^T P + P A = -Q` for a Hurwitz `A` and symmetric `Q`.
+///
+/// ```
+/// use faer::mat;
+/// use observer_design::lyapunov::solve_continuous;
+/// // A = diag(-1, -2), Q = I: P = diag(1/2, 1/4)
+/// let a = mat![[-1.0, 0.0], [0.0, -2.0]];
+/// let q = mat![[1.0, 0.0], [0.0, 1.0]];
+/// let s = solve_continuous(a.as_ref(), q.as_ref()).unwrap();
+/// assert!((s.p[(0, 0)] - 0.5).abs() < 1e-15 && (s.p[(1, 1)] - 0.25).abs() < 1e-15);
+/// assert!(s.residual < 1e-15);
+/// ```
 pub fn solve_continuous(
     a: MatRef<'_, f64>,
     q: MatRef<'_, f64>,
@@ -182,6 +193,19 @@ pub fn solve_continuous(
 }
 
 /// Solves the Stein equation `Phi^T P Phi - P = -Q` for a Schur-stable `Phi`, symmetric `Q`.
+///
+/// ```
+/// use faer::mat;
+/// use observer_design::lyapunov::solve_stein;
+/// // Phi = 0.5: P = Q / (1 - 0.25)
+/// let s = solve_stein(mat![[0.5]].as_ref(), mat![[3.0]].as_ref()).unwrap();
+/// assert!((s.p[(0, 0)] - 4.0).abs() < 1e-14);
+/// // eigenvalues with lambda_i lambda_j = 1 make it singular: an error, not a wrong answer
+/// assert!(solve_stein(mat![[1.0]].as_ref(), mat![[1.0]].as_ref()).is_err());
+/// // (an unstable Phi without such a pair is solvable: the P is then not positive)
+/// let p = solve_stein(mat![[2.0]].as_ref(), mat![[3.0]].as_ref()).unwrap().p;
+/// assert!((p[(0, 0)] + 1.0).abs() < 1e-14);
+/// ```
 pub fn solve_stein(
     phi: MatRef<'_, f64>,
     q: MatRef<'_, f64>,

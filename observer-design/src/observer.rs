@@ -56,6 +56,28 @@ pub enum ObserverError {
 
 /// A discrete-time GESO in current-observer form. Storage is per axis: `x[a * n + i]` is
 /// `eta_{i+1}` of axis `a` (`n = m + 2`).
+///
+/// Per sample: `correct(y[k])`, read the estimates, then `predict(u[k])` with the input
+/// actually applied. Nothing is allocated after construction.
+///
+/// ```
+/// use observer_design::discrete::axis_discrete;
+/// use observer_design::observer::DiscreteObserver;
+/// use observer_design::PoleSet;
+/// // m = 1 (a constant disturbance), poles at -50 rad/s, 1 kHz, beta = 1 (a 1 kg mass)
+/// let poles = PoleSet::bandwidth(3, 50.0).unwrap();
+/// let l_c = axis_discrete(&poles, 1e-3).unwrap().gains;
+/// let mut obs = DiscreteObserver::new(&[l_c], &[1.0], 1e-3).unwrap();
+/// // the mass at rest under an unknown 2 N force: q = t^2, measured exactly
+/// for k in 0..1000 {
+///     let t = k as f64 * 1e-3;
+///     obs.correct(&[t * t]).unwrap();
+///     obs.predict(&[0.0]).unwrap();
+/// }
+/// assert!((obs.disturbance(0, 0).unwrap() - 2.0).abs() < 1e-6);
+/// assert_eq!(obs.disturbance(0, 1), None); // m = 1: no derivative estimate
+/// assert!(obs.correct(&[0.0, 0.0]).is_err()); // one axis, not two
+/// ```
 #[derive(Clone, Debug)]
 pub struct DiscreteObserver {
     axes: usize,

@@ -119,6 +119,17 @@ pub fn parse_pole(text: &str) -> Result<Complex64, PoleError> {
 }
 
 /// A validated set of stable continuous-time poles, closed under conjugation.
+///
+/// ```
+/// use observer_design::PoleSet;
+/// let p = PoleSet::parse_list("-300, -400+100i, -400-100i").unwrap();
+/// assert_eq!((p.len(), p.alpha(), p.max_modulus()), (3, 300.0, 100.0f64.hypot(400.0)));
+/// // (s + 300) (s^2 + 800 s + 170000), ascending after the leading 1
+/// assert_eq!(PoleSet::bandwidth(2, 10.0).unwrap().char_poly(), vec![1.0, 20.0, 100.0]);
+/// // an unstable pole or a missing conjugate is refused
+/// assert!(PoleSet::parse_list("-1, 2").is_err());
+/// assert!(PoleSet::parse_list("-1+1i").is_err());
+/// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "Vec<[f64; 2]>", into = "Vec<[f64; 2]>")]
 pub struct PoleSet {

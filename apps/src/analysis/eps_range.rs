@@ -23,7 +23,7 @@
 //! bisections of a bracket of `1e-7` relative. Stability is constant between crossings.
 //!
 //! ```
-//! use apps::analysis::{eps_range::stable_range, loop_model::AxisLoop};
+//! use geso::analysis::{eps_range::stable_range, loop_model::AxisLoop};
 //! let axis = AxisLoop::paper(1.0, Some(50e-6)).unwrap();
 //! let r = stable_range(&axis.sampled().unwrap()).unwrap();
 //! assert!(r.low > 0.5 && r.low < 0.7 && r.high > 2.0 && r.high < 3.0);

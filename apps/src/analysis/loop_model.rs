@@ -35,7 +35,7 @@
 //! without the measurement delay, which is a sampled-data notion).
 //!
 //! ```
-//! use apps::analysis::loop_model::AxisLoop;
+//! use geso::analysis::loop_model::AxisLoop;
 //! let axis = AxisLoop::paper(1.0, None).unwrap();
 //! let sampled = axis.sampled().unwrap();
 //! // plant (q, q') and the 7 observer states

@@ -13,7 +13,7 @@
 //! variance `c X c^T + d^2 sigma^2`.
 //!
 //! ```
-//! use apps::analysis::{loop_model::AxisLoop, noise::noise_rms};
+//! use geso::analysis::{loop_model::AxisLoop, noise::noise_rms};
 //! let cl = AxisLoop::paper(1.0, Some(50e-6)).unwrap().sampled().unwrap();
 //! let n = noise_rms(&cl, 1e-9).unwrap();
 //! // the loop passes the noise to the position, attenuated, and to the force

@@ -16,7 +16,7 @@
 //! rejected ones after them with the reason.
 //!
 //! ```
-//! use apps::analysis::{loop_model::AxisLoop, tune::{tune, TuneSpec}};
+//! use geso::analysis::{loop_model::AxisLoop, tune::{tune, TuneSpec}};
 //! let spec = TuneSpec {
 //!     orders: vec![2, 3],
 //!     bandwidths: vec![100.0, 300.0],

@@ -9,7 +9,7 @@
 //! [`Plant::axes`] are zero and ignored.
 //!
 //! ```
-//! use apps::plant::{single_axis::SingleAxis, Plant};
+//! use geso::plant::{single_axis::SingleAxis, Plant};
 //! let mut axis = SingleAxis::from_toml("mass = 2.0\ndamping = 1.0\nforce_limit = 10.0").unwrap();
 //! let y = axis.measure();
 //! let applied = axis.command([4.0, 0.0, 0.0], y).unwrap();

@@ -88,6 +88,14 @@ pub enum PlacementError {
 
 /// Gains of one axis of the stage observer: the coefficients `c_1..c_n` of the
 /// characteristic polynomial of `poles` (exact structure, see module docs).
+///
+/// ```
+/// use observer_design::placement::chain_gains;
+/// use observer_design::PoleSet;
+/// // (s + 1)(s + 2)(s + 3) = s^3 + 6 s^2 + 11 s + 6
+/// let l = chain_gains(&PoleSet::parse_list("-1,-2,-3").unwrap());
+/// assert_eq!(l, vec![6.0, 11.0, 6.0]);
+/// ```
 pub fn chain_gains(poles: &PoleSet) -> Vec<f64> {
     poles.char_poly()[1..].to_vec()
 }

@@ -2,8 +2,8 @@
 //! [`crate::harness`]).
 
 use crate::harness::{self, Sink, Source, COEFFICIENTS, MAGIC, RECORD_BYTES, SAMPLE_BYTES};
-use apps::closed_loop::{self, ClosedLoopConfig};
 use codegen::coefficients::{coefficients, Coefficients, Float};
+use geso::closed_loop::{self, ClosedLoopConfig};
 use observer_design::{Design, DesignSpec};
 
 /// One sample of the observer's inputs: the measurement and the applied input.
@@ -23,7 +23,7 @@ pub fn paper_design() -> Result<Design, String> {
 }
 
 /// The measurements and applied forces of the closed-loop run of `geso simulate --scenario
-/// paper` (`apps::closed_loop::run` with the default configuration), cut to `duration`
+/// paper` (`geso::closed_loop::run` with the default configuration), cut to `duration`
 /// seconds when given.
 pub fn closed_loop_samples(duration: Option<f64>) -> Result<Vec<Sample>, String> {
     let cfg = ClosedLoopConfig {
