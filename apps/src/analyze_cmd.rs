@@ -416,8 +416,8 @@ fn loop_of(args: &AnalyzeArgs) -> Result<AxisLoop, Failure> {
     let index = args.axis.unwrap_or(if design.axes == 3 { 1 } else { 0 });
     if index >= design.axes || index >= design.poles.len() || index >= design.input_gain.len() {
         return Err(Failure::usage(format!(
-            "--axis {index}: the design has {} axes (0..={})",
-            design.axes,
+            "--axis {index}: the design has {} (0..={})",
+            observer_design::limits::count(design.axes, "axis", "axes"),
             design.axes.saturating_sub(1)
         )));
     }

@@ -382,9 +382,9 @@ pub fn table(d: &Design) -> String {
     let names = state_names(d.order);
     let _ = writeln!(
         s,
-        "GESO design: order m = {}, {} axes, extended state per axis: {}",
+        "GESO design: order m = {}, {}, extended state per axis: {}",
         d.order,
-        d.axes,
+        observer_design::limits::count(d.axes, "axis", "axes"),
         names.join(", ")
     );
     for a in 0..d.axes {

@@ -10,7 +10,7 @@ use geso::observers::ObserverKind;
 use geso::plant::single_axis::SingleAxis;
 use geso::plant::Plant;
 use geso::scenario::Scenario;
-use observer_design::limits::num;
+use observer_design::limits::{count, num};
 use stage_model::params::StageParams;
 use stage_model::stage::Stage;
 use stage_model::tabulated::Tabulated;
@@ -242,8 +242,8 @@ pub fn design_observer(
     };
     if d.axes != axes {
         return Err(Failure::usage(format!(
-            "--design {shown}: {} axes, the plant has {axes}",
-            d.axes
+            "--design {shown}: {}, the plant has {axes}",
+            count(d.axes, "axis", "axes")
         )));
     }
     for a in 0..axes {

@@ -265,7 +265,7 @@ fn bad_plants_trajectories_designs_and_gains_exit_2_naming_the_value() {
         ),
         (
             vec!["--design", design.to_str().unwrap()],
-            "1 axes, the plant has 3",
+            "1 axis, the plant has 3",
         ),
         (vec!["--wc=-1"], "--wc -1: must be in (0, 1e6] rad/s"),
         (vec!["--kp", "1,2", "--kd", "1"], "--kp 1,2: give one value"),

@@ -79,22 +79,6 @@ struct Attrs {
     first: Option<TokenStream>,
 }
 
-/// Levenshtein distance, for "did you mean".
-fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut row: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut prev = row[0];
-        row[0] = i + 1;
-        for (j, cb) in b.iter().enumerate() {
-            let cur = row[j + 1];
-            row[j + 1] = (prev + usize::from(ca != *cb)).min(row[j] + 1).min(cur + 1);
-            prev = cur;
-        }
-    }
-    row[b.len()]
-}
-
 /// Type tokens as a user writes them (`Vec<f64>`, not `Vec < f64 >`).
 fn type_text(ty: &syn::Type) -> String {
     ty.to_token_stream()
@@ -331,7 +315,7 @@ fn parse_attrs(input: &syn::DeriveInput, errors: &mut Errors) -> Attrs {
                 _ => {
                     let near = KEYS
                         .split(", ")
-                        .find(|k| edit_distance(k, &key) <= 2 && !key.is_empty());
+                        .find(|k| strsim::levenshtein(k, &key) <= 2 && !key.is_empty());
                     let hint = match near {
                         Some(k) => {
                             attrs.misspelled.push(k);

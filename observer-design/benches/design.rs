@@ -23,7 +23,7 @@ fn paper_spec(sample_time: Option<f64>) -> DesignSpec {
 
 /// A random stable matrix `-(I + G G^T / n) + S`, `S` skew: eigenvalues in the left half plane.
 fn random_stable(n: usize, seed: u64) -> Mat<f64> {
-    let mut rng = observer_design::placement::SplitMix(seed);
+    let mut rng = observer_design::placement::Random::seeded(seed);
     let g = Mat::from_fn(n, n, |_, _| rng.normal());
     let s = Mat::from_fn(n, n, |_, _| rng.normal());
     let gg = &g * g.transpose() * (1.0 / n as f64);

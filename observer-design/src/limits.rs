@@ -95,6 +95,18 @@ pub fn num(v: f64) -> String {
     }
 }
 
+/// `n` and the noun in the number it takes: `count(1, "axis", "axes")` is `"1 axis"`,
+/// `count(3, "axis", "axes")` is `"3 axes"`.
+///
+/// ```
+/// use observer_design::limits::count;
+/// assert_eq!(count(1, "axis", "axes"), "1 axis");
+/// assert_eq!(count(0, "axis", "axes"), "0 axes");
+/// ```
+pub fn count(n: usize, singular: &str, plural: &str) -> String {
+    format!("{n} {}", if n == 1 { singular } else { plural })
+}
+
 /// Relative slack of the combined limits (`max|s| T`, `alpha T`, the spread), so that a
 /// product that is on the limit in decimal (`2e3 * 1e-7`) is not refused for its rounding.
 const SLACK: f64 = 1e-12;

@@ -77,45 +77,15 @@ pub fn format_pole(p: Complex64) -> String {
     }
 }
 
-/// Reads one pole: `-3`, `-3.5e2`, `-3+4i`, `-3-4i`, `-4i`... (`j` works like `i`).
+/// Reads one pole: `-3`, `-3.5e2`, `-3+4i`, `-3-4i`, `-4i`... (`j` works like `i`; spaces
+/// are ignored). The text is read by `num_complex`'s parser (which also takes the
+/// imaginary part first, `4i-3`); whether the pole is finite and stable is checked by
+/// [`PoleSet::new`].
 pub fn parse_pole(text: &str) -> Result<Complex64, PoleError> {
-    let err = || PoleError::Parse {
-        text: text.to_string(),
-    };
     let s: String = text.chars().filter(|c| !c.is_whitespace()).collect();
-    if s.is_empty() {
-        return Err(err());
-    }
-    let Some(body) = s.strip_suffix('i').or_else(|| s.strip_suffix('j')) else {
-        return s
-            .parse::<f64>()
-            .map(|re| Complex64::new(re, 0.0))
-            .map_err(|_| err());
-    };
-    // Find the sign that separates real and imaginary parts (not an exponent's sign).
-    let bytes = body.as_bytes();
-    let mut split = None;
-    for k in (1..bytes.len()).rev() {
-        if (bytes[k] == b'+' || bytes[k] == b'-') && !matches!(bytes[k - 1], b'e' | b'E') {
-            split = Some(k);
-            break;
-        }
-    }
-    let parse_im = |t: &str| -> Result<f64, PoleError> {
-        match t {
-            "" | "+" => Ok(1.0),
-            "-" => Ok(-1.0),
-            _ => t.parse::<f64>().map_err(|_| err()),
-        }
-    };
-    match split {
-        Some(k) => {
-            let re = body[..k].parse::<f64>().map_err(|_| err())?;
-            let im = parse_im(&body[k..])?;
-            Ok(Complex64::new(re, im))
-        }
-        None => Ok(Complex64::new(0.0, parse_im(body)?)),
-    }
+    s.parse::<Complex64>().map_err(|_| PoleError::Parse {
+        text: text.to_string(),
+    })
 }
 
 /// A validated set of stable continuous-time poles, closed under conjugation.
@@ -377,5 +347,42 @@ mod tests {
         // unsigned Stirling numbers of the first kind |s(16, 16-k)|, exact integers
         assert_eq!(c[1], 120.0);
         assert_eq!(c[15], 1_307_674_368_000.0);
+    }
+}
+
+#[cfg(test)]
+mod parse_tests {
+    use super::parse_pole;
+    use num_complex::Complex64;
+
+    #[test]
+    fn the_documented_pole_syntax_reads_as_written() {
+        let c = |re, im| Some(Complex64::new(re, im));
+        for (text, want) in [
+            ("-3", c(-3.0, 0.0)),
+            ("-3.5e2", c(-350.0, 0.0)),
+            ("-3+4i", c(-3.0, 4.0)),
+            ("-3 - 4i", c(-3.0, -4.0)),
+            ("-4i", c(0.0, -4.0)),
+            ("-3+i", c(-3.0, 1.0)),
+            ("-3-j", c(-3.0, -1.0)),
+            ("-1e-3+2e+2i", c(-0.001, 200.0)),
+            ("-3e-4i", c(0.0, -3e-4)),
+            ("-3.+.5i", c(-3.0, 0.5)),
+            ("", None),
+            ("-3+", None),
+            ("abc", None),
+            ("--3", None),
+            ("-3+4ii", None),
+        ] {
+            assert_eq!(parse_pole(text).ok(), want, "{text:?}");
+        }
+        assert_eq!(
+            parse_pole("-3+4k").unwrap_err().to_string(),
+            super::PoleError::Parse {
+                text: "-3+4k".into()
+            }
+            .to_string()
+        );
     }
 }

@@ -15,11 +15,10 @@ use observer_design::model::axis_error_matrix;
 use observer_design::placement::chain_gains;
 use observer_design::PoleSet;
 
-fn rng(seed: &mut u64) -> f64 {
-    *seed = seed
-        .wrapping_mul(6364136223846793005)
-        .wrapping_add(1442695040888963407);
-    ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+/// Uniform in [-1, 1) from the seeded generator.
+fn rng(gen: &mut rand::rngs::Xoshiro256PlusPlus) -> f64 {
+    use rand::RngExt;
+    gen.random_range(-1.0..1.0)
 }
 
 /// Largest entry difference relative to the largest entry of `b`.
@@ -36,7 +35,7 @@ fn eig_max(m: &Mat<f64>) -> f64 {
 
 #[test]
 fn min_trace_lmi_solution_is_the_lyapunov_solution() {
-    let mut seed = 7;
+    let mut seed = <rand::rngs::Xoshiro256PlusPlus as rand::SeedableRng>::seed_from_u64(7);
     for n in 2..=6 {
         // stable: -2 I + a small random part
         let a = Mat::from_fn(n, n, |i, j| {

@@ -10,6 +10,9 @@
 //! ```
 
 use crate::params;
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt, SeedableRng};
+use rand_distr::StandardNormal;
 
 /// `x.round()` (half away from zero) without the library call that baseline x86-64 makes
 /// of it: truncation by integer conversion, then one step where the remainder, which is
@@ -39,7 +42,7 @@ pub struct Sensor {
     baseline: f64,
     noise: f64,
     delay: bool,
-    rng: u64,
+    rng: Xoshiro256PlusPlus,
     previous: Option<[f64; 3]>,
 }
 
@@ -51,21 +54,13 @@ impl Sensor {
             baseline: p.yaw_baseline,
             noise: p.noise,
             delay: p.delay,
-            rng: p.seed,
+            rng: Xoshiro256PlusPlus::seed_from_u64(p.seed),
             previous: None,
         }
     }
 
     fn normal(&mut self) -> f64 {
-        let mut next = || {
-            self.rng = self.rng.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = self.rng;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let (u1, u2) = (next().max(1e-300), next());
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        self.rng.sample(StandardNormal)
     }
 
     fn read(&mut self, v: f64) -> f64 {
@@ -113,12 +108,10 @@ mod tests {
             f64::INFINITY,
             f64::NEG_INFINITY,
         ];
-        let mut seed = 5u64;
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(5);
         for _ in 0..10_000 {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let u = (seed >> 11) as f64 / (1u64 << 53) as f64;
+            let u: f64 = rng.random();
             cases.push((u - 0.5) * 1e7);
             cases.push((u - 0.5) * 10.0);
         }

@@ -2,6 +2,8 @@
 //! ripple periods, the allocation QP against exhaustive active-set enumeration, the energy
 //! balance, and the disturbance-free plant equation.
 
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt, SeedableRng};
 use stage_model::allocation::Allocator;
 use stage_model::motors::{ForceLaw, Geometry};
 use stage_model::params::StageParams;
@@ -198,15 +200,10 @@ fn allocation_is_exact_unconstrained_and_optimal_when_limited() {
     let p = StageParams::default();
     let a = Allocator::new(&p);
     let limit = a.thrust_limit();
-    let mut seed = 3u64;
-    let mut rnd = || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    };
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+    let mut rnd = || rng.random_range(-1.0..1.0);
     let (mut saturated, mut exhausted) = (0, 0);
-    for trial in 0..60 {
+    for trial in 0..200 {
         let pose = [0.05 * rnd(), 0.05 * rnd(), 0.01 * rnd()];
         let scale = if trial % 2 == 0 { 50.0 } else { 600.0 };
         let tau = [scale * rnd(), scale * rnd(), 0.1 * scale * rnd()];
@@ -473,13 +470,8 @@ fn fast_right_hand_side_equals_the_reference() {
     p.mover.com_offset = [0.003, -0.002];
     p.mover.input_gain_error = [1.1, 0.9, 1.05];
     let mut stage = Stage::new(p).unwrap();
-    let mut seed = 11u64;
-    let mut rnd = || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    };
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+    let mut rnd = || rng.random_range(-1.0..1.0);
     for trial in 0..200 {
         let pose = [0.05 * rnd(), 0.05 * rnd(), 0.01 * rnd()];
         stage.set_motion(pose, [0.2 * rnd(), 0.2 * rnd(), rnd()]);

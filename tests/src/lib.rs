@@ -50,8 +50,8 @@ pub fn kron_solve(a: MatRef<'_, f64>, q: MatRef<'_, f64>, stein: bool) -> Mat<f6
     Mat::from_fn(n, n, |i, j| x[(i + j * n, 0)])
 }
 
-/// A deterministic random generator (SplitMix64).
-pub use observer_design::placement::SplitMix as Rng;
+/// The seeded, reproducible generator of the workspace (rand's Xoshiro256++).
+pub use observer_design::placement::Random as Rng;
 
 /// A random Hurwitz matrix `A = V diag-ish(blocks) V^-1` with eigenvalue real parts in
 /// `[-hi, -lo]` and a well-conditioned `V` (`V = I + 0.3 G / sqrt(n)`).

@@ -231,13 +231,8 @@ struct Reported {
 /// exact worst case), which the range check would otherwise refuse.
 fn reported(m: usize, base: f64, spread: f64, seed: u64, kappa: f64) -> Reported {
     let n = m + 2;
-    let mut s = seed;
-    let mut uniform = || {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut gen = observer_design::placement::Random::seeded(seed);
+    let mut uniform = || gen.uniform();
     let poles: Vec<Complex64> = (0..n)
         .map(|k| {
             let r = if k == 0 {

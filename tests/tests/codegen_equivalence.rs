@@ -50,7 +50,7 @@ const STEPS: usize = 100_000;
 
 /// A stage-like run: 10 mm sine moves at 1 Hz, 10 nm noise, forces of a few N.
 fn signals(axes: usize, t_s: f64, seed: u64) -> impl FnMut(usize) -> (Vec<f64>, Vec<f64>) {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::seeded(seed);
     move |k| {
         let t = k as f64 * t_s;
         let y = (0..axes)

@@ -22,7 +22,7 @@ use tests::{random_spd, zoh, Rng};
 
 /// A random stable pole set of size `n` with moduli in `[base, base * spread]`.
 fn pole_set(n: usize, base: f64, spread: f64, seed: u64) -> PoleSet {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::seeded(seed);
     let mut poles = Vec::with_capacity(n);
     while poles.len() < n {
         let r = base * spread.powf(rng.uniform());
@@ -51,7 +51,7 @@ fn spec(
         .map(|a| pole_set(m + 2, base, spread, seed + a as u64))
         .collect();
     let dim = axes * (m + 2);
-    let mut rng = Rng(seed ^ 0xabc);
+    let mut rng = Rng::seeded(seed ^ 0xabc);
     let q = random_spd(dim, q_cond, &mut rng);
     let q_rows = (0..dim)
         .map(|i| (0..dim).map(|j| q[(i, j)]).collect())
@@ -146,7 +146,7 @@ proptest! {
         let d = Design::new(&s).unwrap();
         let kappa = s.kappa;
         let n = m + 2;
-        let mut rng = Rng(seed ^ 0x51);
+        let mut rng = Rng::seeded(seed ^ 0x51);
         let h = 0.02;
         let alpha = d.bound.alpha;
         let steps = ((40.0 / alpha) / h) as usize;

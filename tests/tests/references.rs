@@ -74,7 +74,7 @@ fn bandwidth_gains_match_binomials_up_to_1e5() {
 
 #[test]
 fn mimo_placement_on_random_plants() {
-    let mut rng = Rng(7);
+    let mut rng = Rng::seeded(7);
     for trial in 0..10 {
         let n = 4 + trial % 4;
         let p = 2 + trial % 2;
@@ -138,7 +138,7 @@ fn unobservable_pairs_are_errors() {
 
 #[test]
 fn lyapunov_and_stein_match_kronecker_solves() {
-    let mut rng = Rng(11);
+    let mut rng = Rng::seeded(11);
     for trial in 0..20 {
         let n = 2 + trial % 9;
         let a = random_stable(n, 0.5, 5.0, &mut rng);

@@ -378,7 +378,7 @@ pub struct SingleAxis {
     qd: f64,
     u: f64,
     start_acceleration: Option<f64>,
-    rng: observer_design::placement::SplitMix,
+    rng: observer_design::placement::Random,
 }
 
 impl SingleAxis {
@@ -393,7 +393,7 @@ impl SingleAxis {
             qd: 0.0,
             u: 0.0,
             start_acceleration: None,
-            rng: observer_design::placement::SplitMix(seed),
+            rng: observer_design::placement::Random::seeded(seed),
         })
     }
 

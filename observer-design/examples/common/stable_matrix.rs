@@ -3,11 +3,11 @@
 //! `scripts/scipy_lyapunov.py` uses.
 
 use faer::Mat;
-use observer_design::placement::SplitMix;
+use observer_design::placement::Random;
 
 /// The `n x n` test matrix.
 pub fn stable_matrix(n: usize) -> Mat<f64> {
-    let mut rng = SplitMix(42);
+    let mut rng = Random::seeded(42);
     let g = Mat::from_fn(n, n, |_, _| rng.normal());
     let s = Mat::from_fn(n, n, |_, _| rng.normal());
     let gg = &g * g.transpose() * (1.0 / n as f64);

@@ -476,7 +476,7 @@ fn cyclic(
     let target = crate::poles::char_poly_of(poles);
     let scale = a.norm_l2().max(f64::MIN_POSITIVE) / c.norm_l2().max(f64::MIN_POSITIVE);
     let mut best: Option<(f64, Mat<f64>)> = None;
-    let mut rng = SplitMix(0x5eed_0b5e);
+    let mut rng = Random::seeded(0x5eed_0b5e);
     for _ in 0..12 {
         let w: Vec<f64> = (0..p).map(|_| rng.normal()).collect();
         let l0 = Mat::from_fn(n, p, |_, _| 0.5 * scale * rng.normal());
@@ -552,29 +552,24 @@ pub fn char_poly(a: MatRef<'_, f64>) -> Vec<f64> {
     polys.pop().unwrap_or_else(|| vec![1.0])
 }
 
-/// A tiny deterministic generator (SplitMix64) for the reproducible random draws of
-/// [`place_observer`].
+/// The seeded generator of the reproducible random draws of [`place_observer`] and the
+/// robust placement (rand's Xoshiro256++, a named algorithm, so the draws do not change with
+/// the version of rand).
 #[derive(Clone, Debug)]
-pub struct SplitMix(pub u64);
+pub struct Random(rand::rngs::Xoshiro256PlusPlus);
 
-impl SplitMix {
-    /// Next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
+impl Random {
+    /// The generator of `seed`.
+    pub fn seeded(seed: u64) -> Self {
+        Self(rand::SeedableRng::seed_from_u64(seed))
     }
     /// Uniform in `[0, 1)`.
     pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+        rand::RngExt::random(&mut self.0)
     }
-    /// Standard normal (Box-Muller).
+    /// Standard normal.
     pub fn normal(&mut self) -> f64 {
-        let u1 = self.uniform().max(1e-300);
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        rand::RngExt::sample(&mut self.0, rand_distr::StandardNormal)
     }
 }
 

@@ -265,7 +265,7 @@ fn start_coefficients(r: usize, k: usize) -> Vec<f64> {
 /// orthogonalized against the earlier copies of a repeated pole.
 fn start(blocks: &[Block], n: usize, r: usize, attempt: usize) -> Mat<f64> {
     let mut x = Mat::<f64>::zeros(n, n);
-    let mut rng = super::SplitMix(0x7175_7961_6e67 ^ attempt as u64);
+    let mut rng = super::Random::seeded(0x7175_7961_6e67 ^ attempt as u64);
     if r == n {
         // the eigenvectors are free: X = I (for a pair, z = (e_c + i e_{c+1}) / sqrt 2)
         return Mat::identity(n, n);

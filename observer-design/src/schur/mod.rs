@@ -2,7 +2,7 @@
 //! and 2x2 diagonal blocks), the basis of the Bartels-Stewart solvers.
 //!
 //! Two steps: faer's blocked Householder reduction to Hessenberg form `A = Q H Q^T`, then the
-//! Francis double-shift QR iteration of [`francis`] (faer 0.24 keeps its own real Schur
+//! Francis double-shift QR iteration of `francis` (faer 0.24 keeps its own real Schur
 //! routine crate-private). The block structure of `T` is then made explicit. Defective
 //! matrices (repeated poles, Jordan blocks) are fine here: nothing goes through
 //! eigenvectors.
@@ -195,7 +195,7 @@ mod tests {
 
     #[test]
     fn random_matrices_of_several_sizes() {
-        let mut rng = crate::placement::SplitMix(7);
+        let mut rng = crate::placement::Random::seeded(7);
         for n in [1usize, 2, 3, 4, 5, 8, 17, 40, 75, 120] {
             let a = Mat::from_fn(n, n, |_, _| rng.normal());
             check(&a);
