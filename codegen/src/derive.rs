@@ -711,6 +711,45 @@ fn fallback(ident: &syn::Ident, f: &Field) -> TokenStream {
     }
 }
 
+/// Above this `max|s| T` the derive warns (up to the accepted limit, 10): the fastest pole
+/// decays by `e^-1` or more per sample, a coarse sampled design (the paper's is 0.03).
+pub const COARSE_MODULUS_T: f64 = 1.0;
+
+/// A compile-time warning at `sample_time` when the design's `max|s| T` is above
+/// [`COARSE_MODULUS_T`]: stable Rust has no warning API for derives, so the warning is the
+/// use of a deprecated constant whose note says why (`#[allow(deprecated)]` silences it).
+fn coarse_sampling_warning(design: &Design, at: Option<&Located<f64>>) -> TokenStream {
+    let Some(d) = &design.discrete else {
+        return TokenStream::new();
+    };
+    let modulus = design
+        .poles
+        .iter()
+        .map(|p| p.max_modulus())
+        .fold(0.0_f64, f64::max);
+    let wt = modulus * d.sample_time;
+    if !(wt > COARSE_MODULUS_T) {
+        return TokenStream::new();
+    }
+    let note = format!(
+        "max|s| T = {wt:.3} (sample_time = {}, fastest pole |s| = {}): the fastest observer pole decays by e^-{wt:.2} = {:.2e} per sample, a coarse sampled design (typical is below {COARSE_MODULUS_T}; the paper's is 0.03); it is accepted up to 10. Sample faster or lower the bandwidth, or allow(deprecated) if intended",
+        observer_design::limits::num(d.sample_time),
+        observer_design::limits::num(modulus),
+        (-wt).exp()
+    );
+    let span = at
+        .and_then(|a| a.tokens.clone().into_iter().next())
+        .map(|t| t.span())
+        .unwrap_or_else(proc_macro2::Span::call_site);
+    quote::quote_spanned! {span=>
+        const _: () = {
+            #[deprecated(note = #note)]
+            const SAMPLE_TIME_IS_COARSE: () = ();
+            SAMPLE_TIME_IS_COARSE
+        };
+    }
+}
+
 /// Expands `#[derive(Geso)]` on `input` (see module docs).
 pub fn expand(input: TokenStream) -> TokenStream {
     let input: syn::DeriveInput = match syn::parse2(input) {
@@ -762,7 +801,9 @@ pub fn expand(input: TokenStream) -> TokenStream {
                 } else {
                     Arithmetic::Separate
                 };
-                Ok(expand_impl(&design, &c, &input.ident, &f.access, &docs, arith))
+                let body = expand_impl(&design, &c, &input.ident, &f.access, &docs, arith);
+                let warning = coarse_sampling_warning(&design, attrs.sample_time.as_ref());
+                Ok(quote! { #body #warning })
             });
         match generated {
             Ok(tokens) => {
@@ -783,4 +824,28 @@ pub fn expand(input: TokenStream) -> TokenStream {
         .map(|f| fallback(&input.ident, f))
         .unwrap_or_default();
     quote! { #errs #stub }
+}
+
+#[cfg(test)]
+mod tests {
+    use quote::quote;
+
+    #[test]
+    fn a_coarse_sample_time_warns_at_sample_time_and_a_fine_one_does_not() {
+        let derive = |t: f64| {
+            super::expand(quote! {
+                #[geso(order = 2, axes = 1, bandwidth = 300.0, sample_time = #t, input_gain = 1.0)]
+                struct O { x: [[f64; 4]; 1] }
+            })
+            .to_string()
+        };
+        // w_o T = 3: accepted, with the warning and its numbers
+        let coarse = derive(1e-2);
+        assert!(coarse.contains("deprecated"), "{coarse}");
+        assert!(coarse.contains("max|s| T = 3.000"), "{coarse}");
+        assert!(!coarse.contains("compile_error"), "{coarse}");
+        // the paper's 0.03: no warning
+        let fine = derive(1e-4);
+        assert!(!fine.contains("deprecated"), "{fine}");
+    }
 }
