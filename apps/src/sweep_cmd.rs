@@ -185,7 +185,27 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
         .collect();
     bar.finish_and_clear();
     let an = AXES[axis];
-    let mut csv = format!("{name},substeps,status,rms_error_{an},max_error_{an},peak_force_{an},max_velocity_error_{an},max_disturbance_error_{an},rms_error_x,rms_error_y,rms_error_phi,saturated_samples,samples\n");
+    let io = |e: csv::Error| Failure {
+        code: 1,
+        message: format!("sweep_{name}.csv: {e}"),
+    };
+    let mut csv = csv::Writer::from_writer(Vec::new());
+    csv.write_record([
+        name.clone(),
+        "substeps".into(),
+        "status".into(),
+        format!("rms_error_{an}"),
+        format!("max_error_{an}"),
+        format!("peak_force_{an}"),
+        format!("max_velocity_error_{an}"),
+        format!("max_disturbance_error_{an}"),
+        "rms_error_x".into(),
+        "rms_error_y".into(),
+        "rms_error_phi".into(),
+        "saturated_samples".into(),
+        "samples".into(),
+    ])
+    .map_err(io)?;
     let mut md = format!("| {name} | RK4 substeps | status | RMS e_{an} | max e_{an} | peak force | max velocity error | max disturbance error |\n|---|---|---|---|---|---|---|---|\n");
     let mut runs = Vec::new();
     for ((v, r), (_, cfg)) in results.into_iter().zip(&configs) {
@@ -200,10 +220,10 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
             (RunStatus::Diverged, false) => "-".into(),
             _ => format!("{x:.6e}"),
         };
-        let _ = writeln!(
-            csv,
-            "{},{n},{st},{},{},{},{},{},{},{},{},{},{}",
+        csv.write_record([
             num(v),
+            n.to_string(),
+            st.clone(),
             cell(a.rms_error, true),
             cell(a.max_error, true),
             cell(a.peak_force, true),
@@ -212,9 +232,10 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
             cell(s.x.rms_error, true),
             cell(s.y.rms_error, true),
             cell(s.phi.rms_error, true),
-            s.saturated_samples,
-            s.samples
-        );
+            s.saturated_samples.to_string(),
+            s.samples.to_string(),
+        ])
+        .map_err(io)?;
         let short = |x: f64| match status {
             RunStatus::Diverged => "-".to_string(),
             _ => format!("{x:.3e}"),
@@ -231,7 +252,11 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
         );
         runs.push((format!("{name} = {}", num(v)), samples));
     }
-    csv_file.write(csv.as_bytes())?;
+    let csv = csv.into_inner().map_err(|e| Failure {
+        code: 1,
+        message: format!("sweep_{name}.csv: {e}"),
+    })?;
+    csv_file.write(&csv)?;
     md_file.write(md.as_bytes())?;
     figure(png_file, |p| {
         fig_runs(p, &format!("Tracking error e_{an} over {name}"), &runs, an)
