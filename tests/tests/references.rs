@@ -40,6 +40,14 @@ fn order_fifteen_chain_gains_are_exact() {
     let general = place_single_output(a.as_ref(), &c, &poles).unwrap();
     let err = poly_rel_error(&general, &exact);
     assert!(err <= 1e-12, "general route relative error {err:e}");
+    // and through `place` (what `geso place` and Python's geso.place call): the closed
+    // loop's eigenvalues are as ill-conditioned as Wilkinson's polynomial, so the result is
+    // confirmed by its characteristic polynomial instead of being refused
+    let cm = Mat::from_fn(1, n, |_, j| c[j]);
+    let placed = observer_design::placement::place(a.as_ref(), cm.as_ref(), poles.as_slice())
+        .expect("the exact gain is accepted");
+    let gains: Vec<f64> = (0..n).map(|i| placed.gain[(i, 0)]).collect();
+    assert!(poly_rel_error(&gains, &exact) <= 1e-12);
 }
 
 #[test]

@@ -402,7 +402,15 @@ fn finish(
             return Err(PlacementError::Inaccurate { error });
         }
     } else if !(pole_error <= POLE_TOLERANCE) {
-        return Err(PlacementError::Inaccurate { error: pole_error });
+        // one output: the gain is unique, and when the closed loop's eigenvalues are
+        // ill-conditioned (the chain with poles -1..-10 and beyond, Wilkinson's polynomial)
+        // the eigensolver cannot confirm it; its characteristic polynomial, computed
+        // independently, can
+        let target = crate::poles::char_poly_of(poles);
+        let error = poly_rel_error(&char_poly(closed.as_ref()), &target);
+        if !(method == Method::SingleOutput && error < 1e-10) {
+            return Err(PlacementError::Inaccurate { error: pole_error });
+        }
     }
     let eigenvector_condition = match kappa {
         Some(k) => k,
