@@ -13,7 +13,8 @@ def row(label, args):
                          check=True, capture_output=True, text=True).stdout
     s = json.loads(out)["sampled"]
     m = s["margins"]
-    lo, hi = s["eps_interval"]
+    r = s["eps_range"]
+    lo, hi = r["low"], r["high"]
     pm = m["phase_deg"]
     n = s["noise"]
     print(f"| {label} | ({lo:.3f}, {hi:.3f}) | {m['gain_db']['value']:.1f} / "

@@ -6,6 +6,7 @@ use crate::output::reserve_in;
 use crate::simulate_cmd::figure;
 use crate::Failure;
 use clap::{Args, ValueEnum};
+use geso::analysis::eps_range::EpsRange;
 use geso::analysis::loop_model::{AxisLoop, ClosedLoop, LoopError};
 use geso::analysis::noise::{noise_rms, NoiseRms};
 use geso::analysis::response::{Margins, Responses, RESPONSES};
@@ -151,9 +152,11 @@ pub struct PlantArgs {
 pub struct LoopReport {
     /// whether the loop is stable at `--eps`
     pub stable: bool,
-    /// `[low, high]` of the stable eps range that contains the nominal `eps = 1` (`high` is
-    /// `null` when there is no upper end; both `null` when the loop is unstable at 1)
-    pub eps_interval: [Option<f64>; 2],
+    /// the segment of eps containing `--eps` on which stability is constant: `low` and
+    /// `high`, each a crossing or, with `low_is_bound` / `high_is_bound`, as far as the
+    /// analysis resolved it (down to 1e-6; a stable segment always has a located `high`),
+    /// and `nominal_stable`
+    pub eps_range: EpsRange,
     /// every stability crossing in eps, ascending
     pub eps_crossings: Vec<f64>,
     /// margins at the plant input
@@ -370,15 +373,8 @@ fn report(
     };
     Ok(LoopReport {
         stable: cl.is_stable(),
-        eps_interval: if range.nominal_stable {
-            [
-                Some(range.low),
-                range.high.is_finite().then_some(range.high),
-            ]
-        } else {
-            [None, None]
-        },
-        eps_crossings: range.crossings,
+        eps_crossings: range.crossings.clone(),
+        eps_range: range,
         margins,
         closed_loop_poles: poles.iter().map(|z| [z.re, z.im]).collect(),
         frequency_response,
@@ -544,7 +540,6 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
             "noise",
             "ripple",
             "poles",
-            "eps_interval",
         ],
     )?;
     let text = match args.format {
@@ -606,16 +601,7 @@ fn table(rep: &AnalyzeReport) -> String {
     s.push_str("| | sampled loop | continuous-time loop |\n|---|---|---|\n");
     let both = |f: &dyn Fn(&LoopReport) -> String| (f(&rep.sampled), f(&rep.continuous));
     let rows: Vec<(&str, (String, String))> = vec![
-        (
-            "stable eps range",
-            both(&|r| match r.eps_interval {
-                [None, _] => "none: unstable at eps = 1".into(),
-                [Some(lo), hi] => format!(
-                    "({lo:.6}, {})",
-                    hi.map_or("inf".into(), |h| format!("{h:.6}"))
-                ),
-            }),
-        ),
+        ("stable eps range", both(&|r| r.eps_range.describe())),
         (
             "stable at this eps",
             both(&|r| {

@@ -167,13 +167,7 @@ fn table(r: &TuneReport, top: usize) -> String {
         .take(top)
         .enumerate()
     {
-        let range = c.eps_range.map_or("-".into(), |[lo, hi]| {
-            format!(
-                "({:.3}, {})",
-                lo.unwrap_or(0.0),
-                hi.map_or("inf".into(), |h| format!("{h:.3}"))
-            )
-        });
+        let range = c.eps_range.as_ref().map_or("-".into(), |r| r.describe());
         s.push_str(&format!(
             "| {} | {} | {:.1} | {:.4e} m | {:.4e} m | {:.4e} m | {:.3} | {range} |\n",
             k + 1,

@@ -22,8 +22,10 @@ fn the_json_report_holds_the_contract_and_the_library_values() {
     for lp in ["sampled", "continuous"] {
         let r = &v[lp];
         assert_eq!(r["stable"], true);
-        let interval = r["eps_interval"].as_array().unwrap();
-        assert_eq!(interval.len(), 2);
+        let range = &r["eps_range"];
+        assert_eq!(range["nominal_stable"], true);
+        assert_eq!(range["low_is_bound"], false);
+        assert_eq!(range["high_is_bound"], false);
         for key in ["gain_db", "phase_deg", "delay_s", "modulus"] {
             let m = &r["margins"][key];
             assert!(
@@ -41,9 +43,9 @@ fn the_json_report_holds_the_contract_and_the_library_values() {
     let mut axis = geso::analysis::loop_model::AxisLoop::paper(1.0, Some(50e-6)).unwrap();
     axis.damping = 2.5;
     let range = geso::analysis::eps_range::stable_range(&axis.sampled().unwrap()).unwrap();
-    let interval = &v["sampled"]["eps_interval"];
-    assert!((interval[0].as_f64().unwrap() - range.low).abs() < 1e-12);
-    assert!((interval[1].as_f64().unwrap() - range.high).abs() < 1e-12);
+    let json = &v["sampled"]["eps_range"];
+    assert!((json["low"].as_f64().unwrap() - range.low).abs() < 1e-12);
+    assert!((json["high"].as_f64().unwrap() - range.high).abs() < 1e-12);
     assert!(v["sampled"]["noise"]["position"].as_f64().unwrap() > 0.0);
     // the ripple line: 0.05 N at the 4th magnet harmonic at 0.1 m/s
     let ripple = &v["sampled"]["ripple"];
@@ -75,17 +77,19 @@ fn an_unstable_eps_is_reported_not_hidden() {
         table.contains("NO: the margins below describe an unstable loop"),
         "{table}"
     );
-    // a 1 s current lag: unstable at eps = 1 too, so there is no stable range around it
+    // a 1 s current lag: unstable at eps = 1 too; the range is the unstable segment
     let (code, out, err) = geso(&["analyze", "--lag", "1", "--format", "json"]);
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    assert_eq!(
-        v["sampled"]["eps_interval"],
-        serde_json::json!([null, null])
-    );
+    assert_eq!(v["sampled"]["eps_range"]["nominal_stable"], false);
     let (code, out, _) = geso(&["analyze", "--lag", "1", "--format", "toml"]);
     assert_eq!(code, 0);
-    assert!(out.contains("eps_interval = [\"none\", \"none\"]"), "{out}");
+    assert!(out.contains("nominal_stable = false"), "{out}");
+    let (_, table, _) = geso(&["analyze", "--lag", "1"]);
+    assert!(
+        table.contains("| stable eps range | unstable on ("),
+        "{table}"
+    );
 }
 
 #[test]
@@ -295,7 +299,7 @@ fn a_design_file_and_explicit_poles_give_the_same_loop() {
         let (code, out, err) = geso(&all);
         assert_eq!(code, 0, "{args:?}: {err}");
         let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-        v["sampled"]["eps_interval"].clone()
+        v["sampled"]["eps_range"].clone()
     };
     let plain = interval(&[]);
     // the design's y axis: 8 kg (beta = 1/8), all poles at -300, T = 1e-4
@@ -330,4 +334,87 @@ fn a_design_file_and_explicit_poles_give_the_same_loop() {
         assert!(err.contains(needle), "{args:?}: {err}");
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The eps range of `geso analyze ARGS` as JSON (`sampled` or `continuous`).
+fn eps_range(args: &[&str], which: &str) -> serde_json::Value {
+    let mut all = vec!["analyze", "-f", "json"];
+    all.extend_from_slice(args);
+    let (code, out, err) = geso(&all);
+    assert_eq!(code, 0, "{args:?}: {err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    v[which]["eps_range"].clone()
+}
+
+fn ends(r: &serde_json::Value) -> (f64, f64) {
+    (r["low"].as_f64().unwrap(), r["high"].as_f64().unwrap())
+}
+
+#[test]
+fn a_fast_sampled_loop_has_its_crossings_found_at_any_eps() {
+    // T = 1e-7: the slow poles sit within 1e-6 of z = 1; the range once read (0, inf) here
+    let base = ["-b", "1e6", "-t", "1e-7", "-w", "620127.65", "-m", "2"];
+    let at_one = eps_range(&base, "sampled");
+    let mut at_100 = base.to_vec();
+    at_100.extend(["--eps", "100"]);
+    let at_100 = eps_range(&at_100, "sampled");
+    for r in [&at_one, &at_100] {
+        assert_eq!(r["nominal_stable"], true, "{r}");
+        assert_eq!(r["low_is_bound"], false, "{r}");
+        assert_eq!(r["high_is_bound"], false, "{r}");
+        let (lo, hi) = ends(r);
+        assert!((3.4e-4..3.6e-4).contains(&lo), "{r}");
+        assert!((376.0..376.2).contains(&hi), "{r}");
+    }
+    let ((l1, h1), (l2, h2)) = (ends(&at_one), ends(&at_100));
+    assert!((l1 - l2).abs() <= 1e-5 * l1 && (h1 - h2).abs() <= 1e-9 * h1);
+    // and the other once printed (0, inf): its upper end is located
+    let r = eps_range(&["-b", "1e4", "-m", "1", "-w", "100"], "sampled");
+    assert_eq!(r["high_is_bound"], false, "{r}");
+    assert!((5.0e4..5.5e4).contains(&ends(&r).1), "{r}");
+}
+
+#[test]
+fn a_lag_far_below_the_loops_time_scales_gives_the_lag_free_answer() {
+    let free = eps_range(&["--lag", "0"], "continuous");
+    let (l0, h0) = ends(&free);
+    for lag in ["1e-300", "1e-100", "1e-20", "1e-13", "1e-12"] {
+        for which in ["sampled", "continuous"] {
+            let reference = ends(&eps_range(&["--lag", "0"], which));
+            let r = eps_range(&["--lag", lag], which);
+            let (l, h) = ends(&r);
+            assert!(
+                (l - reference.0).abs() <= 1e-6 * l && (h - reference.1).abs() <= 1e-6 * h,
+                "--lag {lag} {which}: {r} against {reference:?}"
+            );
+        }
+    }
+    assert!(
+        (0.60..0.61).contains(&l0) && (2.85..2.86).contains(&h0),
+        "{free}"
+    );
+}
+
+#[test]
+fn no_table_prints_infinity() {
+    for args in [
+        &[
+            "analyze",
+            "-b",
+            "1e6",
+            "-t",
+            "1e-7",
+            "-w",
+            "620127.65",
+            "-m",
+            "2",
+        ][..],
+        &["analyze", "--lag", "1"][..],
+        &["analyze", "-b", "1e4", "-m", "1", "-w", "100"][..],
+        &["tune", "--max-order", "2", "--points", "4"][..],
+    ] {
+        let (code, out, err) = geso(args);
+        assert_eq!(code, 0, "{args:?}: {err}");
+        assert!(!out.contains("inf"), "{args:?}: {out}");
+    }
 }

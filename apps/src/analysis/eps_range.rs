@@ -1,26 +1,54 @@
 //! The range of input-gain errors `eps` (plant gain over model gain) for which a loop is
-//! stable, by the eigenvalue crossing conditions of the parametrized closed loop, which
-//! cannot miss a crossing.
+//! stable: candidates from the eigenvalue crossing conditions of the parametrized closed
+//! loop, each verdict taken from the poles themselves.
 //!
 //! The closed loop is `A(eps) = A_0 + eps b k^T` ([`ClosedLoop`]). Stability can only change
 //! where an eigenvalue crosses the boundary:
 //!
 //! * sampled: `|lambda| = 1`. Then `lambda_i lambda_j = 1` for a pair (the eigenvalue and its
 //!   conjugate, or a real `+-1` with itself), so the Stein operator `X -> A X A^T - X` on
-//!   symmetric matrices is singular (its eigenvalues are `lambda_i lambda_j - 1`, `i <= j`,
-//!   with the eigenvectors `v_i v_j^T + v_j v_i^T`; the symmetric half of the Kronecker
-//!   product `A (x) A - I`, `n (n + 1) / 2` instead of `n^2` unknowns);
+//!   symmetric matrices is singular (its eigenvalues are `lambda_i lambda_j - 1`, `i <= j`;
+//!   the symmetric half of the Kronecker product `A (x) A - I`, `n (n + 1) / 2` unknowns).
+//!   It is formed in the shifted form `A = I + Delta`, `Delta X + X Delta^T + Delta X
+//!   Delta^T`, from `Delta = A - I` built without cancellation
+//!   ([`ClosedLoop::a0_shift`]): a fast sampled loop has its slow poles within `1e-7` of
+//!   `z = 1`;
 //! * continuous: `Re lambda = 0`. Then `lambda_i + lambda_j = 0`, so the Lyapunov operator
-//!   `X -> A X + X A^T` on symmetric matrices (the Kronecker sum's symmetric half) is
-//!   singular.
+//!   `X -> A X + X A^T` on symmetric matrices is singular.
 //!
-//! With `eps = e_0 + delta` around a point `e_0` where that matrix is regular, the singular
-//! points are a quadratic (sampled) or linear (continuous) eigenvalue problem in `delta`,
-//! solved as a standard eigenvalue problem in `mu = 1 / delta` (companion form of size
-//! `n (n + 1)`, or `n (n + 1) / 2`). Every real root is a candidate; the ones across which the spectral
-//! radius (or the largest real part) really passes the boundary are the crossings (the
-//! others come from pairs like `lambda`, `1 / lambda`, both real), each refined by 30
-//! bisections of a bracket of `1e-7` relative. Stability is constant between crossings.
+//! With `eps = e_0 + delta` around the loop's own `eps`, the singular points are a quadratic
+//! (sampled) or linear (continuous) eigenvalue problem in `delta`, solved as a standard
+//! eigenvalue problem in `mu = 1 / delta`. Its real roots are **candidates** only: they are
+//! accurate to a few digits on badly scaled loops, and some are pairs like `lambda`,
+//! `1 / lambda` off the boundary. The verdicts come from the poles: stability is taken at
+//! sample points between the candidates (their geometric means) and on a grid of 8 points
+//! per decade, walking out from the loop's `eps`; where it changes between two neighbouring
+//! sample points, bisection of the stability margin (`Re delta + |delta|^2 / 2` of the
+//! eigenvalues of `Delta`, or `Re lambda`) locates the crossing to `1e-12` relative.
+//!
+//! **The ends.**
+//! * Upward, the loop is unstable for every large enough `eps`: the closed-loop
+//!   characteristic polynomial is `a(z) - eps n(z)` with `deg n < deg a`, so as `eps -> inf`
+//!   at least one pole leaves for infinity (sampled), and the continuous loop has relative
+//!   degree at least 3 (the plant input reaches the law only through the measured position
+//!   and the observer), so its root locus has asymptotes at `+-60` degrees or wider. The
+//!   upper end of a stable range is always finite: beyond the last candidate the walk goes
+//!   on in steps of `10^(1/8)` until the loop is unstable (up to `1e300`, else the analysis
+//!   fails rather than print infinity). An unstable segment is walked the same way; one
+//!   still unstable at `1e300` is reported as unstable "above" the last point
+//!   ([`EpsRange::high_is_bound`]).
+//! * Downward, the integrator's pole sits on the boundary at `eps = 0`, and below about
+//!   `1e-6` no double-precision margin resolves it: the walk stops at [`EPS_FLOOR`], and a
+//!   range reaching it is reported as "below `1e-6`" ([`EpsRange::low_is_bound`]), never as
+//!   0.
+//!
+//! **Resolution.** A pole whose margin lies within its error bound `4 u kappa ||A(eps) -
+//! I||_F` ([`BoundaryMargin`]: a backward-stable solver's rounding times the eigenvalue's
+//! condition number) gives no verdict: loops whose time scales span beyond about `1e12` (a
+//! pole at `1e-7` rad/s beside one at `1e6`) have their slow pole inside it. The analysis
+//! refuses such a loop at its own `eps` (exit 1), and a walk that reaches such a point
+//! stops there, the end reported as a bound ("below 3e-4"). A located end carries its
+//! relative uncertainty (the error bound over the margin's slope).
 //!
 //! ```
 //! use geso::analysis::{eps_range::stable_range, loop_model::AxisLoop};
@@ -34,18 +62,80 @@ use faer::linalg::solvers::Solve;
 use faer::Mat;
 use serde::Serialize;
 
-/// The stable range of `eps` containing the model's own (`eps = 1`, or the loop's `eps`).
+/// `v` to 7 significant digits, in exponent form outside `[1e-3, 1e5)`.
+pub fn sig7(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || !v.is_finite() {
+        format!("{v}")
+    } else if (1e-3..1e5).contains(&a) {
+        let decimals = (6 - a.log10().floor() as i32).max(0) as usize;
+        format!("{v:.decimals$}")
+    } else {
+        format!("{v:.6e}")
+    }
+}
+
+/// The smallest `eps` the analysis resolves: a range reaching it is "below `1e-6`".
+pub const EPS_FLOOR: f64 = 1e-6;
+/// The largest `eps` the upward walk tries before it gives up.
+const EPS_CEILING: f64 = 1e300;
+/// Sample points per decade of the guard grid.
+const PER_DECADE: f64 = 8.0;
+
+/// The segment of `eps` containing the loop's own `eps` on which stability is constant.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct EpsRange {
-    /// lower end (`0` when the loop is stable for every small `eps > 0`)
+    /// lower end: a crossing, or with `low_is_bound` the lowest `eps` the walk resolved
     pub low: f64,
-    /// upper end (`f64::INFINITY` when there is none)
+    /// the segment reaches below `low`, unresolved: `low` is [`EPS_FLOOR`], or the poles
+    /// no longer resolve stability below it (their margin inside its rounding)
+    pub low_is_bound: bool,
+    /// upper end: a crossing (always, for a stable segment: see the module docs), or with
+    /// `high_is_bound` the highest `eps` the walk resolved (an unstable segment only)
     pub high: f64,
-    /// every crossing found, ascending
+    /// the (unstable) segment reaches above `high`: the walk found it unstable up to
+    /// `1e300`, or up to where the poles no longer resolve it
+    pub high_is_bound: bool,
+    /// relative uncertainty of a located `low`: the margin's resolution over its slope
+    /// `d margin / d ln eps` there (0 for a bound)
+    pub low_uncertainty: f64,
+    /// relative uncertainty of a located `high` (0 for a bound)
+    pub high_uncertainty: f64,
+    /// the crossings found (the ends of the segment that are crossings), ascending
     pub crossings: Vec<f64>,
-    /// whether the loop is stable at `eps = 1` (else `low` and `high` bound the unstable
+    /// the loop's own `eps`, inside the segment
+    pub nominal: f64,
+    /// whether the loop is stable at `nominal` (else `low` and `high` bound the unstable
     /// segment containing it)
     pub nominal_stable: bool,
+}
+
+impl EpsRange {
+    /// The range in words: `(0.6069, 2.851)`, `(below 1e-6, 376.1)`, `unstable on (2.9,
+    /// above 1e300)`.
+    pub fn describe(&self) -> String {
+        let end = |v: f64, bound: bool, word: &str, u: f64| {
+            if bound {
+                format!("{word} {}", sig7(v))
+            } else if u > 5e-7 {
+                format!("{} (+-{u:.1e} relative)", sig7(v))
+            } else {
+                sig7(v)
+            }
+        };
+        let low = end(self.low, self.low_is_bound, "below", self.low_uncertainty);
+        let high = end(
+            self.high,
+            self.high_is_bound,
+            "above",
+            self.high_uncertainty,
+        );
+        if self.nominal_stable {
+            format!("({low}, {high})")
+        } else {
+            format!("unstable on ({low}, {high})")
+        }
+    }
 }
 
 /// The matrix of a linear map `T` of symmetric `n x n` matrices to symmetric ones, in the
@@ -65,113 +155,298 @@ fn symmetric_operator(n: usize, t: impl Fn(&Mat<f64>) -> Mat<f64>) -> Mat<f64> {
     m
 }
 
-/// The stable range of `eps` around `eps = 1` (see the module docs).
-pub fn stable_range(cl: &ClosedLoop) -> Result<EpsRange, LoopError> {
-    let n = cl.a0.nrows();
-    let b1 = &cl.b_eps * &cl.k_row;
-    let sampled = cl.sample_time.is_some();
-    let mut candidates = Vec::new();
-    // a regular expansion point: the nominal eps, nudged if the Kronecker matrix is singular
-    for e0 in [1.0, 1.0 + 1e-3, 1.0 - 7e-4] {
-        let a = cl.with_eps(e0);
-        // on symmetric X: A X A^T - X (eigenvalues lambda_i lambda_j - 1, i <= j) or
-        // A X + X A^T (lambda_i + lambda_j), with A = A(e0) + delta B
-        let (k0, k1, k2) = if sampled {
-            (
-                symmetric_operator(n, |x| &a * x * a.transpose() - x),
-                symmetric_operator(n, |x| &a * x * b1.transpose() + &b1 * x * a.transpose()),
-                Some(symmetric_operator(n, |x| &b1 * x * b1.transpose())),
-            )
-        } else {
-            (
-                symmetric_operator(n, |x| &a * x + x * a.transpose()),
-                symmetric_operator(n, |x| &b1 * x + x * b1.transpose()),
-                None,
-            )
-        };
-        let lu = k0.partial_piv_lu();
-        let x1 = lu.solve(&k1);
-        if !x1.col_iter().all(|c| c.iter().all(|v| v.is_finite())) {
-            continue;
+/// The stability margin of the poles at one `eps`, with its rounding error.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BoundaryMargin {
+    /// the largest margin over the poles: `Re delta + |delta|^2 / 2` of the eigenvalues
+    /// `delta` of `A(eps) - I` (sampled: half of `|z|^2 - 1`, accurate for poles near `z =
+    /// 1`), or the largest real part (continuous); negative iff stable
+    pub value: f64,
+    /// the error bound of that pole's margin: `4 u kappa ||A(eps) - I||_F`, with `kappa`
+    /// its condition number `||x|| ||y|| / |y^H x|` (right and left eigenvectors)
+    pub error: f64,
+    /// stable (every pole's margin below minus its error), unstable (one pole's above its
+    /// error), or `None`: no verdict at double precision
+    pub verdict: Option<bool>,
+}
+
+impl ClosedLoop {
+    /// The stability margin at `eps` ([`BoundaryMargin`]).
+    pub fn boundary_margin(&self, eps: f64) -> Result<BoundaryMargin, LoopError> {
+        let n = self.a0.nrows();
+        let m = Mat::from_fn(n, n, |i, j| {
+            self.a0_shift[(i, j)] + eps * self.b_eps[(i, 0)] * self.k_row[(0, j)]
+        });
+        if !m.col_iter().all(|c| c.iter().all(|v| v.is_finite())) {
+            return Err(LoopError::Eigen);
         }
-        let nn = k0.nrows();
-        // mu = 1 / delta: mu^2 K0 + mu K1 + K2 = 0 (sampled), mu K0 + K1 = 0 (continuous)
-        let companion = match &k2 {
-            Some(k2) => {
-                let x2 = lu.solve(k2);
-                Mat::from_fn(2 * nn, 2 * nn, |i, j| match (i < nn, j < nn) {
-                    (true, true) => -x1[(i, j)],
-                    (true, false) => -x2[(i, j - nn)],
-                    (false, true) => f64::from(i - nn == j),
-                    (false, false) => 0.0,
-                })
+        let evd = m.eigen().map_err(|_| LoopError::Eigen)?;
+        let (x, poles) = (evd.U(), evd.S());
+        // left eigenvectors: the rows of X^-1, y_i^T = e_i^T X^-1, so y_i^T x_i = 1
+        let xinv = x
+            .transpose()
+            .partial_piv_lu()
+            .solve(Mat::<num_complex::Complex64>::identity(n, n));
+        let scale = 4.0 * f64::EPSILON * m.norm_l2();
+        let sampled = self.sample_time.is_some();
+        let (mut value, mut error) = (f64::NEG_INFINITY, 0.0);
+        let (mut all_stable, mut one_unstable) = (true, false);
+        for i in 0..n {
+            let d = poles[i];
+            let margin = if sampled {
+                d.re + 0.5 * d.norm_sqr()
+            } else {
+                d.re
+            };
+            let kappa = x.col(i).norm_l2() * xinv.col(i).norm_l2();
+            // the sampled margin's derivative in delta is 1 + delta, |.| = |z|
+            let slope = if sampled {
+                (1.0 + d).norm().max(1.0)
+            } else {
+                1.0
+            };
+            let err = if kappa.is_finite() {
+                scale * kappa * slope
+            } else {
+                f64::INFINITY
+            };
+            all_stable &= margin + err < 0.0;
+            one_unstable |= margin - err > 0.0;
+            if margin > value {
+                value = margin;
+                error = err;
             }
-            None => Mat::from_fn(nn, nn, |i, j| -x1[(i, j)]),
+        }
+        let verdict = if one_unstable {
+            Some(false)
+        } else if all_stable {
+            Some(true)
+        } else {
+            None
         };
-        let mus = companion.eigenvalues().map_err(|_| LoopError::Eigen)?;
-        let scale = mus.iter().map(|m| m.norm()).fold(0.0, f64::max);
-        for mu in mus {
-            if mu.norm() <= 1e-12 * scale || mu.im.abs() > 1e-6 * mu.norm() {
+        Ok(BoundaryMargin {
+            value,
+            error,
+            verdict,
+        })
+    }
+
+    /// Candidate crossings from the crossing conditions (see the module docs), ascending.
+    fn crossing_candidates(&self) -> Result<Vec<f64>, LoopError> {
+        let n = self.a0.nrows();
+        let b1 = &self.b_eps * &self.k_row;
+        let sampled = self.sample_time.is_some();
+        let mut candidates = Vec::new();
+        let e_nom = self.eps;
+        for e0 in [e_nom, e_nom * (1.0 + 1e-3), e_nom * (1.0 - 7e-4)] {
+            let d = &self.a0_shift + &b1 * faer::Scale(e0);
+            let (k0, k1, k2) = if sampled {
+                (
+                    symmetric_operator(n, |x| &d * x + x * d.transpose() + &d * x * d.transpose()),
+                    symmetric_operator(n, |x| {
+                        &b1 * x
+                            + x * b1.transpose()
+                            + &b1 * x * d.transpose()
+                            + &d * x * b1.transpose()
+                    }),
+                    Some(symmetric_operator(n, |x| &b1 * x * b1.transpose())),
+                )
+            } else {
+                (
+                    symmetric_operator(n, |x| &d * x + x * d.transpose()),
+                    symmetric_operator(n, |x| &b1 * x + x * b1.transpose()),
+                    None,
+                )
+            };
+            let lu = k0.partial_piv_lu();
+            let x1 = lu.solve(&k1);
+            if !x1.col_iter().all(|c| c.iter().all(|v| v.is_finite())) {
                 continue;
             }
-            let eps = e0 + 1.0 / mu.re;
-            if eps.is_finite() && eps > 0.0 {
-                candidates.push(eps);
+            let nn = k0.nrows();
+            // mu = 1 / delta: mu^2 K0 + mu K1 + K2 = 0 (sampled), mu K0 + K1 = 0 (continuous)
+            let companion = match &k2 {
+                Some(k2) => {
+                    let x2 = lu.solve(k2);
+                    Mat::from_fn(2 * nn, 2 * nn, |i, j| match (i < nn, j < nn) {
+                        (true, true) => -x1[(i, j)],
+                        (true, false) => -x2[(i, j - nn)],
+                        (false, true) => f64::from(u8::from(i - nn == j)),
+                        (false, false) => 0.0,
+                    })
+                }
+                None => Mat::from_fn(nn, nn, |i, j| -x1[(i, j)]),
+            };
+            if !companion
+                .col_iter()
+                .all(|c| c.iter().all(|v| v.is_finite()))
+            {
+                continue;
             }
+            let Ok(mus) = companion.eigenvalues() else {
+                continue;
+            };
+            for mu in mus {
+                if mu.norm() == 0.0 || mu.im.abs() > 1e-3 * mu.norm() {
+                    continue;
+                }
+                let eps = e0 + 1.0 / mu.re;
+                if eps.is_finite() && eps > EPS_FLOOR && eps < EPS_CEILING {
+                    candidates.push(eps);
+                }
+            }
+            break;
         }
-        break;
+        candidates.sort_by(f64::total_cmp);
+        candidates.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * b.abs());
+        Ok(candidates)
     }
-    let margin = |eps: f64| -> f64 {
-        let poles = cl.with_eps(eps).eigenvalues().unwrap_or_default();
-        poles
-            .iter()
-            .map(|z| if sampled { z.norm() - 1.0 } else { z.re })
-            .fold(f64::NEG_INFINITY, f64::max)
-    };
-    candidates.sort_by(f64::total_cmp);
-    let mut crossings: Vec<f64> = Vec::new();
-    for c in candidates {
-        // a crossing changes the sign of the margin across it; a candidate where it does
-        // not is a reciprocal pair off the boundary (or a touch that changes nothing)
-        let Some((mut lo, mut hi)) = [1e-7, 1e-5]
-            .iter()
-            .map(|w| (c * (1.0 - w), c * (1.0 + w)))
-            .find(|&(lo, hi)| (margin(lo) < 0.0) != (margin(hi) < 0.0))
-        else {
-            continue;
-        };
-        let stable_lo = margin(lo) < 0.0;
-        for _ in 0..30 {
-            let mid = 0.5 * (lo + hi);
-            if (margin(mid) < 0.0) == stable_lo {
-                lo = mid;
+}
+
+/// The sample points of the walk: the floor, the loop's `eps`, the geometric means of
+/// neighbouring candidates, one past the last, and the guard grid, ascending.
+fn sample_points(nominal: f64, candidates: &[f64]) -> Vec<f64> {
+    let top = candidates.last().map_or(nominal, |&c| c.max(nominal)) * 4.0;
+    let mut points = vec![EPS_FLOOR, nominal];
+    points.extend(candidates.windows(2).map(|w| (w[0] * w[1]).sqrt()));
+    if let Some(&first) = candidates.first() {
+        points.push((first * EPS_FLOOR).sqrt());
+    }
+    points.push(top);
+    let decades = (top / EPS_FLOOR).log10();
+    let steps = (decades * PER_DECADE).ceil() as usize;
+    points.extend((0..=steps).map(|k| EPS_FLOOR * 10f64.powf(k as f64 / PER_DECADE)));
+    points.retain(|&p| (EPS_FLOOR..=top).contains(&p));
+    points.sort_by(f64::total_cmp);
+    points.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * b.abs());
+    points
+}
+
+/// Bisection (in `log eps`) of the stability change between `lo` and `hi`, to `1e-12`
+/// relative.
+fn bisect(cl: &ClosedLoop, mut lo: f64, mut hi: f64) -> Result<f64, LoopError> {
+    let stable_lo = cl.boundary_margin(lo)?.value < 0.0;
+    for _ in 0..200 {
+        if hi / lo - 1.0 <= 1e-12 {
+            break;
+        }
+        let mid = (lo * hi).sqrt();
+        if (cl.boundary_margin(mid)?.value < 0.0) == stable_lo {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Ok((lo * hi).sqrt())
+}
+
+/// The verdict at `eps`: `Some(stable)`, or `None` where a margin lies within its
+/// rounding or the solver fails (entries past its range).
+fn verdict(cl: &ClosedLoop, eps: f64) -> Option<bool> {
+    cl.boundary_margin(eps).ok().and_then(|m| m.verdict)
+}
+
+/// One end of the segment: walks `points` (ordered away from the nominal, which is
+/// `from`) until the verdict changes (then bisects), or it can no longer be taken (then
+/// the end is a bound: the segment reaches at least that far).
+fn walk(
+    cl: &ClosedLoop,
+    from: f64,
+    stable: bool,
+    points: impl Iterator<Item = f64>,
+) -> Result<(f64, bool, f64), LoopError> {
+    let mut last = from;
+    for p in points {
+        match verdict(cl, p) {
+            Some(v) if v == stable => last = p,
+            Some(_) => {
+                let (lo, hi) = if p < last { (p, last) } else { (last, p) };
+                let c = bisect(cl, lo, hi)?;
+                return Ok((c, false, uncertainty(cl, c)));
+            }
+            None => return Ok((last, true, 0.0)),
+        }
+    }
+    Ok((last, true, 0.0))
+}
+
+/// The relative uncertainty of the crossing `c`: the margin's error bound over the margin's
+/// slope in `ln eps` across `c (1 +- 1e-6)`.
+fn uncertainty(cl: &ClosedLoop, c: f64) -> f64 {
+    let h = 1e-6;
+    match (
+        cl.boundary_margin(c * (1.0 - h)),
+        cl.boundary_margin(c * (1.0 + h)),
+    ) {
+        (Ok(m0), Ok(m1)) => {
+            let slope = (m1.value - m0.value).abs() / (2.0 * h);
+            let u = m0.error.max(m1.error) / slope;
+            if u.is_finite() {
+                u.max(cl.neglected).max(1e-12)
             } else {
-                hi = mid;
+                1.0
             }
         }
-        let refined = 0.5 * (lo + hi);
-        if crossings
-            .last()
-            .is_none_or(|&p| (refined - p).abs() > 1e-9 * refined.abs())
-        {
-            crossings.push(refined);
-        }
+        _ => 1.0,
     }
-    let nominal_stable = margin(1.0) < 0.0;
-    let low = crossings
+}
+
+/// The stable range of `eps` around the loop's own `eps` (see the module docs).
+pub fn stable_range(cl: &ClosedLoop) -> Result<EpsRange, LoopError> {
+    let nominal = cl.eps;
+    let Some(nominal_stable) = verdict(cl, nominal) else {
+        let m = cl.boundary_margin(nominal)?;
+        return Err(LoopError::Unresolved(format!(
+            "at eps = {} the stability margin of the poles ({}) lies within its rounding error ({}): the loop's time scales span too far for double precision",
+            sig7(nominal),
+            sig7(m.value),
+            sig7(m.error)
+        )));
+    };
+    let candidates = cl.crossing_candidates()?;
+    let points = sample_points(nominal, &candidates);
+    let at = points
         .iter()
-        .copied()
-        .filter(|&c| c < 1.0)
-        .fold(0.0, f64::max);
-    let high = crossings
+        .position(|&p| p == nominal)
+        .ok_or(LoopError::Eigen)?;
+    let (low, low_is_bound, low_uncertainty) = walk(
+        cl,
+        nominal,
+        nominal_stable,
+        points[..at].iter().rev().copied(),
+    )?;
+    // upward past the last sample point, on the guard grid, to the ceiling
+    let step = 10f64.powf(1.0 / PER_DECADE);
+    let top = *points.last().unwrap_or(&nominal);
+    let beyond = std::iter::successors(Some(top * step), move |p| {
+        (p * step < EPS_CEILING).then_some(p * step)
+    });
+    let (high, high_is_bound, high_uncertainty) = walk(
+        cl,
+        nominal,
+        nominal_stable,
+        points[at + 1..].iter().copied().chain(beyond),
+    )?;
+    if nominal_stable && high_is_bound {
+        return Err(LoopError::Unresolved(format!(
+            "the loop stays stable up to eps = {}, where the poles no longer resolve it; its upper end was not located",
+            sig7(high)
+        )));
+    }
+    let crossings = [(low, low_is_bound), (high, high_is_bound)]
         .iter()
-        .copied()
-        .filter(|&c| c > 1.0)
-        .fold(f64::INFINITY, f64::min);
+        .filter(|(_, bound)| !bound)
+        .map(|(e, _)| *e)
+        .collect();
     Ok(EpsRange {
         low,
+        low_is_bound,
         high,
+        high_is_bound,
+        low_uncertainty,
+        high_uncertainty,
         crossings,
+        nominal,
         nominal_stable,
     })
 }

@@ -70,6 +70,9 @@ pub enum LoopError {
     /// An eigenvalue computation failed.
     #[error("the eigenvalues of the closed loop did not converge")]
     Eigen,
+    /// A valid question the analysis could not answer to its stated accuracy.
+    #[error("{0}")]
+    Unresolved(String),
     /// The loop is unstable where a stationary quantity was asked for.
     #[error("the closed loop is unstable: no stationary response exists")]
     Unstable,
@@ -80,6 +83,10 @@ impl From<DiscretizeError> for LoopError {
         Self::Design(e.to_string())
     }
 }
+
+/// A current lag of at most this fraction of the loop's shortest time scale is left out of
+/// the model ([`AxisLoop::modelled_lag`]).
+pub const NEGLIGIBLE_LAG: f64 = 1e-7;
 
 /// One axis of the loop: plant, observer design and law.
 #[derive(Clone, Debug, PartialEq)]
@@ -130,6 +137,16 @@ pub struct ClosedLoop {
     pub d: Mat<f64>,
     /// `A` without the plant input (`eps = 0`)
     pub a0: Mat<f64>,
+    /// `A_0 - I` for the sampled loop, built without the cancellation of forming it from
+    /// `A_0` (the shifted form `z = 1 + delta` keeps the slow poles of a fast sampled loop
+    /// accurate: `|z| < 1` iff `Re delta + |delta|^2 / 2 < 0`); `A_0` itself for the
+    /// continuous loop
+    pub a0_shift: Mat<f64>,
+    /// the model's `eps`, at which `a` is taken
+    pub eps: f64,
+    /// the relative size of what the model leaves out: `tau_i / t_min` of a neglected lag
+    /// ([`AxisLoop::modelled_lag`]), else 0; the answers carry it in their uncertainty
+    pub neglected: f64,
     /// the plant's input column per unit `eps` (`n x 1`)
     pub b_eps: Mat<f64>,
     /// the force command's row in the state (`1 x n`), `u = k^T z + ...`
@@ -227,7 +244,35 @@ impl AxisLoop {
 
     /// Number of plant states: `(q, q')`, plus `eps F` with the lag.
     fn plant_states(&self) -> usize {
-        2 + usize::from(self.lag.is_some())
+        2 + usize::from(self.modelled_lag().is_some())
+    }
+
+    /// The loop's shortest time scale (s): the least of the sample time, `1 / max|s_i|` of
+    /// the observer poles, `1 / sqrt(k_p)`, `1 / k_d` and `M / D`.
+    pub fn shortest_time_scale(&self) -> f64 {
+        let fastest_pole = match &self.poles {
+            Some(p) => p.as_slice().iter().map(|s| s.norm()).fold(0.0, f64::max),
+            None => self.bandwidth,
+        };
+        [
+            self.sample_time,
+            1.0 / fastest_pole,
+            1.0 / self.kp.sqrt(),
+            1.0 / self.kd,
+            self.mass / self.damping,
+        ]
+        .into_iter()
+        .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The current lag the model keeps: `None` without one, and `None` when `tau_i` is at
+    /// most [`NEGLIGIBLE_LAG`] times [`AxisLoop::shortest_time_scale`]. Such a lag changes
+    /// the loop by about `tau_i / t_min` relative (a singular perturbation), below what any
+    /// answer resolves, while its pole at `-1 / tau_i` (down to `-1e300`) would swamp the
+    /// eigenvalues of the rest: the answers are the lag-free ones, continuously.
+    pub fn modelled_lag(&self) -> Option<f64> {
+        self.lag
+            .filter(|&tau| tau > NEGLIGIBLE_LAG * self.shortest_time_scale())
     }
 
     /// The continuous plant `x_p' = A x_p + eps b_u u + b_d d`.
@@ -239,7 +284,7 @@ impl AxisLoop {
         a[(0, 1)] = 1.0;
         a[(1, 1)] = -self.damping / self.mass;
         bd[(1, 0)] = 1.0 / self.mass;
-        match self.lag {
+        match self.modelled_lag() {
             None => bu[(1, 0)] = 1.0 / self.mass,
             Some(tau) => {
                 a[(1, 2)] = 1.0 / self.mass;
@@ -278,7 +323,7 @@ impl AxisLoop {
         let poles = self.observer_poles()?;
         let lc = axis_discrete(&poles, t)?.gains;
         let (ap, bu, bd) = self.plant();
-        let (phi_p, gam_u, gam_d) = zoh(&ap, &bu, &bd, t);
+        let (phi_p_shift, gam_u, gam_d) = zoh(&ap, &bu, &bd, t);
         // the measured state: q, or with the delay a register holding q[k-1]
         let np = ap.nrows() + usize::from(self.measurement_delay);
         let meas = if self.measurement_delay { np - 1 } else { 0 };
@@ -320,28 +365,34 @@ impl AxisLoop {
                 hmat[(i, np + j)] = if i == j { 1.0 } else { 0.0 } - lcij;
             }
         }
-        let mut a0 = Mat::<f64>::zeros(nz, nz);
+        // A_0 - I, entry by entry without the cancellation: the plant's e^(A T) - I from
+        // its own series, the observer's Phi H - [0 I] = Phi (H - [0 I]) + (Phi - I) [0 I]
+        // with Phi - I strictly upper triangular
+        let mut shift = Mat::<f64>::zeros(nz, nz);
         let mut b = Mat::<f64>::zeros(nz, INPUTS.len());
         let mut b_eps = Mat::<f64>::zeros(nz, 1);
-        for i in 0..phi_p.nrows() {
-            for j in 0..phi_p.nrows() {
-                a0[(i, j)] = phi_p[(i, j)];
+        for i in 0..phi_p_shift.nrows() {
+            for j in 0..phi_p_shift.nrows() {
+                shift[(i, j)] = phi_p_shift[(i, j)];
             }
             b_eps[(i, 0)] = gam_u[(i, 0)];
             b[(i, 4)] = gam_d[(i, 0)];
         }
         if self.measurement_delay {
             // register[k+1] = q[k]
-            a0[(meas, 0)] = 1.0;
+            shift[(meas, 0)] = 1.0;
+            shift[(meas, meas)] = -1.0;
         }
         // eta-[k+1] = Phi (H z + h w) + Gamma (k_row z + g w)
         for i in 0..n {
             for j in 0..nz {
-                let mut s = gamma[i] * k_row[(0, j)];
+                let mut s_shift = gamma[i] * k_row[(0, j)];
                 for l in 0..n {
-                    s += phi[(i, l)] * hmat[(l, j)];
+                    let unit = if j == np + l { 1.0 } else { 0.0 };
+                    let phi_shift = if l == i { 0.0 } else { phi[(i, l)] };
+                    s_shift += phi[(i, l)] * (hmat[(l, j)] - unit) + phi_shift * unit;
                 }
-                a0[(np + i, j)] = s;
+                shift[(np + i, j)] = s_shift;
             }
             let phil: f64 = (0..n).map(|l| phi[(i, l)] * lc[l]).sum();
             for (w, gw) in g.iter().enumerate() {
@@ -349,7 +400,8 @@ impl AxisLoop {
             }
             b[(np + i, 3)] += phil;
         }
-        Ok(self.assemble(a0, b, b_eps, k_row, &g, Some(t)))
+        let a0 = Mat::from_fn(nz, nz, |i, j| shift[(i, j)] + f64::from(u8::from(i == j)));
+        Ok(self.assemble(a0, shift, b, b_eps, k_row, &g, Some(t)))
     }
 
     /// The continuous-time loop of the paper (see the module docs).
@@ -405,16 +457,19 @@ impl AxisLoop {
                 }
             }
         }
-        Ok(self.assemble(a0, b, b_eps, k_row, &g, None))
+        let shift = a0.clone();
+        Ok(self.assemble(a0, shift, b, b_eps, k_row, &g, None))
     }
 }
 
 impl AxisLoop {
     /// The loop at the model's `eps` from its `eps = 0` part: the plant's input column
     /// `b_eps` times the force `u = k_row z + g w` added to the state and input matrices.
+    #[allow(clippy::too_many_arguments)]
     fn assemble(
         &self,
         a0: Mat<f64>,
+        a0_shift: Mat<f64>,
         mut b: Mat<f64>,
         b_eps: Mat<f64>,
         k_row: Mat<f64>,
@@ -436,6 +491,12 @@ impl AxisLoop {
             a,
             b,
             a0,
+            a0_shift,
+            eps: self.eps,
+            neglected: match (self.lag, self.modelled_lag()) {
+                (Some(tau), None) => tau / self.shortest_time_scale(),
+                _ => 0.0,
+            },
             b_eps,
             k_row,
             sample_time,
@@ -525,8 +586,9 @@ fn feedthrough(g: &[f64; 5]) -> Mat<f64> {
     d
 }
 
-/// Exact ZOH of `x' = A x + b_u u + b_d d` over `t`: `(e^(A t), int e^(A s) b_u, int e^(A s)
-/// b_d)`, from the exponential of the augmented matrix `[[A, b_u, b_d], [0, 0, 0]] t`.
+/// Exact ZOH of `x' = A x + b_u u + b_d d` over `t`: `(e^(A t) - I, int e^(A s) b_u, int
+/// e^(A s) b_d)`, from the exponential of the augmented matrix `[[A, b_u, b_d], [0, 0, 0]]
+/// t` (its part minus the identity, [`expm_minus_identity`]).
 fn zoh(a: &Mat<f64>, bu: &Mat<f64>, bd: &Mat<f64>, t: f64) -> (Mat<f64>, Mat<f64>, Mat<f64>) {
     let n = a.nrows();
     let mut m = Mat::<f64>::zeros(n + 2, n + 2);
@@ -537,7 +599,7 @@ fn zoh(a: &Mat<f64>, bu: &Mat<f64>, bd: &Mat<f64>, t: f64) -> (Mat<f64>, Mat<f64
         m[(i, n)] = bu[(i, 0)] * t;
         m[(i, n + 1)] = bd[(i, 0)] * t;
     }
-    let e = expm(&m);
+    let e = expm_minus_identity(&m);
     (
         Mat::from_fn(n, n, |i, j| e[(i, j)]),
         Mat::from_fn(n, 1, |i, _| e[(i, n)]),
@@ -549,6 +611,13 @@ fn zoh(a: &Mat<f64>, bu: &Mat<f64>, bd: &Mat<f64>, t: f64) -> (Mat<f64>, Mat<f64
 /// 20 terms leave a truncation below `0.5^21 / 21! < 1e-25` relative. For the small, mildly
 /// scaled plant matrices here (`||A T||` up to about 100).
 pub fn expm(m: &Mat<f64>) -> Mat<f64> {
+    expm_minus_identity(m) + Mat::<f64>::identity(m.nrows(), m.nrows())
+}
+
+/// `e^M - I` without the cancellation of forming it from `e^M`: the Taylor series without
+/// its first term on `X = M / 2^s` (1-norm at most 1/2, 20 terms), then `s` doublings
+/// `E <- 2 E + E^2` (as `e^(2X) - I = (E + I)^2 - I`).
+pub fn expm_minus_identity(m: &Mat<f64>) -> Mat<f64> {
     let n = m.nrows();
     let norm = (0..n)
         .map(|j| (0..n).map(|i| m[(i, j)].abs()).sum::<f64>())
@@ -561,13 +630,13 @@ pub fn expm(m: &Mat<f64>) -> Mat<f64> {
     let scale = 0.5f64.powi(s);
     let x = Mat::from_fn(n, n, |i, j| m[(i, j)] * scale);
     let mut term = Mat::<f64>::identity(n, n);
-    let mut sum = Mat::<f64>::identity(n, n);
+    let mut sum = Mat::<f64>::zeros(n, n);
     for k in 1..=20 {
         term = &term * &x * faer::Scale(1.0 / k as f64);
         sum += &term;
     }
     for _ in 0..s {
-        sum = &sum * &sum;
+        sum = &sum * &sum + &sum * faer::Scale(2.0);
     }
     sum
 }
@@ -585,6 +654,9 @@ impl ClosedLoop {
         let similar = |m: &Mat<f64>| Mat::from_fn(n, n, |i, j| m[(i, j)] * d[j] / d[i]);
         Self {
             a0: similar(&self.a0),
+            a0_shift: similar(&self.a0_shift),
+            eps: self.eps,
+            neglected: self.neglected,
             a: bal.matrix,
             b: Mat::from_fn(n, self.b.ncols(), |i, j| self.b[(i, j)] / d[i]),
             b_eps: Mat::from_fn(n, 1, |i, _| self.b_eps[(i, 0)] / d[i]),

@@ -179,11 +179,11 @@ impl ClosedLoop {
             })
         };
         let db = |ratio: f64| 20.0 * ratio.log10();
-        let gain_db = range.high.is_finite().then(|| Margin {
+        let gain_db = (!range.high_is_bound).then(|| Margin {
             value: db(range.high / eps),
             omega: boundary_omega(range.high),
         });
-        let gain_low_db = (range.low > 0.0).then(|| Margin {
+        let gain_low_db = (!range.low_is_bound).then(|| Margin {
             value: db(range.low / eps),
             omega: boundary_omega(range.low),
         });

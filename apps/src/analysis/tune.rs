@@ -27,7 +27,7 @@
 //! assert!(c[0].accepted);
 //! ```
 
-use super::eps_range::stable_range;
+use super::eps_range::{stable_range, EpsRange};
 use super::loop_model::AxisLoop;
 use super::noise::noise_rms;
 use rayon::prelude::*;
@@ -85,8 +85,9 @@ pub struct Candidate {
     pub accepted: bool,
     /// why not, if not
     pub reason: Option<String>,
-    /// the stable eps range `[low, high]` around 1 (`high` null when unbounded)
-    pub eps_range: Option<[Option<f64>; 2]>,
+    /// the stable eps range around 1 (absent when the analysis did not get that far)
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub eps_range: Option<EpsRange>,
     /// `1 / max |S|`
     pub modulus: Option<f64>,
     /// RMS position error from the noise (m)
@@ -121,10 +122,7 @@ fn evaluate(spec: &TuneSpec, order: usize, bandwidth: f64) -> Candidate {
         if !range.nominal_stable {
             return Err("unstable at eps = 1".into());
         }
-        c.eps_range = Some([
-            Some(range.low),
-            range.high.is_finite().then_some(range.high),
-        ]);
+        c.eps_range = Some(range.clone());
         let modulus = cl.modulus_margin(1.0, 1000).value;
         c.modulus = Some(modulus);
         let noise = noise_rms(&cl, spec.noise)
@@ -139,10 +137,7 @@ fn evaluate(spec: &TuneSpec, order: usize, bandwidth: f64) -> Candidate {
         c.ripple_amplitude = Some(ripple);
         c.total_rms = Some((noise * noise + 0.5 * ripple * ripple).sqrt());
         if range.low >= spec.eps.0 || range.high <= spec.eps.1 {
-            return Err(format!(
-                "stable for eps in ({:.3}, {:.3}) only",
-                range.low, range.high
-            ));
+            return Err(format!("stable for eps in {} only", range.describe()));
         }
         if modulus < spec.min_modulus {
             return Err(format!(
