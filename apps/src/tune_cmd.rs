@@ -38,10 +38,17 @@ pub struct TuneArgs {
     /// The highest order tried, in 1..=12 (every order from 1).
     #[arg(long, default_value_t = 8, allow_hyphen_values = true)]
     pub max_order: usize,
-    /// The bandwidths tried: this many, in 2..=50, logarithmically spaced from 10 rad/s to
-    /// 0.3 / T.
+    /// The bandwidths tried: this many, in 2..=50, logarithmically spaced from
+    /// --min-bandwidth to --max-bandwidth.
     #[arg(long, default_value_t = 25, allow_hyphen_values = true)]
     pub points: usize,
+    /// The lowest bandwidth tried (rad/s), in [1e-3, 1e6]; default 10.
+    #[arg(long, allow_hyphen_values = true)]
+    pub min_bandwidth: Option<f64>,
+    /// The highest bandwidth tried (rad/s), in [1e-3, 1e6] with w_o T <= 10 and above
+    /// --min-bandwidth; default 0.3 / T (at most 1e6).
+    #[arg(long, allow_hyphen_values = true)]
+    pub max_bandwidth: Option<f64>,
     /// Rows of the table, in 1..=1000.
     #[arg(long, default_value_t = 10, allow_hyphen_values = true)]
     pub top: usize,
@@ -58,6 +65,11 @@ struct TuneReport {
     ripple_force: f64,
     min_modulus: f64,
     eps_range: [f64; 2],
+    /// the bandwidth grid's ends (rad/s)
+    bandwidth_grid: [f64; 2],
+    /// where the best design lies on an end of the grid: `"min-bandwidth"` or
+    /// `"max-bandwidth"` (the optimum may lie beyond it: move that end), else `"inside"`
+    best_on_grid_edge: &'static str,
     /// every design, accepted ones first by predicted RMS error
     candidates: Vec<Candidate>,
 }
@@ -96,11 +108,38 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
             args.top
         )));
     }
-    let top = 0.3 / p.sample_time;
+    let bottom = args.min_bandwidth.unwrap_or(10.0);
+    // 0.3 / T to 12 digits (3000, not 2999.9999999999995)
+    let top = args.max_bandwidth.unwrap_or_else(|| {
+        format!("{:.11e}", (0.3 / p.sample_time).min(1e6))
+            .parse()
+            .unwrap_or(1e6)
+    });
+    range_check("--min-bandwidth", bottom, 1e-3, 1e6, false, "[1e-3, 1e6]")?;
+    range_check("--max-bandwidth", top, 1e-3, 1e6, false, "[1e-3, 1e6]")?;
+    if top * p.sample_time > 10.0 {
+        return Err(Failure::usage(format!(
+            "--max-bandwidth {}: w_o T = {} must be <= 10",
+            num(top),
+            num(top * p.sample_time)
+        )));
+    }
+    if bottom >= top {
+        return Err(Failure::usage(format!(
+            "--min-bandwidth {} must lie below the highest bandwidth tried, {} rad/s{}",
+            num(bottom),
+            num(top),
+            if args.max_bandwidth.is_none() {
+                " (0.3 / T; set --max-bandwidth)"
+            } else {
+                ""
+            }
+        )));
+    }
     let spec = TuneSpec {
         orders: (1..=args.max_order).collect(),
         bandwidths: (0..args.points)
-            .map(|k| 10.0 * (top / 10.0).powf(k as f64 / (args.points - 1) as f64))
+            .map(|k| bottom * (top / bottom).powf(k as f64 / (args.points - 1) as f64))
             .collect(),
         noise: p.noise,
         ripple: (p.ripple_frequency, p.ripple_force),
@@ -113,8 +152,9 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
         return Err(Failure {
             code: 1,
             message: format!(
-                "no design of order 1..={} and bandwidth 10..{} rad/s is stable for eps in [{}, {}] with a modulus margin of at least {}",
+                "no design of order 1..={} and bandwidth {}..{} rad/s is stable for eps in [{}, {}] with a modulus margin of at least {}",
                 args.max_order,
+                num(bottom),
                 num(top),
                 num(lo),
                 num(hi),
@@ -128,6 +168,17 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
         ripple_force: p.ripple_force,
         min_modulus: args.min_modulus,
         eps_range: [lo, hi],
+        bandwidth_grid: [bottom, top],
+        best_on_grid_edge: {
+            let w = candidates[0].bandwidth;
+            if w == spec.bandwidths[0] {
+                "min-bandwidth"
+            } else if w == spec.bandwidths[spec.bandwidths.len() - 1] {
+                "max-bandwidth"
+            } else {
+                "inside"
+            }
+        },
         candidates,
     };
     let text = match args.format {
@@ -178,6 +229,14 @@ fn table(r: &TuneReport, top: usize) -> String {
             c.ripple_amplitude.unwrap_or(f64::NAN),
             c.modulus.unwrap_or(f64::NAN),
         ));
+    }
+    match r.best_on_grid_edge {
+        "inside" => {}
+        edge => s.push_str(&format!(
+            "\nnote: the best design lies on the grid's {} end ({} rad/s): the optimum may lie beyond it; move it with --{edge}\n",
+            if edge == "min-bandwidth" { "lower" } else { "upper" },
+            num(if edge == "min-bandwidth" { r.bandwidth_grid[0] } else { r.bandwidth_grid[1] }),
+        )),
     }
     let rejected = r.candidates.iter().filter(|c| !c.accepted).count();
     s.push_str(&format!(

@@ -418,3 +418,79 @@ fn no_table_prints_infinity() {
         assert!(!out.contains("inf"), "{args:?}: {out}");
     }
 }
+
+#[test]
+fn every_design_tune_ranks_is_stable_over_the_required_range_by_the_second_method() {
+    // the fast loop whose first pick was once unstable inside the required range
+    let (code, out, err) = geso(&[
+        "tune",
+        "-b",
+        "1e6",
+        "-t",
+        "1e-7",
+        "--eps-range",
+        "0.8,1000",
+        "-f",
+        "json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let accepted: Vec<&serde_json::Value> = v["candidates"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["accepted"] == true)
+        .collect();
+    assert!(!accepted.is_empty());
+    for c in accepted {
+        let axis = geso::analysis::loop_model::AxisLoop {
+            order: c["order"].as_u64().unwrap() as usize,
+            bandwidth: c["bandwidth"].as_f64().unwrap(),
+            mass: 1e-6,
+            damping: 2.5,
+            sample_time: 1e-7,
+            ..geso::analysis::loop_model::AxisLoop::paper(1.0, Some(50e-6)).unwrap()
+        };
+        let cl = axis.sampled().unwrap();
+        // the scan, denser than tune's own, across the whole required range
+        let steps = 400;
+        for k in 0..=steps {
+            let eps = 0.8 * (1000f64 / 0.8).powf(k as f64 / steps as f64);
+            assert_eq!(
+                geso::analysis::eps_scan::verdict_at(&cl, eps),
+                Some(true),
+                "m = {} w_o = {} at eps = {eps}",
+                axis.order,
+                axis.bandwidth
+            );
+        }
+    }
+}
+
+#[test]
+fn tune_says_when_its_pick_lies_on_an_end_of_the_bandwidth_grid() {
+    let (code, out, err) = geso(&["tune", "--max-bandwidth", "100"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("the best design lies on the grid's lower end (10 rad/s)")
+            && out.contains("move it with --min-bandwidth"),
+        "{out}"
+    );
+    let (_, json, _) = geso(&["tune", "--max-bandwidth", "100", "-f", "json"]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v["best_on_grid_edge"], "min-bandwidth");
+    assert_eq!(v["bandwidth_grid"], serde_json::json!([10.0, 100.0]));
+    let (_, json, _) = geso(&["tune", "-f", "json"]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v["best_on_grid_edge"], "inside");
+    for (args, needle) in [
+        (&["tune", "--min-bandwidth", "0"][..], "--min-bandwidth 0: must be in [1e-3, 1e6]"),
+        (&["tune", "--max-bandwidth", "2e6"][..], "--max-bandwidth 2e6: must be in [1e-3, 1e6]"),
+        (&["tune", "--max-bandwidth", "2e5"][..], "--max-bandwidth 2e5: w_o T = 20 must be <= 10"),
+        (&["tune", "--min-bandwidth", "5000"][..], "--min-bandwidth 5000 must lie below the highest bandwidth tried, 3000 rad/s (0.3 / T; set --max-bandwidth)"),
+    ] {
+        let (code, _, err) = geso(args);
+        assert_eq!(code, 2, "{args:?}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}

@@ -302,3 +302,30 @@ fn the_shifted_exponential_keeps_its_digits_near_the_identity() {
     assert!((e[(0, 1)] - t * (a * t).exp()).abs() <= 1e-15 * t);
     assert_eq!(e[(1, 0)], 0.0);
 }
+
+#[test]
+fn the_hessenberg_loop_gain_is_the_factorized_one() {
+    // the fast evaluation of L(w) against faer's LU of (z I - A_0), where the margins are
+    // read (|L| in [1e-3, 1e3]); the fast one works in the shifted form (z - 1, A_0 - I),
+    // the LU on z I - A_0 loses about u / |z - 1| to the cancellation near z = 1 (the
+    // integrator's pole): 1.5e-9 relative at w T = 4e-6
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+    for _ in 0..20 {
+        let axis = engineering_loop(&mut rng);
+        for cl in [axis.sampled().unwrap(), axis.continuous().unwrap()] {
+            let fast = cl.loop_gain_fn(axis.eps);
+            let top = cl.top_frequency();
+            for k in 0..50 {
+                let w = top * 10f64.powf(-6.0 * k as f64 / 49.0) * 0.999;
+                let (a, b) = (fast(w), cl.loop_gain(axis.eps, w));
+                if !(1e-3..=1e3).contains(&b.norm()) {
+                    continue;
+                }
+                assert!(
+                    (a - b).norm() <= 1e-8 * b.norm(),
+                    "{axis:?} at {w}: {a} against {b}"
+                );
+            }
+        }
+    }
+}

@@ -2,29 +2,28 @@
 //! stable: candidates from the eigenvalue crossing conditions of the parametrized closed
 //! loop, each verdict taken from the poles themselves.
 //!
-//! The closed loop is `A(eps) = A_0 + eps b k^T` ([`ClosedLoop`]). Stability can only change
-//! where an eigenvalue crosses the boundary:
+//! The closed loop is `A(eps) = A_0 + eps b k^T` ([`ClosedLoop`]), rank one in `eps`.
+//! Around the loop's own `e_0`, with `G(z) = k^T (z I - A(e_0))^-1 b`,
+//! `det(z I - A(e_0 + delta)) = det(z I - A(e_0)) (1 - delta G(z))`: a pole sits at `z`
+//! exactly when `delta = 1 / G(z)`. Stability can only change where a pole crosses the
+//! boundary, so at `delta = 1 / G(z)` for `z` on the boundary where `G(z)` is real:
 //!
-//! * sampled: `|lambda| = 1`. Then `lambda_i lambda_j = 1` for a pair (the eigenvalue and its
-//!   conjugate, or a real `+-1` with itself), so the Stein operator `X -> A X A^T - X` on
-//!   symmetric matrices is singular (its eigenvalues are `lambda_i lambda_j - 1`, `i <= j`;
-//!   the symmetric half of the Kronecker product `A (x) A - I`, `n (n + 1) / 2` unknowns).
-//!   It is formed in the shifted form `A = I + Delta`, `Delta X + X Delta^T + Delta X
-//!   Delta^T`, from `Delta = A - I` built without cancellation
-//!   ([`ClosedLoop::a0_shift`]): a fast sampled loop has its slow poles within `1e-7` of
-//!   `z = 1`;
-//! * continuous: `Re lambda = 0`. Then `lambda_i + lambda_j = 0`, so the Lyapunov operator
-//!   `X -> A X + X A^T` on symmetric matrices is singular.
+//! * sampled, `|z| = 1`: there `1 / z` is the conjugate of `z`, and `G(z)` is real iff
+//!   `G(z) = G(1 / z)`;
+//! * continuous, `z = j w`: `G(z)` is real iff `G(z) = G(-z)`.
 //!
-//! With `eps = e_0 + delta` around the loop's own `eps`, the singular points are a quadratic
-//! (sampled) or linear (continuous) eigenvalue problem in `delta`, solved as a standard
-//! eigenvalue problem in `mu = 1 / delta`. Its real roots are **candidates** only: they are
-//! accurate to a few digits on badly scaled loops, and some are pairs like `lambda`,
-//! `1 / lambda` off the boundary. The verdicts come from the poles: stability is taken at
-//! sample points between the candidates (their geometric means) and on a grid of 8 points
-//! per decade, walking out from the loop's `eps`; where it changes between two neighbouring
-//! sample points, bisection of the stability margin (`Re delta + |delta|^2 / 2` of the
-//! eigenvalues of `Delta`, or `Re lambda`) locates the crossing to `1e-12` relative.
+//! Those `z` are finite eigenvalues of a pencil of size `2 n + 1` in `(x_1, x_2, u)`:
+//! `(z I - A) x_1 = b u`, `(I - z A) x_2 = b u`, `k^T x_1 = z k^T x_2` (sampled; `(z I + A)
+//! x_2 = b u`, `k^T x_1 = -k^T x_2` continuous), solved by QZ. The eigenvalues on the
+//! boundary (to `1e-3` relative), mapped through `1 / G`, are **candidates** only: on a
+//! badly scaled loop they are accurate to a few digits, and some are touches that change
+//! nothing. The verdicts come from the poles: stability is taken at sample points between
+//! the candidates (their geometric means) and on a grid of 8 points per decade, walking
+//! out from the loop's `eps`; where it changes between two neighbouring sample points,
+//! bisection of the stability margin (`Re delta + |delta|^2 / 2` of the eigenvalues of
+//! `A - I`, built without cancellation ([`ClosedLoop::a0_shift`]): a fast sampled loop has
+//! its slow poles within `1e-7` of `z = 1`; or `Re lambda`) locates the crossing to `1e-12`
+//! relative.
 //!
 //! **The ends.**
 //! * Upward, the loop is unstable for every large enough `eps`: the closed-loop
@@ -116,7 +115,10 @@ impl EpsRange {
     pub fn describe(&self) -> String {
         let end = |v: f64, bound: bool, word: &str, u: f64| {
             if bound {
-                format!("{word} {}", sig7(v))
+                format!(
+                    "{word} {}",
+                    observer_design::limits::num(sig7(v).parse().unwrap_or(v))
+                )
             } else if u > 5e-7 {
                 format!("{} (+-{u:.1e} relative)", sig7(v))
             } else {
@@ -138,23 +140,6 @@ impl EpsRange {
     }
 }
 
-/// The matrix of a linear map `T` of symmetric `n x n` matrices to symmetric ones, in the
-/// coordinates of their upper triangles (`n (n + 1) / 2` of them, basis `E_ij + E_ji`).
-fn symmetric_operator(n: usize, t: impl Fn(&Mat<f64>) -> Mat<f64>) -> Mat<f64> {
-    let pairs: Vec<(usize, usize)> = (0..n).flat_map(|i| (i..n).map(move |j| (i, j))).collect();
-    let mut m = Mat::<f64>::zeros(pairs.len(), pairs.len());
-    for (col, &(i, j)) in pairs.iter().enumerate() {
-        let mut basis = Mat::<f64>::zeros(n, n);
-        basis[(i, j)] = 1.0;
-        basis[(j, i)] = 1.0;
-        let image = t(&basis);
-        for (row, &(p, q)) in pairs.iter().enumerate() {
-            m[(row, col)] = image[(p, q)];
-        }
-    }
-    m
-}
-
 /// The stability margin of the poles at one `eps`, with its rounding error.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BoundaryMargin {
@@ -171,15 +156,42 @@ pub struct BoundaryMargin {
 }
 
 impl ClosedLoop {
-    /// The stability margin at `eps` ([`BoundaryMargin`]).
-    pub fn boundary_margin(&self, eps: f64) -> Result<BoundaryMargin, LoopError> {
+    /// `A(eps) - I` (sampled) or `A(eps)` (continuous) from [`ClosedLoop::a0_shift`], every
+    /// entry finite.
+    fn shifted_at(&self, eps: f64) -> Result<Mat<f64>, LoopError> {
         let n = self.a0.nrows();
         let m = Mat::from_fn(n, n, |i, j| {
             self.a0_shift[(i, j)] + eps * self.b_eps[(i, 0)] * self.k_row[(0, j)]
         });
-        if !m.col_iter().all(|c| c.iter().all(|v| v.is_finite())) {
-            return Err(LoopError::Eigen);
+        if m.col_iter().all(|c| c.iter().all(|v| v.is_finite())) {
+            Ok(m)
+        } else {
+            Err(LoopError::Eigen)
         }
+    }
+
+    /// [`BoundaryMargin::value`] alone, from the eigenvalues without the vectors (for the
+    /// bisections).
+    pub fn boundary_margin_value(&self, eps: f64) -> Result<f64, LoopError> {
+        let m = self.shifted_at(eps)?;
+        let sampled = self.sample_time.is_some();
+        Ok(m.eigenvalues()
+            .map_err(|_| LoopError::Eigen)?
+            .iter()
+            .map(|d| {
+                if sampled {
+                    d.re + 0.5 * d.norm_sqr()
+                } else {
+                    d.re
+                }
+            })
+            .fold(f64::NEG_INFINITY, f64::max))
+    }
+
+    /// The stability margin at `eps` ([`BoundaryMargin`]).
+    pub fn boundary_margin(&self, eps: f64) -> Result<BoundaryMargin, LoopError> {
+        let m = self.shifted_at(eps)?;
+        let n = m.nrows();
         let evd = m.eigen().map_err(|_| LoopError::Eigen)?;
         let (x, poles) = (evd.U(), evd.S());
         // left eigenvectors: the rows of X^-1, y_i^T = e_i^T X^-1, so y_i^T x_i = 1
@@ -234,68 +246,86 @@ impl ClosedLoop {
     /// Candidate crossings from the crossing conditions (see the module docs), ascending.
     fn crossing_candidates(&self) -> Result<Vec<f64>, LoopError> {
         let n = self.a0.nrows();
-        let b1 = &self.b_eps * &self.k_row;
+        let e0 = self.eps;
+        // G(z) = k^T (z I - A(e0))^-1 b: the loop crosses at eps = e0 + 1 / G(z) for z on
+        // the boundary where G(z) is real, that is where G(z) = G(1 / z) (sampled) or G(s)
+        // = G(-s) (continuous): the finite eigenvalues of a pencil of size 2 n + 1 in
+        // (x_1, x_2, u) with (z I - A) x_1 = b u, (I - z A) x_2 = b u, k^T x_1 = z k^T x_2
+        // (sampled), or (s I - A) x_1 = b u, (s I + A) x_2 = b u, k^T x_1 = -k^T x_2
         let sampled = self.sample_time.is_some();
-        let mut candidates = Vec::new();
-        let e_nom = self.eps;
-        for e0 in [e_nom, e_nom * (1.0 + 1e-3), e_nom * (1.0 - 7e-4)] {
-            let d = &self.a0_shift + &b1 * faer::Scale(e0);
-            let (k0, k1, k2) = if sampled {
-                (
-                    symmetric_operator(n, |x| &d * x + x * d.transpose() + &d * x * d.transpose()),
-                    symmetric_operator(n, |x| {
-                        &b1 * x
-                            + x * b1.transpose()
-                            + &b1 * x * d.transpose()
-                            + &d * x * b1.transpose()
-                    }),
-                    Some(symmetric_operator(n, |x| &b1 * x * b1.transpose())),
-                )
+        let a = &self.a0 + &self.b_eps * &self.k_row * faer::Scale(e0);
+        let size = 2 * n + 1;
+        let mut m = Mat::<f64>::zeros(size, size);
+        let mut nm = Mat::<f64>::zeros(size, size);
+        for i in 0..n {
+            for j in 0..n {
+                m[(i, j)] = -a[(i, j)];
+                if sampled {
+                    nm[(n + i, n + j)] = a[(i, j)];
+                } else {
+                    m[(n + i, n + j)] = a[(i, j)];
+                }
+            }
+            nm[(i, i)] = -1.0;
+            if sampled {
+                m[(n + i, n + i)] = 1.0;
             } else {
-                (
-                    symmetric_operator(n, |x| &d * x + x * d.transpose()),
-                    symmetric_operator(n, |x| &b1 * x + x * b1.transpose()),
-                    None,
-                )
-            };
-            let lu = k0.partial_piv_lu();
-            let x1 = lu.solve(&k1);
-            if !x1.col_iter().all(|c| c.iter().all(|v| v.is_finite())) {
+                nm[(n + i, n + i)] = -1.0;
+            }
+            m[(i, 2 * n)] = -self.b_eps[(i, 0)];
+            m[(n + i, 2 * n)] = -self.b_eps[(i, 0)];
+            m[(2 * n, i)] = self.k_row[(0, i)];
+            if sampled {
+                nm[(2 * n, n + i)] = self.k_row[(0, i)];
+            } else {
+                m[(2 * n, n + i)] = self.k_row[(0, i)];
+            }
+        }
+        let evd = m.generalized_eigen(&nm).map_err(|_| LoopError::Eigen)?;
+        let (alpha, beta) = (evd.S_a(), evd.S_b());
+        let mut candidates = Vec::new();
+        for i in 0..size {
+            if beta[i].norm() == 0.0 {
                 continue;
             }
-            let nn = k0.nrows();
-            // mu = 1 / delta: mu^2 K0 + mu K1 + K2 = 0 (sampled), mu K0 + K1 = 0 (continuous)
-            let companion = match &k2 {
-                Some(k2) => {
-                    let x2 = lu.solve(k2);
-                    Mat::from_fn(2 * nn, 2 * nn, |i, j| match (i < nn, j < nn) {
-                        (true, true) => -x1[(i, j)],
-                        (true, false) => -x2[(i, j - nn)],
-                        (false, true) => f64::from(u8::from(i - nn == j)),
-                        (false, false) => 0.0,
-                    })
-                }
-                None => Mat::from_fn(nn, nn, |i, j| -x1[(i, j)]),
-            };
-            if !companion
-                .col_iter()
-                .all(|c| c.iter().all(|v| v.is_finite()))
-            {
+            let z = alpha[i] / beta[i];
+            if !(z.re.is_finite() && z.im.is_finite()) {
                 continue;
             }
-            let Ok(mus) = companion.eigenvalues() else {
-                continue;
+            // on the boundary, to a generous tolerance: candidates only
+            let on_boundary = if sampled {
+                (z.norm() - 1.0).abs() <= 1e-3 * (z - 1.0).norm().max(1e-9)
+            } else {
+                z.re.abs() <= 1e-3 * z.norm().max(1e-300)
             };
-            for mu in mus {
-                if mu.norm() == 0.0 || mu.im.abs() > 1e-3 * mu.norm() {
-                    continue;
-                }
-                let eps = e0 + 1.0 / mu.re;
-                if eps.is_finite() && eps > EPS_FLOOR && eps < EPS_CEILING {
-                    candidates.push(eps);
-                }
+            if !on_boundary {
+                continue;
             }
-            break;
+            let w = if sampled {
+                z / z.norm()
+            } else {
+                num_complex::Complex64::new(0.0, z.im)
+            };
+            let resolvent = Mat::from_fn(n, n, |r, c| {
+                let d = if r == c {
+                    w
+                } else {
+                    num_complex::Complex64::new(0.0, 0.0)
+                };
+                d - a[(r, c)]
+            });
+            let rhs = Mat::from_fn(n, 1, |r, _| {
+                num_complex::Complex64::new(self.b_eps[(r, 0)], 0.0)
+            });
+            let x = resolvent.partial_piv_lu().solve(&rhs);
+            let g: num_complex::Complex64 = (0..n).map(|j| x[(j, 0)] * self.k_row[(0, j)]).sum();
+            if !(g.re.is_finite() && g.re != 0.0) || g.im.abs() > 1e-3 * g.norm() {
+                continue;
+            }
+            let eps = e0 + 1.0 / g.re;
+            if eps.is_finite() && eps > EPS_FLOOR && eps < EPS_CEILING {
+                candidates.push(eps);
+            }
         }
         candidates.sort_by(f64::total_cmp);
         candidates.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * b.abs());
@@ -325,13 +355,13 @@ fn sample_points(nominal: f64, candidates: &[f64]) -> Vec<f64> {
 /// Bisection (in `log eps`) of the stability change between `lo` and `hi`, to `1e-12`
 /// relative.
 fn bisect(cl: &ClosedLoop, mut lo: f64, mut hi: f64) -> Result<f64, LoopError> {
-    let stable_lo = cl.boundary_margin(lo)?.value < 0.0;
+    let stable_lo = cl.boundary_margin_value(lo)? < 0.0;
     for _ in 0..200 {
         if hi / lo - 1.0 <= 1e-12 {
             break;
         }
         let mid = (lo * hi).sqrt();
-        if (cl.boundary_margin(mid)?.value < 0.0) == stable_lo {
+        if (cl.boundary_margin_value(mid)? < 0.0) == stable_lo {
             lo = mid;
         } else {
             hi = mid;

@@ -137,6 +137,16 @@ pub fn verdict_at(cl: &ClosedLoop, eps: f64) -> Option<bool> {
     }
 }
 
+/// The first `eps` in `[lo, hi]` (its ends, and 40 points per decade between) where the
+/// scan does not find the loop stable (unstable, or no verdict), if any: the check `geso
+/// tune` makes of every design it accepts.
+pub fn unstable_in(cl: &ClosedLoop, lo: f64, hi: f64) -> Option<f64> {
+    let steps = ((hi / lo).log10() * 40.0).ceil().max(1.0) as usize;
+    (0..=steps)
+        .map(|k| lo * (hi / lo).powf(k as f64 / steps as f64))
+        .find(|&e| verdict_at(cl, e) != Some(true))
+}
+
 /// The scan (see the module docs) with `per_decade` points per decade, upward to
 /// `ceiling`.
 pub fn scan_range(cl: &ClosedLoop, per_decade: f64, ceiling: f64) -> Result<ScanRange, LoopError> {

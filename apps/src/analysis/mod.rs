@@ -7,6 +7,7 @@
 
 pub mod eps_range;
 pub mod eps_scan;
+pub mod hessenberg;
 pub mod loop_model;
 pub mod noise;
 pub mod response;

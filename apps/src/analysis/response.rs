@@ -84,6 +84,28 @@ impl ClosedLoop {
         m.partial_piv_lu().solve(&rhs)
     }
 
+    /// `L(w)` at the plant input, many frequencies: the transfer reduced once
+    /// ([`super::hessenberg`]), each frequency `O(n^2)`.
+    pub fn loop_gain_fn(&self, eps: f64) -> impl Fn(f64) -> Complex64 + '_ {
+        let n = self.a0.nrows();
+        let b: Vec<f64> = (0..n).map(|i| self.b_eps[(i, 0)]).collect();
+        let k: Vec<f64> = (0..n).map(|j| self.k_row[(0, j)]).collect();
+        // sampled: (z I - A_0) = (z - 1) I - (A_0 - I), with z - 1 = -2 sin^2(w T / 2) + j
+        // sin(w T) free of the cancellation near z = 1 (the shifted form of A_0)
+        let tf = super::hessenberg::HessenbergTransfer::new(&self.a0_shift, &b, &k);
+        let t = self.sample_time;
+        move |omega: f64| {
+            let z = match t {
+                Some(t) => {
+                    let half = 0.5 * omega * t;
+                    Complex64::new(-2.0 * half.sin().powi(2), (omega * t).sin())
+                }
+                None => Complex64::new(0.0, omega),
+            };
+            -tf.at(z) * eps
+        }
+    }
+
     /// `L(w)` at the plant input (see the module docs).
     pub fn loop_gain(&self, eps: f64, omega: f64) -> Complex64 {
         let x = self.resolvent(&self.a0, &self.b_eps, omega);
@@ -190,7 +212,8 @@ impl ClosedLoop {
         let w_max = self.top_frequency() * 0.9999;
         // seven decades below the top frequency (Nyquist: 3e-3 rad/s at 10 kHz)
         let grid = log_grid(1e-7 * w_max, w_max, 4000);
-        let mag = |w: f64| self.loop_gain(eps, w).norm();
+        let gain = self.loop_gain_fn(eps);
+        let mag = |w: f64| gain(w).norm();
         let mut phase: Option<Margin> = None;
         let mut delay: Option<Margin> = None;
         for pair in grid.windows(2) {
@@ -209,7 +232,7 @@ impl ClosedLoop {
                 }
             }
             let wc = (lo * hi).sqrt();
-            let l = self.loop_gain(eps, wc);
+            let l = gain(wc);
             // 180 deg + arg L, wrapped to (-180, 180]
             let mut pm = 180.0 + l.arg().to_degrees();
             if pm > 180.0 {
@@ -252,7 +275,8 @@ impl ClosedLoop {
     }
 
     fn modulus_margin_on(&self, eps: f64, grid: &[f64]) -> Margin {
-        let sens = |w: f64| (Complex64::new(1.0, 0.0) + self.loop_gain(eps, w)).norm();
+        let gain = self.loop_gain_fn(eps);
+        let sens = |w: f64| (Complex64::new(1.0, 0.0) + gain(w)).norm();
         let (k, _) = grid.iter().enumerate().map(|(k, &w)| (k, sens(w))).fold(
             (0, f64::INFINITY),
             |m, (k, s)| if s < m.1 { (k, s) } else { m },

@@ -12,7 +12,9 @@
 //!
 //! with `e_noise` the RMS position error from white sensor noise ([`super::noise`]) and
 //! `e_ripple` the steady error amplitude for the stated sinusoidal input force
-//! ([`AxisLoop::sinusoidal_disturbance`]). The candidates are returned best first, the
+//! ([`AxisLoop::sinusoidal_disturbance`]). Every design the crossing conditions accept is
+//! checked by the second method as well: the poles scanned across the required range
+//! ([`super::eps_scan::unstable_in`]). The candidates are returned best first, the
 //! rejected ones after them with the reason.
 //!
 //! ```
@@ -138,6 +140,13 @@ fn evaluate(spec: &TuneSpec, order: usize, bandwidth: f64) -> Candidate {
         c.total_rms = Some((noise * noise + 0.5 * ripple * ripple).sqrt());
         if range.low >= spec.eps.0 || range.high <= spec.eps.1 {
             return Err(format!("stable for eps in {} only", range.describe()));
+        }
+        // the second method: the scan's own verdicts across the required range
+        if let Some(bad) = super::eps_scan::unstable_in(&cl, spec.eps.0, spec.eps.1) {
+            return Err(format!(
+                "the second method (a scan of the poles) does not confirm stability at eps = {}",
+                super::eps_range::sig7(bad)
+            ));
         }
         if modulus < spec.min_modulus {
             return Err(format!(
