@@ -158,7 +158,7 @@ pub struct BoundaryMargin {
 impl ClosedLoop {
     /// `A(eps) - I` (sampled) or `A(eps)` (continuous) from [`ClosedLoop::a0_shift`], every
     /// entry finite.
-    fn shifted_at(&self, eps: f64) -> Result<Mat<f64>, LoopError> {
+    pub(crate) fn shifted_at(&self, eps: f64) -> Result<Mat<f64>, LoopError> {
         let n = self.a0.nrows();
         let m = Mat::from_fn(n, n, |i, j| {
             self.a0_shift[(i, j)] + eps * self.b_eps[(i, 0)] * self.k_row[(0, j)]
