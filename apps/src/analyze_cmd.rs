@@ -551,10 +551,12 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
                 message: e.to_string(),
             })?
         ),
-        AnalyzeFormat::Toml => toml::to_string(&without_nulls(value)).map_err(|e| Failure {
-            code: 1,
-            message: format!("TOML output: {e}"),
-        })?,
+        AnalyzeFormat::Toml => toml::to_string(&without_nulls(value))
+            .map(|t| observer_design::limits::toml_exponent_form(&t))
+            .map_err(|e| Failure {
+                code: 1,
+                message: format!("TOML output: {e}"),
+            })?,
     };
     if let Some(out) = outputs.pop() {
         figure(out, |path| bode(path, &rep))?;
@@ -592,11 +594,20 @@ fn table(rep: &AnalyzeReport) -> String {
                 .collect::<Vec<_>>()
                 .join(",")
         ),
-        None => format!("w_o = {} rad/s", a.bandwidth),
+        None => format!("w_o = {} rad/s", num(a.bandwidth)),
     };
     let mut s = format!(
-        "loop: m = {}, {observer}, T = {} s, M = {} kg, D = {} N s/m, eps = {}, lag = {} s, kp = {:.4}, kd = {:.4}, {} compensation, {}\n\n",
-        a.order, a.sample_time, a.mass, a.damping, a.eps, a.lag, a.kp, a.kd, a.compensation, a.controller
+        "loop: m = {}, {observer}, T = {} s, M = {} kg, D = {} N s/m, eps = {}, lag = {} s, kp = {}, kd = {}, {} compensation, {}\n\n",
+        a.order,
+        num(a.sample_time),
+        num(a.mass),
+        num(a.damping),
+        num(a.eps),
+        num(a.lag),
+        geso::analysis::eps_range::sig7(a.kp),
+        geso::analysis::eps_range::sig7(a.kd),
+        a.compensation,
+        a.controller
     );
     s.push_str("| | sampled loop | continuous-time loop |\n|---|---|---|\n");
     let both = |f: &dyn Fn(&LoopReport) -> String| (f(&rep.sampled), f(&rep.continuous));

@@ -218,7 +218,11 @@ pub fn table(b: &Bounds, order: usize) -> String {
     let mut names = vec!["q".to_string(), "q'".to_string(), "xi".to_string()];
     names.extend((1..order).map(|k| format!("xi^({k})")));
     let mut s = String::new();
-    let _ = writeln!(s, "bounds for |xi^(m)| <= kappa_m = {}", b.kappa);
+    let _ = writeln!(
+        s,
+        "bounds for |xi^(m)| <= kappa_m = {}",
+        observer_design::limits::num(b.kappa)
+    );
     let _ = writeln!(
         s,
         "bound (9), Q = I (whole error vector): r_P = {:.4e}, r_alpha = {:.4e}, proven radius = {}",

@@ -141,14 +141,13 @@ pub fn run(args: &CodegenArgs) -> Result<(), Failure> {
         );
         oh.write(c.header.as_bytes())?;
         oc.write(c.source.as_bytes())?;
-        eprintln!(
-            "wrote {} and {} ({} multiplications, {} additions per step)",
+        return crate::print_out(&format!(
+            "wrote {} and {} ({} multiplications, {} additions per step)\n",
             h.display(),
             src.display(),
             c.ops.multiplications,
             c.ops.additions
-        );
-        return Ok(());
+        ));
     }
     let generated = codegen::generate_float(&design, &args.name, args.float.into())
         .map_err(generate_failure)?;
@@ -160,12 +159,12 @@ pub fn run(args: &CodegenArgs) -> Result<(), Failure> {
         None => crate::print_out(&source)?,
         Some(path) => {
             Output::reserve(path, "--out")?.write(source.as_bytes())?;
-            eprintln!(
-                "wrote {} ({} multiplications, {} additions per step)",
+            crate::print_out(&format!(
+                "wrote {} ({} multiplications, {} additions per step)\n",
                 path.display(),
                 generated.ops.multiplications,
                 generated.ops.additions
-            );
+            ))?;
         }
     }
     Ok(())

@@ -88,8 +88,19 @@ pub fn read_design_file(
     crate::output::check_input(path, flag)?;
     let text = std::fs::read_to_string(path)
         .map_err(|e| Failure::usage(format!("{flag} {}: {e}", path.display())))?;
-    DesignFile::parse(&text, FileFormat::of_path(path))
-        .map_err(|e| Failure::usage(format!("{flag} {}: {e}", path.display())))
+    DesignFile::parse(&text, FileFormat::of_path(path)).map_err(|e| {
+        use observer_design::design_file::DesignFileError;
+        // a spec inside its ranges whose numerics fail is a valid request that cannot be
+        // carried out (exit 1, as `geso design` with the same flags); all else is bad input
+        let code = match &e {
+            DesignFileError::Spec(d) => design_failure(d.clone()).code,
+            _ => 2,
+        };
+        Failure {
+            code,
+            message: format!("{flag} {}: {e}", path.display()),
+        }
+    })
 }
 
 /// Gain synthesis methods of `geso design --synthesize`.
@@ -336,7 +347,7 @@ pub fn run(args: &DesignArgs) -> Result<(), Failure> {
     match &args.out {
         Some(out) => {
             crate::output::Output::reserve(out, "--out")?.write(format!("{text}\n").as_bytes())?;
-            eprintln!("wrote {}", out.display());
+            crate::print_out(&format!("wrote {}\n", out.display()))?;
         }
         None => crate::print_out(&format!("{text}\n"))?,
     }
@@ -415,7 +426,11 @@ pub fn table(d: &Design) -> String {
         }
     }
     let b = &d.bound;
-    let _ = writeln!(s, "\nbound (9) with Q = I, kappa_m = {}:", b.kappa);
+    let _ = writeln!(
+        s,
+        "\nbound (9) with Q = I, kappa_m = {}:",
+        observer_design::limits::num(b.kappa)
+    );
     let _ = writeln!(
         s,
         "  lambda_max(P) = {:.6e}   lambda_min(P) = {:.6e}   lambda_min(Q) = {:.6e}",

@@ -59,6 +59,9 @@ enum Command {
     Tune(tune_cmd::TuneArgs),
 }
 
+/// The longest error message printed, in characters (the rest is cut, with its length).
+const MESSAGE_CHARS: usize = 2000;
+
 /// Writes `text` to standard output; a closed pipe (`geso design | head`) ends the output
 /// quietly instead of panicking, any other write error (a full disk) is a failure (exit 1).
 pub fn print_out(text: &str) -> Result<(), Failure> {
@@ -124,7 +127,7 @@ fn main() -> ExitCode {
                 line.push(' ');
                 line.push_str(values.trim());
             }
-            eprintln!("{line}");
+            eprintln!("{}", observer_design::limits::quoted(&line, MESSAGE_CHARS));
             return ExitCode::from(2);
         }
     };
@@ -141,7 +144,12 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
-            eprintln!("error: {}", f.message);
+            // one line, whatever the user's values hold (a newline in a file name, a 60 MB
+            // CSV header): control characters escaped, cut after MESSAGE_CHARS
+            eprintln!(
+                "error: {}",
+                observer_design::limits::quoted(&f.message, MESSAGE_CHARS)
+            );
             ExitCode::from(f.code)
         }
     }

@@ -243,10 +243,12 @@ pub fn run(args: &PlaceArgs) -> Result<(), Failure> {
             t.push('\n');
             t
         }
-        PlaceFormat::Toml => toml::to_string(&out).map_err(|e| Failure {
-            code: 1,
-            message: format!("the placement cannot be written as TOML: {e}"),
-        })?,
+        PlaceFormat::Toml => toml::to_string(&out)
+            .map(|t| observer_design::limits::toml_exponent_form(&t))
+            .map_err(|e| Failure {
+                code: 1,
+                message: format!("the placement cannot be written as TOML: {e}"),
+            })?,
         PlaceFormat::Table => table(&out),
     };
     crate::print_out(&text)

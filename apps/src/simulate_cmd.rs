@@ -190,8 +190,8 @@ pub struct LoopArgs {
         allow_hyphen_values = true
     )]
     pub kd: Option<Vec<f64>>,
-    /// Closed-loop bandwidth w_c in rad/s, in (0, 1e6]: k_p = w_c^2, k_d = 2 w_c (both
-    /// tracking poles at -w_c, as in the ADRC literature).
+    /// Closed-loop bandwidth w_c in rad/s, in [1e-6, 5e5]: k_p = w_c^2, k_d = 2 w_c (both
+    /// tracking poles at -w_c, as in the ADRC literature; k_d stays within its 1e6).
     #[arg(long, allow_hyphen_values = true)]
     pub wc: Option<f64>,
     /// Output folder, created if missing (links to a folder are followed); the files in it
@@ -216,9 +216,9 @@ fn law_gains(args: &LoopArgs) -> Result<LawGains, Failure> {
             kp: per_axis("--kp", kp, &|x| x > 0.0 && x <= 1e12, "in (0, 1e12] 1/s^2")?,
             kd: per_axis("--kd", kd, &|x| (0.0..=1e6).contains(&x), "in [0, 1e6] 1/s")?,
         }),
-        (_, _, Some(wc)) if wc > 0.0 && wc <= 1e6 => Ok(LawGains::bandwidth(wc, 1.0)),
+        (_, _, Some(wc)) if (1e-6..=5e5).contains(&wc) => Ok(LawGains::bandwidth(wc, 1.0)),
         (_, _, Some(wc)) => Err(Failure::usage(format!(
-            "--wc {}: must be in (0, 1e6] rad/s",
+            "--wc {}: must be in [1e-6, 5e5] rad/s (k_d = 2 w_c stays within 1e6)",
             num(wc)
         ))),
         _ => Ok(LawGains::paper()),

@@ -315,9 +315,9 @@ fn codegen_writes_the_snapshot_source() {
         "--name",
         "PaperObserver",
     ];
-    let (code, _, err) = geso(&[&paper[..], &["-o", out.to_str().unwrap()]].concat());
+    let (code, stdout, err) = geso(&[&paper[..], &["-o", out.to_str().unwrap()]].concat());
     assert_eq!(code, 0, "{err}");
-    assert!(err.contains("90 multiplications"), "{err}");
+    assert!(stdout.contains("90 multiplications"), "{stdout}");
     let golden = snapshot("paper_m5_f64");
     assert_eq!(
         std::fs::read_to_string(&out).unwrap().trim_end(),
@@ -555,7 +555,7 @@ fn a_design_file_carries_the_design_to_every_command() {
         args.extend(flags);
         args.extend(["-o", f]);
         let (code, out, err) = geso(&args);
-        assert_eq!((code, out.as_str()), (0, ""), "{err}");
+        assert_eq!((code, out), (0, format!("wrote {f}\n")), "{err}");
         let text = std::fs::read_to_string(&file).unwrap();
         assert!(
             text.contains("format_version") && !text.contains("null"),

@@ -267,7 +267,7 @@ fn bad_plants_trajectories_designs_and_gains_exit_2_naming_the_value() {
             vec!["--design", design.to_str().unwrap()],
             "1 axis, the plant has 3",
         ),
-        (vec!["--wc=-1"], "--wc -1: must be in (0, 1e6] rad/s"),
+        (vec!["--wc=-1"], "--wc -1: must be in [1e-6, 5e5] rad/s"),
         (vec!["--kp", "1,2", "--kd", "1"], "--kp 1,2: give one value"),
         (
             vec!["--plant", &plant, "--observer", "continuous"],

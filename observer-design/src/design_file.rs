@@ -61,6 +61,14 @@ pub enum DesignFileError {
         /// the file's version
         found: u64,
     },
+    /// A key given twice (at any level), or a top-level key the format does not have.
+    #[error("key `{key}`: {rule}")]
+    Key {
+        /// the key (its path for a nested duplicate)
+        key: String,
+        /// why it is refused
+        rule: String,
+    },
     /// The spec does not design.
     #[error("its spec does not design: {0}")]
     Spec(#[from] DesignError),
@@ -142,9 +150,9 @@ impl DesignFile {
         match format {
             FileFormat::Json => serde_json::to_string_pretty(self)
                 .map_err(|e| DesignFileError::Write(e.to_string())),
-            FileFormat::Toml => {
-                toml::to_string(self).map_err(|e| DesignFileError::Write(e.to_string()))
-            }
+            FileFormat::Toml => toml::to_string(self)
+                .map(|t| crate::limits::toml_exponent_form(&t))
+                .map_err(|e| DesignFileError::Write(e.to_string())),
         }
     }
 
@@ -153,7 +161,22 @@ impl DesignFile {
     pub fn parse(text: &str, format: FileFormat) -> Result<Self, DesignFileError> {
         let first = |e: String| DesignFileError::Syntax(e.lines().next().unwrap_or("").to_string());
         let value: serde_json::Value = match format {
-            FileFormat::Json => serde_json::from_str(text).map_err(|e| first(e.to_string()))?,
+            FileFormat::Json => {
+                let strict: Strict = serde_json::from_str(text).map_err(|e| {
+                    let m = e.to_string();
+                    match m.strip_prefix(DUPLICATE) {
+                        Some(rest) => {
+                            let key = rest.split('`').next().unwrap_or("").to_string();
+                            DesignFileError::Key {
+                                key,
+                                rule: "given twice; each key appears once".into(),
+                            }
+                        }
+                        None => first(m),
+                    }
+                })?;
+                strict.0
+            }
             FileFormat::Toml => {
                 let t: toml::Value = toml::from_str(text).map_err(|e| first(e.to_string()))?;
                 serde_json::to_value(t).map_err(|e| first(e.to_string()))?
@@ -168,7 +191,27 @@ impl DesignFile {
                 })
             }
         }
-        let stored: DesignFile = serde_json::from_value(value).map_err(|e| first(e.to_string()))?;
+        let stored: DesignFile =
+            serde_json::from_value(value.clone()).map_err(|e| first(e.to_string()))?;
+        // a top-level key the format does not have would be dropped silently by the flattened
+        // design: refuse it, with the nearest known key
+        let known =
+            serde_json::to_value(&stored).map_err(|e| DesignFileError::Write(e.to_string()))?;
+        if let (Some(given), Some(known)) = (value.as_object(), known.as_object()) {
+            if let Some(key) = given.keys().find(|k| !known.contains_key(*k)) {
+                let nearest = known
+                    .keys()
+                    .map(|k| (strsim::jaro_winkler(k, key), k))
+                    .max_by(|a, b| a.0.total_cmp(&b.0))
+                    .filter(|(score, _)| *score > 0.8)
+                    .map(|(_, k)| format!(" (did you mean `{k}`?)"))
+                    .unwrap_or_default();
+                return Err(DesignFileError::Key {
+                    key: crate::limits::quoted(key, 64),
+                    rule: format!("not a key of a design file{nearest}"),
+                });
+            }
+        }
         let fresh = Self::new(&stored.spec)?;
         let as_value =
             |d: &Design| serde_json::to_value(d).map_err(|e| DesignFileError::Write(e.to_string()));
@@ -181,9 +224,114 @@ impl DesignFile {
     }
 }
 
+/// The message prefix of a duplicate key found by [`Strict`].
+const DUPLICATE: &str = "duplicate key `";
+
+/// A JSON value read with every object's keys checked for duplicates (serde_json keeps the
+/// last silently).
+struct Strict(serde_json::Value);
+
+impl<'de> Deserialize<'de> for Strict {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(StrictVisitor)
+    }
+}
+
+struct StrictVisitor;
+
+impl<'de> serde::de::Visitor<'de> for StrictVisitor {
+    type Value = Strict;
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a JSON value")
+    }
+    fn visit_bool<E>(self, v: bool) -> Result<Strict, E> {
+        Ok(Strict(v.into()))
+    }
+    fn visit_i64<E>(self, v: i64) -> Result<Strict, E> {
+        Ok(Strict(v.into()))
+    }
+    fn visit_u64<E>(self, v: u64) -> Result<Strict, E> {
+        Ok(Strict(v.into()))
+    }
+    fn visit_f64<E>(self, v: f64) -> Result<Strict, E> {
+        Ok(Strict(v.into()))
+    }
+    fn visit_str<E>(self, v: &str) -> Result<Strict, E> {
+        Ok(Strict(v.into()))
+    }
+    fn visit_unit<E>(self) -> Result<Strict, E> {
+        Ok(Strict(serde_json::Value::Null))
+    }
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Strict, A::Error> {
+        let mut items = Vec::new();
+        while let Some(Strict(v)) = seq.next_element()? {
+            items.push(v);
+        }
+        Ok(Strict(serde_json::Value::Array(items)))
+    }
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Strict, A::Error> {
+        let mut object = serde_json::Map::new();
+        while let Some(key) = map.next_key::<String>()? {
+            let Strict(value) = map.next_value()?;
+            if object.contains_key(&key) {
+                return Err(serde::de::Error::custom(format!(
+                    "{DUPLICATE}{}`",
+                    crate::limits::quoted(&key, 64)
+                )));
+            }
+            object.insert(key, value);
+        }
+        Ok(Strict(serde_json::Value::Object(object)))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn duplicate_and_unknown_keys_are_refused_by_name() {
+        let json = DesignFile::new(&DesignSpec::paper())
+            .unwrap()
+            .to_text(FileFormat::Json)
+            .unwrap();
+        let twice = json.replacen(
+            "\"format_version\": 1,",
+            "\"format_version\": 2, \"format_version\": 1,",
+            1,
+        );
+        assert_ne!(twice, json);
+        match DesignFile::parse(&twice, FileFormat::Json) {
+            Err(e @ DesignFileError::Key { .. }) => assert_eq!(
+                e.to_string(),
+                "key `format_version`: given twice; each key appears once"
+            ),
+            other => panic!("{other:?}"),
+        }
+        let unknown = json.replacen(
+            "\"format_version\": 1,",
+            "\"format_version\": 1, \"gain\": 3,",
+            1,
+        );
+        match DesignFile::parse(&unknown, FileFormat::Json) {
+            Err(e @ DesignFileError::Key { .. }) => assert_eq!(
+                e.to_string(),
+                "key `gain`: not a key of a design file (did you mean `gains`?)"
+            ),
+            other => panic!("{other:?}"),
+        }
+        // TOML refuses a duplicate in its parser
+        let toml_text = DesignFile::new(&DesignSpec::paper())
+            .unwrap()
+            .to_text(FileFormat::Toml)
+            .unwrap();
+        let twice = toml_text.replacen(
+            "format_version = 1",
+            "format_version = 2\nformat_version = 1",
+            1,
+        );
+        assert!(DesignFile::parse(&twice, FileFormat::Toml).is_err());
+    }
 
     #[test]
     fn both_formats_round_trip_and_edits_are_refused() {

@@ -316,16 +316,27 @@ fn doubling_tail(
     let q = levels[top].0.norm_l2();
     // an oscillating mode changes sign every pi / omega: steps stay below a quarter of that,
     // so that the sign checks at their start, middle and end see every sign change
-    let omega = m
-        .eigenvalues()
-        .map_err(|_| L1Error::NotStable)?
-        .iter()
-        .map(|z| z.im.abs())
-        .fold(0.0, f64::max);
-    let mut step_top = top;
-    while step_top > 1 && omega * dt * 2f64.powi(step_top as i32) > 0.25 * std::f64::consts::PI {
-        step_top -= 1;
-    }
+    // only while it lives: a mode decaying faster than the slowest by (sigma_max - sigma) t >
+    // 70 is below e^-70 = 4e-31 of it relative and can no longer change a sign, so a fast
+    // oscillation beside a slow real pole (-0.1 with -2e3 +- 2e4 i) stops capping the steps
+    // once it has died out
+    let eig = m.eigenvalues().map_err(|_| L1Error::NotStable)?;
+    let sigma_max = eig.iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max);
+    let step_top_at = |t: f64| -> usize {
+        let omega = eig
+            .iter()
+            .filter(|z| (sigma_max - z.re) * t < 70.0)
+            .map(|z| z.im.abs())
+            .fold(0.0, f64::max);
+        let mut st = top;
+        while st > 1 && omega * dt * 2f64.powi(st as i32) > 0.25 * std::f64::consts::PI {
+            st -= 1;
+        }
+        st
+    };
+    // the time of the fixed phase; from here on each step's length is added
+    let mut t = steps as f64 * dt;
+    let mut step_top = step_top_at(t);
     let to_rm = |a: &Mat<f64>| -> Vec<f64> { (0..n * n).map(|k| a[(k / n, k % n)]).collect() };
     let rm: Vec<(Vec<f64>, Vec<f64>)> = levels.iter().map(|(e, g)| (to_rm(e), to_rm(g))).collect();
     let mv = |a: &[f64], v: &[f64], out: &mut [f64]| {
@@ -365,6 +376,8 @@ fn doubling_tail(
                 acc[j] += d[j] * (g1[j].abs() + g2[j].abs());
             }
             x.copy_from_slice(&y);
+            t += dt * 2f64.powi(p_now as i32);
+            step_top = step_top_at(t);
             p = (p_now + 1).min(step_top);
         } else if p_now > 1 {
             p = p_now - 1;
@@ -372,6 +385,8 @@ fn doubling_tail(
         } else {
             // the exact polynomial step at dt (as in the fixed phase)
             exact.take(&mut x, d, dt, &mut acc);
+            t += dt;
+            step_top = step_top_at(t);
         }
         let xn = x.iter().map(|t| t * t).sum::<f64>().sqrt();
         flush_negligible(&mut x, xn);
@@ -438,6 +453,72 @@ mod tests {
                 "{list}: error {rel:e} above the reported {acc:e}"
             );
             assert!(acc < 1e-8, "{list}: {acc:e}");
+        }
+    }
+
+    /// A fast, well-damped complex pair beside a slow real pole (`-0.1, -2e3 +- 2e4 i`, a
+    /// spread of 2e5): the pair's oscillation once capped every doubling step at `pi / (4
+    /// omega)` for the whole slow tail, 4e6 steps and a refusal. Against the responses in
+    /// partial fractions, integrated by the trapezoid rule on 2e6 + 4e5 points.
+    #[test]
+    fn a_fast_complex_pair_beside_a_slow_pole_does_not_slow_the_tail() {
+        use crate::placement::chain_gains;
+        use crate::PoleSet;
+        for list in ["-0.1,-2e3+2e4i,-2e3-2e4i", "-1,-2,-5e3+4e4i,-5e3-4e4i"] {
+            let poles = PoleSet::parse_list(list).unwrap();
+            let l = chain_gains(&poles);
+            let n = l.len();
+            let a = Mat::from_fn(n, n, |i, j| {
+                f64::from(u8::from(j == i + 1)) - if j == 0 { l[i] } else { 0.0 }
+            });
+            let mut b = vec![0.0; n];
+            b[n - 1] = 1.0;
+            let r = impulse_l1(a.as_ref(), &b).unwrap();
+            // h_j(t) = sum_i N_j(p_i) / prod_(k != i) (p_i - p_k) e^(p_i t) (distinct poles):
+            // from e_j' = e_(j+1) - l_j e_0, e_(j+1) = s e_j + l_j e_0, so N_0 = 1 and
+            // N_(j+1)(s) = s N_j(s) + l_j
+            let p = poles.as_slice().to_vec();
+            let residue = |j: usize, i: usize| {
+                let mut num = num_complex::Complex64::new(1.0, 0.0);
+                for lk in l.iter().take(j) {
+                    num = num * p[i] + lk;
+                }
+                let den: num_complex::Complex64 =
+                    (0..n).filter(|&k| k != i).map(|k| p[i] - p[k]).product();
+                num / den
+            };
+            let h = |j: usize, t: f64| -> f64 {
+                (0..n)
+                    .map(|i| residue(j, i) * (p[i] * t).exp())
+                    .sum::<num_complex::Complex64>()
+                    .re
+            };
+            let slow = poles
+                .as_slice()
+                .iter()
+                .map(|p| -p.re)
+                .fold(f64::INFINITY, f64::min);
+            let fast_end = 40.0 / poles.as_slice().iter().map(|p| -p.re).fold(0.0, f64::max);
+            let tail_end = 40.0 / slow;
+            for j in 0..n {
+                let trapezoid = |lo: f64, hi: f64, points: usize| -> f64 {
+                    let dt = (hi - lo) / points as f64;
+                    (0..=points)
+                        .map(|k| {
+                            let w = if k == 0 || k == points { 0.5 } else { 1.0 };
+                            w * h(j, lo + k as f64 * dt).abs()
+                        })
+                        .sum::<f64>()
+                        * dt
+                };
+                let reference =
+                    trapezoid(0.0, fast_end, 2_000_000) + trapezoid(fast_end, tail_end, 400_000);
+                assert!(
+                    (r.values[j] - reference).abs() <= 1e-6 * reference,
+                    "{list}, component {j}: {} vs {reference}",
+                    r.values[j]
+                );
+            }
         }
     }
 

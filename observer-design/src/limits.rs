@@ -95,6 +95,110 @@ pub fn num(v: f64) -> String {
     }
 }
 
+/// A user's text as a message shows it: control characters escaped (a newline as `\n`, so
+/// that an error stays one line) and cut after `max` characters with `...` and the full
+/// length.
+///
+/// ```
+/// use observer_design::limits::quoted;
+/// assert_eq!(quoted("out\ndir", 64), "out\\ndir");
+/// assert_eq!(quoted(&"x".repeat(100), 8), "xxxxxxxx... (100 characters)");
+/// ```
+pub fn quoted(text: &str, max: usize) -> String {
+    let count = text.chars().count();
+    let mut s: String = text
+        .chars()
+        .take(max)
+        .flat_map(|c| {
+            if c.is_control() {
+                c.escape_default().collect::<Vec<_>>()
+            } else {
+                vec![c]
+            }
+        })
+        .collect();
+    if count > max {
+        s.push_str(&format!("... ({count} characters)"));
+    }
+    s
+}
+
+/// TOML text with every float literal outside `[1e-3, 1e5)` rewritten in exponent form
+/// (`1e-300`, not 300 zeros; the `toml` crate writes floats in plain decimal). Quoted
+/// strings and comments are left as they are; integers too.
+///
+/// ```
+/// use observer_design::limits::toml_exponent_form;
+/// let t = "a = 0.000000000001\nb = [2.5, 300000000000.0]\nname = \"0.0000001\"\nn = 5\n";
+/// assert_eq!(toml_exponent_form(t), "a = 1e-12\nb = [2.5, 3e11]\nname = \"0.0000001\"\nn = 5\n");
+/// ```
+pub fn toml_exponent_form(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut chars = text.char_indices().peekable();
+    let bytes = text.as_bytes();
+    while let Some((i, c)) = chars.next() {
+        match c {
+            '"' | '\'' => {
+                // a string (basic with escapes, or literal) up to its closing quote
+                out.push(c);
+                let mut escaped = false;
+                for (_, d) in chars.by_ref() {
+                    out.push(d);
+                    if c == '"' && d == '\\' && !escaped {
+                        escaped = true;
+                        continue;
+                    }
+                    if d == c && !escaped {
+                        break;
+                    }
+                    escaped = false;
+                }
+            }
+            '#' => {
+                out.push(c);
+                while let Some(&(_, d)) = chars.peek() {
+                    if d == '\n' {
+                        break;
+                    }
+                    out.push(d);
+                    chars.next();
+                }
+            }
+            '-' | '+' | '0'..='9' if i == 0 || !is_word(bytes[i - 1]) => {
+                let mut end = i + c.len_utf8();
+                while let Some(&(j, d)) = chars.peek() {
+                    if d.is_ascii_alphanumeric() || matches!(d, '.' | '-' | '+' | '_') {
+                        end = j + d.len_utf8();
+                        chars.next();
+                    } else {
+                        break;
+                    }
+                }
+                let token = &text[i..end];
+                let is_float = token.contains('.') && !token.contains(':');
+                match token.replace('_', "").parse::<f64>() {
+                    Ok(v) if is_float && v.is_finite() => {
+                        let s = num(v);
+                        // TOML floats need a fraction or an exponent
+                        if s.contains(['.', 'e']) {
+                            out.push_str(&s);
+                        } else {
+                            out.push_str(&format!("{s}.0"));
+                        }
+                    }
+                    _ => out.push_str(token),
+                }
+            }
+            _ => out.push(c),
+        }
+    }
+    out
+}
+
+fn is_word(b: u8) -> bool {
+    b.is_ascii_alphanumeric() || b == b'_' || b == b'.'
+}
+
 /// `n` and the noun in the number it takes: `count(1, "axis", "axes")` is `"1 axis"`,
 /// `count(3, "axis", "axes")` is `"3 axes"`.
 ///

@@ -68,12 +68,13 @@ pub enum PoleError {
 
 /// Formats a complex pole like the CLI reads it (`-3+4i`).
 pub fn format_pole(p: Complex64) -> String {
+    use crate::limits::num;
     if p.im == 0.0 {
-        format!("{}", p.re)
+        num(p.re)
     } else if p.im > 0.0 {
-        format!("{}+{}i", p.re, p.im)
+        format!("{}+{}i", num(p.re), num(p.im))
     } else {
-        format!("{}-{}i", p.re, -p.im)
+        format!("{}-{}i", num(p.re), num(-p.im))
     }
 }
 

@@ -39,11 +39,25 @@
 
 use crate::trajectory::{Reference, Trajectory, ORDERS};
 
+/// A number as messages print it: exponent form outside `[1e-3, 1e5)` (`1e300`, not 301
+/// digits).
+fn show(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-3..1e5).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
 /// The most rows a table may have.
 pub const MAX_ROWS: usize = 1_000_000;
 
 /// The largest position (m or rad) a table may hold: the closed loop stops beyond 1.
 pub const MAX_POSITION: f64 = 1.0;
+/// The largest velocity a table may give (m/s or rad/s): 200x a fast stage's 0.5 m/s.
+pub const MAX_VELOCITY: f64 = 100.0;
+/// The largest acceleration a table may give (m/s^2 or rad/s^2): 1000x a stage's 10 m/s^2.
+pub const MAX_ACCELERATION: f64 = 1e4;
 
 /// The columns of one axis, one entry per row.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -66,7 +80,7 @@ pub enum TableError {
         rows: usize,
     },
     /// times not finite, negative or not increasing
-    #[error("row {row}: time {time} must be finite, >= 0 and greater than the row before")]
+    #[error("row {row}: time {} must be finite, >= 0 and greater than the row before", show(*.time))]
     Time {
         /// the row (0-based)
         row: usize,
@@ -86,7 +100,7 @@ pub enum TableError {
         rows: usize,
     },
     /// a value not finite or out of range
-    #[error("axis {axis}, row {row}: {column} {value} must be finite{limit}")]
+    #[error("axis {axis}, row {row}: {column} {} must be finite{limit}", show(*.value))]
     Value {
         /// 0, 1, 2 for x, y, phi
         axis: usize,
@@ -192,15 +206,19 @@ fn check(axis: usize, table: &AxisTable, rows: usize) -> Result<(), TableError> 
                 rows,
             });
         }
-        let bounded = column == "position";
+        let (bound, limit) = match column {
+            "position" => (MAX_POSITION, " and in [-1, 1]"),
+            "velocity" => (MAX_VELOCITY, " and in [-100, 100]"),
+            _ => (MAX_ACCELERATION, " and in [-1e4, 1e4]"),
+        };
         for (row, &value) in values.iter().enumerate() {
-            if !value.is_finite() || (bounded && value.abs() > MAX_POSITION) {
+            if !value.is_finite() || value.abs() > bound {
                 return Err(TableError::Value {
                     axis,
                     row,
                     column,
                     value,
-                    limit: if bounded { " and in [-1, 1]" } else { "" },
+                    limit,
                 });
             }
         }
