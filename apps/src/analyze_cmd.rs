@@ -660,6 +660,11 @@ fn table(rep: &AnalyzeReport) -> String {
     for (name, (x, y)) in rows {
         s.push_str(&format!("| {name} | {x} | {y} |\n"));
     }
+    if a.measurement_delay {
+        s.push_str(
+            "\nnote: the continuous-time loop has no --delay (a one-sample delay is a sampled-data notion): its column is the loop without it\n",
+        );
+    }
     if let Some(n) = &rep.sampled.noise {
         s.push_str(&format!(
             "\nwhite sensor noise of {} m: RMS position error {:.4e} m, RMS force {:.4e} N (sampled loop)\n",

@@ -364,6 +364,12 @@ impl LoopArgs {
             )));
         }
         let paper = self.setup == SetupArg::Paper;
+        // the paper's setup runs the continuous law: a sampled-law flag would do nothing
+        if paper && self.compensation == CompensationArg::Hold {
+            return Err(Failure::usage(
+                "--compensation hold: has no effect with --setup paper, whose law runs continuously (the held estimate is a sampled-law choice); leave one of them out",
+            ));
+        }
         if paper {
             params.sensor.resolution = IDEAL_RESOLUTION;
             params.sensor.noise = 0.0;

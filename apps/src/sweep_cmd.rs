@@ -199,9 +199,10 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
         format!("peak_force_{an}"),
         format!("max_velocity_error_{an}"),
         format!("max_disturbance_error_{an}"),
-        "rms_error_x".into(),
-        "rms_error_y".into(),
-        "rms_error_phi".into(),
+        // every axis' RMS error, named apart from the swept axis' columns before them
+        "rms_x".into(),
+        "rms_y".into(),
+        "rms_phi".into(),
         "saturated_samples".into(),
         "samples".into(),
     ])

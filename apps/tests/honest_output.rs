@@ -184,3 +184,45 @@ fn trajectory_velocities_and_accelerations_and_wc_are_range_checked() {
         }
     }
 }
+
+#[test]
+fn no_flag_is_silently_ignored_and_every_column_name_is_unique() {
+    let d = dir("flags");
+    let (code, _, err) = geso(&[
+        "simulate",
+        "--setup",
+        "paper",
+        "--compensation",
+        "hold",
+        "--out",
+        d.join("o").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--compensation hold: has no effect with --setup paper"),
+        "{err}"
+    );
+    let (code, out, err) = geso(&["analyze", "--delay"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("note: the continuous-time loop has no --delay"),
+        "{out}"
+    );
+    let (code, _, err) = geso(&[
+        "sweep",
+        "eps",
+        "--values",
+        "1",
+        "--sample-time",
+        "1e-3",
+        "--out",
+        d.join("s").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let csv = std::fs::read_to_string(d.join("s").join("sweep_eps.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let mut unique = header.clone();
+    unique.sort();
+    unique.dedup();
+    assert_eq!(unique.len(), header.len(), "{header:?}");
+}
