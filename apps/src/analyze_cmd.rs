@@ -559,7 +559,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
             })?,
     };
     if let Some(out) = outputs.pop() {
-        figure(out, |path| bode(path, &rep))?;
+        let _ = figure(out, |path| bode(path, &rep))?;
     }
     crate::print_out(&text)
 }

@@ -653,18 +653,30 @@ pub const PAPER_SETUP_CLUTCH: f64 = 0.05;
 
 /// Draws a figure into its reserved file; a figure whose data cannot be plotted is skipped
 /// with a message on stderr (its temporary file is removed).
+/// The file's name when it was drawn, `None` when its data could not be plotted (then a
+/// warning says why), so that the `wrote` line names only the figures that exist.
 pub fn figure(
     out: Output,
     draw: impl FnOnce(&std::path::Path) -> Result<Option<String>, String>,
-) -> Result<(), Failure> {
+) -> Result<Option<String>, Failure> {
     let io = |message: String| Failure { code: 1, message };
+    let name = out
+        .target()
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     match draw(out.tmp_path()).map_err(io)? {
-        None => out.commit(),
+        None => out.commit().map(|()| Some(name)),
         Some(reason) => {
             eprintln!("warning: {} not drawn: {reason}", out.target().display());
-            Ok(())
+            Ok(None)
         }
     }
+}
+
+/// `", a, b"` for the figures drawn, or `""`.
+pub fn drawn_list(drawn: &[Option<String>]) -> String {
+    drawn.iter().flatten().map(|n| format!(", {n}")).collect()
 }
 
 /// `a / b` in words for people: "5531x" or "0.42x".
@@ -744,7 +756,8 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
     };
     let compared = gs.status() == RunStatus::Ok && ps.status() == RunStatus::Ok;
     let ratio = axis_of(ps).rms_error / axis_of(gs).rms_error;
-    figure(f5, |p| {
+    let mut drawn = Vec::new();
+    drawn.push(figure(f5, |p| {
         fig5(
             p,
             &samples,
@@ -755,8 +768,8 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
                 cfg.scenario, cfg.controller
             ),
         )
-    })?;
-    figure(f4, |p| fig4(p, geso, pdff, axis, name))?;
+    })?);
+    drawn.push(figure(f4, |p| fig4(p, geso, pdff, axis, name))?);
     // the paper set-up's peaking run again with the smooth clutch, beside Fig. 5
     let clutch_time = if cfg.clutch_time > 0.0 {
         cfg.clutch_time
@@ -770,7 +783,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
                 ..cfg.clone()
             };
             let (cs, c_samples) = collect(&clutched)?;
-            figure(file, |p| {
+            drawn.push(figure(file, |p| {
                 fig5(
                     p,
                     &c_samples,
@@ -781,7 +794,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
                         cfg.scenario, cfg.controller
                     ),
                 )
-            })?;
+            })?);
             Some(cs)
         }
         None => None,
@@ -800,14 +813,14 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
         eps_table.push(serde_json::json!({ "eps": eps, "status": st, "rms_error": metric(axis_of(&s).rms_error), "max_error": metric(axis_of(&s).max_error), "diverged": s.diverged }));
         runs.push((format!("eps = {eps}"), tr));
     }
-    figure(f3, |p| {
+    drawn.push(figure(f3, |p| {
         fig_runs(
             p,
             &format!("Tracking error e_{name} for input-gain errors eps (GESO)"),
             &runs,
             name,
         )
-    })?;
+    })?);
     let json = serde_json::json!({
         "scenario": summary.scenario,
         "controller": summary.controller,
@@ -874,10 +887,11 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
             axis_of(c).rms_error
         ))?;
     }
+    drawn.sort();
     crate::print_out(&format!(
-        "wrote {}/summary.json, trace.csv, fig3_eps.png, fig4_geso_vs_pdff.png, fig5_signals.png{}\n",
+        "wrote {}/summary.json, trace.csv{}\n",
         out.display(),
-        if paper_setup { ", fig5_clutch.png" } else { "" }
+        drawn_list(&drawn)
     ))?;
     if summary.diverged {
         return Err(Failure {

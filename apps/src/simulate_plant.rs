@@ -96,19 +96,21 @@ pub fn run(
         Some(t) => format!("trajectory {}", t.display()),
         None => format!("{:?} scenario", cfg.scenario).to_lowercase(),
     };
-    figure(f5, |p| {
-        fig5(
-            p,
-            &samples,
-            axis,
-            name,
-            &format!(
-                "{plant_text}, {reference_text}, {:?}: axis {name}",
-                cfg.controller
-            ),
-        )
-    })?;
-    figure(f4, |p| fig4(p, geso, pdff, axis, name))?;
+    let drawn = [
+        figure(f4, |p| fig4(p, geso, pdff, axis, name))?,
+        figure(f5, |p| {
+            fig5(
+                p,
+                &samples,
+                axis,
+                name,
+                &format!(
+                    "{plant_text}, {reference_text}, {:?}: axis {name}",
+                    cfg.controller
+                ),
+            )
+        })?,
+    ];
     let compared = gs.status() == RunStatus::Ok && ps.status() == RunStatus::Ok;
     let (g_rms, p_rms) = (
         gs.axes[axis].summary.rms_error,
@@ -164,8 +166,9 @@ pub fn run(
         [gs.status(), ps.status()],
     ))?;
     crate::print_out(&format!(
-        "wrote {}/summary.json, trace.csv, fig4_geso_vs_pdff.png, fig5_signals.png\n",
-        out.display()
+        "wrote {}/summary.json, trace.csv{}\n",
+        out.display(),
+        crate::simulate_cmd::drawn_list(&drawn)
     ))?;
     if summary.diverged {
         return Err(Failure {

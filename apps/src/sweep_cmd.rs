@@ -259,12 +259,13 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
     })?;
     csv_file.write(&csv)?;
     md_file.write(md.as_bytes())?;
-    figure(png_file, |p| {
+    let png = figure(png_file, |p| {
         fig_runs(p, &format!("Tracking error e_{an} over {name}"), &runs, an)
     })?;
     crate::print_out(&format!(
-        "{md}wrote {}/sweep_{name}.csv, .md, .png\n",
-        out.display()
+        "{md}wrote {}/sweep_{name}.csv, .md{}\n",
+        out.display(),
+        if png.is_some() { ", .png" } else { "" }
     ))?;
     Ok(())
 }

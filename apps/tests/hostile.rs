@@ -141,6 +141,39 @@ fn check(dir: &Path, args: &[&str], expect: Option<i32>) -> Outcome {
         }
         _ => {}
     }
+    // every file a `wrote` line names exists (a skipped figure is not named)
+    for line in o.stdout.lines().filter(|l| l.starts_with("wrote ")) {
+        let list = line["wrote ".len()..].split(" (").next().unwrap_or("");
+        let mut items = list.split(", ").flat_map(|i| i.split(" and "));
+        let Some(first) = items.next() else { continue };
+        let first = dir.join(first);
+        assert!(
+            first.exists(),
+            "geso {args:?}: {line}: no {}",
+            first.display()
+        );
+        let folder = first.parent().unwrap_or(dir);
+        let stem = first
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        for item in items {
+            // `.md`, `.png` stand for the first file's stem with that extension
+            // a name is in the first file's folder, a path is the command's
+            let path = if item.starts_with('.') {
+                folder.join(format!("{stem}{item}"))
+            } else if item.contains('/') {
+                dir.join(item)
+            } else {
+                folder.join(item)
+            };
+            assert!(
+                path.exists(),
+                "geso {args:?}: {line}: no {}",
+                path.display()
+            );
+        }
+    }
     // bound (9)'s radii are documented as null when they exceed f64
     let documented_null = |l: &str| {
         l.contains("null")
