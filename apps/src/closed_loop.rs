@@ -218,10 +218,14 @@ pub struct Sample {
 /// Metrics of one axis over the evaluation window.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct AxisSummary {
-    /// RMS tracking error `q - q^r`
+    /// RMS tracking error `q - q^r` over the evaluation window (from the configuration's
+    /// `settle` time to the end)
     pub rms_error: f64,
-    /// largest `|q - q^r|`
+    /// largest `|q - q^r|` over the evaluation window
     pub max_error: f64,
+    /// largest `|q - q^r|` over the whole run, the start included (the initial peaking)
+    #[serde(default)]
+    pub max_error_whole_run: f64,
     /// largest `|tau^r|` over the whole run
     pub peak_force: f64,
     /// largest velocity estimation error

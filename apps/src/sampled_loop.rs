@@ -183,6 +183,7 @@ impl Metrics {
             self.tenths[a][tenth] = self.tenths[a][tenth].max(e.abs());
             let s = &mut self.s[a];
             s.peak_force = s.peak_force.max(sample.tau_r[a].abs());
+            s.max_error_whole_run = s.max_error_whole_run.max(e.abs());
             if sample.t >= self.settle {
                 self.sq[a] += e * e;
                 self.n[a] += 1;

@@ -826,6 +826,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
         "controller": summary.controller,
         "status": summary.status(),
         "x": summary.x, "y": summary.y, "phi": summary.phi,
+        "window": { "from": cfg.settle, "rule": "rms_error, max_error and the estimation errors over t >= from; max_error_whole_run and peak_force over the whole run" },
         "diverged": summary.diverged,
         "message": summary.message,
         "samples": summary.samples,
@@ -865,7 +866,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
         RunStatus::Ok => String::new(),
         st => format!(" [{st:?}: not a tracking result]").to_lowercase(),
     };
-    crate::print_out(&format!("{:?} scenario, {:?} controller, axis {name}: RMS error {:.3e}, max {:.3e}, peak force {:.3}, max velocity error {:.3e}, max disturbance error {:.3e}{status}\n", cfg.scenario, cfg.controller, s.rms_error, s.max_error, s.peak_force, s.max_velocity_error, s.max_disturbance_error))?;
+    crate::print_out(&format!("{:?} scenario, {:?} controller, axis {name}: RMS error {:.3e}, max {:.3e} (over t >= {} s; whole run: max {:.3e}), peak force {:.3}, max velocity error {:.3e}, max disturbance error {:.3e}{status}\n", cfg.scenario, cfg.controller, s.rms_error, s.max_error, num(cfg.settle), s.max_error_whole_run, s.peak_force, s.max_velocity_error, s.max_disturbance_error))?;
     crate::print_out(&format!(
         "observer: {}\n",
         if summary.generated_observer {

@@ -123,6 +123,7 @@ pub fn run(
         "controller": summary.controller,
         "status": summary.status(),
         "axes": summary.axes,
+        "window": { "from": cfg.settle, "rule": "rms_error, max_error and the estimation errors over t >= from; max_error_whole_run and peak_force over the whole run" },
         "diverged": summary.diverged,
         "message": summary.message,
         "samples": summary.samples,
@@ -157,8 +158,8 @@ pub fn run(
         st => format!(" [{st:?}: not a tracking result]").to_lowercase(),
     };
     crate::print_out(&format!(
-        "{plant_text}, {reference_text}, {:?} controller, axis {name}: RMS error {:.3e}, max {:.3e}, peak force {:.3}, max velocity error {:.3e}, max disturbance error {:.3e}{status}\n",
-        cfg.controller, s.rms_error, s.max_error, s.peak_force, s.max_velocity_error, s.max_disturbance_error
+        "{plant_text}, {reference_text}, {:?} controller, axis {name}: RMS error {:.3e}, max {:.3e} (over t >= {} s; whole run: max {:.3e}), peak force {:.3}, max velocity error {:.3e}, max disturbance error {:.3e}{status}\n",
+        cfg.controller, s.rms_error, s.max_error, observer_design::limits::num(cfg.settle), s.max_error_whole_run, s.peak_force, s.max_velocity_error, s.max_disturbance_error
     ))?;
     crate::print_out(&comparison_line(
         name,
