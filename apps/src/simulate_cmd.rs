@@ -810,7 +810,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
         let (s, tr) = collect_error(&c, axis)?;
         let st = s.status();
         let metric = |v: f64| (st != RunStatus::Diverged).then_some(v);
-        eps_table.push(serde_json::json!({ "eps": eps, "status": st, "rms_error": metric(axis_of(&s).rms_error), "max_error": metric(axis_of(&s).max_error), "diverged": s.diverged }));
+        eps_table.push(serde_json::json!({ "eps": eps, "status": st, "rms_error": metric(axis_of(&s).rms_error), "max_error": metric(axis_of(&s).max_error) }));
         runs.push((format!("eps = {eps}"), tr));
     }
     drawn.push(figure(f3, |p| {
@@ -827,7 +827,6 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
         "status": summary.status(),
         "x": summary.x, "y": summary.y, "phi": summary.phi,
         "window": { "from": cfg.settle, "rule": "rms_error, max_error and the estimation errors over t >= from; max_error_whole_run and peak_force over the whole run" },
-        "diverged": summary.diverged,
         "message": summary.message,
         "samples": summary.samples,
         "saturated_samples": summary.saturated_samples,

@@ -124,7 +124,6 @@ pub fn run(
         "status": summary.status(),
         "axes": summary.axes,
         "window": { "from": cfg.settle, "rule": "rms_error, max_error and the estimation errors over t >= from; max_error_whole_run and peak_force over the whole run" },
-        "diverged": summary.diverged,
         "message": summary.message,
         "samples": summary.samples,
         "saturated_samples": summary.saturated_samples,

@@ -170,7 +170,9 @@ fn simulate_writes_summary_trace_and_figures() {
             assert!(v[axis][key].as_f64().is_some(), "{axis}.{key}");
         }
     }
-    assert_eq!(v["diverged"], false);
+    // one status field: `diverged` beside `status` once read false beside "saturated"
+    assert_eq!(v["status"], "ok");
+    assert!(v.get("diverged").is_none());
     assert!(v["comparison"]["pdff_over_geso"].as_f64().unwrap() > 100.0);
     let trace = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
     assert_eq!(trace.lines().count(), 15001);
@@ -505,7 +507,7 @@ fn a_step_over_twice_the_current_lag_is_refused_only_for_the_joint_rk4() {
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
             .unwrap();
-    assert_eq!(v["diverged"], false);
+    assert_eq!(v["status"], "ok");
     // the continuous observer integrates the current loops by RK4: refused, nothing written
     let out_dir = dir.join("continuous");
     let (code, _, err) = geso(&[
