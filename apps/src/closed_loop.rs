@@ -327,9 +327,42 @@ pub fn status_of(
     }
 }
 
-/// The most RK4 steps (samples times substeps) one run may take: with the 10 s budget of a
-/// command (seven runs for `geso simulate`) at about 0.5 us per step on a 2-core machine.
+/// The most RK4 steps (samples times substeps) one run may take.
 pub const MAX_RK4_STEPS: f64 = 6e5;
+
+/// The most RK4 steps all the runs of one command may take together (`geso simulate`: the
+/// run, PD+FF beside it, the eps runs of Fig. 3 and the clutched run; `geso sweep`: one run
+/// per value): at about 1.6 us per step in the costliest runs (order 12, saturated in every
+/// sample, the trace written) a command stays within 5 s of CPU on a 2-core machine
+/// (`scripts/cost-table.sh`).
+pub const MAX_COMMAND_RK4_STEPS: f64 = 2.52e6;
+
+/// The RK4 steps of one run: its samples (`duration / T`, rounded up) times its substeps.
+pub fn rk4_steps(cfg: &ClosedLoopConfig) -> f64 {
+    let duration = cfg.duration.unwrap_or_else(|| cfg.scenario.trajectory().1);
+    (duration / cfg.sample_time).ceil() * f64::from(cfg.substeps)
+}
+
+/// Checks that the runs `configs` of one command take at most [`MAX_COMMAND_RK4_STEPS`]
+/// RK4 steps together (each run's own limit is [`check`]'s).
+pub fn check_command_budget<'a>(
+    configs: impl IntoIterator<Item = &'a ClosedLoopConfig>,
+) -> Result<(), RangeViolation> {
+    let (mut steps, mut runs) = (0.0, 0usize);
+    for c in configs {
+        steps += rk4_steps(c);
+        runs += 1;
+    }
+    if steps <= MAX_COMMAND_RK4_STEPS {
+        return Ok(());
+    }
+    Err(RangeViolation {
+        key: "sample_time",
+        rule: format!(
+            "the command's {runs} runs would take {steps:.0} RK4 steps in all, more than the limit {MAX_COMMAND_RK4_STEPS:e} (5 s of CPU): sample slower, take fewer substeps or fewer values"
+        ),
+    })
+}
 
 /// A configuration value outside its documented range.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]

@@ -13,6 +13,7 @@
 //! | [`plots`] | PNG figures |
 //! | [`trajectory_file`] | a reference from a CSV file |
 //! | [`scenario`] | the reference scenarios (the paper's y-axis move, a scan, a circle) |
+//! | [`sci_format`] | fast exponent-form numbers for the trace CSV |
 
 pub mod analysis;
 pub mod closed_loop;
@@ -22,4 +23,5 @@ pub mod plant;
 pub mod plots;
 pub mod sampled_loop;
 pub mod scenario;
+pub mod sci_format;
 pub mod trajectory_file;

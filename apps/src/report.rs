@@ -4,44 +4,108 @@
 
 use geso::closed_loop::Sample;
 use geso::plots::{draw, draw_scaled, thin, Panel, Scale, Series};
+use geso::sci_format::push_sci9;
 use std::path::Path;
 
 /// Axis names.
 pub const AXES: [&str; 3] = ["x", "y", "phi"];
 
-/// Writes all samples as CSV (SI units: m, rad, s, N, N m): column `t`, then per axis in
-/// `names` (the first `names.len()` entries of each sample) `q_<axis>`, ..., `y_<axis>`,
-/// then `saturated`.
-pub fn write_trace(path: &Path, samples: &[Sample], names: &[&str]) -> Result<(), String> {
-    let err = |e: csv::Error| format!("{}: {e}", path.display());
-    let mut w = csv::Writer::from_path(path).map_err(err)?;
-    let cols = [
-        "q",
-        "q_ref",
-        "qd",
-        "qd_ref",
-        "qdd",
-        "qdd_ref",
-        "tau_r",
-        "tau_applied",
-        "f",
-        "f_hat",
-        "qd_hat",
-        "y",
-    ];
-    let mut header = vec!["t".to_string()];
-    for a in names {
-        for c in cols {
-            header.push(format!("{c}_{a}"));
+/// The trace's per-axis columns, each followed by `_<axis>`.
+const TRACE_COLUMNS: [&str; 12] = [
+    "q",
+    "q_ref",
+    "qd",
+    "qd_ref",
+    "qdd",
+    "qdd_ref",
+    "tau_r",
+    "tau_applied",
+    "f",
+    "f_hat",
+    "qd_hat",
+    "y",
+];
+
+/// A CSV field, quoted (with `"` doubled) when it holds a comma, a quote or a line break.
+fn csv_field(text: &str) -> String {
+    if text.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", text.replace('"', "\"\""))
+    } else {
+        text.to_string()
+    }
+}
+
+/// The trace CSV, written while the run goes (SI units: m, rad, s, N, N m): column `t`,
+/// then per axis in `names` (the first `names.len()` entries of each sample) `q_<axis>`,
+/// ..., `y_<axis>`, then `saturated`. Every `every`-th sample is written (the first one
+/// always), so that neither memory nor the time to write grows beyond what the user asks.
+/// `t` has six decimals, more when the trace's interval needs them (`T = 2.5e-6` s: eight).
+pub struct TraceWriter {
+    w: std::io::BufWriter<std::fs::File>,
+    path: std::path::PathBuf,
+    axes: usize,
+    every: usize,
+    time_decimals: usize,
+    k: usize,
+    error: Option<String>,
+    /// one row, reused
+    line: Vec<u8>,
+}
+
+impl TraceWriter {
+    /// Creates the file at `path` and writes the header, for a run sampled every
+    /// `sample_time` seconds.
+    pub fn create(
+        path: &Path,
+        names: &[&str],
+        every: usize,
+        sample_time: f64,
+    ) -> Result<Self, String> {
+        use std::io::Write;
+        let err = |e: std::io::Error| format!("{}: {e}", path.display());
+        let file = std::fs::File::create(path).map_err(err)?;
+        let mut w = std::io::BufWriter::with_capacity(1 << 16, file);
+        let mut header = vec!["t".to_string()];
+        for a in names {
+            for c in TRACE_COLUMNS {
+                header.push(csv_field(&format!("{c}_{a}")));
+            }
+        }
+        header.push("saturated".into());
+        writeln!(w, "{}", header.join(",")).map_err(err)?;
+        // enough decimals that two rows' times differ in at least their last two digits
+        let interval = every.max(1) as f64 * sample_time;
+        let needed = (-(interval.max(1e-12)).log10()).ceil() + 2.0;
+        Ok(Self {
+            w,
+            path: path.to_path_buf(),
+            axes: names.len().min(3),
+            every: every.max(1),
+            time_decimals: (needed.max(6.0) as usize).min(15),
+            k: 0,
+            error: None,
+            line: Vec::with_capacity(512),
+        })
+    }
+
+    /// Writes `s` when it is an `every`-th sample. A write error is kept and reported by
+    /// [`TraceWriter::finish`]; nothing more is written after it.
+    pub fn push(&mut self, s: &Sample) {
+        let keep = self.k % self.every == 0;
+        self.k += 1;
+        if keep && self.error.is_none() {
+            if let Err(e) = self.row(s) {
+                self.error = Some(format!("{}: {e}", self.path.display()));
+            }
         }
     }
-    header.push("saturated".into());
-    w.write_record(&header).map_err(err)?;
-    let mut row: Vec<String> = Vec::with_capacity(header.len());
-    for s in samples {
-        row.clear();
-        row.push(format!("{:.6}", s.t));
-        for a in 0..names.len().min(3) {
+
+    fn row(&mut self, s: &Sample) -> std::io::Result<()> {
+        use std::io::Write;
+        let line = &mut self.line;
+        line.clear();
+        write!(line, "{:.*}", self.time_decimals, s.t)?;
+        for a in 0..self.axes {
             for v in [
                 s.q[a],
                 s.q_ref[a],
@@ -56,13 +120,66 @@ pub fn write_trace(path: &Path, samples: &[Sample], names: &[&str]) -> Result<()
                 s.qd_hat[a],
                 s.y[a],
             ] {
-                row.push(format!("{v:.9e}"));
+                line.push(b',');
+                push_sci9(line, v);
             }
         }
-        row.push(if s.saturated { "1" } else { "0" }.into());
-        w.write_record(&row).map_err(err)?;
+        line.extend_from_slice(if s.saturated { b",1\n" } else { b",0\n" });
+        self.w.write_all(line)
     }
-    w.flush().map_err(|e| format!("{}: {e}", path.display()))
+
+    /// Flushes the file; the first write error, if any.
+    pub fn finish(mut self) -> Result<(), String> {
+        use std::io::Write;
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        self.w
+            .flush()
+            .map_err(|e| format!("{}: {e}", self.path.display()))
+    }
+}
+
+/// The samples a figure draws, kept while the run goes: every `stride`-th, the stride
+/// doubling (and every other kept sample dropped) whenever more than `2 PLOT_POINTS` are
+/// held, so that a run of any length holds at most that many.
+#[derive(Default)]
+pub struct PlotSamples {
+    kept: Vec<Sample>,
+    stride: usize,
+    k: usize,
+}
+
+impl PlotSamples {
+    /// None kept yet.
+    pub fn new() -> Self {
+        Self {
+            kept: Vec::new(),
+            stride: 1,
+            k: 0,
+        }
+    }
+
+    /// Offers the run's next sample.
+    pub fn push(&mut self, s: &Sample) {
+        if self.k % self.stride == 0 {
+            self.kept.push(s.clone());
+            if self.kept.len() > 2 * PLOT_POINTS {
+                let mut i = 0;
+                self.kept.retain(|_| {
+                    i += 1;
+                    i % 2 == 1
+                });
+                self.stride *= 2;
+            }
+        }
+        self.k += 1;
+    }
+
+    /// The kept samples, in time order.
+    pub fn samples(&self) -> &[Sample] {
+        &self.kept
+    }
 }
 
 fn series(label: &str, samples: &[Sample], f: impl Fn(&Sample) -> f64) -> Series {

@@ -1,10 +1,10 @@
 //! `geso simulate`: the paper's closed loop with its figures and summary.
 
 use crate::output::{reserve_in, Output};
-use crate::report::{fig4, fig5, fig_runs, write_trace, AXES, PLOT_POINTS};
+use crate::report::{fig4, fig5, fig_runs, PlotSamples, TraceWriter, AXES, PLOT_POINTS};
 use crate::Failure;
 use clap::{Args, ValueEnum};
-use geso::closed_loop::{run, ClosedLoopConfig, RunStatus, Sample, Summary};
+use geso::closed_loop::{run, ClosedLoopConfig, RunStatus, Summary};
 use geso::control::{ControllerKind, LawGains};
 use geso::observers::ObserverKind;
 use geso::plant::single_axis::SingleAxis;
@@ -119,8 +119,9 @@ pub struct LoopArgs {
     #[arg(long, default_value_t = 5, allow_hyphen_values = true)]
     pub order: usize,
     /// Controller sample time in seconds, in [1e-7, 1e-2]; a run takes at most 6e5 RK4
-    /// steps (duration / T times --substeps), so T >= 2.5e-6 s in the paper scenario (1.5 s)
-    /// with the default single substep.
+    /// steps (duration / T times --substeps) and a command's runs 2.52e6 together, so
+    /// T >= 3.6e-6 s for `geso simulate` on the paper scenario (1.5 s, six runs; seven and
+    /// 4.2e-6 s with --setup paper) with the default single substep.
     #[arg(long, default_value_t = 1e-4, allow_hyphen_values = true)]
     pub sample_time: f64,
     /// RK4 substeps per sample, in 1..=256; the default is the fewest whose positions stay
@@ -591,16 +592,30 @@ fn range_flag(v: geso::closed_loop::RangeViolation) -> (&'static str, String) {
 pub struct SimulateArgs {
     #[command(flatten)]
     pub common: LoopArgs,
+    /// Write every N-th sample to trace.csv (the first one always), N in 1..=1000000; the
+    /// summary and the figures still come from every sample.
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
+    pub trace_every: usize,
 }
 
-/// Runs one configuration and collects its samples.
-pub fn collect(cfg: &ClosedLoopConfig) -> Result<(Summary, Vec<Sample>), Failure> {
-    let mut samples = Vec::new();
-    let summary = run(cfg, |s| samples.push(s.clone())).map_err(|e| Failure {
+/// Runs one configuration: its trace streamed to `trace` (when given), and the samples a
+/// figure draws kept ([`PlotSamples`]), so that memory does not grow with the run's length.
+pub fn collect(
+    cfg: &ClosedLoopConfig,
+    mut trace: Option<&mut TraceWriter>,
+) -> Result<(Summary, PlotSamples), Failure> {
+    let mut kept = PlotSamples::new();
+    let summary = run(cfg, |s| {
+        kept.push(s);
+        if let Some(t) = trace.as_deref_mut() {
+            t.push(s);
+        }
+    })
+    .map_err(|e| Failure {
         code: 1,
         message: e.to_string(),
     })?;
-    Ok((summary, samples))
+    Ok((summary, kept))
 }
 
 /// Runs one configuration and keeps only the tracking error of `axis`, at most about
@@ -705,8 +720,23 @@ pub fn comparison_line(name: &str, rms: [f64; 2], status: [RunStatus; 2]) -> Str
     )
 }
 
+/// The input-gain errors of Fig. 3.
+const FIG3_EPS: [f64; 5] = [0.7, 0.85, 1.0, 1.15, 1.3];
+
+/// Whether Fig. 3's run `c` is the run of the loop's own configuration `cfg`, made already.
+fn same_run(c: &ClosedLoopConfig, cfg: &ClosedLoopConfig) -> bool {
+    c.controller == cfg.controller
+        && c.params.mover.input_gain_error == cfg.params.mover.input_gain_error
+}
+
 /// `geso simulate`.
 pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
+    if !(1..=1_000_000).contains(&args.trace_every) {
+        return Err(Failure::usage(format!(
+            "--trace-every {}: must be a whole number in 1..=1000000",
+            args.trace_every
+        )));
+    }
     let setup = args.common.setup()?;
     if setup.is_custom() {
         return crate::simulate_plant::run(
@@ -714,11 +744,27 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
             &args.common.out,
             args.common.plant.as_deref(),
             args.common.trajectory.as_deref(),
+            args.trace_every,
         );
     }
     let cfg = setup.cfg;
     let out = &args.common.out;
     let paper_setup = args.common.setup == SetupArg::Paper;
+    let eps_runs: Vec<ClosedLoopConfig> = FIG3_EPS
+        .iter()
+        .map(|&eps| {
+            let mut c = cfg.clone();
+            c.controller = ControllerKind::Geso;
+            c.params.mover.input_gain_error = [eps; 3];
+            c
+        })
+        .filter(|c| !same_run(c, &cfg))
+        .collect();
+    let runs = 2 + eps_runs.len() + usize::from(paper_setup);
+    geso::closed_loop::check_command_budget(std::iter::repeat_n(&cfg, runs)).map_err(|v| {
+        let (flag, rule) = range_flag(v);
+        Failure::usage(format!("{flag} {}: {rule}", num(cfg.sample_time)))
+    })?;
     let mut names: Vec<String> = FILES.iter().map(|f| f.to_string()).collect();
     if paper_setup {
         names.push(CLUTCH_FIGURE.into());
@@ -731,9 +777,13 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
         code: 1,
         message: m,
     };
-    let (summary, samples) = collect(&cfg)?;
+    let every = args.trace_every;
+    let mut writer =
+        TraceWriter::create(trace.tmp_path(), &AXES, every, cfg.sample_time).map_err(io)?;
+    let (summary, kept) = collect(&cfg, Some(&mut writer))?;
+    writer.finish().map_err(io)?;
+    let samples = kept.samples();
     let axis = main_axis(cfg.scenario);
-    write_trace(trace.tmp_path(), &samples, &AXES).map_err(io)?;
     trace.commit()?;
     // the other controller for Fig. 4, the same gains
     let other = ClosedLoopConfig {
@@ -743,10 +793,11 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
         },
         ..cfg.clone()
     };
-    let (other_summary, other_samples) = collect(&other)?;
+    let (other_summary, other_kept) = collect(&other, None)?;
+    let other_samples = other_kept.samples();
     let (geso, pdff, gs, ps) = match cfg.controller {
-        ControllerKind::Geso => (&samples, &other_samples, &summary, &other_summary),
-        ControllerKind::Pdff => (&other_samples, &samples, &other_summary, &summary),
+        ControllerKind::Geso => (samples, other_samples, &summary, &other_summary),
+        ControllerKind::Pdff => (other_samples, samples, &other_summary, &summary),
     };
     let name = AXES[axis];
     let axis_of = |s: &Summary| match axis {
@@ -760,7 +811,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
     drawn.push(figure(f5, |p| {
         fig5(
             p,
-            &samples,
+            samples,
             axis,
             name,
             &format!(
@@ -782,11 +833,12 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
                 clutch_time,
                 ..cfg.clone()
             };
-            let (cs, c_samples) = collect(&clutched)?;
+            let (cs, c_kept) = collect(&clutched, None)?;
+            let c_samples = c_kept.samples();
             drawn.push(figure(file, |p| {
                 fig5(
                     p,
-                    &c_samples,
+                    c_samples,
                     axis,
                     name,
                     &format!(
@@ -800,14 +852,22 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
         None => None,
     };
     // Fig. 3: input-gain error eps on every axis
-    let eps_values = [0.7, 0.85, 1.0, 1.15, 1.3];
     let mut runs = Vec::new();
     let mut eps_table = Vec::new();
-    for eps in eps_values {
+    for eps in FIG3_EPS {
         let mut c = cfg.clone();
         c.controller = ControllerKind::Geso;
         c.params.mover.input_gain_error = [eps; 3];
-        let (s, tr) = collect_error(&c, axis)?;
+        // the run with the loop's own configuration is the one already made
+        let (s, tr) = if same_run(&c, &cfg) {
+            let points = samples
+                .iter()
+                .map(|s| (s.t, s.q[axis] - s.q_ref[axis]))
+                .collect();
+            (summary.clone(), points)
+        } else {
+            collect_error(&c, axis)?
+        };
         let st = s.status();
         let metric = |v: f64| (st != RunStatus::Diverged).then_some(v);
         eps_table.push(serde_json::json!({ "eps": eps, "status": st, "rms_error": metric(axis_of(&s).rms_error), "max_error": metric(axis_of(&s).max_error) }));

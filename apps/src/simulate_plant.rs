@@ -2,7 +2,7 @@
 //! axis or the stage, along a trajectory file or a scenario, GESO beside PD+FF.
 
 use crate::output::reserve_in;
-use crate::report::{fig4, fig5, write_trace};
+use crate::report::{fig4, fig5, PlotSamples, TraceWriter};
 use crate::simulate_cmd::{comparison_line, figure, Setup};
 use crate::Failure;
 use geso::closed_loop::{ClosedLoopConfig, RunStatus, Sample, SimError};
@@ -18,20 +18,25 @@ const FILES: [&str; 4] = [
     "fig4_geso_vs_pdff.png",
 ];
 
-/// One run of the setup with `controller`, its samples kept.
+/// One run of the setup with `controller`: its trace streamed to `trace` (when given), the
+/// samples a figure draws kept.
 fn collect(
     setup: &Setup,
     controller: ControllerKind,
-) -> Result<(PlantSummary, Vec<Sample>), Failure> {
+    mut trace: Option<&mut TraceWriter>,
+) -> Result<(PlantSummary, PlotSamples), Failure> {
     let cfg = ClosedLoopConfig {
         controller,
         ..setup.cfg.clone()
     };
     let mut plant = setup.new_plant()?;
     let reference = setup.reference();
-    let mut samples = Vec::new();
+    let mut kept = PlotSamples::new();
     let summary = run_plant(plant.as_mut(), reference.as_ref(), &cfg, |s| {
-        samples.push(s.clone())
+        kept.push(s);
+        if let Some(t) = trace.as_deref_mut() {
+            t.push(s);
+        }
     })
     .map_err(|e| match e {
         // the ranges were checked with the flags' names before; what is left is a valid
@@ -42,7 +47,7 @@ fn collect(
             message: other.to_string(),
         },
     })?;
-    Ok((summary, samples))
+    Ok((summary, kept))
 }
 
 /// The axis the figures show: the one whose reference moves the most (the first on a tie).
@@ -62,6 +67,7 @@ pub fn run(
     out: &Path,
     plant_file: Option<&Path>,
     trajectory: Option<&Path>,
+    trace_every: usize,
 ) -> Result<(), Failure> {
     let names: Vec<String> = FILES.iter().map(|f| f.to_string()).collect();
     let mut files = reserve_in(out, &names, "--out")?.into_iter();
@@ -72,21 +78,29 @@ pub fn run(
         message: m,
     };
     let cfg = &setup.cfg;
-    let (summary, samples) = collect(setup, cfg.controller)?;
+    let axis_names: Vec<String> = {
+        let plant = setup.new_plant()?;
+        (0..plant.axes()).map(|a| plant.axis_name(a)).collect()
+    };
+    let name_refs: Vec<&str> = axis_names.iter().map(String::as_str).collect();
+    let mut writer =
+        TraceWriter::create(trace.tmp_path(), &name_refs, trace_every, cfg.sample_time)
+            .map_err(io)?;
+    let (summary, kept) = collect(setup, cfg.controller, Some(&mut writer))?;
+    writer.finish().map_err(io)?;
+    trace.commit()?;
+    let samples = kept.samples();
     let other = match cfg.controller {
         ControllerKind::Geso => ControllerKind::Pdff,
         ControllerKind::Pdff => ControllerKind::Geso,
     };
-    let (other_summary, other_samples) = collect(setup, other)?;
-    let axis_names: Vec<String> = summary.axes.iter().map(|a| a.name.clone()).collect();
-    let name_refs: Vec<&str> = axis_names.iter().map(String::as_str).collect();
-    write_trace(trace.tmp_path(), &samples, &name_refs).map_err(io)?;
-    trace.commit()?;
+    let (other_summary, other_kept) = collect(setup, other, None)?;
+    let other_samples = other_kept.samples();
     let (geso, pdff, gs, ps) = match cfg.controller {
-        ControllerKind::Geso => (&samples, &other_samples, &summary, &other_summary),
-        ControllerKind::Pdff => (&other_samples, &samples, &other_summary, &summary),
+        ControllerKind::Geso => (samples, other_samples, &summary, &other_summary),
+        ControllerKind::Pdff => (other_samples, samples, &other_summary, &summary),
     };
-    let axis = moving_axis(&samples, axis_names.len());
+    let axis = moving_axis(samples, axis_names.len());
     let name = axis_names[axis].as_str();
     let plant_text = match plant_file {
         Some(p) => format!("plant {}", p.display()),
@@ -101,7 +115,7 @@ pub fn run(
         figure(f5, |p| {
             fig5(
                 p,
-                &samples,
+                samples,
                 axis,
                 name,
                 &format!(

@@ -156,6 +156,17 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
         .iter()
         .map(|&v| apply(&base, args.parameter, v).map(|c| (v, c)))
         .collect::<Result<Vec<_>, _>>()?;
+    geso::closed_loop::check_command_budget(configs.iter().map(|(_, c)| c)).map_err(|v| {
+        Failure::usage(format!(
+            "--values {}: {}",
+            args.values
+                .iter()
+                .map(|&v| num(v))
+                .collect::<Vec<_>>()
+                .join(","),
+            v.rule
+        ))
+    })?;
     let out = &args.common.out;
     let name = args.parameter.cli_name();
     let names: Vec<String> = ["csv", "md", "png"]

@@ -1,18 +1,8 @@
 //! `geso analyze`: the JSON contract, agreement with the library, the error contract.
 
-use std::process::Command;
+mod common;
 
-fn geso(args: &[&str]) -> (i32, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_geso"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
+use common::geso;
 
 #[test]
 fn the_json_report_holds_the_contract_and_the_library_values() {

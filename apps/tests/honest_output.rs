@@ -1,25 +1,12 @@
 //! Honest output: numbers in exponent form in every table and file, one-line errors
 //! whatever the user's values hold, `wrote FILE` on stdout, design files read strictly.
 
-use std::process::Command;
+mod common;
 
-fn geso(args: &[&str]) -> (i32, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_geso"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
+use common::geso;
 
 fn dir(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("geso-honest-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::dir(&format!("honest-{name}"))
 }
 
 /// The longest run of digits in `text`.

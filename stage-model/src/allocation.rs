@@ -27,7 +27,8 @@ use crate::motors::{sin_cos_near4, AngleBase, Geometry};
 use crate::params::StageParams;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
-use nalgebra::{Matrix3, Matrix3x4, Vector3, Vector4};
+use nalgebra::{Matrix3, Matrix3x4, Matrix4, Vector3, Vector4};
+use std::cell::Cell;
 
 /// Allocation errors.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -70,6 +71,8 @@ pub struct Allocator {
     /// `(sin, cos)` of the commutation offset
     offset_sc: (f64, f64),
     yaw_compensated: bool,
+    /// The active set of the last current-limited QP ([`Allocator::limited`]), tried first.
+    last_active_set: Cell<usize>,
 }
 
 impl Allocator {
@@ -91,6 +94,7 @@ impl Allocator {
                 (0.0, 1.0)
             },
             yaw_compensated: !c.enabled || c.yaw_compensated,
+            last_active_set: Cell::new(0),
         }
     }
 
@@ -214,10 +218,7 @@ impl Allocator {
     /// The smallest exact solution `f_mn + t n` inside the box, if any (see module docs).
     pub fn exact_within_limits(&self, f_mn: [f64; 4], pose: [f64; 3]) -> Option<[f64; 4]> {
         let b = self.matrix(pose);
-        // null vector of the 3x4 B from the SVD of B^T B: its smallest eigenvector
-        let eig = (b.transpose() * b).symmetric_eigen();
-        let k = eig.eigenvalues.imin();
-        let n = eig.eigenvectors.column(k);
+        let n = null_vector(&b)?;
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
         for i in 0..4 {
             if n[i].abs() < 1e-14 {
@@ -256,60 +257,41 @@ impl Allocator {
         let rho = 1e-9;
         let h = b.transpose() * b + nalgebra::Matrix4::identity() * rho;
         let c = b.transpose() * tau_s;
+        let finish = |g: Vector4<f64>| -> [f64; 4] {
+            std::array::from_fn(|k| (g[k] * self.limit).clamp(-self.limit, self.limit))
+        };
+        // first the bounds the minimum-norm thrusts exceed, then the last sample's active
+        // set, then all 81: a candidate that meets the optimality conditions with a margin is
+        // the minimizer (strict convexity), the one the least-cost rule picks
+        let f_mn = self.min_norm(tau, pose)?;
+        let guess = (0..4).rev().fold(0, |code, k| {
+            3 * code
+                + match f_mn[k] {
+                    f if f > self.limit => 1,
+                    f if f < -self.limit => 2,
+                    _ => 0,
+                }
+        });
         let cost = |g: &Vector4<f64>| (b * g - tau_s).norm_squared() + rho * g.norm_squared();
-        let mut best: Option<(Vector4<f64>, f64)> = None;
-        for code in 0..81usize {
-            let mut rest = code;
-            let state: [usize; 4] = std::array::from_fn(|_| {
-                let v = rest % 3;
-                rest /= 3;
-                v
-            });
-            let mut g = Vector4::from(state.map(|st| match st {
-                1 => 1.0,
-                2 => -1.0,
-                _ => 0.0,
-            }));
-            // the free variables solve H_FF g_F = c_F - H_FB g_B
-            let (mut free, mut nf) = ([0usize; 4], 0);
-            for k in (0..4).filter(|&k| state[k] == 0) {
-                free[nf] = k;
-                nf += 1;
-            }
-            let free = &free[..nf];
-            if nf > 0 {
-                let mut m = [[0.0; 5]; 4];
-                for (r, &i) in free.iter().enumerate() {
-                    let mut rhs = c[i];
-                    for j in 0..4 {
-                        if state[j] != 0 {
-                            rhs -= h[(i, j)] * g[j];
-                        }
-                    }
-                    for (q, &j) in free.iter().enumerate() {
-                        m[r][q] = h[(i, j)];
-                    }
-                    m[r][nf] = rhs;
-                }
-                let Some(x) = solve_small(&mut m, nf) else {
-                    continue;
-                };
-                for (r, &i) in free.iter().enumerate() {
-                    g[i] = x[r];
-                }
-            }
-            if g.iter().any(|v| !(v.abs() <= 1.0 + 1e-12)) {
+        let mut best: Option<(Vector4<f64>, f64, usize)> = None;
+        let hint = self.last_active_set.get();
+        for code in [guess, hint].into_iter().chain(0..81usize) {
+            let Some(g) = active_set_candidate(&h, &c, code) else {
                 continue;
+            };
+            if meets_kkt_strictly(&h, &c, &g, code) {
+                self.last_active_set.set(code);
+                return Ok(finish(g));
             }
             let j = cost(&g);
-            if best.as_ref().is_none_or(|(_, bj)| j < *bj) {
-                best = Some((g, j));
+            if best.as_ref().is_none_or(|(_, bj, _)| j < *bj) {
+                best = Some((g, j, code));
             }
         }
-        let (g, _) = best.ok_or_else(|| AllocationError::Qp("no feasible active set".into()))?;
-        Ok(std::array::from_fn(|k| {
-            (g[k] * self.limit).clamp(-self.limit, self.limit)
-        }))
+        let (g, _, code) =
+            best.ok_or_else(|| AllocationError::Qp("no feasible active set".into()))?;
+        self.last_active_set.set(code);
+        Ok(finish(g))
     }
 
     /// The same QP as [`Allocator::limited`], solved by clarabel's interior-point method
@@ -362,6 +344,86 @@ impl Allocator {
             (x[k] * self.limit).clamp(-self.limit, self.limit)
         }))
     }
+}
+
+/// The unit null vector of a 3x4 matrix of rank 3 from its cofactors,
+/// `n_i = (-1)^i det(B without column i)` (`B n` is the expansion of a 4x4 determinant with a
+/// repeated row, so zero); `None` when `B` is rank-deficient.
+fn null_vector(b: &Matrix3x4<f64>) -> Option<Vector4<f64>> {
+    let minor = |skip: usize| {
+        let col = |q: usize| if q < skip { q } else { q + 1 };
+        Matrix3::from_fn(|r, q| b[(r, col(q))]).determinant()
+    };
+    let n = Vector4::new(minor(0), -minor(1), minor(2), -minor(3));
+    let norm = n.norm();
+    (norm > 0.0 && norm.is_finite()).then(|| n / norm)
+}
+
+/// Each bound's state in active set `code` (base 3, bound `k` in digit `k`): 0 free, 1 at
+/// `+1`, 2 at `-1`.
+fn active_set_states(code: usize) -> [usize; 4] {
+    let mut rest = code;
+    std::array::from_fn(|_| {
+        let v = rest % 3;
+        rest /= 3;
+        v
+    })
+}
+
+/// The minimizer of `g^T H g - 2 c^T g` with the bounds of active set `code` held and the
+/// others free, when it lies in the unit box (`None` when not, or when its reduced system
+/// is singular).
+fn active_set_candidate(h: &Matrix4<f64>, c: &Vector4<f64>, code: usize) -> Option<Vector4<f64>> {
+    let state = active_set_states(code);
+    let mut g = Vector4::from(state.map(|st| match st {
+        1 => 1.0,
+        2 => -1.0,
+        _ => 0.0,
+    }));
+    // the free variables solve H_FF g_F = c_F - H_FB g_B
+    let (mut free, mut nf) = ([0usize; 4], 0);
+    for k in (0..4).filter(|&k| state[k] == 0) {
+        free[nf] = k;
+        nf += 1;
+    }
+    let free = &free[..nf];
+    if nf > 0 {
+        let mut m = [[0.0; 5]; 4];
+        for (r, &i) in free.iter().enumerate() {
+            let mut rhs = c[i];
+            for j in 0..4 {
+                if state[j] != 0 {
+                    rhs -= h[(i, j)] * g[j];
+                }
+            }
+            for (q, &j) in free.iter().enumerate() {
+                m[r][q] = h[(i, j)];
+            }
+            m[r][nf] = rhs;
+        }
+        let x = solve_small(&mut m, nf)?;
+        for (r, &i) in free.iter().enumerate() {
+            g[i] = x[r];
+        }
+    }
+    g.iter().all(|v| v.abs() <= 1.0 + 1e-12).then_some(g)
+}
+
+/// Whether `g`, the candidate of active set `code`, meets the optimality conditions of the
+/// box QP with a margin: free variables inside the box by `1e-9`, and every held bound's
+/// multiplier (`-(H g - c)_k` at `+1`, `(H g - c)_k` at `-1`) above `1e-9` of the problem's
+/// scale. Then `g` is the QP's unique minimizer; near a tie (a multiplier about zero) the
+/// caller enumerates all sets instead.
+fn meets_kkt_strictly(h: &Matrix4<f64>, c: &Vector4<f64>, g: &Vector4<f64>, code: usize) -> bool {
+    let state = active_set_states(code);
+    let grad = h * g - c;
+    let scale = h.amax() + c.amax();
+    let margin = 1e-9 * scale;
+    (0..4).all(|k| match state[k] {
+        0 => g[k].abs() < 1.0 - 1e-9,
+        1 => -grad[k] > margin,
+        _ => grad[k] > margin,
+    })
 }
 
 /// Solves the `n x n` system in the first `n` rows of `m` (augmented with the right-hand
