@@ -29,6 +29,8 @@ pub fn run() -> Result<[f64; 2], Box<dyn std::error::Error>> {
             // the paper's tracking gains; try LawGains::bandwidth(30.0, 1.0) for w_c = 30
             law: LawGains::paper(),
             substeps: axis.default_substeps(1e-4),
+            // the summary over the whole run, as `geso simulate --trajectory` takes it
+            settle: 0.0,
             ..ClosedLoopConfig::default()
         };
         let mut plant = axis.clone();

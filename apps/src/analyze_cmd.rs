@@ -2,7 +2,7 @@
 //! stable range of the input-gain error, margins at the plant input, closed-loop poles,
 //! frequency responses, the RMS response to sensor noise, and a Bode figure.
 
-use crate::output::reserve_in;
+use crate::output::{reserve_in, Batch};
 use crate::simulate_cmd::figure;
 use crate::Failure;
 use clap::{Args, ValueEnum};
@@ -559,7 +559,9 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
             })?,
     };
     if let Some(out) = outputs.pop() {
-        let _ = figure(out, |path| bode(path, &rep))?;
+        let mut batch = Batch::new();
+        let _ = figure(out, &mut batch, |path| bode(path, &rep))?;
+        batch.commit()?;
     }
     crate::print_out(&text)
 }

@@ -81,7 +81,8 @@ pub struct ClosedLoopConfig {
     pub bandwidth: f64,
     /// smooth clutch time of the disturbance compensation (s), 0 = off
     pub clutch_time: f64,
-    /// start of the evaluation window (s): the initial transient is excluded
+    /// start of the evaluation window (s): the initial transient is excluded (default 0.1;
+    /// a window that starts at or after the run's end holds no sample, its errors are 0)
     pub settle: f64,
     /// time lead of the acceleration feed-forward (s); default `T_s / 2`, where the held
     /// force acts on average
@@ -378,7 +379,8 @@ pub struct RangeViolation {
 /// observer's order, bandwidth and sample time (`observer_design::limits`, with
 /// `max|s| T <= 10`), 1..=256 substeps, at most [`MAX_RK4_STEPS`] RK4 steps in the run, a
 /// duration in (0, 100] s, a clutch time in [0, 10] s, an initial pose within 0.05 (m, m,
-/// rad), a settle time in [0, 100] s and a feed-forward lead in [0, T]. [`run`] calls
+/// rad), a settle time in [0, 100] s (a window that starts at or after the run's end holds
+/// no sample: its errors are 0; the command line refuses it) and a feed-forward lead in [0, T]. [`run`] calls
 /// it; the stage parameters check themselves ([`StageParams::validate`]). Law gains
 /// `k_p` in (0, 1e12] 1/s^2 and `k_d` in [0, 1e6] 1/s; explicit observer gains: `m + 2`
 /// finite numbers per axis, three axes, the discrete observer only.

@@ -139,8 +139,10 @@ pub fn run(args: &CodegenArgs) -> Result<(), Failure> {
             Output::reserve(&h, "--out")?,
             Output::reserve(&src, "--out")?,
         );
-        oh.write(c.header.as_bytes())?;
-        oc.write(c.source.as_bytes())?;
+        let mut batch = crate::output::Batch::new();
+        batch.fill(oh, c.header.as_bytes())?;
+        batch.fill(oc, c.source.as_bytes())?;
+        batch.commit()?;
         return crate::print_out(&format!(
             "wrote {} and {} ({} multiplications, {} additions per step)\n",
             h.display(),

@@ -5,14 +5,16 @@
 //! * `geso simulate`: the closed loop of Section V with its summary, trace and figures;
 //! * `geso sweep`: parameter sweeps (eps, bandwidth, order, sample time, noise);
 //! * `geso bound`: every bound of a design side by side.
-//! * `geso codegen`: the unrolled fixed-size observer as Rust source;
+//! * `geso codegen`: the unrolled fixed-size observer as Rust source, or a C header and
+//!   source;
+//! * `geso place`: robust observer pole placement for any `(A, C)` from a file;
 //! * `geso analyze`: the linear analysis of one axis (stable eps range, margins, poles,
 //!   frequency responses, noise) with a Bode figure;
 //! * `geso tune`: the order and bandwidth with the least predicted error under a minimum
 //!   modulus margin and a range of eps that must stay stable.
 //!
 //! Exit codes: 0 on success, 2 on bad input (one line on stderr naming the value and the
-//! rule it breaks), 1 on any other failure.
+//! rule it breaks), 1 on any other failure, 130 when interrupted (Ctrl-C, SIGTERM).
 
 mod analyze_cmd;
 mod bound_cmd;
@@ -45,7 +47,7 @@ enum Command {
     Design(design_cmd::DesignArgs),
     /// Every bound of a design side by side: ellipsoid, exact worst case, simulated, bound (9), tracking.
     Bound(bound_cmd::BoundArgs),
-    /// Generate the unrolled fixed-size discrete observer of a design as Rust source.
+    /// Generate the unrolled fixed-size discrete observer of a design as Rust or C source.
     Codegen(codegen_cmd::CodegenArgs),
     /// Simulate the closed loop on the stage model: summary.json, trace.csv, Figs. 3-5.
     Simulate(simulate_cmd::SimulateArgs),
@@ -131,6 +133,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    output::remove_unfinished_on_signal();
     let result = match cli.command {
         Command::Design(args) => design_cmd::run(&args),
         Command::Codegen(args) => codegen_cmd::run(&args),

@@ -11,10 +11,80 @@
 //! * the temporary file is `.NAME.geso-PID-K.EXT` beside the target, created exclusively
 //!   (an existing file of that name is never touched) and removed when the command fails;
 //! * every problem with an output path is bad input (exit 2) and is found before any file
-//!   is written.
+//!   is written;
+//! * the files of one command are renamed together at its end ([`Batch`]), so that a
+//!   command that fails or is interrupted leaves the earlier results as they were;
+//! * Ctrl-C, SIGTERM or SIGHUP removes every temporary file not yet renamed and exits with
+//!   130 ([`remove_unfinished_on_signal`]).
 
 use crate::Failure;
 use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard};
+
+/// The temporary files of this process that are neither renamed nor removed yet.
+static UNFINISHED: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn unfinished() -> MutexGuard<'static, Vec<PathBuf>> {
+    UNFINISHED.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+fn forget(tmp: &Path) {
+    unfinished().retain(|p| p != tmp);
+}
+
+/// Installs the handler of Ctrl-C, SIGTERM and SIGHUP: it removes every temporary file not
+/// yet renamed over its target, says so on stderr, and exits with 130. The lock it takes is
+/// kept until the exit, so no file can be reserved after the removal.
+pub fn remove_unfinished_on_signal() {
+    // a second installation (there is none) would fail; the first one stays
+    let _ = ctrlc::set_handler(|| {
+        let files = unfinished();
+        for f in files.iter() {
+            let _ = std::fs::remove_file(f);
+        }
+        eprintln!(
+            "error: interrupted; {} unfinished file{} removed, earlier results left as they were",
+            files.len(),
+            if files.len() == 1 { "" } else { "s" }
+        );
+        std::process::exit(130);
+    });
+}
+
+/// Output files filled one after another and renamed over their targets together, at the
+/// end of a command: dropped before [`Batch::commit`] (a failure, an error on the way), it
+/// removes them all and the targets stay as they were.
+#[derive(Default)]
+pub struct Batch {
+    filled: Vec<Output>,
+}
+
+impl Batch {
+    /// An empty batch.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds a file whose temporary file is filled.
+    pub fn add(&mut self, filled: Output) {
+        self.filled.push(filled);
+    }
+
+    /// Writes `bytes` into the temporary file of `out` and adds it.
+    pub fn fill(&mut self, out: Output, bytes: &[u8]) -> Result<(), Failure> {
+        std::fs::write(&out.tmp, bytes).map_err(|e| out.io(e))?;
+        self.add(out);
+        Ok(())
+    }
+
+    /// Renames every file over its target, in the order they were added.
+    pub fn commit(self) -> Result<(), Failure> {
+        for o in self.filled {
+            o.commit()?;
+        }
+        Ok(())
+    }
+}
 
 /// A reserved output file: the temporary file exists; [`Output::write`] fills it and renames
 /// it over the target. Dropped without writing, it removes the temporary file.
@@ -137,11 +207,12 @@ impl Output {
                 .open(&tmp)
             {
                 Ok(_) => {
+                    unfinished().push(tmp.clone());
                     return Ok(Self {
                         target: target.to_path_buf(),
                         tmp,
                         done: false,
-                    })
+                    });
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
                 Err(e) => {
@@ -188,6 +259,7 @@ impl Output {
         }
         std::fs::rename(&self.tmp, &self.target).map_err(|e| self.io(e))?;
         self.done = true;
+        forget(&self.tmp);
         Ok(())
     }
 
@@ -203,6 +275,7 @@ impl Drop for Output {
     fn drop(&mut self) {
         if !self.done {
             let _ = std::fs::remove_file(&self.tmp);
+            forget(&self.tmp);
         }
     }
 }

@@ -1,6 +1,6 @@
 //! `geso simulate`: the paper's closed loop with its figures and summary.
 
-use crate::output::{reserve_in, Output};
+use crate::output::{reserve_in, Batch, Output};
 use crate::report::{fig4, fig5, fig_runs, PlotSamples, TraceWriter, AXES, PLOT_POINTS};
 use crate::Failure;
 use clap::{Args, ValueEnum};
@@ -195,6 +195,12 @@ pub struct LoopArgs {
     /// tracking poles at -w_c, as in the ADRC literature; k_d stays within its 1e6).
     #[arg(long, allow_hyphen_values = true)]
     pub wc: Option<f64>,
+    /// Start of the summary's window in seconds, in [0, 100] and before the run's end: the
+    /// RMS and max errors are taken over t >= SETTLE (the whole run's max error beside
+    /// them). Default: 0.1 s on a built-in scenario (after the start-up transient), 0 (the
+    /// whole run) with --plant or --trajectory.
+    #[arg(long, allow_hyphen_values = true)]
+    pub settle: Option<f64>,
     /// Output folder, created if missing (links to a folder are followed); the files in it
     /// are replaced only if they are regular files.
     #[arg(long, default_value = "out")]
@@ -510,6 +516,11 @@ impl LoopArgs {
             law,
             observer_gains,
             params,
+            settle: match self.settle {
+                Some(t) => t,
+                None if self.plant.is_some() || self.trajectory.is_some() => 0.0,
+                None => ClosedLoopConfig::default().settle,
+            },
             ..ClosedLoopConfig::default()
         };
         if let (Some(p), None) = (&plant, self.substeps) {
@@ -527,6 +538,13 @@ impl LoopArgs {
             Some(t) => t.end(),
             None => cfg.scenario.trajectory().1,
         };
+        if cfg.settle >= duration && cfg.settle <= 100.0 {
+            return Err(Failure::usage(format!(
+                "--settle {}: must be before the run's end ({} s): the summary's window would be empty",
+                num(cfg.settle),
+                num(duration)
+            )));
+        }
         let checked = geso::closed_loop::check_with(&cfg, duration, pose_limit, axes);
         checked.map_err(range_flag).map_err(|(flag, rule)| {
             let value = match flag {
@@ -536,6 +554,7 @@ impl LoopArgs {
                 "--timing" => "continuous".to_string(),
                 "--initial-pose" => format!("{:?}", cfg.initial_pose.unwrap_or_default()),
                 "--trajectory" => format!("(ends at {} s)", num(duration)),
+                "--settle" => num(cfg.settle),
                 "--kp/--kd/--wc" | "--design" => String::new(),
                 _ => cfg.substeps.to_string(),
             };
@@ -579,6 +598,7 @@ fn range_flag(v: geso::closed_loop::RangeViolation) -> (&'static str, String) {
             "initial_pose" => "--initial-pose",
             "timing" => "--timing",
             "duration" => "--trajectory",
+            "settle" => "--settle",
             "law" => "--kp/--kd/--wc",
             "observer_gains" => "--design",
             other => other,
@@ -666,12 +686,13 @@ const CLUTCH_FIGURE: &str = "fig5_clutch.png";
 /// The clutch time of that run when `--clutch` is not given (s).
 pub const PAPER_SETUP_CLUTCH: f64 = 0.05;
 
-/// Draws a figure into its reserved file; a figure whose data cannot be plotted is skipped
-/// with a message on stderr (its temporary file is removed).
-/// The file's name when it was drawn, `None` when its data could not be plotted (then a
-/// warning says why), so that the `wrote` line names only the figures that exist.
+/// Draws a figure into its reserved file and adds it to `batch` (renamed with the others at
+/// the end). The file's name when it was drawn, `None` when its data could not be plotted
+/// (then a warning says why, and its temporary file is removed), so that the `wrote` line
+/// names only the figures that exist.
 pub fn figure(
     out: Output,
+    batch: &mut Batch,
     draw: impl FnOnce(&std::path::Path) -> Result<Option<String>, String>,
 ) -> Result<Option<String>, Failure> {
     let io = |message: String| Failure { code: 1, message };
@@ -681,11 +702,27 @@ pub fn figure(
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     match draw(out.tmp_path()).map_err(io)? {
-        None => out.commit().map(|()| Some(name)),
+        None => {
+            batch.add(out);
+            Ok(Some(name))
+        }
         Some(reason) => {
             eprintln!("warning: {} not drawn: {reason}", out.target().display());
             Ok(None)
         }
+    }
+}
+
+/// The summary line's window: "over the whole run", or "over t >= 0.1 s; whole run: max
+/// 1.0e-5" (`whole_max` the whole run's max error).
+pub fn window_text(settle: f64, whole_max: f64) -> String {
+    if settle == 0.0 {
+        "over the whole run".into()
+    } else {
+        format!(
+            "over t >= {} s; whole run: max {whole_max:.3e}",
+            num(settle)
+        )
     }
 }
 
@@ -784,7 +821,8 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
     writer.finish().map_err(io)?;
     let samples = kept.samples();
     let axis = main_axis(cfg.scenario);
-    trace.commit()?;
+    let mut batch = Batch::new();
+    batch.add(trace);
     // the other controller for Fig. 4, the same gains
     let other = ClosedLoopConfig {
         controller: match cfg.controller {
@@ -808,7 +846,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
     let compared = gs.status() == RunStatus::Ok && ps.status() == RunStatus::Ok;
     let ratio = axis_of(ps).rms_error / axis_of(gs).rms_error;
     let mut drawn = Vec::new();
-    drawn.push(figure(f5, |p| {
+    drawn.push(figure(f5, &mut batch, |p| {
         fig5(
             p,
             samples,
@@ -820,7 +858,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
             ),
         )
     })?);
-    drawn.push(figure(f4, |p| fig4(p, geso, pdff, axis, name))?);
+    drawn.push(figure(f4, &mut batch, |p| fig4(p, geso, pdff, axis, name))?);
     // the paper set-up's peaking run again with the smooth clutch, beside Fig. 5
     let clutch_time = if cfg.clutch_time > 0.0 {
         cfg.clutch_time
@@ -835,7 +873,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
             };
             let (cs, c_kept) = collect(&clutched, None)?;
             let c_samples = c_kept.samples();
-            drawn.push(figure(file, |p| {
+            drawn.push(figure(file, &mut batch, |p| {
                 fig5(
                     p,
                     c_samples,
@@ -873,7 +911,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
         eps_table.push(serde_json::json!({ "eps": eps, "status": st, "rms_error": metric(axis_of(&s).rms_error), "max_error": metric(axis_of(&s).max_error) }));
         runs.push((format!("eps = {eps}"), tr));
     }
-    drawn.push(figure(f3, |p| {
+    drawn.push(figure(f3, &mut batch, |p| {
         fig_runs(
             p,
             &format!("Tracking error e_{name} for input-gain errors eps (GESO)"),
@@ -919,13 +957,14 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), Failure> {
             "clutched",
         ],
     )?;
-    summary_file.write(text.as_bytes())?;
+    batch.fill(summary_file, text.as_bytes())?;
+    batch.commit()?;
     let s = axis_of(&summary);
     let status = match summary.status() {
         RunStatus::Ok => String::new(),
         st => format!(" [{st:?}: not a tracking result]").to_lowercase(),
     };
-    crate::print_out(&format!("{:?} scenario, {:?} controller, axis {name}: RMS error {:.3e}, max {:.3e} (over t >= {} s; whole run: max {:.3e}), peak force {:.3}, max velocity error {:.3e}, max disturbance error {:.3e}{status}\n", cfg.scenario, cfg.controller, s.rms_error, s.max_error, num(cfg.settle), s.max_error_whole_run, s.peak_force, s.max_velocity_error, s.max_disturbance_error))?;
+    crate::print_out(&format!("{:?} scenario, {:?} controller, axis {name}: RMS error {:.3e}, max {:.3e} ({}), peak force {:.3}, max velocity error {:.3e}, max disturbance error {:.3e}{status}\n", cfg.scenario, cfg.controller, s.rms_error, s.max_error, window_text(cfg.settle, s.max_error_whole_run), s.peak_force, s.max_velocity_error, s.max_disturbance_error))?;
     crate::print_out(&format!(
         "observer: {}\n",
         if summary.generated_observer {

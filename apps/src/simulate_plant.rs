@@ -1,9 +1,9 @@
 //! `geso simulate --plant FILE` and `--trajectory FILE`: the sampled loop around a user's
 //! axis or the stage, along a trajectory file or a scenario, GESO beside PD+FF.
 
-use crate::output::reserve_in;
+use crate::output::{reserve_in, Batch};
 use crate::report::{fig4, fig5, PlotSamples, TraceWriter};
-use crate::simulate_cmd::{comparison_line, figure, Setup};
+use crate::simulate_cmd::{comparison_line, figure, window_text, Setup};
 use crate::Failure;
 use geso::closed_loop::{ClosedLoopConfig, RunStatus, Sample, SimError};
 use geso::control::ControllerKind;
@@ -88,7 +88,8 @@ pub fn run(
             .map_err(io)?;
     let (summary, kept) = collect(setup, cfg.controller, Some(&mut writer))?;
     writer.finish().map_err(io)?;
-    trace.commit()?;
+    let mut batch = Batch::new();
+    batch.add(trace);
     let samples = kept.samples();
     let other = match cfg.controller {
         ControllerKind::Geso => ControllerKind::Pdff,
@@ -111,8 +112,8 @@ pub fn run(
         None => format!("{:?} scenario", cfg.scenario).to_lowercase(),
     };
     let drawn = [
-        figure(f4, |p| fig4(p, geso, pdff, axis, name))?,
-        figure(f5, |p| {
+        figure(f4, &mut batch, |p| fig4(p, geso, pdff, axis, name))?,
+        figure(f5, &mut batch, |p| {
             fig5(
                 p,
                 samples,
@@ -164,15 +165,16 @@ pub fn run(
         "summary.json",
         &["message", "pdff_over_geso", "bandwidth"],
     )?;
-    summary_file.write(text.as_bytes())?;
+    batch.fill(summary_file, text.as_bytes())?;
+    batch.commit()?;
     let s = &summary.axes[axis].summary;
     let status = match summary.status() {
         RunStatus::Ok => String::new(),
         st => format!(" [{st:?}: not a tracking result]").to_lowercase(),
     };
     crate::print_out(&format!(
-        "{plant_text}, {reference_text}, {:?} controller, axis {name}: RMS error {:.3e}, max {:.3e} (over t >= {} s; whole run: max {:.3e}), peak force {:.3}, max velocity error {:.3e}, max disturbance error {:.3e}{status}\n",
-        cfg.controller, s.rms_error, s.max_error, observer_design::limits::num(cfg.settle), s.max_error_whole_run, s.peak_force, s.max_velocity_error, s.max_disturbance_error
+        "{plant_text}, {reference_text}, {:?} controller, axis {name}: RMS error {:.3e}, max {:.3e} ({}), peak force {:.3}, max velocity error {:.3e}, max disturbance error {:.3e}{status}\n",
+        cfg.controller, s.rms_error, s.max_error, window_text(cfg.settle, s.max_error_whole_run), s.peak_force, s.max_velocity_error, s.max_disturbance_error
     ))?;
     crate::print_out(&comparison_line(
         name,

@@ -1,7 +1,7 @@
 //! `geso sweep`: one parameter over a list of values, runs in parallel with a progress bar;
 //! writes a CSV table, a markdown table and a plot of the tracking errors.
 
-use crate::output::reserve_in;
+use crate::output::{reserve_in, Batch};
 use crate::report::{fig_runs, AXES};
 use crate::simulate_cmd::{check_loop, collect_error, figure, main_axis, LoopArgs};
 use crate::Failure;
@@ -268,11 +268,13 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(), Failure> {
         code: 1,
         message: format!("sweep_{name}.csv: {e}"),
     })?;
-    csv_file.write(&csv)?;
-    md_file.write(md.as_bytes())?;
-    let png = figure(png_file, |p| {
+    let mut batch = Batch::new();
+    batch.fill(csv_file, &csv)?;
+    batch.fill(md_file, md.as_bytes())?;
+    let png = figure(png_file, &mut batch, |p| {
         fig_runs(p, &format!("Tracking error e_{an} over {name}"), &runs, an)
     })?;
+    batch.commit()?;
     crate::print_out(&format!(
         "{md}wrote {}/sweep_{name}.csv, .md{}\n",
         out.display(),

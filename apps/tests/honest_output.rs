@@ -213,3 +213,134 @@ fn no_flag_is_silently_ignored_and_every_column_name_is_unique() {
     unique.dedup();
     assert_eq!(unique.len(), header.len(), "{header:?}");
 }
+
+/// Every file of `folder` (hidden ones too) with its bytes, by name.
+fn folder_contents(folder: &std::path::Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<_> = std::fs::read_dir(folder)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn an_interrupted_simulation_removes_its_unfinished_files_and_keeps_earlier_results() {
+    let d = dir("signal");
+    let out = d.join("out");
+    let out_s = out.to_str().unwrap();
+    let (code, _, err) = geso(&["simulate", "--scenario", "scan", "--out", out_s]);
+    assert_eq!(code, 0, "{err}");
+    let before = folder_contents(&out);
+    for signal in ["-INT", "-TERM"] {
+        let child = std::process::Command::new(env!("CARGO_BIN_EXE_geso"))
+            .args(["simulate", "--sample-time", "5e-6", "--out", out_s])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // wait until the run is under way: its temporary trace holds rows
+        let started = std::time::Instant::now();
+        loop {
+            let growing = std::fs::read_dir(&out).unwrap().any(|e| {
+                let e = e.unwrap();
+                let name = e.file_name().to_string_lossy().into_owned();
+                name.starts_with(".trace.geso-") && e.metadata().unwrap().len() > 100_000
+            });
+            if growing {
+                break;
+            }
+            assert!(
+                started.elapsed().as_secs() < 60,
+                "the run did not start writing its trace"
+            );
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        let status = std::process::Command::new("kill")
+            .args([signal, &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(status.success());
+        let result = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&result.stderr);
+        assert_eq!(result.status.code(), Some(130), "{signal}: {stderr}");
+        assert!(stderr.contains("interrupted"), "{stderr}");
+        assert_eq!(stderr.lines().count(), 1, "{stderr}");
+        let after = folder_contents(&out);
+        assert!(
+            before == after,
+            "{signal}: the folder changed: {:?}",
+            after.iter().map(|(n, _)| n).collect::<Vec<_>>()
+        );
+    }
+}
+
+/// The largest `|q - q_ref|` of column `axis` over the trace rows with `t >= from`.
+fn trace_max_error(trace: &str, axis: &str, from: f64) -> f64 {
+    let mut lines = trace.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (q, r) = (col(&format!("q_{axis}")), col(&format!("q_ref_{axis}")));
+    lines
+        .map(|l| {
+            l.split(',')
+                .map(|f| f.parse::<f64>().unwrap())
+                .collect::<Vec<_>>()
+        })
+        .filter(|row| row[0] >= from)
+        .map(|row| (row[q] - row[r]).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn the_summary_window_is_named_and_defaults_to_the_whole_run_for_a_users_trajectory() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/user-axis");
+    let (plant, traj) = (format!("{root}/axis.toml"), format!("{root}/move.csv"));
+    // (extra flags, axis, the window's start, the line's words)
+    let user = ["--plant", plant.as_str(), "--trajectory", traj.as_str()];
+    let with_settle = [&user[..], &["--settle", "0.5"]].concat();
+    let cases: [(&[&str], &str, f64, &str); 3] = [
+        (&user, "z", 0.0, "(over the whole run)"),
+        (&with_settle, "z", 0.5, "(over t >= 0.5 s; whole run: max "),
+        (
+            &["--scenario", "scan"],
+            "x",
+            0.1,
+            "(over t >= 0.1 s; whole run: max ",
+        ),
+    ];
+    for (extra, axis, from, words) in cases {
+        let d = dir("window");
+        let mut args = vec!["simulate", "--out", d.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let (code, stdout, err) = geso(&args);
+        assert_eq!(code, 0, "{extra:?}: {err}");
+        assert!(stdout.contains(words), "{extra:?}: {stdout}");
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(v["window"]["from"].as_f64(), Some(from), "{extra:?}");
+        let a = if v["axes"].is_array() {
+            v["axes"][0].clone()
+        } else {
+            v[axis].clone()
+        };
+        let trace = std::fs::read_to_string(d.join("trace.csv")).unwrap();
+        // the trace prints ten digits of q and q_ref (|q| <= 0.05 m here): the summary's
+        // maxima agree with the trace's to 1e-9 relative and 1e-10 m
+        for (key, start) in [("max_error", from), ("max_error_whole_run", 0.0)] {
+            let summary = a[key].as_f64().unwrap();
+            let from_trace = trace_max_error(&trace, axis, start);
+            assert!(
+                (summary - from_trace).abs() <= 1e-9 * summary + 1e-10,
+                "{extra:?} {key}: summary {summary:e}, trace {from_trace:e}"
+            );
+        }
+    }
+}

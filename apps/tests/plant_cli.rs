@@ -56,7 +56,7 @@ fn the_example_axis_runs_from_its_plant_file_and_trajectory_csv() {
     let v: serde_json::Value = serde_json::from_str(&read(&dir, "summary.json")).unwrap();
     assert_eq!(v["axes"][0]["name"], "z");
     assert_eq!(v["status"], "ok");
-    // measured 7051x: the 10 % mass error, friction, cogging, vibration and the cable pull
+    // measured 4881x over the whole run: the 10 % mass error, friction, cogging, vibration and the cable pull
     let ratio = v["comparison"]["pdff_over_geso"].as_f64().unwrap();
     assert!(ratio > 1000.0, "{v}");
     let trace = read(&dir, "trace.csv");

@@ -20,7 +20,7 @@ fn design_to_codegen_writes_reads_and_generates() {
 
 #[test]
 fn the_user_axis_loop_beats_pd_ff_by_three_orders_of_magnitude() {
-    // measured: GESO 4.541e-7 m, PD+FF 3.202e-3 m (7051x), as `geso simulate --plant
+    // measured: GESO 6.282e-7 m, PD+FF 3.067e-3 m (4881x, over the whole run), as `geso simulate --plant
     // examples/user-axis/axis.toml --trajectory examples/user-axis/move.csv` prints
     let [geso, pdff] = user_axis_loop::run().unwrap();
     assert!(pdff / geso > 1000.0, "{geso} {pdff}");
