@@ -2,8 +2,8 @@
 //!
 //! The system file is JSON (`.json`) or TOML (any other name) with `a` (`n x n`) and `c`
 //! (`p x n`) as row-major nested arrays and, unless `--poles` is given, `poles` as a string in
-//! the syntax of `--poles` (`"-1, -2, -3+4i, -3-4i"`) or as an array of such strings and
-//! numbers:
+//! the syntax of `--poles` (`"-1, -2, -3+4i, -3-4i"`) or as an array of such strings,
+//! numbers and `[re, im]` pairs (the form `geso place -f json` writes):
 //!
 //! ```toml
 //! a = [[0.0, 1.0], [0.0, 0.0]]
@@ -60,7 +60,8 @@ pub struct PlaceArgs {
     pub format: PlaceFormat,
 }
 
-/// The poles in a system file: one string in the `--poles` syntax, or a list.
+/// The poles in a system file: one string in the `--poles` syntax, or a list of numbers,
+/// strings (`"-2+1i"`) or `[re, im]` pairs (what `geso place -f json` writes).
 #[derive(Debug, Deserialize)]
 #[serde(untagged)]
 enum PoleText {
@@ -73,6 +74,8 @@ enum PoleText {
 enum PoleItem {
     Number(f64),
     Text(String),
+    /// `[re, im]`, as `geso place -f json` writes its poles
+    Pair([f64; 2]),
 }
 
 #[derive(Debug, Deserialize)]
@@ -143,6 +146,14 @@ fn matrix(
     Ok(Mat::from_fn(rows.len(), width, |i, j| rows[i][j]))
 }
 
+/// serde's message for a `poles` of none of the accepted forms, in the user's words.
+fn pole_words(message: &str) -> String {
+    message.replace(
+        "data did not match any variant of untagged enum PoleText",
+        "`poles` must be a string like \"-1, -2+1i, -2-1i\" or a list of numbers, such strings or [re, im] pairs",
+    )
+}
+
 fn parse_poles(text: &PoleText, file: &str) -> Result<PoleSet, Failure> {
     let joined = match text {
         PoleText::Text(t) => t.clone(),
@@ -151,6 +162,9 @@ fn parse_poles(text: &PoleText, file: &str) -> Result<PoleSet, Failure> {
             .map(|i| match i {
                 PoleItem::Number(v) => format!("{v:e}"),
                 PoleItem::Text(t) => t.clone(),
+                PoleItem::Pair([re, im]) => {
+                    format!("{re:e}{}{:e}i", if *im < 0.0 { "-" } else { "+" }, im.abs())
+                }
             })
             .collect::<Vec<_>>()
             .join(","),
@@ -169,10 +183,15 @@ pub fn run(args: &PlaceArgs) -> Result<(), Failure> {
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("json"));
     let sys: SystemFile = if is_json {
-        serde_json::from_str(&text).map_err(|e| bad(format!("--system {file}: {e}")))?
+        serde_json::from_str(&text)
+            .map_err(|e| bad(format!("--system {file}: {}", pole_words(&e.to_string()))))?
     } else {
-        toml::from_str(&text)
-            .map_err(|e| bad(format!("--system {file}: {}", one_line(&e.to_string()))))?
+        toml::from_str(&text).map_err(|e| {
+            bad(format!(
+                "--system {file}: {}",
+                pole_words(&one_line(&e.to_string()))
+            ))
+        })?
     };
     let n = sys.a.len();
     if n > MAX_STATES {

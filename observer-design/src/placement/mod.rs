@@ -79,7 +79,7 @@ pub enum PlacementError {
         detail: String,
     },
     /// The computed gain does not reproduce the requested polynomial.
-    #[error("pole placement is numerically unreliable for this pair: relative error {error:.1e} of the closed-loop poles (of its characteristic polynomial, for a Jordan block)")]
+    #[error("pole placement is numerically unreliable for this pair: the best gain found reaches a relative pole error of {error:.1e}, above 1e-8 (a Jordan block: of its characteristic polynomial, above 1e-10)")]
     Inaccurate {
         /// largest relative coefficient error
         error: f64,
@@ -343,20 +343,60 @@ pub fn place(
         let gain = Mat::from_fn(n, 1, |i, _| l[i]);
         return finish(a, c, &ordered, gain, None, Method::SingleOutput, 0);
     }
-    let mut robust_error = None;
-    if let Some(asg) = robust::assign(a.transpose(), c.transpose(), &ordered) {
-        let gain = asg.k.transpose().to_owned();
-        let method = if asg.sweeps == 0 {
-            Method::FreeEigenvectors
+    // The robust iteration in the user's coordinates (it maximizes the volume of the
+    // eigenvectors there, the measure that counts), and again on the balanced pair
+    // `(D^-1 A D, C D)`, whose null-space bases are accurate on the poles' own scale where
+    // A's entries spread over decades; each result is checked, and the accurate one with
+    // the better-conditioned eigenvectors in the user's coordinates is kept.
+    let mut robust_error: Option<f64> = None;
+    let mut best: Option<Placement> = None;
+    let bal = balance(a);
+    let d = bal.scale;
+    let scaled = d.iter().any(|&x| x != 1.0);
+    let c_bal = Mat::from_fn(p, n, |i, j| c[(i, j)] * d[j]);
+    let attempts: &[bool] = if scaled { &[false, true] } else { &[false] };
+    for &balanced in attempts {
+        let starts = if balanced {
+            robust::assign_all(bal.matrix.transpose(), c_bal.transpose(), &ordered)
         } else {
-            Method::TitsYang
+            robust::assign_all(a.transpose(), c.transpose(), &ordered)
         };
-        let kappa = robust::condition(asg.x.as_ref());
-        match finish(a, c, &ordered, gain, Some(kappa), method, asg.sweeps) {
-            Ok(done) => return Ok(done),
-            Err(PlacementError::Inaccurate { error }) => robust_error = Some(error),
-            Err(e) => return Err(e),
+        // the best-conditioned start that passes the accuracy check
+        for asg in starts {
+            // L = D L_b, and the dual's eigenvectors X = D^-1 X_b
+            let gain = Mat::from_fn(n, p, |i, j| {
+                asg.k[(j, i)] * if balanced { d[i] } else { 1.0 }
+            });
+            let x = if balanced {
+                robust::unit_columns(Mat::from_fn(n, n, |i, j| asg.x[(i, j)] / d[i]).as_ref())
+            } else {
+                asg.x.clone()
+            };
+            let method = if asg.sweeps == 0 {
+                Method::FreeEigenvectors
+            } else {
+                Method::TitsYang
+            };
+            let kappa = robust::eigenspace_condition(x.as_ref(), &ordered);
+            match finish(a, c, &ordered, gain, Some(kappa), method, asg.sweeps) {
+                Ok(done) => {
+                    if best
+                        .as_ref()
+                        .is_none_or(|b| done.eigenvector_condition < b.eigenvector_condition)
+                    {
+                        best = Some(done);
+                    }
+                    break;
+                }
+                Err(PlacementError::Inaccurate { error }) => {
+                    robust_error = Some(robust_error.map_or(error, |e| e.min(error)));
+                }
+                Err(e) => return Err(e),
+            }
         }
+    }
+    if let Some(done) = best {
+        return Ok(done);
     }
     let cyclic_result =
         cyclic(a, c, &ordered).and_then(|g| finish(a, c, &ordered, g, None, Method::Cyclic, 0));
@@ -382,7 +422,11 @@ fn finish(
     sweeps: usize,
 ) -> Result<Placement, PlacementError> {
     let closed = a.to_owned() - &gain * c;
-    let eig = closed
+    // on the balanced closed loop (an exact similarity): an eigensolver's error follows the
+    // norm of the matrix it is given, and a badly scaled pair gives a closed loop whose
+    // entries spread over decades
+    let eig = balance(closed.as_ref())
+        .matrix
         .eigenvalues()
         .map_err(|_| PlacementError::Inaccurate { error: f64::NAN })?;
     let achieved = match_poles(poles, &eig);

@@ -28,8 +28,8 @@
 //!   other columns (Kautsky-Nichols-Van Dooren method 0).
 //!
 //! The sweeps stop when `log |det X|` changes by less than [`TOLERANCE`] (Tits-Yang's own test
-//! uses `1e-3` relative; this one is tighter, so the result is at least as good), or after
-//! [`MAX_SWEEPS`].
+//! uses `1e-3` relative; this one is tighter), or after [`MAX_SWEEPS`], or when the sweep
+//! budget of a large problem is spent (`SWEEP_WORK`: `n = 64` takes 3 sweeps per start).
 //!
 //! **Repeated poles.** A pole of multiplicity `k <= r` gets `k` linearly independent vectors of
 //! its `S_j` (the start takes orthogonal ones, and the pair updates keep them apart), so the
@@ -44,15 +44,30 @@ use num_complex::Complex64;
 pub const TOLERANCE: f64 = 1e-12;
 /// Most sweeps of the iteration.
 pub const MAX_SWEEPS: usize = 60;
-/// Starting points tried (the first deterministic, the others seeded random) for `n <= 16`;
-/// the result with the best-conditioned eigenvectors is kept, because `|det X|` has local
-/// maxima. A sweep costs `O(n^4)`, so larger problems try fewer: 3 up to `n = 32`, then 2.
+/// Starting points tried (the first deterministic, the others seeded random) up to `n = 32`
+/// (twice as many up to `n = 16`); the result with the best-conditioned eigenvectors is
+/// kept, because `|det X|` has local maxima. A sweep costs `O(n^4)`, so larger problems try
+/// 2.
 pub const STARTS: usize = 6;
+
+/// The work of all sweeps of one placement, in units of `n^4` (one sweep of a problem of
+/// `n` states costs about `n^4` such units, 3 ns each on a 2-core AMD EPYC): every start
+/// and both coordinate systems of [`super::place`] share it, so that `n = 64` stays within
+/// about 1 s. Large problems thus take fewer sweeps; the condition number settles within
+/// 0.5 % after five (measured at `n = 64`, `p = 32`).
+const SWEEP_WORK: f64 = 2e8;
+
+/// The most sweeps per start: [`SWEEP_WORK`] shared by `starts` starts in two coordinate
+/// systems, at least 3 and at most [`MAX_SWEEPS`].
+fn sweep_cap(n: usize, starts: usize) -> usize {
+    let per = SWEEP_WORK / ((n as f64).powi(4) * starts as f64 * 2.0);
+    (per as usize).clamp(3, MAX_SWEEPS)
+}
 
 fn starts_for(n: usize) -> usize {
     match n {
-        0..=16 => STARTS,
-        17..=32 => 3,
+        0..=16 => 2 * STARTS,
+        17..=32 => STARTS,
         _ => 2,
     }
 }
@@ -84,8 +99,24 @@ enum Block {
 
 /// Robust assignment of `poles` (closed under conjugation, real poles first, each pair as
 /// `a + bi, a - bi`, as [`crate::poles::PoleSet`] orders them) to `F - G K`. `None` when a pole
-/// is repeated more than `rank G` times or `(F, G)` is not controllable at a pole.
+/// is repeated more than `rank G` times or `(F, G)` is not controllable at a pole. The start
+/// with the best-conditioned eigenvectors ([`eigenspace_condition`]); [`assign_all`] gives
+/// every start's result.
 pub fn assign(f: MatRef<'_, f64>, g: MatRef<'_, f64>, poles: &[Complex64]) -> Option<Assignment> {
+    assign_all(f, g, poles).into_iter().next()
+}
+
+/// [`assign`]'s result from every start, the best-conditioned first, so that a caller whose
+/// accuracy check refuses one can take the next.
+pub fn assign_all(f: MatRef<'_, f64>, g: MatRef<'_, f64>, poles: &[Complex64]) -> Vec<Assignment> {
+    assign_starts(f, g, poles).unwrap_or_default()
+}
+
+fn assign_starts(
+    f: MatRef<'_, f64>,
+    g: MatRef<'_, f64>,
+    poles: &[Complex64],
+) -> Option<Vec<Assignment>> {
     let n = f.nrows();
     let p = g.ncols();
     let svd = g.svd().ok()?;
@@ -106,14 +137,15 @@ pub fn assign(f: MatRef<'_, f64>, g: MatRef<'_, f64>, poles: &[Complex64]) -> Op
     let u = svd.U();
     let u1 = u.subcols(r, n - r);
     let blocks = admissible_bases(f, u1, poles, r)?;
-    let mut best: Option<(f64, Mat<f64>, Mat<Complex64>, usize)> = None;
+    let mut results: Vec<(f64, Assignment)> = Vec::new();
     let starts = if r == n { 1 } else { starts_for(n) };
     for attempt in 0..starts {
         let mut x = start(&blocks, n, r, attempt);
         let mut sweeps = 0;
         if r < n {
             let mut log_det = log_abs_det(&x);
-            while sweeps < MAX_SWEEPS {
+            let cap = sweep_cap(n, starts);
+            while sweeps < cap {
                 let mut it = Iterate::new(x);
                 sweep(&blocks, &mut it);
                 x = it.x;
@@ -127,15 +159,29 @@ pub fn assign(f: MatRef<'_, f64>, g: MatRef<'_, f64>, poles: &[Complex64]) -> Op
             }
         }
         let xc = complex_eigenvectors(&blocks, &x);
-        let kappa = condition(xc.as_ref());
-        if best.as_ref().is_none_or(|b| kappa < b.0) {
-            best = Some((kappa, x, xc, sweeps));
-        }
+        let kappa = eigenspace_condition(xc.as_ref(), poles);
+        let Some(k) = gain(f, &svd, &sv, r, &blocks, &x) else {
+            continue;
+        };
+        results.push((kappa, Assignment { k, x: xc, sweeps }));
     }
-    let (_, x, xc, sweeps) = best?;
-    // M = X Lambda X^-1 in real form, then K = V_r S_r^-1 U_0^T (F - M).
+    results.sort_by(|a, b| a.0.total_cmp(&b.0));
+    Some(results.into_iter().map(|(_, a)| a).collect())
+}
+
+/// `K = V_r S_r^-1 U_0^T (F - X Lambda X^-1)` for the eigenvectors `x` in real storage.
+fn gain(
+    f: MatRef<'_, f64>,
+    svd: &faer::linalg::solvers::Svd<f64>,
+    sv: &[f64],
+    r: usize,
+    blocks: &[Block],
+    x: &Mat<f64>,
+) -> Option<Mat<f64>> {
+    let n = f.nrows();
+    let p = svd.V().nrows();
     let mut xl = x.clone();
-    for b in &blocks {
+    for b in blocks {
         match b {
             Block::Real { pole, col, .. } => {
                 for i in 0..n {
@@ -154,15 +200,54 @@ pub fn assign(f: MatRef<'_, f64>, g: MatRef<'_, f64>, poles: &[Complex64]) -> Op
     }
     let m_t = x.transpose().partial_piv_lu().solve(xl.transpose());
     let diff = f.to_owned() - m_t.transpose();
-    let rhs = u.subcols(0, r).transpose() * &diff;
+    let rhs = svd.U().subcols(0, r).transpose() * &diff;
     let v = svd.V();
     let k = Mat::from_fn(p, n, |i, j| {
         (0..r).map(|l| v[(i, l)] / sv[l] * rhs[(l, j)]).sum::<f64>()
     });
-    if !crate::dense::all_finite(k.as_ref()) {
-        return None;
+    crate::dense::all_finite(k.as_ref()).then_some(k)
+}
+
+/// The 2-norm condition of the unit-column eigenvector matrix `x` (column `j` for
+/// `poles[j]`) with the columns of each repeated pole orthonormalized first: a measure that
+/// does not depend on the basis chosen inside a repeated pole's eigenspace (a change of
+/// basis there is a unitary block, which leaves the singular values alone).
+pub fn eigenspace_condition(x: MatRef<'_, Complex64>, poles: &[Complex64]) -> f64 {
+    let n = x.nrows();
+    let mut q = x.to_owned();
+    let mut done = vec![false; poles.len()];
+    for j in 0..poles.len() {
+        if done[j] {
+            continue;
+        }
+        let group: Vec<usize> = (j..poles.len()).filter(|&k| poles[k] == poles[j]).collect();
+        for &k in &group {
+            done[k] = true;
+        }
+        if group.len() < 2 {
+            continue;
+        }
+        // modified Gram-Schmidt, twice
+        for (gi, &k) in group.iter().enumerate() {
+            for _ in 0..2 {
+                for &prev in &group[..gi] {
+                    let dot: Complex64 = (0..n).map(|i| q[(i, prev)].conj() * q[(i, k)]).sum();
+                    for i in 0..n {
+                        let v = q[(i, prev)];
+                        q[(i, k)] -= dot * v;
+                    }
+                }
+            }
+            let norm = (0..n).map(|i| q[(i, k)].norm_sqr()).sum::<f64>().sqrt();
+            if !(norm > 0.0) {
+                return f64::INFINITY;
+            }
+            for i in 0..n {
+                q[(i, k)] /= norm;
+            }
+        }
     }
-    Some(Assignment { k, x: xc, sweeps })
+    condition(q.as_ref())
 }
 
 /// Orthonormal bases `S_j = ker U_1^T (F - lambda_j I)` (`n x r`), or `None` when one has
@@ -722,4 +807,19 @@ pub fn condition(x: MatRef<'_, Complex64>) -> f64 {
         }
         _ => f64::INFINITY,
     }
+}
+
+/// `x` with every column scaled to unit 2-norm (a zero column stays zero).
+pub fn unit_columns(x: MatRef<'_, Complex64>) -> Mat<Complex64> {
+    let n = x.nrows();
+    let mut out = x.to_owned();
+    for j in 0..x.ncols() {
+        let norm = (0..n).map(|i| x[(i, j)].norm_sqr()).sum::<f64>().sqrt();
+        if norm > 0.0 {
+            for i in 0..n {
+                out[(i, j)] = x[(i, j)] / norm;
+            }
+        }
+    }
+    out
 }
