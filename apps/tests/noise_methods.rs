@@ -171,3 +171,131 @@ fn the_noise_prediction_matches_a_simulation_of_the_loop_on_random_loops() {
     println!("{compared} loops, worst |simulated / predicted - 1| = {worst:.4}");
     assert_eq!(compared, 20);
 }
+
+/// `geso analyze`'s predicted RMS position error from white sensor noise against `geso
+/// simulate` on a user's axis with that noise and nothing else (a plant file: mass,
+/// damping, a 1e-12 m encoder, no disturbance), at rest, for `loops` random loops: order
+/// 1..=6, `T` in [5e-5, 2e-4] s, `w_o T` in [0.05, 0.3], `w_c / w_o` in [0.1, 0.3], mass in
+/// [0.1, 100] kg. Each run lasts `5e5 T` s (25 to 100 s), so that the simulated RMS, over
+/// at least 600 correlation times of the loop, is within about 3 % of its mean. The worst
+/// ratio of simulated to predicted is returned.
+fn noise_against_simulate(loops: usize, samples: f64) -> f64 {
+    let dir = std::env::temp_dir().join(format!("geso-noise-sim-{loops}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let geso = |args: &[String]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_geso"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(2026);
+    let mut worst: f64 = 1.0;
+    let sigma = 1e-8;
+    for k in 0..loops {
+        let t = log_uniform(&mut rng, 5e-5, 2e-4);
+        let w_o = log_uniform(&mut rng, 0.05, 0.3) / t;
+        let w_c = log_uniform(&mut rng, 0.1, 0.3) * w_o;
+        let mass = log_uniform(&mut rng, 0.1, 100.0);
+        let damping = mass * w_c * log_uniform(&mut rng, 1e-3, 0.3);
+        let order = rng.random_range(1..=6usize);
+        let (kp, kd) = (w_c * w_c, 2.0 * 0.7 * w_c);
+        let duration = samples * t;
+        let plant = dir.join(format!("axis{k}.toml"));
+        std::fs::write(
+            &plant,
+            format!(
+                "name = \"q\"\nmass = {mass:e}\ndamping = {damping:e}\nforce_limit = 1e9\n[sensor]\nresolution = 1e-12\nnoise = {sigma:e}\nseed = {k}\n"
+            ),
+        )
+        .unwrap();
+        let rest = dir.join("rest.csv");
+        std::fs::write(&rest, format!("t,q\n0,0\n{duration:e},0\n")).unwrap();
+        let num = |v: f64| format!("{v:e}");
+        let (t_s, w_s, kp_s, kd_s) = (num(t), num(w_o), num(kp), num(kd));
+        let m_s = order.to_string();
+        let out = dir.join(format!("out{k}"));
+        // the loop, as both commands take it
+        let the_loop = [
+            "--order",
+            m_s.as_str(),
+            "--bandwidth",
+            &w_s,
+            "--sample-time",
+            &t_s,
+            "--kp",
+            &kp_s,
+            "--kd",
+            &kd_s,
+        ];
+        let with_loop = |head: &[&str], tail: &[&str]| {
+            let mut v: Vec<&str> = head.to_vec();
+            v.extend_from_slice(&the_loop);
+            v.extend_from_slice(tail);
+            geso(&v.iter().map(|s| s.to_string()).collect::<Vec<_>>())
+        };
+        with_loop(
+            &[
+                "simulate",
+                "--plant",
+                plant.to_str().unwrap(),
+                "--trajectory",
+                rest.to_str().unwrap(),
+            ],
+            &["--trace-every", "1000000", "--out", out.to_str().unwrap()],
+        );
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(summary["status"], "ok", "loop {k}: {summary}");
+        let simulated = summary["axes"][0]["rms_error"].as_f64().unwrap();
+        let (mass_s, damping_s, sigma_s) = (num(mass), num(damping), num(sigma));
+        let report: serde_json::Value = serde_json::from_str(&with_loop(
+            &["analyze"],
+            &[
+                "--mass",
+                &mass_s,
+                "--damping",
+                &damping_s,
+                "--lag",
+                "0",
+                "--noise",
+                &sigma_s,
+                "--format",
+                "json",
+            ],
+        ))
+        .unwrap();
+        let predicted = report["sampled"]["noise"]["position"].as_f64().unwrap();
+        let ratio = simulated / predicted;
+        println!(
+            "loop {k}: m {order}, T {t:.3e} s, w_o {w_o:.1}, w_c {w_c:.1}, mass {mass:.3}: simulated {simulated:.4e} m, predicted {predicted:.4e} m, ratio {ratio:.4}"
+        );
+        if (ratio - 1.0).abs() > (worst - 1.0).abs() {
+            worst = ratio;
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    worst
+}
+
+#[test]
+fn the_noise_prediction_matches_geso_simulate_on_random_axes() {
+    // three loops of 2e5 samples in the workspace tests (about 1.5 % of RMS noise each)
+    let worst = noise_against_simulate(3, 2e5);
+    assert!((worst - 1.0).abs() < 0.1, "worst ratio {worst}");
+}
+
+#[test]
+#[ignore = "20 loops of 5e5 samples, about a minute: scripts/noise-vs-simulate.sh"]
+fn the_noise_prediction_matches_geso_simulate_on_twenty_random_axes() {
+    let worst = noise_against_simulate(20, 5e5);
+    println!("worst simulated / predicted over 20 loops: {worst:.4}");
+    assert!((worst - 1.0).abs() < 0.1, "worst ratio {worst}");
+}
