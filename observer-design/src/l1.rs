@@ -59,6 +59,15 @@ pub enum L1Error {
     /// `A` is not stable.
     #[error("impulse-response norm needs a Hurwitz matrix: the response does not contract")]
     NotStable,
+    /// A pole pair oscillates for so long that resolving its sign changes would exceed the
+    /// step budget (found before any step is taken).
+    #[error("a lightly damped pole pair oscillates through about {periods:.1e} periods before it is negligible beside the slowest mode: resolving its sign changes takes about {steps:.1e} steps, more than the budget of 4e6 (damp the pair more, or move the slowest pole closer to its decay rate)")]
+    Oscillation {
+        /// the pair's periods while it lives (scale-free: lifetime times frequency / 2 pi)
+        periods: f64,
+        /// the steps its sign changes need (at least)
+        steps: f64,
+    },
     /// The response did not decay within the step budget.
     #[error("the impulse response did not decay within {steps} steps (decay too slow relative to the fastest mode)")]
     TooSlow {
@@ -223,6 +232,7 @@ pub fn impulse_l1(a: MatRef<'_, f64>, b: &[f64]) -> Result<L1Norms, L1Error> {
         e += &term;
     }
     let (window, q) = contraction(e.as_ref()).ok_or(L1Error::NotStable)?;
+    check_oscillation(m.as_ref())?;
     // the fixed steps can end by their tail bound only after a full window; a longer window
     // (a slow mode far below the fastest) leaves the tail to the doubling steps
     let window = window.min(FIXED_STEPS + 1);
@@ -262,6 +272,44 @@ pub fn impulse_l1(a: MatRef<'_, f64>, b: &[f64]) -> Result<L1Norms, L1Error> {
             return doubling_tail(m, d, dt, &e, x, acc, steps);
         }
     }
+}
+
+/// Refuses, before any step, a response whose oscillation outlasts the step budget: the
+/// steps stay below `pi / (4 omega)` while a mode of imaginary part `omega` lives (until it
+/// is `e^-70` below the slowest mode, or until the slowest mode itself has decayed by
+/// `e^-35`, where the integration ends), so such a mode needs at least
+/// `lifetime 4 omega / pi` steps ([`doubling_tail`] takes at most twice that). More than
+/// [`MAX_STEPS`] is [`L1Error::Oscillation`] at once, where the integration would fail after
+/// seconds.
+fn check_oscillation(m: MatRef<'_, f64>) -> Result<(), L1Error> {
+    let Ok(eig) = m.eigenvalues() else {
+        return Err(L1Error::NotStable);
+    };
+    let sigma_max = eig.iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max);
+    if !(sigma_max < 0.0) {
+        return Err(L1Error::NotStable);
+    }
+    let end = 35.0 / -sigma_max;
+    for z in &eig {
+        let omega = z.im.abs();
+        if omega == 0.0 {
+            continue;
+        }
+        let gap = sigma_max - z.re;
+        let lifetime = if gap > 0.0 {
+            (70.0 / gap).min(end)
+        } else {
+            end
+        };
+        let steps = lifetime * 4.0 * omega / std::f64::consts::PI;
+        if steps > MAX_STEPS as f64 {
+            return Err(L1Error::Oscillation {
+                periods: lifetime * omega / std::f64::consts::TAU,
+                steps,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Fixed steps before the doubling steps take over (5000 before the doubling steps were
@@ -454,6 +502,33 @@ mod tests {
             );
             assert!(acc < 1e-8, "{list}: {acc:e}");
         }
+    }
+
+    /// A lightly damped fast pair that outlives the step budget (`-1, -10 +- 9e5 i`: about
+    /// 1.1e6 periods before it is negligible) is refused before any step, with the reason,
+    /// where the integration failed after 2.3 s; one just inside the budget is computed.
+    #[test]
+    fn a_pair_that_outlives_the_step_budget_is_refused_at_once() {
+        use crate::placement::chain_gains;
+        use crate::PoleSet;
+        let chain = |list: &str| {
+            let l = chain_gains(&PoleSet::parse_list(list).unwrap());
+            let n = l.len();
+            let a = Mat::from_fn(n, n, |i, j| {
+                f64::from(u8::from(j == i + 1)) - if j == 0 { l[i] } else { 0.0 }
+            });
+            let mut b = vec![0.0; n];
+            b[n - 1] = 1.0;
+            impulse_l1(a.as_ref(), &b)
+        };
+        match chain("-1,-10+9e5i,-10-9e5i") {
+            Err(L1Error::Oscillation { periods, steps }) => {
+                assert!((periods / 1.1e6 - 1.0).abs() < 0.05, "{periods}");
+                assert!(steps > MAX_STEPS as f64);
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(chain("-1,-100+1e5i,-100-1e5i").is_ok());
     }
 
     /// A fast, well-damped complex pair beside a slow real pole (`-0.1, -2e3 +- 2e4 i`, a
