@@ -6,10 +6,12 @@ scripts/place-vs-scipy.sh, which builds geso and provides numpy and scipy.
 
 For each pair both gains L are checked the same way, independently of either tool's own
 report: the poles of A - L C (scipy.linalg.eig, matched to the requested ones) give the
-pole error, relative to the largest requested pole (the tolerance geso documents), and the eigenvector condition is measured independently of the basis
-chosen inside a repeated eigenvalue: the eigenvectors of each requested pole's cluster are
-orthonormalized (QR) before the 2-norm condition number is taken, which a change of basis
-inside an eigenspace (a unitary block) leaves unchanged.
+pole error, relative to the largest requested pole (the tolerance geso documents). The
+eigenvector condition is that of the dual closed loop A^T - C^T K (the observer's left
+eigenvectors, the ones Tits-Yang shapes in both tools), measured independently of the
+basis chosen inside a repeated eigenvalue: the eigenvectors of each requested pole's
+cluster are orthonormalized (QR) before the 2-norm condition number is taken, which a
+change of basis inside an eigenspace (a unitary block) leaves unchanged.
 
 Prints one row per pair and a summary; exits 1 when geso refuses a pair that YT places to
 1e-8, or when geso's condition exceeds 1.1x YT's on a pair both place to 1e-8.
@@ -79,7 +81,9 @@ def clusters(requested):
 
 def check(a, c, l, requested):
     """Relative pole error and basis-independent eigenvector condition of A - L C."""
-    m = a - l @ c
+    # the eigenvectors both methods shape: those of the dual closed loop (A - L C)^T =
+    # A^T - C^T K (the observer's left eigenvectors), unit columns
+    m = (a - l @ c).T
     w, v = sla.eig(m)
     used = np.zeros(len(w), dtype=bool)
     worst = 0.0

@@ -357,9 +357,14 @@ pub fn place(
     let attempts: &[bool] = if scaled { &[false, true] } else { &[false] };
     for &balanced in attempts {
         let starts = if balanced {
-            robust::assign_all(bal.matrix.transpose(), c_bal.transpose(), &ordered)
+            robust::assign_all(
+                bal.matrix.transpose(),
+                c_bal.transpose(),
+                &ordered,
+                Some(&d),
+            )
         } else {
-            robust::assign_all(a.transpose(), c.transpose(), &ordered)
+            robust::assign_all(a.transpose(), c.transpose(), &ordered, None)
         };
         // the best-conditioned start that passes the accuracy check
         for asg in starts {

@@ -103,19 +103,27 @@ enum Block {
 /// with the best-conditioned eigenvectors ([`eigenspace_condition`]); [`assign_all`] gives
 /// every start's result.
 pub fn assign(f: MatRef<'_, f64>, g: MatRef<'_, f64>, poles: &[Complex64]) -> Option<Assignment> {
-    assign_all(f, g, poles).into_iter().next()
+    assign_all(f, g, poles, None).into_iter().next()
 }
 
 /// [`assign`]'s result from every start, the best-conditioned first, so that a caller whose
-/// accuracy check refuses one can take the next.
-pub fn assign_all(f: MatRef<'_, f64>, g: MatRef<'_, f64>, poles: &[Complex64]) -> Vec<Assignment> {
-    assign_starts(f, g, poles).unwrap_or_default()
+/// accuracy check refuses one can take the next. With `unscale = Some(d)` the problem is a
+/// balanced one (`F = D A^T D^-1`) and the condition that ranks the iterates is the one of
+/// the user's eigenvectors `D^-1 x`.
+pub fn assign_all(
+    f: MatRef<'_, f64>,
+    g: MatRef<'_, f64>,
+    poles: &[Complex64],
+    unscale: Option<&[f64]>,
+) -> Vec<Assignment> {
+    assign_starts(f, g, poles, unscale).unwrap_or_default()
 }
 
 fn assign_starts(
     f: MatRef<'_, f64>,
     g: MatRef<'_, f64>,
     poles: &[Complex64],
+    unscale: Option<&[f64]>,
 ) -> Option<Vec<Assignment>> {
     let n = f.nrows();
     let p = g.ncols();
@@ -142,6 +150,21 @@ fn assign_starts(
     for attempt in 0..starts {
         let mut x = start(&blocks, n, r, attempt);
         let mut sweeps = 0;
+        // the iterate with the best-conditioned eigenvectors seen: the sweeps maximize the
+        // volume, which the condition follows closely but not exactly
+        let condition_of = |x: &Mat<f64>| {
+            let xc = complex_eigenvectors(&blocks, x);
+            let kappa = match unscale {
+                None => eigenspace_condition(xc.as_ref(), poles),
+                Some(d) => {
+                    let user = Mat::from_fn(n, n, |i, j| xc[(i, j)] / d[i]);
+                    eigenspace_condition(unit_columns(user.as_ref()).as_ref(), poles)
+                }
+            };
+            (kappa, xc)
+        };
+        let (mut best_kappa, mut best_xc) = condition_of(&x);
+        let (mut best_x, mut best_sweeps) = (x.clone(), 0);
         if r < n {
             let mut log_det = log_abs_det(&x);
             let cap = sweep_cap(n, starts);
@@ -150,6 +173,10 @@ fn assign_starts(
                 sweep(&blocks, &mut it);
                 x = it.x;
                 sweeps += 1;
+                let (kappa, xc) = condition_of(&x);
+                if kappa < best_kappa {
+                    (best_kappa, best_xc, best_x, best_sweeps) = (kappa, xc, x.clone(), sweeps);
+                }
                 let next = log_abs_det(&x);
                 let change = (next - log_det).abs();
                 log_det = next;
@@ -158,12 +185,17 @@ fn assign_starts(
                 }
             }
         }
-        let xc = complex_eigenvectors(&blocks, &x);
-        let kappa = eigenspace_condition(xc.as_ref(), poles);
-        let Some(k) = gain(f, &svd, &sv, r, &blocks, &x) else {
+        let Some(k) = gain(f, &svd, &sv, r, &blocks, &best_x) else {
             continue;
         };
-        results.push((kappa, Assignment { k, x: xc, sweeps }));
+        results.push((
+            best_kappa,
+            Assignment {
+                k,
+                x: best_xc,
+                sweeps: best_sweeps.max(usize::from(r < n)),
+            },
+        ));
     }
     results.sort_by(|a, b| a.0.total_cmp(&b.0));
     Some(results.into_iter().map(|(_, a)| a).collect())
