@@ -446,6 +446,20 @@ proptest! {
     }
 }
 
+/// [`check`] for owned arguments of a request that is `inside` its documented ranges or not:
+/// one outside exits 2; then the scratch folder `dir` is removed.
+fn check_in_range(dir: &Path, args: &[String], inside: bool) {
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = check(dir, &refs, None);
+    assert!(
+        inside || o.code == 2,
+        "geso {refs:?} is outside the ranges, exit {}: {}",
+        o.code,
+        o.stderr
+    );
+    let _ = std::fs::remove_dir_all(dir);
+}
+
 /// Stage files that break a rule: each exits 2 before anything is written.
 #[test]
 fn broken_stage_files_are_rejected_before_anything_is_written() {
@@ -928,5 +942,148 @@ fn the_library_refuses_out_of_range_runs_before_running() {
             other => panic!("{key}: {other:?}"),
         }
         assert!(!called, "{key}: a sample was simulated");
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 40, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// `geso analyze` over (and beyond) its ranges: outside exit 2 before anything is
+    /// written, inside a verdict or a one-line refusal (exit 0 or 1), always the contract.
+    #[test]
+    fn generated_analyses_follow_the_contract(
+        order in 0usize..15,
+        log_w in -4.0f64..7.0,
+        log_t in -8.0f64..-1.0,
+        log_mass in -7.0f64..7.0,
+        log_eps in -4.0f64..4.0,
+        lag_kind in 0usize..3,
+        log_lag in -9.0f64..0.5,
+        delay in any::<bool>(),
+        pdff in any::<bool>(),
+    ) {
+        let dir = scratch("prop-analyze");
+        let (w, t, mass, eps) = (10f64.powf(log_w), 10f64.powf(log_t), 10f64.powf(log_mass), 10f64.powf(log_eps));
+        let lag = match lag_kind { 0 => 0.0, _ => 10f64.powf(log_lag) };
+        let mut args: Vec<String> = ["analyze", "-m", &order.to_string(), "-w", &format!("{w:e}"),
+            "-t", &format!("{t:e}"), "--mass", &format!("{mass:e}"), "--eps", &format!("{eps:e}"),
+            "--lag", &format!("{lag:e}"), "--controller", if pdff { "pdff" } else { "geso" }]
+            .iter().map(|s| s.to_string()).collect();
+        if delay {
+            args.push("--delay".into());
+        }
+        let inside = (1..=12).contains(&order) && (1e-3..=1e6).contains(&w)
+            && (1e-7..=1e-2).contains(&t) && w * t <= 10.0 * (1.0 + 1e-12)
+            && (1e-6..=1e6).contains(&mass) && (1e-3..=1e3).contains(&eps) && lag <= 1.0;
+        check_in_range(&dir, &args, inside);
+    }
+
+    /// `geso place` on generated systems: a shape, count or range that breaks a rule exits
+    /// 2 before anything is written; any other pair is placed or refused on one line.
+    #[test]
+    fn generated_placements_follow_the_contract(
+        n in 1usize..7,
+        extra_rows in 0usize..3,
+        entries in proptest::collection::vec(-3.0f64..3.0, 120),
+        zeros in proptest::collection::vec(any::<bool>(), 120),
+        log_scale in -3.0f64..3.0,
+        pole_count_offset in 0usize..3,
+        unstable in any::<bool>(),
+        complex in any::<bool>(),
+    ) {
+        let dir = scratch("prop-place");
+        let p = 1 + (n + extra_rows).saturating_sub(2).min(n + 1);
+        let scale = 10f64.powf(log_scale);
+        let mut k = 0;
+        let mut next = || { k += 1; if zeros[k % 120] { 0.0 } else { entries[k % 120] * scale } };
+        let a: Vec<Vec<f64>> = (0..n).map(|_| (0..n).map(|_| next()).collect()).collect();
+        let c: Vec<Vec<f64>> = (0..p).map(|_| (0..n).map(|_| next()).collect()).collect();
+        let count = n + pole_count_offset - 1.min(pole_count_offset);
+        let mut poles: Vec<String> = (0..count).map(|i| format!("{}", -1.0 - i as f64)).collect();
+        if complex && count >= 2 {
+            poles[0] = "-2+3i".into();
+            poles[1] = "-2-3i".into();
+        }
+        if unstable && count >= 1 {
+            poles[count - 1] = "0.5".into();
+        }
+        let file = dir.join("sys.json");
+        std::fs::write(&file, serde_json::json!({"a": a, "c": c, "poles": poles.join(",")}).to_string()).unwrap();
+        let o = check(&dir, &["place", "--system", "sys.json"], None);
+        if p > n || count != n {
+            prop_assert_eq!(o.code, 2, "p {} n {} count {}: {}", p, n, count, o.stderr);
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// `geso tune` over generated requirements: outside the ranges exit 2, inside a ranking
+    /// or a one-line "no design" (exit 1).
+    #[test]
+    fn generated_tunings_follow_the_contract(
+        max_order in 0usize..4,
+        points in 1usize..5,
+        log_low in -4.0f64..0.5,
+        log_high in -0.5f64..4.0,
+        modulus in -0.5f64..1.5,
+        log_t in -8.0f64..-1.0,
+    ) {
+        let dir = scratch("prop-tune");
+        let (low, high, t) = (10f64.powf(log_low), 10f64.powf(log_high), 10f64.powf(log_t));
+        let args: Vec<String> = ["tune", "--max-order", &max_order.to_string(), "--points",
+            &points.to_string(), "--eps-range", &format!("{low:e},{high:e}"),
+            "--min-modulus", &format!("{modulus}"), "--sample-time", &format!("{t:e}")]
+            .iter().map(|s| s.to_string()).collect();
+        let inside = (1..=12).contains(&max_order) && (2..=50).contains(&points)
+            && (1e-3..=1.0).contains(&low) && (1.0..=1e3).contains(&high)
+            && modulus > 0.0 && modulus <= 1.0 && (1e-7..=1e-2).contains(&t);
+        check_in_range(&dir, &args, inside);
+    }
+
+    /// Design files with one generated defect (a key dropped, doubled or renamed, a value of
+    /// the wrong type or out of range, an unknown key) read by `geso codegen --design`: exit
+    /// 2 naming the problem before anything is written, or (a harmless change) exit 0.
+    #[test]
+    fn generated_design_file_defects_follow_the_contract(
+        defect in 0usize..6,
+        which in 0usize..64,
+        value in prop_oneof![Just("\"x\"".to_string()), Just("-1".to_string()),
+            Just("1e400".to_string()), Just("[]".to_string()), Just("null".to_string()),
+            Just("{}".to_string())],
+    ) {
+        let dir = scratch("prop-design-file");
+        let o = geso_in(&dir, &["design", "-m", "2", "-n", "1", "-t", "1e-4", "-f", "json", "-o", "d.json"]);
+        prop_assert_eq!(o.code, 0, "{}", o.stderr);
+        let text = std::fs::read_to_string(dir.join("d.json")).unwrap();
+        // the top-level keys, in order, with the line each starts on
+        let lines: Vec<&str> = text.lines().collect();
+        let top: Vec<usize> = (0..lines.len()).filter(|&i| lines[i].starts_with("  \"")).collect();
+        let at = top[which % top.len()];
+        let key = lines[at].trim().split('"').nth(1).unwrap().to_string();
+        let mut out: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+        match defect {
+            // an unknown top-level key
+            0 => out.insert(1, "  \"unknown_key\": 1,".into()),
+            // a key given twice
+            1 => out.insert(1, format!("  \"{key}\": {value},")),
+            // a key renamed
+            2 => out[at] = out[at].replacen(&format!("\"{key}\""), &format!("\"{key}x\""), 1),
+            // a value replaced (on a one-line entry)
+            3 if out[at].trim_end().ends_with(',') && !out[at].trim_end().ends_with("[,")
+                && !out[at].contains('{') && !out[at].contains('[') => {
+                out[at] = format!("  \"{key}\": {value},");
+            }
+            // the file cut in the middle
+            4 => out.truncate(at.max(1)),
+            _ => {}
+        }
+        std::fs::write(dir.join("d.json"), out.join("\n")).unwrap();
+        let o = check(&dir, &["codegen", "--design", "d.json", "-o", "obs.rs"], None);
+        if defect <= 2 || defect == 4 {
+            prop_assert_eq!(o.code, 2, "defect {} on {}: {}", defect, key, o.stderr);
+        }
+        if o.code == 2 {
+            prop_assert!(!dir.join("obs.rs").exists());
+        }
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
