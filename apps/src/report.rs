@@ -143,11 +143,16 @@ impl TraceWriter {
 /// The samples a figure draws, kept while the run goes: every `stride`-th, the stride
 /// doubling (and every other kept sample dropped) whenever more than `2 PLOT_POINTS` are
 /// held, so that a run of any length holds at most that many.
-#[derive(Default)]
 pub struct PlotSamples {
     kept: Vec<Sample>,
     stride: usize,
     k: usize,
+}
+
+impl Default for PlotSamples {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 impl PlotSamples {

@@ -164,7 +164,7 @@ impl Allocator {
             match self.exact_within_limits(thrust, pose) {
                 Some(f) => thrust = f,
                 None => {
-                    thrust = self.limited(tau, pose)?;
+                    thrust = self.limited_from(tau, pose, thrust)?;
                     exact = false;
                 }
             }
@@ -251,6 +251,16 @@ impl Allocator {
     /// `geso simulate --order 12 --bandwidth 1e6 --sample-time 1e-5` took 40 s with the
     /// interior-point solve and takes 6 s.
     pub fn limited(&self, tau: [f64; 3], pose: [f64; 3]) -> Result<[f64; 4], AllocationError> {
+        self.limited_from(tau, pose, self.min_norm(tau, pose)?)
+    }
+
+    /// [`Allocator::limited`] given the minimum-norm thrusts `f_mn` the caller has already.
+    fn limited_from(
+        &self,
+        tau: [f64; 3],
+        pose: [f64; 3],
+        f_mn: [f64; 4],
+    ) -> Result<[f64; 4], AllocationError> {
         // the unit-box scaling of `limited_qp`: g = f / limit, rho = 1e-9
         let b = self.matrix(pose);
         let tau_s = Vector3::from(tau) / self.limit;
@@ -263,7 +273,6 @@ impl Allocator {
         // first the bounds the minimum-norm thrusts exceed, then the last sample's active
         // set, then all 81: a candidate that meets the optimality conditions with a margin is
         // the minimizer (strict convexity), the one the least-cost rule picks
-        let f_mn = self.min_norm(tau, pose)?;
         let guess = (0..4).rev().fold(0, |code, k| {
             3 * code
                 + match f_mn[k] {
