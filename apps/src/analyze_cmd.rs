@@ -3,14 +3,15 @@
 //! frequency responses, the RMS response to sensor noise, and a Bode figure.
 
 use crate::output::{reserve_in, Batch};
+use crate::plant_args::{range_check, FromDesign, PlantArgs, Resolved, Sourced};
 use crate::simulate_cmd::figure;
 use crate::Failure;
 use clap::{Args, ValueEnum};
 use geso::analysis::eps_range::EpsRange;
-use geso::analysis::loop_model::{AxisLoop, ClosedLoop, LoopError};
+use geso::analysis::forcing::{price, Priced};
+use geso::analysis::loop_model::{ClosedLoop, LoopError};
 use geso::analysis::noise::{noise_rms, NoiseRms};
 use geso::analysis::response::{Margins, Responses, RESPONSES};
-use geso::control::{Compensation, ControllerKind};
 use geso::plots::{draw, Panel, Series};
 use observer_design::limits::num;
 use observer_design::PoleSet;
@@ -27,24 +28,6 @@ pub enum AnalyzeFormat {
     /// TOML (the same as JSON; what JSON writes as null is left out, or "none" inside an
     /// array).
     Toml,
-}
-
-/// Compensation of the sampled law.
-#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
-pub enum CompensationArg {
-    /// the interval average of the disturbance estimate (the default of `geso simulate`)
-    Interval,
-    /// the estimate held over the interval
-    Hold,
-}
-
-/// Control law.
-#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
-pub enum ControllerArg {
-    /// law (10) with the GESO
-    Geso,
-    /// PD with acceleration feed-forward
-    Pdff,
 }
 
 /// `geso analyze` arguments.
@@ -76,9 +59,9 @@ pub struct AnalyzeArgs {
     #[arg(long)]
     pub axis: Option<usize>,
     /// The plant's input gain over the model's, eps, in [1e-3, 1e3], at which the margins,
-    /// poles and responses are taken.
-    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
-    pub eps: f64,
+    /// poles and responses are taken; default M / mass of --plant, else 1.
+    #[arg(long, allow_hyphen_values = true)]
+    pub eps: Option<f64>,
     #[command(flatten)]
     pub plant: PlantArgs,
     /// Output format.
@@ -88,63 +71,6 @@ pub struct AnalyzeArgs {
     /// figure without it.
     #[arg(long)]
     pub out: Option<PathBuf>,
-}
-
-/// The plant, the law, the sample time and the stated noise and ripple: shared by `geso
-/// analyze` and `geso tune`.
-#[derive(Args, Debug)]
-pub struct PlantArgs {
-    /// Sample time T in seconds, in [1e-7, 1e-2].
-    #[arg(long, short = 't', default_value_t = 1e-4, allow_hyphen_values = true)]
-    pub sample_time: f64,
-    /// Nominal mass M of the model and the law (kg, or kg m^2 for a yaw axis), in
-    /// [1e-6, 1e6]; default the stage's 8 kg mover.
-    #[arg(long, default_value_t = 8.0, allow_hyphen_values = true)]
-    pub mass: f64,
-    /// The model's input gain beta = 1 / M instead of --mass (as `geso design -b`, one
-    /// axis), in [1e-6, 1e6].
-    #[arg(long, short = 'b', conflicts_with = "mass", allow_hyphen_values = true)]
-    pub input_gain: Option<f64>,
-    /// Plant viscous damping D in N s/m, in [0, 1e6]; default 2.5, the stage's lumped
-    /// damping plus its eddy currents.
-    #[arg(long, default_value_t = 2.5, allow_hyphen_values = true)]
-    pub damping: f64,
-    /// Current-loop time constant in seconds, in [0, 1] (0 = no lag); default the stage's
-    /// 50 us.
-    #[arg(long, default_value_t = 50e-6, allow_hyphen_values = true)]
-    pub lag: f64,
-    /// The sensor delivers the position one sample late (the stage file's `sensor.delay`).
-    #[arg(long)]
-    pub delay: bool,
-    /// Position gain kp of law (10) in 1/s^2, in (0, 1e12]; default the paper's (4 pi)^2.
-    #[arg(long, allow_hyphen_values = true)]
-    pub kp: Option<f64>,
-    /// Velocity gain kd of law (10) in 1/s, in (0, 1e6]; default the paper's 2 (0.7) (4 pi).
-    #[arg(long, allow_hyphen_values = true)]
-    pub kd: Option<f64>,
-    /// Disturbance estimate the sampled law subtracts over each hold interval.
-    #[arg(long, value_enum, default_value_t = CompensationArg::Interval)]
-    pub compensation: CompensationArg,
-    /// Control law.
-    #[arg(long, value_enum, default_value_t = ControllerArg::Geso)]
-    pub controller: ControllerArg,
-    /// Standard deviation of white sensor noise in m, in [0, 1e-3]: the predicted RMS
-    /// position error and force it causes.
-    #[arg(long, default_value_t = 1e-9, allow_hyphen_values = true)]
-    pub noise: f64,
-    /// Frequency of a sinusoidal input force in rad/s, in [1e-3, 1e6]: the steady error
-    /// amplitude it causes. A force-ripple harmonic k of magnet period p at speed v lies at
-    /// 2 pi k v / p; default 78.5 rad/s, the 4th harmonic of the stage's 32 mm magnets at
-    /// 0.1 m/s.
-    #[arg(
-        long,
-        default_value_t = 78.539_816_339_744_83,
-        allow_hyphen_values = true
-    )]
-    pub ripple_frequency: f64,
-    /// Amplitude of that force in N, in [0, 1e6].
-    #[arg(long, default_value_t = 0.05, allow_hyphen_values = true)]
-    pub ripple_force: f64,
 }
 
 /// Everything `geso analyze` reports for one loop.
@@ -170,19 +96,13 @@ pub struct LoopReport {
     pub responses: Vec<String>,
     /// RMS response to white sensor noise (sampled loop only)
     pub noise: Option<NoiseRms>,
-    /// steady error for a sinusoidal input force (sampled loop only)
-    pub ripple: Option<Ripple>,
-}
-
-/// The steady response to a sinusoidal input force `F sin(w t)`.
-#[derive(Debug, Serialize)]
-pub struct Ripple {
-    /// rad/s
-    pub omega: f64,
-    /// N
-    pub force: f64,
-    /// amplitude of the tracking error at the samples (m)
-    pub error_amplitude: f64,
+    /// the steady error of each sinusoidal input force (sampled loop only)
+    pub ripple: Vec<Priced>,
+    /// the move of `--trajectory` in the linear loop (sampled loop only)
+    pub move_error: Option<geso::analysis::tracking::MoveError>,
+    /// the RMS tracking error predicted from the move, the noise and the forces together,
+    /// `sqrt(move^2 + noise^2 + sum e_k^2 / 2)` (sampled loop only)
+    pub predicted_rms_error: Option<f64>,
 }
 
 /// The report of `geso analyze`.
@@ -225,25 +145,13 @@ pub struct AxisSpec {
     pub compensation: String,
     /// `geso` or `pdff`
     pub controller: String,
-}
-
-/// `lo <= v <= hi` (or `lo < v` when `open_lo`), else the flag, the value and `range`.
-pub fn range_check(
-    name: &str,
-    v: f64,
-    lo: f64,
-    hi: f64,
-    open_lo: bool,
-    range: &str,
-) -> Result<(), Failure> {
-    let inside = if open_lo { v > lo } else { v >= lo } && v <= hi;
-    if inside {
-        return Ok(());
-    }
-    Err(Failure::usage(format!(
-        "{name} {}: must be in {range}",
-        num(v)
-    )))
+    /// the plant file's axis name, if one was read
+    pub plant: Option<String>,
+    /// where every value came from (flag, design file, plant file, a named rule or the
+    /// paper's stage)
+    pub sources: std::collections::BTreeMap<String, Sourced>,
+    /// what the plant file holds that the linear analysis leaves out
+    pub left_out: Vec<String>,
 }
 
 /// JSON's `null` has no TOML form: keys with it are left out, array entries become `"none"`.
@@ -272,78 +180,6 @@ fn without_nulls(v: serde_json::Value) -> serde_json::Value {
     }
 }
 
-impl PlantArgs {
-    /// The loop of one axis with order `order`, bandwidth `bandwidth` and input-gain error
-    /// `eps`, every flag checked against its range.
-    pub fn axis(&self, order: usize, bandwidth: f64, eps: f64) -> Result<AxisLoop, Failure> {
-        if !(1..=12).contains(&order) {
-            return Err(Failure::usage(format!(
-                "--order {order}: must be an integer in 1..=12"
-            )));
-        }
-        range_check("--bandwidth", bandwidth, 1e-3, 1e6, false, "[1e-3, 1e6]")?;
-        let t = self.sample_time;
-        range_check("--sample-time", t, 1e-7, 1e-2, false, "[1e-7, 1e-2]")?;
-        if bandwidth * t > 10.0 {
-            return Err(Failure::usage(format!(
-                "--bandwidth {}: w_o T = {} must be <= 10",
-                num(bandwidth),
-                num(bandwidth * t)
-            )));
-        }
-        range_check("--mass", self.mass, 1e-6, 1e6, false, "[1e-6, 1e6]")?;
-        if let Some(beta) = self.input_gain {
-            range_check("--input-gain", beta, 1e-6, 1e6, false, "[1e-6, 1e6]")?;
-        }
-        range_check("--damping", self.damping, 0.0, 1e6, false, "[0, 1e6]")?;
-        range_check("--eps", eps, 1e-3, 1e3, false, "[1e-3, 1e3]")?;
-        range_check("--lag", self.lag, 0.0, 1.0, false, "[0, 1] s")?;
-        range_check("--noise", self.noise, 0.0, 1e-3, false, "[0, 1e-3] m")?;
-        range_check(
-            "--ripple-frequency",
-            self.ripple_frequency,
-            1e-3,
-            1e6,
-            false,
-            "[1e-3, 1e6] rad/s",
-        )?;
-        range_check(
-            "--ripple-force",
-            self.ripple_force,
-            0.0,
-            1e6,
-            false,
-            "[0, 1e6] N",
-        )?;
-        let w0 = 4.0 * std::f64::consts::PI;
-        let kp = self.kp.unwrap_or(w0 * w0);
-        let kd = self.kd.unwrap_or(1.4 * w0);
-        range_check("--kp", kp, 0.0, 1e12, true, "(0, 1e12]")?;
-        range_check("--kd", kd, 0.0, 1e6, true, "(0, 1e6]")?;
-        Ok(AxisLoop {
-            order,
-            bandwidth,
-            poles: None,
-            mass: self.input_gain.map_or(self.mass, |beta| 1.0 / beta),
-            damping: self.damping,
-            eps,
-            lag: (self.lag > 0.0).then_some(self.lag),
-            measurement_delay: self.delay,
-            kp,
-            kd,
-            controller: match self.controller {
-                ControllerArg::Geso => ControllerKind::Geso,
-                ControllerArg::Pdff => ControllerKind::Pdff,
-            },
-            compensation: match self.compensation {
-                CompensationArg::Interval => Compensation::Interval,
-                CompensationArg::Hold => Compensation::Hold,
-            },
-            sample_time: self.sample_time,
-        })
-    }
-}
-
 /// One failure of the analysis as a one-line failure of the command (exit 1: the request
 /// was valid).
 pub fn failed(e: LoopError) -> Failure {
@@ -360,8 +196,15 @@ fn report(
     cl: &ClosedLoop,
     eps: f64,
     noise: f64,
-    ripple: Option<Ripple>,
+    ripple: Vec<Priced>,
+    trajectory: Option<&stage_model::tabulated::Tabulated>,
 ) -> Result<LoopReport, Failure> {
+    let move_error = match (trajectory, cl.sample_time) {
+        (Some(t), Some(_)) if cl.is_stable() => {
+            Some(geso::analysis::tracking::move_error(cl, t, 0).map_err(failed)?)
+        }
+        _ => None,
+    };
     let (margins, range) = cl.margins(eps).map_err(failed)?;
     let top = cl.top_frequency() * 0.9999;
     let frequency_response = cl.responses(eps, (1e-5 * top).min(0.1), top, 400);
@@ -379,17 +222,25 @@ fn report(
         closed_loop_poles: poles.iter().map(|z| [z.re, z.im]).collect(),
         frequency_response,
         responses: RESPONSES.iter().map(|s| s.to_string()).collect(),
+        predicted_rms_error: noise.as_ref().map(|n| {
+            n.position
+                .hypot(geso::analysis::forcing::rms_of(
+                    ripple.iter().map(|r| r.error_amplitude),
+                ))
+                .hypot(move_error.map_or(0.0, |m| m.rms))
+        }),
+        move_error,
         noise,
-        ripple: ripple.filter(|_| cl.is_stable()),
+        ripple: if cl.is_stable() { ripple } else { Vec::new() },
     })
 }
 
-/// The axis loop of the flags: `--design` (its order, poles, mass and sample time), or
-/// `--order` with `--bandwidth` or `--poles`.
-fn loop_of(args: &AnalyzeArgs) -> Result<AxisLoop, Failure> {
+/// The axis loop of the flags: `--design` (its order, poles, mass, sample time and law), or
+/// `--order` with `--bandwidth` or `--poles`; the plant from `--plant` or the flags.
+fn loop_of(args: &AnalyzeArgs) -> Result<Resolved, Failure> {
     let plant = &args.plant;
     let Some(path) = &args.design else {
-        let mut axis = plant.axis(args.order, args.bandwidth, args.eps)?;
+        let mut r = plant.resolve(args.order, args.bandwidth, args.eps, FromDesign::default())?;
         if let Some(text) = &args.poles {
             if text.len() > 4096 {
                 return Err(Failure::usage(format!(
@@ -399,15 +250,16 @@ fn loop_of(args: &AnalyzeArgs) -> Result<AxisLoop, Failure> {
             }
             let poles = PoleSet::parse_list(text)
                 .map_err(|e| Failure::usage(format!("--poles {text:?}: {e}")))?;
-            check_poles(&poles, args.order, axis.sample_time, "--poles")?;
-            axis.poles = Some(poles);
+            check_poles(&poles, args.order, r.axis.sample_time, "--poles")?;
+            r.axis.poles = Some(poles);
         }
         if args.axis.is_some() {
             return Err(Failure::usage("--axis: needs --design"));
         }
-        return Ok(axis);
+        return Ok(r);
     };
-    let design = crate::design_cmd::read_design_file(path, "--design")?.design;
+    let file = crate::design_cmd::read_design_file(path, "--design")?;
+    let design = &file.design;
     let bad = |rule: String| Failure::usage(format!("--design {}: {rule}", path.display()));
     let index = args.axis.unwrap_or(if design.axes == 3 { 1 } else { 0 });
     if index >= design.axes || index >= design.poles.len() || index >= design.input_gain.len() {
@@ -437,19 +289,20 @@ fn loop_of(args: &AnalyzeArgs) -> Result<AxisLoop, Failure> {
             num(beta)
         )));
     }
-    let mut axis = AxisLoop {
-        sample_time: discrete.sample_time,
-        ..plant.axis(
-            design.order,
-            300.0f64.min(1.0 / discrete.sample_time),
-            args.eps,
-        )?
-    };
-    axis.mass = 1.0 / beta;
     let poles = design.poles[index].clone();
     check_poles(&poles, design.order, discrete.sample_time, "--design")?;
-    axis.poles = Some(poles);
-    Ok(axis)
+    let mut r = plant.resolve(
+        design.order,
+        poles.max_modulus(),
+        args.eps,
+        FromDesign {
+            input_gain: Some(beta),
+            sample_time: Some(discrete.sample_time),
+            law: file.law.as_ref().and_then(|l| l.axis(index)),
+        },
+    )?;
+    r.axis.poles = Some(poles);
+    Ok(r)
 }
 
 /// `m + 2` poles of modulus in [1e-3, 1e6] with `max|s| T <= 10`.
@@ -482,7 +335,8 @@ fn check_poles(poles: &PoleSet, order: usize, t: f64, flag: &str) -> Result<(), 
 
 /// `geso analyze`.
 pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
-    let axis = loop_of(args)?;
+    let resolved = loop_of(args)?;
+    let axis = &resolved.axis;
     let plant = &args.plant;
     let mut outputs = match &args.out {
         Some(dir) => reserve_in(dir, &["bode.png".to_string()], "--out")?,
@@ -508,22 +362,26 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
             kd: axis.kd,
             compensation: format!("{:?}", plant.compensation).to_lowercase(),
             controller: format!("{:?}", plant.controller).to_lowercase(),
+            plant: resolved.plant_name.clone(),
+            sources: resolved.sources.clone(),
+            left_out: resolved.left_out.clone(),
         },
         sampled: report(
             &sampled,
             axis.eps,
-            plant.noise,
-            Some(Ripple {
-                omega: plant.ripple_frequency,
-                force: plant.ripple_force,
-                error_amplitude: axis
-                    .sinusoidal_disturbance_in(&sampled, plant.ripple_frequency)
-                    .map_err(failed)?
-                    .norm()
-                    * plant.ripple_force,
-            }),
+            resolved.noise,
+            {
+                let mut priced = Vec::new();
+                if sampled.is_stable() {
+                    for f in &resolved.forcings {
+                        priced.push(price(axis, &sampled, f).map_err(failed)?);
+                    }
+                }
+                priced
+            },
+            resolved.trajectory.as_ref(),
         )?,
-        continuous: report(&continuous, axis.eps, plant.noise, None)?,
+        continuous: report(&continuous, axis.eps, resolved.noise, Vec::new(), None)?,
     };
     let value = serde_json::to_value(&rep).map_err(|e| Failure {
         code: 1,
@@ -539,6 +397,9 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
             "delay_s",
             "noise",
             "ripple",
+            "predicted_rms_error",
+            "move_error",
+            "plant",
             "poles",
         ],
     )?;
@@ -675,13 +536,32 @@ fn table(rep: &AnalyzeReport) -> String {
             n.force
         ));
     }
-    if let Some(r) = &rep.sampled.ripple {
+    for r in &rep.sampled.ripple {
         s.push_str(&format!(
-            "input force of {} N at {:.4} rad/s: steady error amplitude {:.4e} m (sampled loop)\n",
+            "{} of {} N at {:.4} rad/s: steady error amplitude {:.4e} m (sampled loop)\n",
+            r.label,
             num(r.force),
             r.omega,
             r.error_amplitude
         ));
+    }
+    if let Some(m) = &rep.sampled.move_error {
+        s.push_str(&format!(
+            "the move of --trajectory: RMS error {:.4e} m, max {:.4e} m over {} samples (sampled loop, linear)\n",
+            m.rms, m.max, m.samples
+        ));
+    }
+    if let Some(e) = rep.sampled.predicted_rms_error {
+        s.push_str(&format!(
+            "predicted RMS tracking error from these together: {e:.4e} m (sampled loop)\n"
+        ));
+    }
+    s.push_str("\nvalues and their sources:\n");
+    for (name, v) in &a.sources {
+        s.push_str(&format!("  {name} = {} ({})\n", v.value, v.source));
+    }
+    for l in &a.left_out {
+        s.push_str(&format!("  left out of the linear analysis: {l}\n"));
     }
     s
 }

@@ -333,6 +333,8 @@ pub fn run(args: &DesignArgs) -> Result<(), Failure> {
     let file = DesignFile {
         format_version: observer_design::design_file::FORMAT_VERSION,
         spec,
+        law: None,
+        plant: None,
         design,
     };
     let failure = |e: observer_design::design_file::DesignFileError| Failure {

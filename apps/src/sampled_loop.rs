@@ -396,17 +396,27 @@ pub struct PlantSummary {
     pub saturated_samples: usize,
     /// an axis' error grows over the last tenths of the run
     pub growing: bool,
+    /// the verdict of the linear analysis of the same loop (`geso analyze`'s: every pole
+    /// of the sampled loop inside the unit circle), when the caller could form it
+    /// ([`PlantSummary::with_linear_verdict`]); `None`: the growth test decides
+    pub linear_stable: Option<bool>,
 }
 
 impl PlantSummary {
-    /// How the run ended (see [`RunStatus`]).
+    /// How the run ended (see [`RunStatus`]). With a linear verdict, stability is the linear
+    /// loop's: `unstable` when its poles say so, and an error that rises at the end of a
+    /// run of a stable loop (a move that ends late, friction) is not instability.
     pub fn status(&self) -> RunStatus {
-        status_of(
-            self.diverged,
-            self.saturated_samples,
-            self.samples,
-            self.growing,
-        )
+        let growing = self.linear_stable.map_or(self.growing, |stable| !stable);
+        status_of(self.diverged, self.saturated_samples, self.samples, growing)
+    }
+
+    /// This summary with the verdict of the linear analysis of its loop.
+    pub fn with_linear_verdict(self, stable: Option<bool>) -> Self {
+        Self {
+            linear_stable: stable,
+            ..self
+        }
     }
 }
 
@@ -458,5 +468,6 @@ pub fn run_plant(
         samples: outcome.samples,
         saturated_samples: outcome.saturated_samples,
         growing: outcome.growing,
+        linear_stable: None,
     })
 }

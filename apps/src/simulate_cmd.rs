@@ -207,8 +207,8 @@ pub struct LoopArgs {
     pub out: PathBuf,
 }
 
-/// The tracking-law gains of `--kp/--kd` or `--wc` (default: the paper's).
-fn law_gains(args: &LoopArgs) -> Result<LawGains, Failure> {
+/// The tracking-law gains of `--kp/--kd` or `--wc`; `None` when neither is given.
+fn law_flags(args: &LoopArgs) -> Result<Option<LawGains>, Failure> {
     let per_axis = |flag: &str, v: &[f64], ok: &dyn Fn(f64) -> bool, rule: &str| {
         let shown = v.iter().map(|x| num(*x)).collect::<Vec<_>>().join(",");
         if !(v.len() == 1 || v.len() == 3) || !v.iter().all(|x| ok(*x)) {
@@ -219,26 +219,42 @@ fn law_gains(args: &LoopArgs) -> Result<LawGains, Failure> {
         Ok(std::array::from_fn(|a| v[a.min(v.len() - 1)]))
     };
     match (&args.kp, &args.kd, args.wc) {
-        (Some(kp), Some(kd), _) => Ok(LawGains {
+        (Some(kp), Some(kd), _) => Ok(Some(LawGains {
             kp: per_axis("--kp", kp, &|x| x > 0.0 && x <= 1e12, "in (0, 1e12] 1/s^2")?,
             kd: per_axis("--kd", kd, &|x| (0.0..=1e6).contains(&x), "in [0, 1e6] 1/s")?,
-        }),
-        (_, _, Some(wc)) if (1e-6..=5e5).contains(&wc) => Ok(LawGains::bandwidth(wc, 1.0)),
+        })),
+        (_, _, Some(wc)) if (1e-6..=5e5).contains(&wc) => Ok(Some(LawGains::bandwidth(wc, 1.0))),
         (_, _, Some(wc)) => Err(Failure::usage(format!(
             "--wc {}: must be in [1e-6, 5e5] rad/s (k_d = 2 w_c stays within 1e6)",
             num(wc)
         ))),
-        _ => Ok(LawGains::paper()),
+        _ => Ok(None),
     }
 }
 
+/// The observer of a design file for a plant of `nominal_mass` per axis (`axes` of them).
+pub struct DesignObserver {
+    /// m
+    pub order: usize,
+    /// T (s)
+    pub sample_time: f64,
+    /// the current observer's gains per axis
+    pub gains: Vec<Vec<f64>>,
+    /// the largest pole modulus of axis 0 (w_o of a bandwidth design, rad/s)
+    pub bandwidth: f64,
+    /// the observer poles of axis 0
+    pub poles: Option<observer_design::PoleSet>,
+    /// the law the file carries (`geso tune -o`)
+    pub law: Option<observer_design::design_file::Law>,
+}
+
 /// The observer of a design file for a plant of `nominal_mass` per axis (`axes` of them):
-/// its order, sample time and current-observer gains.
+/// its order, sample time, current-observer gains and the law it carries.
 pub fn design_observer(
     path: &std::path::Path,
     axes: usize,
     nominal_mass: [f64; 3],
-) -> Result<(usize, f64, Vec<Vec<f64>>), Failure> {
+) -> Result<DesignObserver, Failure> {
     let file = crate::design_cmd::read_design_file(path, "--design")?;
     let d = &file.design;
     let shown = path.display();
@@ -264,7 +280,14 @@ pub fn design_observer(
             )));
         }
     }
-    Ok((d.order, discrete.sample_time, discrete.gains.clone()))
+    Ok(DesignObserver {
+        order: d.order,
+        sample_time: discrete.sample_time,
+        gains: discrete.gains.clone(),
+        bandwidth: d.poles.first().map_or(0.0, |p| p.max_modulus()),
+        poles: d.poles.first().cloned(),
+        law: file.law.clone(),
+    })
 }
 
 /// What `geso simulate` runs: the configuration, and the user's plant and trajectory when
@@ -277,6 +300,11 @@ pub struct Setup {
     pub plant: Option<SingleAxis>,
     /// the reference from the CSV file
     pub trajectory: Option<Tabulated>,
+    /// where the law's gains came from (flags, the design file, the rule w_c = w_o / 4 for
+    /// a plant file, the paper's)
+    pub law_source: String,
+    /// the observer poles of axis 0 of a design file
+    pub observer_poles: Option<observer_design::PoleSet>,
 }
 
 impl Setup {
@@ -331,9 +359,6 @@ impl Trajectory for AxisOf {
     }
 }
 
-/// The largest trajectory file (bytes): about 1e6 rows of seven numbers.
-pub const MAX_TRAJECTORY_BYTES: u64 = 64 << 20;
-
 impl LoopArgs {
     /// Validated configuration (errors name the flag; nothing is written before this).
     pub fn config(&self) -> Result<ClosedLoopConfig, Failure> {
@@ -342,15 +367,10 @@ impl LoopArgs {
 
     /// The user's plant of `--plant`, read and validated.
     fn read_plant(&self) -> Result<Option<SingleAxis>, Failure> {
-        let Some(path) = &self.plant else {
-            return Ok(None);
-        };
-        crate::output::check_input(path, "--plant")?;
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Failure::usage(format!("--plant {}: {e}", path.display())))?;
-        SingleAxis::from_toml(&text)
-            .map(Some)
-            .map_err(|e| Failure::usage(format!("--plant {}: {e}", path.display())))
+        self.plant
+            .as_deref()
+            .map(|path| crate::inputs::read_plant(path, "--plant"))
+            .transpose()
     }
 
     /// Validated configuration with the plant and the trajectory of `--plant` and
@@ -438,34 +458,74 @@ impl LoopArgs {
                 )));
             }
         };
-        let law = law_gains(self)?;
-        let (order, sample_time, observer_gains) = match &self.design {
+        let flags = law_flags(self)?;
+        let (order, sample_time, observer_gains, w_o, file_law, observer_poles) = match &self.design
+        {
             Some(path) => {
                 if self.observer != ObserverArg::Discrete {
                     return Err(Failure::usage(
                         "--design: a design file gives the discrete observer's gains (--observer discrete)",
                     ));
                 }
-                let (m, t, g) = design_observer(path, axes, nominal_mass)?;
-                (m, t, Some(g))
+                let d = design_observer(path, axes, nominal_mass)?;
+                (
+                    d.order,
+                    d.sample_time,
+                    Some(d.gains),
+                    d.bandwidth,
+                    d.law,
+                    d.poles,
+                )
             }
-            None => (self.order, self.sample_time, None),
+            None => (
+                self.order,
+                self.sample_time,
+                None,
+                self.bandwidth,
+                None,
+                None,
+            ),
+        };
+        let (law, law_source) = match (flags, file_law) {
+            (Some(l), _) => (l, "flags".to_string()),
+            (None, Some(l)) => (
+                LawGains {
+                    kp: std::array::from_fn(|a| l.kp[a.min(l.kp.len() - 1)]),
+                    kd: std::array::from_fn(|a| l.kd[a.min(l.kd.len() - 1)]),
+                },
+                "design file".to_string(),
+            ),
+            (None, None) if plant.is_some() => {
+                let wc = crate::plant_args::LAW_RATIO * w_o;
+                if !(1e-6..=5e5).contains(&wc) {
+                    return Err(Failure::usage(format!(
+                        "--plant: the rule w_c = w_o / 4 gives w_c = {} rad/s, outside [1e-6, 5e5]; give --wc",
+                        num(wc)
+                    )));
+                }
+                (
+                    LawGains::bandwidth(wc, 1.0),
+                    "rule: w_c = w_o / 4, k_p = w_c^2, k_d = 2 w_c (give --wc to choose)"
+                        .to_string(),
+                )
+            }
+            (None, None) => (
+                LawGains::paper(),
+                "default: the paper's w0 = 4 pi, zeta = 0.7".to_string(),
+            ),
         };
         let trajectory = match &self.trajectory {
             None => None,
             Some(path) => {
-                crate::output::check_input_sized(path, "--trajectory", MAX_TRAJECTORY_BYTES)?;
                 let names: Vec<String> = match &plant {
                     Some(p) => vec![p.axis_name(0)],
                     None => AXES.iter().map(|a| a.to_string()).collect(),
                 };
-                let file = std::fs::File::open(path)
-                    .map_err(|e| Failure::usage(format!("--trajectory {}: {e}", path.display())))?;
-                Some(
-                    geso::trajectory_file::parse(std::io::BufReader::new(file), &names).map_err(
-                        |e| Failure::usage(format!("--trajectory {}: {e}", path.display())),
-                    )?,
-                )
+                Some(crate::inputs::read_trajectory(
+                    path,
+                    "--trajectory",
+                    &names,
+                )?)
             }
         };
         let observer = match self.observer {
@@ -573,6 +633,8 @@ impl LoopArgs {
             )));
         }
         Ok(Setup {
+            law_source,
+            observer_poles,
             cfg,
             plant,
             trajectory,

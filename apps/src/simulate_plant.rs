@@ -20,7 +20,7 @@ const FILES: [&str; 4] = [
 
 /// One run of the setup with `controller`: its trace streamed to `trace` (when given), the
 /// samples a figure draws kept.
-fn collect(
+pub fn collect(
     setup: &Setup,
     controller: ControllerKind,
     mut trace: Option<&mut TraceWriter>,
@@ -47,7 +47,42 @@ fn collect(
             message: other.to_string(),
         },
     })?;
-    Ok((summary, kept))
+    let verdict = linear_verdict(setup, controller);
+    Ok((summary.with_linear_verdict(verdict), kept))
+}
+
+/// The verdict of `geso analyze` on the loop of a plant-file run (the one definition of
+/// stable: every pole of the sampled linear loop inside the unit circle); `None` where the
+/// analysis does not model the run (the stage, the GPI-plus observer) or cannot decide.
+pub fn linear_verdict(setup: &Setup, controller: ControllerKind) -> Option<bool> {
+    let plant = setup.plant.as_ref()?.params();
+    let cfg = &setup.cfg;
+    if cfg.observer != geso::observers::ObserverKind::Discrete {
+        return None;
+    }
+    let nominal = plant.nominal_mass.unwrap_or(plant.mass);
+    let axis = geso::analysis::loop_model::AxisLoop {
+        order: cfg.order,
+        bandwidth: setup
+            .observer_poles
+            .as_ref()
+            .map_or(cfg.bandwidth, |p| p.max_modulus()),
+        poles: setup.observer_poles.clone(),
+        mass: nominal,
+        damping: plant.damping,
+        eps: nominal / plant.mass,
+        lag: (plant.lag > 0.0).then_some(plant.lag),
+        measurement_delay: plant.sensor.delay,
+        kp: cfg.law.kp[0],
+        kd: cfg.law.kd[0],
+        controller,
+        compensation: cfg.compensation,
+        sample_time: cfg.sample_time,
+    };
+    let cl = axis.sampled().ok()?;
+    geso::analysis::eps_range::stable_range(&cl)
+        .ok()
+        .map(|r| r.nominal_stable)
 }
 
 /// The axis the figures show: the one whose reference moves the most (the first on a tie).
@@ -142,7 +177,7 @@ pub fn run(
         "message": summary.message,
         "samples": summary.samples,
         "saturated_samples": summary.saturated_samples,
-        "law": { "kp": &cfg.law.kp[..axis_names.len()], "kd": &cfg.law.kd[..axis_names.len()] },
+        "law": { "kp": &cfg.law.kp[..axis_names.len()], "kd": &cfg.law.kd[..axis_names.len()], "source": &setup.law_source },
         "observer": {
             "order": cfg.order,
             "sample_time": cfg.sample_time,
@@ -150,6 +185,13 @@ pub fn run(
             "bandwidth": cfg.observer_gains.is_none().then_some(cfg.bandwidth),
         },
         "substeps": cfg.substeps,
+        "stability": {
+            "rule": "stable: every pole of the sampled linear loop inside the unit circle (geso analyze's verdict); for a run the analysis does not model, the growth test of the error",
+            "linear_stable": summary.linear_stable,
+            "error_rising_at_end": summary.growing,
+            "pdff_linear_stable": if cfg.controller == ControllerKind::Pdff { summary.linear_stable } else { other_summary.linear_stable },
+            "geso_linear_stable": if cfg.controller == ControllerKind::Geso { summary.linear_stable } else { other_summary.linear_stable },
+        },
         "comparison": {
             "axis": name,
             "geso_status": gs.status(),
@@ -163,7 +205,14 @@ pub fn run(
     crate::honest::check_json(
         &json,
         "summary.json",
-        &["message", "pdff_over_geso", "bandwidth"],
+        &[
+            "message",
+            "pdff_over_geso",
+            "bandwidth",
+            "linear_stable",
+            "pdff_linear_stable",
+            "geso_linear_stable",
+        ],
     )?;
     batch.fill(summary_file, text.as_bytes())?;
     batch.commit()?;

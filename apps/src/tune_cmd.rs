@@ -2,9 +2,10 @@
 //! under the stated noise and ripple, subject to a minimum modulus margin and a range of
 //! eps that must stay stable (`geso::analysis::tune`).
 
-use crate::analyze_cmd::{range_check, PlantArgs};
+use crate::plant_args::{range_check, FromDesign, PlantArgs, Resolved, Sourced};
 use crate::Failure;
 use clap::{Args, ValueEnum};
+use geso::analysis::forcing::Band;
 use geso::analysis::tune::{tune, Candidate, TuneSpec};
 use observer_design::limits::num;
 use serde::Serialize;
@@ -55,14 +56,30 @@ pub struct TuneArgs {
     /// Output format.
     #[arg(long, short = 'f', value_enum, default_value_t = TuneFormat::Table)]
     pub format: TuneFormat,
+    /// Write the best design as a design file (JSON, or TOML when FILE ends in `.toml`):
+    /// its spec, gains, sample time, the law's gains and the plant's name, which
+    /// `simulate`, `analyze`, `codegen` and the derive read with `--design FILE`.
+    #[arg(long, short = 'o')]
+    pub out: Option<std::path::PathBuf>,
 }
 
 /// The report of `geso tune`.
 #[derive(Debug, Serialize)]
 struct TuneReport {
     noise: f64,
-    ripple_frequency: f64,
-    ripple_force: f64,
+    /// the sinusoidal input forces priced
+    forcings: Vec<geso::analysis::forcing::Forcing>,
+    /// every value's source
+    sources: std::collections::BTreeMap<String, Sourced>,
+    /// what the plant file holds that the linear analysis leaves out
+    left_out: Vec<String>,
+    /// the command that simulates the best design (with --plant)
+    simulate_command: Option<String>,
+    /// the best design's RMS error along --trajectory predicted by the linear loop: the
+    /// move's own error and the noise and forces, added in power (m)
+    predicted_move_rms_error: Option<f64>,
+    /// the best design's simulated RMS error along --trajectory (m), beside its prediction
+    simulated_rms_error: Option<f64>,
     min_modulus: f64,
     eps_range: [f64; 2],
     /// the bandwidth grid's ends (rad/s)
@@ -77,7 +94,30 @@ struct TuneReport {
 /// `geso tune`.
 pub fn run(args: &TuneArgs) -> Result<(), Failure> {
     let p = &args.plant;
-    let base = p.axis(5, 300f64.min(0.3 / p.sample_time), 1.0)?;
+    if let Some(out) = &args.out {
+        crate::output::check_file(out, "--out")?;
+    }
+    let Resolved {
+        axis: base,
+        noise,
+        forcings,
+        law_ratio,
+        mut sources,
+        plant_name,
+        left_out,
+        trajectory,
+    } = p.resolve(5, 1e-3, None, FromDesign::default())?;
+    if law_ratio.is_some() {
+        if let Some(law) = sources.get_mut("law") {
+            law.value = "w_c = w_o / 4 for each design".into();
+        }
+    }
+    if noise == 0.0 && forcings.iter().all(|f| f.force == 0.0) {
+        return Err(Failure::usage(
+            "--plant: no sensor noise and no disturbance force to trade the bandwidth against (every design predicts 0); give sensor.noise or a disturbance term, or --noise",
+        ));
+    }
+    let t = base.sample_time;
     range_check("--min-modulus", args.min_modulus, 0.0, 1.0, true, "(0, 1]")?;
     let [lo, hi] = match args.eps_range[..] {
         [lo, hi] => [lo, hi],
@@ -111,17 +151,17 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
     let bottom = args.min_bandwidth.unwrap_or(10.0);
     // 0.3 / T to 12 digits (3000, not 2999.9999999999995)
     let top = args.max_bandwidth.unwrap_or_else(|| {
-        format!("{:.11e}", (0.3 / p.sample_time).min(1e6))
+        format!("{:.11e}", (0.3 / t).min(1e6))
             .parse()
             .unwrap_or(1e6)
     });
     range_check("--min-bandwidth", bottom, 1e-3, 1e6, false, "[1e-3, 1e6]")?;
     range_check("--max-bandwidth", top, 1e-3, 1e6, false, "[1e-3, 1e6]")?;
-    if top * p.sample_time > 10.0 {
+    if top * t > 10.0 {
         return Err(Failure::usage(format!(
             "--max-bandwidth {}: w_o T = {} must be <= 10",
             num(top),
-            num(top * p.sample_time)
+            num(top * t)
         )));
     }
     if bottom >= top {
@@ -141,11 +181,15 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
         bandwidths: (0..args.points)
             .map(|k| bottom * (top / bottom).powf(k as f64 / (args.points - 1) as f64))
             .collect(),
-        noise: p.noise,
-        ripple: (p.ripple_frequency, p.ripple_force),
+        noise,
+        forcings: forcings.clone(),
+        law_ratio,
         min_modulus: args.min_modulus,
         eps: (lo, hi),
-        ..TuneSpec::new(base)
+        trajectory: trajectory
+            .clone()
+            .map(|t| geso::analysis::tune::Move(std::sync::Arc::new(t))),
+        ..TuneSpec::new(base.clone())
     };
     let candidates = tune(&spec);
     if !candidates.first().is_some_and(|c| c.accepted) {
@@ -162,10 +206,39 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
             ),
         });
     }
+    let best = &candidates[0];
+    if let Some(out) = &args.out {
+        write_design(out, &base, best, law_ratio, plant_name.as_deref())?;
+    }
+    let simulate_command = p.plant.as_ref().map(|plant| {
+        simulate_argv(
+            plant,
+            p.trajectory.as_deref(),
+            args.out.as_deref(),
+            &base,
+            best,
+        )
+        .join(" ")
+    });
+    let predicted_move_rms_error = trajectory.as_ref().and(best.total_rms);
+    let simulated_rms_error = match (&p.plant, &p.trajectory) {
+        (Some(plant), Some(traj)) => Some(simulate_pick(&simulate_argv(
+            plant,
+            Some(traj),
+            None,
+            &base,
+            best,
+        ))?),
+        _ => None,
+    };
     let report = TuneReport {
-        noise: p.noise,
-        ripple_frequency: p.ripple_frequency,
-        ripple_force: p.ripple_force,
+        noise,
+        forcings,
+        sources,
+        left_out,
+        simulate_command,
+        predicted_move_rms_error,
+        simulated_rms_error,
         min_modulus: args.min_modulus,
         eps_range: [lo, hi],
         bandwidth_grid: [bottom, top],
@@ -197,20 +270,136 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
         }
         TuneFormat::Table => table(&report, args.top),
     };
-    crate::print_out(&text)
+    crate::print_out(&text)?;
+    if let Some(out) = &args.out {
+        if args.format == TuneFormat::Table {
+            crate::print_out(&format!("wrote {}\n", out.display()))?;
+        }
+    }
+    Ok(())
+}
+
+/// The design file of the best design: one axis of model mass `base.mass`, the design's
+/// order, bandwidth and sample time, the law it was tuned with, the plant's name.
+fn write_design(
+    out: &std::path::Path,
+    base: &geso::analysis::loop_model::AxisLoop,
+    best: &Candidate,
+    law_ratio: Option<f64>,
+    plant: Option<&str>,
+) -> Result<(), Failure> {
+    use observer_design::design_file::{DesignFile, FileFormat, Law};
+    let spec = observer_design::DesignSpec {
+        order: best.order,
+        axes: 1,
+        bandwidth: Some(best.bandwidth),
+        poles: None,
+        input_gain: vec![1.0 / base.mass],
+        kappa: 1.0,
+        q: None,
+        sample_time: Some(base.sample_time),
+    };
+    let failed = |m: String| Failure {
+        code: 1,
+        message: format!("--out {}: {m}", out.display()),
+    };
+    let mut file = DesignFile::new(&spec).map_err(|e| failed(e.to_string()))?;
+    crate::design_cmd::check_design(&file.design)?;
+    file.law = Some(Law {
+        kp: vec![best.law[0]],
+        kd: vec![best.law[1]],
+        rule: law_ratio.map(|_| "geso tune: w_c = w_o / 4, k_p = w_c^2, k_d = 2 w_c".to_string()),
+    });
+    file.plant = plant.map(str::to_string);
+    let text = file
+        .to_text(FileFormat::of_path(out))
+        .map_err(|e| failed(e.to_string()))?;
+    crate::output::Output::reserve(out, "--out")?.write(format!("{text}\n").as_bytes())
+}
+
+/// `geso simulate`'s arguments for the best design: the plant, the trajectory, and the
+/// design file or the design's order, bandwidth, sample time and law.
+fn simulate_argv(
+    plant: &std::path::Path,
+    trajectory: Option<&std::path::Path>,
+    design: Option<&std::path::Path>,
+    base: &geso::analysis::loop_model::AxisLoop,
+    best: &Candidate,
+) -> Vec<String> {
+    let mut v: Vec<String> = vec!["geso".into(), "simulate".into(), "--plant".into()];
+    v.push(plant.display().to_string());
+    if let Some(t) = trajectory {
+        v.extend(["--trajectory".into(), t.display().to_string()]);
+    }
+    match design {
+        Some(d) => v.extend(["--design".into(), d.display().to_string()]),
+        None => v.extend([
+            "--order".into(),
+            best.order.to_string(),
+            "--bandwidth".into(),
+            format!("{:e}", best.bandwidth),
+            "--sample-time".into(),
+            format!("{:e}", base.sample_time),
+            "--kp".into(),
+            format!("{:e}", best.law[0]),
+            "--kd".into(),
+            format!("{:e}", best.law[1]),
+        ]),
+    }
+    if base.controller == geso::control::ControllerKind::Pdff {
+        v.extend(["--controller".into(), "pdff".into()]);
+    }
+    v
+}
+
+/// The RMS error of `geso simulate` with these arguments (the run of its controller only,
+/// nothing written).
+fn simulate_pick(argv: &[String]) -> Result<f64, Failure> {
+    use clap::Parser;
+    #[derive(Parser)]
+    struct Simulate {
+        #[command(flatten)]
+        common: crate::simulate_cmd::LoopArgs,
+    }
+    let parsed = Simulate::try_parse_from(&argv[1..]).map_err(|e| Failure {
+        code: 1,
+        message: format!("the simulation of the pick: {}", e.to_string().trim()),
+    })?;
+    let setup = parsed.common.setup()?;
+    let (summary, _) = crate::simulate_plant::collect(&setup, setup.cfg.controller, None)?;
+    Ok(summary.axes[0].summary.rms_error)
 }
 
 fn table(r: &TuneReport, top: usize) -> String {
+    let forces = r
+        .forcings
+        .iter()
+        .map(|f| match f.band {
+            Band::At(w) => format!("{} N at {:.4} rad/s ({})", num(f.force), w, f.label),
+            Band::WorstUpTo(w) => format!(
+                "{} N at its worst frequency up to {:.4} rad/s ({})",
+                num(f.force),
+                w,
+                f.label
+            ),
+        })
+        .collect::<Vec<_>>();
     let mut s = format!(
-        "requirements: eps in [{}, {}] stable, modulus margin >= {}; predicted RMS error from {} m of white sensor noise and {} N at {:.4} rad/s\n\n",
+        "requirements: eps in [{}, {}] stable, modulus margin >= {}; predicted RMS error from {} m of white sensor noise{}{}\n\n",
         num(r.eps_range[0]),
         num(r.eps_range[1]),
         num(r.min_modulus),
         num(r.noise),
-        num(r.ripple_force),
-        r.ripple_frequency
+        if forces.is_empty() { "" } else { " and " },
+        forces.join(", ")
     );
-    s.push_str("| rank | m | w_o (rad/s) | predicted RMS error | from noise | ripple amplitude | modulus margin | stable eps |\n|---|---|---|---|---|---|---|---|\n");
+    let moving = r.predicted_move_rms_error.is_some();
+    let (head, rule) = if moving {
+        ("move's error | ", "---|")
+    } else {
+        ("", "")
+    };
+    s.push_str(&format!("| rank | m | w_o (rad/s) | predicted RMS error | from noise | ripple amplitude | {head}modulus margin | stable eps |\n|---|---|---|---|---|---|---|---|{rule}\n"));
     for (k, c) in r
         .candidates
         .iter()
@@ -219,8 +408,12 @@ fn table(r: &TuneReport, top: usize) -> String {
         .enumerate()
     {
         let range = c.eps_range.as_ref().map_or("-".into(), |r| r.describe());
+        let moved = match c.move_rms {
+            Some(m) if moving => format!("{m:.4e} m | "),
+            _ => String::new(),
+        };
         s.push_str(&format!(
-            "| {} | {} | {:.1} | {:.4e} m | {:.4e} m | {:.4e} m | {:.3} | {range} |\n",
+            "| {} | {} | {:.1} | {:.4e} m | {:.4e} m | {:.4e} m | {moved}{:.3} | {range} |\n",
             k + 1,
             c.order,
             c.bandwidth,
@@ -243,5 +436,24 @@ fn table(r: &TuneReport, top: usize) -> String {
         "\n{} designs tried, {rejected} rejected (`--format json` lists them with the reason)\n",
         r.candidates.len()
     ));
+    s.push_str("\nvalues and their sources:\n");
+    for (name, v) in &r.sources {
+        s.push_str(&format!("  {name} = {} ({})\n", v.value, v.source));
+    }
+    for l in &r.left_out {
+        s.push_str(&format!("  left out of the prediction: {l}\n"));
+    }
+    if let Some(best) = r.candidates.first() {
+        if let (Some(p), Some(e)) = (r.predicted_move_rms_error, r.simulated_rms_error) {
+            s.push_str(&format!(
+                "\nthe best design along the trajectory: RMS error predicted {p:.4e} m (the linear loop: the move's own error {:.4e} m, noise and forces), simulated {e:.4e} m (`geso simulate`: everything in the plant file), simulated / predicted = {:.3}\n",
+                best.move_rms.unwrap_or(f64::NAN),
+                e / p
+            ));
+        }
+    }
+    if let Some(cmd) = &r.simulate_command {
+        s.push_str(&format!("\nsimulate it:\n  {cmd}\n"));
+    }
     s
 }

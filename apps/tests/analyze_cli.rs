@@ -38,7 +38,7 @@ fn the_json_report_holds_the_contract_and_the_library_values() {
     assert!((json["high"].as_f64().unwrap() - range.high).abs() < 1e-12);
     assert!(v["sampled"]["noise"]["position"].as_f64().unwrap() > 0.0);
     // the ripple line: 0.05 N at the 4th magnet harmonic at 0.1 m/s
-    let ripple = &v["sampled"]["ripple"];
+    let ripple = &v["sampled"]["ripple"][0];
     let w = ripple["omega"].as_f64().unwrap();
     assert!((w - std::f64::consts::TAU * 4.0 * 0.1 / 0.032).abs() < 1e-9);
     let amplitude = axis.sinusoidal_disturbance(w).unwrap().norm() * 0.05;

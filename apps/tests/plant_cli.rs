@@ -56,9 +56,15 @@ fn the_example_axis_runs_from_its_plant_file_and_trajectory_csv() {
     let v: serde_json::Value = serde_json::from_str(&read(&dir, "summary.json")).unwrap();
     assert_eq!(v["axes"][0]["name"], "z");
     assert_eq!(v["status"], "ok");
-    // measured 4881x over the whole run: the 10 % mass error, friction, cogging, vibration and the cable pull
+    // measured 90x over the whole run (the law at the rule's w_c = w_o / 4 = 75 rad/s): the
+    // 10 % mass error, friction, cogging, vibration and the cable pull
     let ratio = v["comparison"]["pdff_over_geso"].as_f64().unwrap();
-    assert!(ratio > 1000.0, "{v}");
+    assert!(ratio > 50.0, "{v}");
+    assert_eq!(
+        v["law"]["source"].as_str().unwrap().split(':').next(),
+        Some("rule")
+    );
+    assert_eq!(v["stability"]["linear_stable"], true);
     let trace = read(&dir, "trace.csv");
     let header = trace.lines().next().unwrap();
     assert!(header.starts_with("t,q_z,q_ref_z,") && header.ends_with(",y_z,saturated"));

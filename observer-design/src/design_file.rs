@@ -90,9 +90,68 @@ pub struct DesignFile {
     pub format_version: u32,
     /// the request the design came from
     pub spec: DesignSpec,
+    /// the tracking law the design goes with (`geso tune -o FILE` writes it), if any
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub law: Option<Law>,
+    /// the name of the plant the design was tuned for (`geso tune --plant`), if any
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plant: Option<String>,
     /// the design
     #[serde(flatten)]
     pub design: Design,
+}
+
+/// The gains of the tracking law `u = (a_ref + k_d (v_ref - v) + k_p (q_ref - q) - xi) / beta`
+/// per axis, and the rule they came from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Law {
+    /// `k_p` per axis (1/s^2), each in (0, 1e12]
+    pub kp: Vec<f64>,
+    /// `k_d` per axis (1/s), each in (0, 1e6]
+    pub kd: Vec<f64>,
+    /// how they were chosen (`w_c = w_o / 4, k_p = w_c^2, k_d = 2 w_c`)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rule: Option<String>,
+}
+
+impl Law {
+    /// `[k_p, k_d]` of axis `i`.
+    pub fn axis(&self, i: usize) -> Option<[f64; 2]> {
+        Some([*self.kp.get(i)?, *self.kd.get(i)?])
+    }
+
+    /// Checks one gain pair per axis of `axes`, each in its range.
+    fn validate(&self, axes: usize) -> Result<(), DesignFileError> {
+        let key = |k: &str, rule: String| DesignFileError::Key {
+            key: format!("law.{k}"),
+            rule,
+        };
+        for (name, v, hi) in [("kp", &self.kp, 1e12), ("kd", &self.kd, 1e6)] {
+            if v.len() != axes {
+                return Err(key(
+                    name,
+                    format!("{} values for {axes} axes; give one per axis", v.len()),
+                ));
+            }
+            if let Some(x) = v.iter().find(|x| !(**x > 0.0 && **x <= hi)) {
+                return Err(key(
+                    name,
+                    format!(
+                        "{}: each must be in (0, {}]",
+                        crate::limits::num(*x),
+                        crate::limits::num(hi)
+                    ),
+                ));
+            }
+        }
+        if let Some(r) = &self.rule {
+            if r.len() > 200 {
+                return Err(key("rule", "at most 200 characters".into()));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The first place where two JSON values differ: a number by more than 1e-9 relative, or
@@ -141,6 +200,8 @@ impl DesignFile {
         Ok(Self {
             format_version: FORMAT_VERSION,
             spec: spec.clone(),
+            law: None,
+            plant: None,
             design: Design::new(spec)?,
         })
     }
@@ -212,7 +273,27 @@ impl DesignFile {
                 });
             }
         }
-        let fresh = Self::new(&stored.spec)?;
+        if let Some(law) = &stored.law {
+            law.validate(stored.spec.axes)?;
+        }
+        if let Some(name) = &stored.plant {
+            let ok = (1..=16).contains(&name.len())
+                && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+            if !ok {
+                return Err(DesignFileError::Key {
+                    key: "plant".into(),
+                    rule: format!(
+                        "{}: 1..=16 ASCII letters, digits or _ (a plant file's name)",
+                        crate::limits::quoted(name, 32)
+                    ),
+                });
+            }
+        }
+        let fresh = Self {
+            law: stored.law.clone(),
+            plant: stored.plant.clone(),
+            ..Self::new(&stored.spec)?
+        };
         let as_value =
             |d: &Design| serde_json::to_value(d).map_err(|e| DesignFileError::Write(e.to_string()));
         if let Some(at) =
@@ -363,5 +444,71 @@ mod tests {
             DesignFile::parse("{", FileFormat::Json),
             Err(DesignFileError::Syntax(_))
         ));
+    }
+}
+
+#[cfg(test)]
+mod law_tests {
+    use super::*;
+
+    fn with_law(law: &str, plant: &str) -> Result<DesignFile, DesignFileError> {
+        let spec = DesignSpec {
+            axes: 1,
+            input_gain: vec![0.4],
+            sample_time: Some(5e-4),
+            ..DesignSpec::paper()
+        };
+        let text = DesignFile::new(&spec)
+            .unwrap()
+            .to_text(FileFormat::Json)
+            .unwrap();
+        let text = text.replacen('{', &format!("{{ {law} {plant}"), 1);
+        DesignFile::parse(&text, FileFormat::Json)
+    }
+
+    #[test]
+    fn the_law_and_the_plant_name_travel_with_the_design() {
+        let f = with_law(
+            r#""law": {"kp": [4096.0], "kd": [128.0], "rule": "w_c = w_o / 4"},"#,
+            r#""plant": "x","#,
+        )
+        .unwrap();
+        assert_eq!(f.law.as_ref().unwrap().axis(0), Some([4096.0, 128.0]));
+        assert_eq!(f.plant.as_deref(), Some("x"));
+        // written and read again
+        let back =
+            DesignFile::parse(&f.to_text(FileFormat::Toml).unwrap(), FileFormat::Toml).unwrap();
+        assert_eq!(back, f);
+    }
+
+    #[test]
+    fn a_bad_law_or_plant_name_is_refused_with_its_key() {
+        for (law, plant, want) in [
+            (
+                r#""law": {"kp": [0.0], "kd": [1.0]},"#,
+                "",
+                "key `law.kp`: 0: each must be in (0, 1e12]",
+            ),
+            (
+                r#""law": {"kp": [1.0, 2.0], "kd": [1.0]},"#,
+                "",
+                "key `law.kp`: 2 values for 1 axes; give one per axis",
+            ),
+            (
+                r#""law": {"kp": [1.0], "kd": [2e6]},"#,
+                "",
+                "key `law.kd`: 2e6: each must be in (0, 1e6]",
+            ),
+            (
+                "",
+                r#""plant": "a b","#,
+                "key `plant`: a b: 1..=16 ASCII letters, digits or _ (a plant file's name)",
+            ),
+        ] {
+            let e = with_law(law, plant).unwrap_err();
+            assert_eq!(e.to_string(), want);
+        }
+        let e = with_law(r#""law": {"kp": [1.0], "kd": [1.0], "ki": 3},"#, "").unwrap_err();
+        assert!(e.to_string().contains("ki"), "{e}");
     }
 }

@@ -38,6 +38,41 @@ struct FromToml([[f64; 4]; 1]);
        sample_time = 1e-3)]
 struct FromTomlKeys([[f64; 4]; 1]);
 
+/// The design file `geso tune --plant lm.toml --trajectory move.csv --sample-time 5e-4 -o
+/// design.json` wrote in `examples/linear-motor` (it carries the law and the plant's name
+/// beside the observer).
+#[derive(Geso)]
+#[geso(design = "../examples/linear-motor/design.json")]
+struct LinearMotor([[f64; 3]; 1]);
+
+#[derive(Geso)]
+#[geso(
+    order = 1,
+    bandwidth = 255.68371817041543,
+    input_gain = 0.4,
+    sample_time = 5e-4
+)]
+struct LinearMotorKeys([[f64; 3]; 1]);
+
+#[test]
+fn the_derive_reads_the_design_file_tune_writes() {
+    assert_eq!(LinearMotor::GAINS, LinearMotorKeys::GAINS);
+    assert_eq!(LinearMotor::INPUT_GAIN, [0.4]);
+    assert_eq!(LinearMotor::SAMPLE_TIME, 5e-4);
+    let (mut a, mut b) = (
+        LinearMotor::new([[0.0; 3]]),
+        LinearMotorKeys::new([[0.0; 3]]),
+    );
+    for k in 0..200 {
+        let y = [1e-3 * (k as f64 * 1e-2).sin()];
+        a.correct(y);
+        b.correct(y);
+        a.predict([0.3]);
+        b.predict([0.3]);
+    }
+    assert_eq!(a.0, b.0);
+}
+
 #[test]
 fn the_derive_from_a_design_file_is_the_derive_from_its_keys() {
     assert_eq!(FromJson::GAINS, FromKeys::GAINS);

@@ -7,8 +7,10 @@
 
 pub mod eps_range;
 pub mod eps_scan;
+pub mod forcing;
 pub mod hessenberg;
 pub mod loop_model;
 pub mod noise;
 pub mod response;
+pub mod tracking;
 pub mod tune;

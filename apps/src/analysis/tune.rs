@@ -7,12 +7,16 @@
 //! `1 / max |S|` is at least the required one. Its predicted RMS tracking error is
 //!
 //! ```text
-//! e_rms = sqrt(e_noise^2 + e_ripple^2 / 2)
+//! e_rms = sqrt(e_move^2 + e_noise^2 + sum_k e_k^2 / 2)
 //! ```
 //!
-//! with `e_noise` the RMS position error from white sensor noise ([`super::noise`]) and
-//! `e_ripple` the steady error amplitude for the stated sinusoidal input force
-//! ([`AxisLoop::sinusoidal_disturbance`]). Every design the crossing conditions accept is
+//! with `e_move` the RMS error of a stated move in the linear loop ([`super::tracking`],
+//! 0 without one),
+//! `e_noise` the RMS position error from white sensor noise ([`super::noise`]) and
+//! `e_k` the steady error amplitude for each stated sinusoidal input force
+//! ([`super::forcing`]: at a frequency, or the worst of a band, per design). With
+//! [`TuneSpec::law_ratio`] the tracking law follows each design's bandwidth,
+//! `w_c = ratio w_o`, `k_p = w_c^2`, `k_d = 2 w_c`. Every design the crossing conditions accept is
 //! checked by the second method as well: the poles scanned across the required range
 //! ([`super::eps_scan::unstable_in`]). The candidates are returned best first, the
 //! rejected ones after them with the reason.
@@ -30,6 +34,7 @@
 //! ```
 
 use super::eps_range::{stable_range, EpsRange};
+use super::forcing::{price, rms_of, Band, Forcing};
 use super::loop_model::AxisLoop;
 use super::noise::noise_rms;
 use rayon::prelude::*;
@@ -46,12 +51,28 @@ pub struct TuneSpec {
     pub bandwidths: Vec<f64>,
     /// white sensor noise, standard deviation (m)
     pub noise: f64,
-    /// the sinusoidal input force: frequency (rad/s) and amplitude (N)
-    pub ripple: (f64, f64),
+    /// the sinusoidal input forces
+    pub forcings: Vec<Forcing>,
+    /// `Some(r)`: each design's law at `w_c = r w_o` (`k_p = w_c^2`, `k_d = 2 w_c`); `None`:
+    /// the law of `base`
+    pub law_ratio: Option<f64>,
     /// the smallest modulus margin accepted
     pub min_modulus: f64,
     /// the range of eps that must stay stable
     pub eps: (f64, f64),
+    /// a move whose linear tracking error ([`super::tracking`], on axis 0) adds to the
+    /// objective
+    pub trajectory: Option<Move>,
+}
+
+/// A reference trajectory shared by the designs tried.
+#[derive(Clone)]
+pub struct Move(pub std::sync::Arc<dyn stage_model::trajectory::Trajectory>);
+
+impl std::fmt::Debug for Move {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Move(ends at {} s)", self.0.end())
+    }
 }
 
 impl TuneSpec {
@@ -69,9 +90,15 @@ impl TuneSpec {
             orders: (1..=8).collect(),
             bandwidths,
             noise: 1e-9,
-            ripple: (std::f64::consts::TAU * 4.0 * 0.1 / 0.032, 0.05),
+            forcings: vec![Forcing {
+                label: "the stage's 4th ripple harmonic at 0.1 m/s".into(),
+                force: 0.05,
+                band: Band::At(std::f64::consts::TAU * 4.0 * 0.1 / 0.032),
+            }],
+            law_ratio: None,
             min_modulus: 0.3,
             eps: (0.8, 1.25),
+            trajectory: None,
         }
     }
 }
@@ -94,8 +121,13 @@ pub struct Candidate {
     pub modulus: Option<f64>,
     /// RMS position error from the noise (m)
     pub noise_rms: Option<f64>,
-    /// steady error amplitude from the sinusoidal force (m)
+    /// steady error amplitude from the sinusoidal forces together, `sqrt(sum e_k^2)` (m)
     pub ripple_amplitude: Option<f64>,
+    /// the law's `k_p` and `k_d`
+    pub law: [f64; 2],
+    /// RMS error of the move of [`TuneSpec::trajectory`] in the linear loop (m)
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub move_rms: Option<f64>,
     /// the predicted RMS tracking error (m), the objective
     pub total_rms: Option<f64>,
 }
@@ -110,34 +142,57 @@ fn evaluate(spec: &TuneSpec, order: usize, bandwidth: f64) -> Candidate {
         modulus: None,
         noise_rms: None,
         ripple_amplitude: None,
+        law: [spec.base.kp, spec.base.kd],
+        move_rms: None,
         total_rms: None,
     };
-    let axis = AxisLoop {
+    let mut axis = AxisLoop {
         order,
         bandwidth,
         poles: None,
         ..spec.base.clone()
     };
+    if let Some(r) = spec.law_ratio {
+        let wc = r * bandwidth;
+        (axis.kp, axis.kd) = (wc * wc, 2.0 * wc);
+        c.law = [axis.kp, axis.kd];
+    }
     let result = (|| -> Result<(), String> {
         let cl = axis.sampled().map_err(|e| e.to_string())?;
         let range = stable_range(&cl).map_err(|e| e.to_string())?;
         if !range.nominal_stable {
-            return Err("unstable at eps = 1".into());
+            return Err(format!(
+                "unstable at eps = {}",
+                super::eps_range::sig7(axis.eps)
+            ));
         }
         c.eps_range = Some(range.clone());
-        let modulus = cl.modulus_margin(1.0, 1000).value;
+        let modulus = cl.modulus_margin(axis.eps, 1000).value;
         c.modulus = Some(modulus);
         let noise = noise_rms(&cl, spec.noise)
             .map_err(|e| e.to_string())?
             .position;
-        let ripple = axis
-            .sinusoidal_disturbance_in(&cl, spec.ripple.0)
-            .map_err(|e| e.to_string())?
-            .norm()
-            * spec.ripple.1;
+        let mut amplitudes = Vec::with_capacity(spec.forcings.len());
+        for f in &spec.forcings {
+            amplitudes.push(
+                price(&axis, &cl, f)
+                    .map_err(|e| e.to_string())?
+                    .error_amplitude,
+            );
+        }
+        let ripple = amplitudes.iter().map(|a| a * a).sum::<f64>().sqrt();
         c.noise_rms = Some(noise);
         c.ripple_amplitude = Some(ripple);
-        c.total_rms = Some((noise * noise + 0.5 * ripple * ripple).sqrt());
+        let moved = match &spec.trajectory {
+            Some(m) => {
+                super::tracking::move_error(&cl, m.0.as_ref(), 0)
+                    .map_err(|e| e.to_string())?
+                    .rms
+            }
+            None => 0.0,
+        };
+        c.move_rms = spec.trajectory.as_ref().map(|_| moved);
+        c.total_rms = Some(noise.hypot(rms_of(amplitudes)).hypot(moved));
         if range.low >= spec.eps.0 || range.high <= spec.eps.1 {
             return Err(format!("stable for eps in {} only", range.describe()));
         }

@@ -10,13 +10,15 @@
 //! ```
 //!
 //! The Coulomb term is regularized over `v_c` (`coulomb_velocity`) so that a fixed-step
-//! integrator is well defined: below `v_c` it acts like a damper of `F_c / v_c`. The applied
-//! force is the command clipped to `force_limit` (reported as saturated when it reaches
-//! it), and `u` is held
-//! over each sample. The sensor rounds `q` plus Gaussian noise to its resolution. The axis
-//! is integrated by RK4 with [`SingleAxis::default_substeps`] steps per sample (at least
-//! one step per unit of the stiffest rate, `h (D + F_c / v_c) / M <= 1`). For a rotary axis
-//! read kg m^2, N m, rad for kg, N, m.
+//! integrator is well defined: below `v_c` it acts like a damper of `F_c / v_c`. The
+//! commanded force is clipped to `force_limit` (reported as saturated when it reaches it)
+//! and held over each sample; with a current-loop time constant `lag` the force `u` acting
+//! on the mass follows it as `lag u' = u_cmd - u` (the observer is fed the command, as on a
+//! real drive). The sensor rounds `q` plus Gaussian noise to its resolution, and with
+//! `sensor.delay` delivers it one sample late. The axis is integrated by RK4 with
+//! [`SingleAxis::default_substeps`] steps per sample (at least one step per unit of the
+//! stiffest rate, `h (D + F_c / v_c) / M <= 1` and `h <= lag`). For a rotary axis read
+//! kg m^2, N m, rad for kg, N, m.
 //!
 //! A plant file, with every key, its unit, default and range (a key left out takes its
 //! default; an unknown key is an error):
@@ -27,11 +29,13 @@
 //! nominal_mass = 2.2      # kg, what the controller and the observer assume; default = mass
 //! damping = 5.0           # N s/m, [0, 1e6]; default 0
 //! force_limit = 50.0      # N, (0, 1e9]
+//! lag = 5e-5              # s, current-loop time constant, [0, 1]; default 0 (none)
 //!
 //! [sensor]
 //! resolution = 1e-8       # m, [1e-12, 1e-3]; default 1e-9
 //! noise = 0.0             # m, standard deviation, [0, 1e-3]; default 0
 //! seed = 1                # noise generator seed; default 1
+//! delay = false           # the position arrives one sample late; default false
 //!
 //! [disturbance]           # every term defaults to none
 //! constant = 0.5          # N, |.| <= 1e9
@@ -70,12 +74,23 @@ pub struct AxisParams {
     pub damping: f64,
     /// largest applied force (N)
     pub force_limit: f64,
+    /// current-loop time constant (s), 0 = none
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub lag: f64,
     /// the sensor
     #[serde(default)]
     pub sensor: AxisSensor,
     /// the disturbance terms
     #[serde(default)]
     pub disturbance: Disturbance,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+fn is_false(v: &bool) -> bool {
+    !*v
 }
 
 fn default_name() -> String {
@@ -95,6 +110,9 @@ pub struct AxisSensor {
     /// noise generator seed
     #[serde(default = "default_seed")]
     pub seed: u64,
+    /// the position arrives one sample late
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub delay: bool,
 }
 
 fn default_resolution() -> f64 {
@@ -111,6 +129,7 @@ impl Default for AxisSensor {
             resolution: default_resolution(),
             noise: 0.0,
             seed: default_seed(),
+            delay: false,
         }
     }
 }
@@ -223,7 +242,7 @@ impl AxisParams {
             );
         }
         let within = |v: f64, lo: f64, hi: f64| v.is_finite() && v >= lo && v <= hi;
-        let checks: [(&str, f64, f64, f64, &'static str); 11] = [
+        let checks: [(&str, f64, f64, f64, &'static str); 12] = [
             ("mass", self.mass, 1e-6, 1e6, "must be in [1e-6, 1e6] kg"),
             (
                 "nominal_mass",
@@ -246,6 +265,7 @@ impl AxisParams {
                 1e9,
                 "must be in (0, 1e9] N",
             ),
+            ("lag", self.lag, 0.0, 1.0, "must be in [0, 1] s"),
             (
                 "sensor.resolution",
                 self.sensor.resolution,
@@ -356,8 +376,9 @@ impl AxisParams {
         f
     }
 
-    /// The stiffest rate of the dynamics (1/s): `(D + F_c / v_c + sum 2 pi |A_k| / p_k) / M`,
-    /// the damper, the friction's slope at rest and the ripple's spring.
+    /// The stiffest rate of the dynamics (1/s): the larger of
+    /// `(D + F_c / v_c + sum 2 pi |A_k| / p_k) / M` (the damper, the friction's slope at rest
+    /// and the ripple's spring) and `1 / lag`.
     pub fn stiffest_rate(&self) -> f64 {
         let d = &self.disturbance;
         let ripple: f64 = d
@@ -365,7 +386,12 @@ impl AxisParams {
             .iter()
             .map(|r| TAU * r.amplitude.abs() / r.period)
             .sum();
-        (self.damping + d.coulomb / d.coulomb_velocity + ripple) / self.mass
+        let mechanical = (self.damping + d.coulomb / d.coulomb_velocity + ripple) / self.mass;
+        if self.lag > 0.0 {
+            mechanical.max(1.0 / self.lag)
+        } else {
+            mechanical
+        }
     }
 }
 
@@ -376,7 +402,12 @@ pub struct SingleAxis {
     t: f64,
     q: f64,
     qd: f64,
+    /// the commanded force, held
     u: f64,
+    /// the force acting on the mass (`u` itself without a lag)
+    f: f64,
+    /// the measurement of the previous sample (with `sensor.delay`)
+    previous: Option<f64>,
     start_acceleration: Option<f64>,
     rng: observer_design::placement::Random,
 }
@@ -392,6 +423,8 @@ impl SingleAxis {
             q: 0.0,
             qd: 0.0,
             u: 0.0,
+            f: 0.0,
+            previous: None,
             start_acceleration: None,
             rng: observer_design::placement::Random::seeded(seed),
         })
@@ -414,9 +447,20 @@ impl SingleAxis {
         self.t
     }
 
-    fn acceleration(&self, t: f64, q: f64, qd: f64) -> f64 {
+    /// `q''` with the force `f` acting.
+    fn acceleration(&self, t: f64, q: f64, qd: f64, f: f64) -> f64 {
         let p = &self.params;
-        (self.u + p.disturbance(t, q, qd) - p.damping * qd) / p.mass
+        (f + p.disturbance(t, q, qd) - p.damping * qd) / p.mass
+    }
+
+    /// `u'` of the current loop at the force `f` (0 without a lag: `f` is the command).
+    fn force_rate(&self, f: f64) -> f64 {
+        let lag = self.params.lag;
+        if lag > 0.0 {
+            (self.u - f) / lag
+        } else {
+            0.0
+        }
     }
 }
 
@@ -457,12 +501,21 @@ impl Plant for SingleAxis {
         } else {
             self.q
         };
-        [(noisy / s.resolution).round() * s.resolution, 0.0, 0.0]
+        let now = (noisy / s.resolution).round() * s.resolution;
+        let y = if s.delay {
+            self.previous.replace(now).unwrap_or(now)
+        } else {
+            now
+        };
+        [y, 0.0, 0.0]
     }
 
     fn command(&mut self, tau_r: [f64; 3], _y: [f64; 3]) -> Result<Actuation, String> {
         let limit = self.params.force_limit;
         self.u = tau_r[0].clamp(-limit, limit);
+        if self.params.lag == 0.0 {
+            self.f = self.u;
+        }
         Ok(Actuation {
             force: [self.u, 0.0, 0.0],
             saturated: tau_r[0].abs() >= limit,
@@ -472,23 +525,29 @@ impl Plant for SingleAxis {
     fn advance(&mut self, span: f64, substeps: u32) {
         let steps = substeps.max(1);
         let h = span / steps as f64;
-        let (mut q, mut v) = (self.q, self.qd);
+        let (mut q, mut v, mut f) = (self.q, self.qd, self.f);
         self.start_acceleration = None;
         for k in 0..steps {
             let t = self.t + k as f64 * h;
-            let a1 = self.acceleration(t, q, v);
-            let (q2, v2) = (q + 0.5 * h * v, v + 0.5 * h * a1);
-            let a2 = self.acceleration(t + 0.5 * h, q2, v2);
-            let (q3, v3) = (q + 0.5 * h * v2, v + 0.5 * h * a2);
-            let a3 = self.acceleration(t + 0.5 * h, q3, v3);
-            let (q4, v4) = (q + h * v3, v + h * a3);
-            let a4 = self.acceleration(t + h, q4, v4);
+            let a1 = self.acceleration(t, q, v, f);
+            let g1 = self.force_rate(f);
+            let (q2, v2, f2) = (q + 0.5 * h * v, v + 0.5 * h * a1, f + 0.5 * h * g1);
+            let a2 = self.acceleration(t + 0.5 * h, q2, v2, f2);
+            let g2 = self.force_rate(f2);
+            let (q3, v3, f3) = (q + 0.5 * h * v2, v + 0.5 * h * a2, f + 0.5 * h * g2);
+            let a3 = self.acceleration(t + 0.5 * h, q3, v3, f3);
+            let g3 = self.force_rate(f3);
+            let (q4, v4, f4) = (q + h * v3, v + h * a3, f + h * g3);
+            let a4 = self.acceleration(t + h, q4, v4, f4);
+            let g4 = self.force_rate(f4);
             q += h / 6.0 * (v + 2.0 * (v2 + v3) + v4);
             v += h / 6.0 * (a1 + 2.0 * (a2 + a3) + a4);
+            f += h / 6.0 * (g1 + 2.0 * (g2 + g3) + g4);
             self.start_acceleration.get_or_insert(a1);
         }
         self.q = q;
         self.qd = v;
+        self.f = f;
         self.t += span;
     }
 
@@ -514,5 +573,48 @@ impl Plant for SingleAxis {
         } else {
             1
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_current_lag_is_a_first_order_force() {
+        // M = 2, no damping, lag 1 ms, 4 N from rest: u(t) = 4 (1 - e^(-t/lag)),
+        // v(t) = (4 / M) (t - lag (1 - e^(-t/lag))), exactly
+        let text = "mass = 2.0\nforce_limit = 10.0\nlag = 1e-3";
+        let mut axis = SingleAxis::from_toml(text).unwrap();
+        let y = axis.measure();
+        axis.command([4.0, 0.0, 0.0], y).unwrap();
+        axis.advance(5e-3, axis.default_substeps(5e-3) * 4);
+        let (t, lag) = (5e-3f64, 1e-3f64);
+        let v = 2.0 * (t - lag * (1.0 - (-t / lag).exp()));
+        // RK4 at h = lag / 4: the global error of e^(-t/lag) is about (h / lag)^4 / 120 =
+        // 3e-5 of the lag's transient, which is a fifth of v: 1e-6 relative bounds it
+        assert!(
+            (axis.velocity()[0] - v).abs() < 1e-6 * v,
+            "{}",
+            axis.velocity()[0]
+        );
+        assert_eq!(axis.default_substeps(5e-3), 5);
+    }
+
+    #[test]
+    fn the_delayed_sensor_returns_the_previous_sample() {
+        let text = "mass = 1.0\nforce_limit = 10.0\n[sensor]\ndelay = true\nresolution = 1e-9";
+        let mut axis = SingleAxis::from_toml(text).unwrap();
+        axis.set_motion([1e-3, 0.0, 0.0], [0.0; 3]);
+        assert!((axis.measure()[0] - 1e-3).abs() < 1e-12);
+        axis.set_motion([2e-3, 0.0, 0.0], [0.0; 3]);
+        assert!((axis.measure()[0] - 1e-3).abs() < 1e-12);
+        assert!((axis.measure()[0] - 2e-3).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_lag_outside_its_range_names_the_key() {
+        let e = SingleAxis::from_toml("mass = 1.0\nforce_limit = 1.0\nlag = 2.0").unwrap_err();
+        assert_eq!(e.to_string(), "lag = 2: must be in [0, 1] s");
     }
 }
