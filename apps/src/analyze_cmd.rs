@@ -3,19 +3,16 @@
 //! frequency responses, the RMS response to sensor noise, and a Bode figure.
 
 use crate::output::{reserve_in, Batch};
-use crate::plant_args::{range_check, FromDesign, PlantArgs, Resolved, Sourced};
+use crate::plant_args::{failure, PlantArgs};
 use crate::simulate_cmd::figure;
 use crate::Failure;
 use clap::{Args, ValueEnum};
-use geso::analysis::eps_range::EpsRange;
-use geso::analysis::forcing::{price, Priced};
-use geso::analysis::loop_model::{ClosedLoop, LoopError};
-use geso::analysis::noise::{noise_rms, NoiseRms};
-use geso::analysis::response::{Margins, Responses, RESPONSES};
+use geso::analysis::report::{
+    analyze, resolve_observer, AnalyzeReport, LoopReport, Observer, NULLABLE,
+};
 use geso::plots::{draw, Panel, Series};
 use observer_design::limits::num;
 use observer_design::PoleSet;
-use serde::Serialize;
 use std::path::PathBuf;
 
 /// Output formats.
@@ -73,87 +70,6 @@ pub struct AnalyzeArgs {
     pub out: Option<PathBuf>,
 }
 
-/// Everything `geso analyze` reports for one loop.
-#[derive(Debug, Serialize)]
-pub struct LoopReport {
-    /// whether the loop is stable at `--eps`
-    pub stable: bool,
-    /// the segment of eps containing `--eps` on which stability is constant: `low` and
-    /// `high`, each a crossing or, with `low_is_bound` / `high_is_bound`, as far as the
-    /// analysis resolved it (down to 1e-6; a stable segment always has a located `high`),
-    /// and `nominal_stable`
-    pub eps_range: EpsRange,
-    /// every stability crossing in eps, ascending
-    pub eps_crossings: Vec<f64>,
-    /// margins at the plant input
-    pub margins: Margins,
-    /// closed-loop poles `[re, im]` (z for the sampled loop, s in rad/s for the continuous
-    /// one)
-    pub closed_loop_poles: Vec<[f64; 2]>,
-    /// frequency responses (names in `responses`)
-    pub frequency_response: Responses,
-    /// the names of `frequency_response.values`
-    pub responses: Vec<String>,
-    /// RMS response to white sensor noise (sampled loop only)
-    pub noise: Option<NoiseRms>,
-    /// the steady error of each sinusoidal input force (sampled loop only)
-    pub ripple: Vec<Priced>,
-    /// the move of `--trajectory` in the linear loop (sampled loop only)
-    pub move_error: Option<geso::analysis::tracking::MoveError>,
-    /// the RMS tracking error predicted from the move, the noise and the forces together,
-    /// `sqrt(move^2 + noise^2 + sum e_k^2 / 2)` (sampled loop only)
-    pub predicted_rms_error: Option<f64>,
-}
-
-/// The report of `geso analyze`.
-#[derive(Debug, Serialize)]
-pub struct AnalyzeReport {
-    /// the loop analysed
-    pub axis: AxisSpec,
-    /// the sampled loop
-    pub sampled: LoopReport,
-    /// the continuous-time loop of the paper (observer (7), law (10) without the hold)
-    pub continuous: LoopReport,
-}
-
-/// The inputs, as analysed.
-#[derive(Debug, Serialize)]
-pub struct AxisSpec {
-    /// m
-    pub order: usize,
-    /// rad/s (when `poles` is null)
-    pub bandwidth: f64,
-    /// the explicit observer poles `[re, im]` (rad/s), if any
-    pub poles: Option<Vec<[f64; 2]>>,
-    /// s
-    pub sample_time: f64,
-    /// kg
-    pub mass: f64,
-    /// N s/m
-    pub damping: f64,
-    /// plant gain over model gain
-    pub eps: f64,
-    /// s, 0 = none
-    pub lag: f64,
-    /// one-sample measurement delay (sampled loop)
-    pub measurement_delay: bool,
-    /// 1/s^2
-    pub kp: f64,
-    /// 1/s
-    pub kd: f64,
-    /// `interval` or `hold`
-    pub compensation: String,
-    /// `geso` or `pdff`
-    pub controller: String,
-    /// the plant file's axis name, if one was read
-    pub plant: Option<String>,
-    /// where every value came from (flag, design file, plant file, a named rule or the
-    /// paper's stage)
-    pub sources: std::collections::BTreeMap<String, Sourced>,
-    /// what the plant file holds that the linear analysis leaves out
-    pub left_out: Vec<String>,
-}
-
 /// JSON's `null` has no TOML form: keys with it are left out, array entries become `"none"`.
 fn without_nulls(v: serde_json::Value) -> serde_json::Value {
     use serde_json::Value;
@@ -180,229 +96,61 @@ fn without_nulls(v: serde_json::Value) -> serde_json::Value {
     }
 }
 
-/// One failure of the analysis as a one-line failure of the command (exit 1: the request
-/// was valid).
-pub fn failed(e: LoopError) -> Failure {
-    match e {
-        LoopError::Parameter { .. } => Failure::usage(e.to_string()),
-        _ => Failure {
-            code: 1,
-            message: format!("the analysis failed: {e}"),
-        },
+/// `geso analyze`.
+/// The observer of the flags: `--design`, `--poles` or `--order` with `--bandwidth`.
+fn observer_of(args: &AnalyzeArgs) -> Result<Observer, Failure> {
+    if let Some(path) = &args.design {
+        let file = crate::design_cmd::read_design_file(path, "--design")?;
+        return Ok(Observer::Design {
+            file: Box::new(file),
+            axis: args.axis,
+            label: format!("--design {}", path.display()),
+        });
     }
-}
-
-fn report(
-    cl: &ClosedLoop,
-    eps: f64,
-    noise: f64,
-    ripple: Vec<Priced>,
-    trajectory: Option<&stage_model::tabulated::Tabulated>,
-) -> Result<LoopReport, Failure> {
-    let move_error = match (trajectory, cl.sample_time) {
-        (Some(t), Some(_)) if cl.is_stable() => {
-            Some(geso::analysis::tracking::move_error(cl, t, 0).map_err(failed)?)
-        }
-        _ => None,
+    if args.axis.is_some() {
+        return Err(Failure::usage("--axis: needs --design"));
+    }
+    let Some(text) = &args.poles else {
+        return Ok(Observer::Bandwidth {
+            order: args.order,
+            bandwidth: args.bandwidth,
+        });
     };
-    let (margins, range) = cl.margins(eps).map_err(failed)?;
-    let top = cl.top_frequency() * 0.9999;
-    let frequency_response = cl.responses(eps, (1e-5 * top).min(0.1), top, 400);
-    let mut poles = cl.poles().map_err(failed)?;
-    poles.sort_by(|a, b| b.norm().total_cmp(&a.norm()));
-    let noise = match cl.sample_time {
-        Some(_) if cl.is_stable() => Some(noise_rms(cl, noise).map_err(failed)?),
-        _ => None,
-    };
-    Ok(LoopReport {
-        stable: cl.is_stable(),
-        eps_crossings: range.crossings.clone(),
-        eps_range: range,
-        margins,
-        closed_loop_poles: poles.iter().map(|z| [z.re, z.im]).collect(),
-        frequency_response,
-        responses: RESPONSES.iter().map(|s| s.to_string()).collect(),
-        predicted_rms_error: noise.as_ref().map(|n| {
-            n.position
-                .hypot(geso::analysis::forcing::rms_of(
-                    ripple.iter().map(|r| r.error_amplitude),
-                ))
-                .hypot(move_error.map_or(0.0, |m| m.rms))
-        }),
-        move_error,
-        noise,
-        ripple: if cl.is_stable() { ripple } else { Vec::new() },
+    if text.len() > 4096 {
+        return Err(Failure::usage(format!(
+            "--poles: the list is {} characters long; at most 4096",
+            text.len()
+        )));
+    }
+    if !(1..=12).contains(&args.order) {
+        return Err(Failure::usage(format!(
+            "--order {}: must be an integer in 1..=12",
+            args.order
+        )));
+    }
+    let poles =
+        PoleSet::parse_list(text).map_err(|e| Failure::usage(format!("--poles {text:?}: {e}")))?;
+    Ok(Observer::Poles {
+        order: args.order,
+        poles,
     })
-}
-
-/// The axis loop of the flags: `--design` (its order, poles, mass, sample time and law), or
-/// `--order` with `--bandwidth` or `--poles`; the plant from `--plant` or the flags.
-fn loop_of(args: &AnalyzeArgs) -> Result<Resolved, Failure> {
-    let plant = &args.plant;
-    let Some(path) = &args.design else {
-        let mut r = plant.resolve(args.order, args.bandwidth, args.eps, FromDesign::default())?;
-        if let Some(text) = &args.poles {
-            if text.len() > 4096 {
-                return Err(Failure::usage(format!(
-                    "--poles: the list is {} characters long; at most 4096",
-                    text.len()
-                )));
-            }
-            let poles = PoleSet::parse_list(text)
-                .map_err(|e| Failure::usage(format!("--poles {text:?}: {e}")))?;
-            check_poles(&poles, args.order, r.axis.sample_time, "--poles")?;
-            r.axis.poles = Some(poles);
-        }
-        if args.axis.is_some() {
-            return Err(Failure::usage("--axis: needs --design"));
-        }
-        return Ok(r);
-    };
-    let file = crate::design_cmd::read_design_file(path, "--design")?;
-    let design = &file.design;
-    let bad = |rule: String| Failure::usage(format!("--design {}: {rule}", path.display()));
-    let index = args.axis.unwrap_or(if design.axes == 3 { 1 } else { 0 });
-    if index >= design.axes || index >= design.poles.len() || index >= design.input_gain.len() {
-        return Err(Failure::usage(format!(
-            "--axis {index}: the design has {} (0..={})",
-            observer_design::limits::count(design.axes, "axis", "axes"),
-            design.axes.saturating_sub(1)
-        )));
-    }
-    let Some(discrete) = &design.discrete else {
-        return Err(bad(
-            "the design has no sample time; design it with --sample-time".into(),
-        ));
-    };
-    range_check(
-        "--design sample time",
-        discrete.sample_time,
-        1e-7,
-        1e-2,
-        false,
-        "[1e-7, 1e-2] s",
-    )?;
-    let beta = design.input_gain[index];
-    if !(beta.is_finite() && (1e-6..=1e6).contains(&beta)) {
-        return Err(bad(format!(
-            "input gain {} of axis {index}: must be in [1e-6, 1e6] (a positive beta = 1 / mass)",
-            num(beta)
-        )));
-    }
-    let poles = design.poles[index].clone();
-    check_poles(&poles, design.order, discrete.sample_time, "--design")?;
-    let mut r = plant.resolve(
-        design.order,
-        poles.max_modulus(),
-        args.eps,
-        FromDesign {
-            input_gain: Some(beta),
-            sample_time: Some(discrete.sample_time),
-            law: file.law.as_ref().and_then(|l| l.axis(index)),
-        },
-    )?;
-    r.axis.poles = Some(poles);
-    Ok(r)
-}
-
-/// `m + 2` poles of modulus in [1e-3, 1e6] with `max|s| T <= 10`.
-fn check_poles(poles: &PoleSet, order: usize, t: f64, flag: &str) -> Result<(), Failure> {
-    if poles.len() != order + 2 {
-        return Err(Failure::usage(format!(
-            "{flag}: {} poles for order {order}; give m + 2 = {}",
-            poles.len(),
-            order + 2
-        )));
-    }
-    for s in poles.as_slice() {
-        let r = s.norm();
-        if !(1e-3..=1e6).contains(&r) {
-            return Err(Failure::usage(format!(
-                "{flag}: the pole {} has modulus {}; every |s| must be in [1e-3, 1e6] rad/s",
-                observer_design::poles::format_pole(*s),
-                num(r)
-            )));
-        }
-    }
-    if poles.max_modulus() * t > 10.0 {
-        return Err(Failure::usage(format!(
-            "{flag}: max|s| T = {} must be <= 10",
-            num(poles.max_modulus() * t)
-        )));
-    }
-    Ok(())
 }
 
 /// `geso analyze`.
 pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
-    let resolved = loop_of(args)?;
-    let axis = &resolved.axis;
-    let plant = &args.plant;
+    let observer = observer_of(args)?;
+    let resolved =
+        resolve_observer(&args.plant.request()?, &observer, args.eps).map_err(failure)?;
     let mut outputs = match &args.out {
         Some(dir) => reserve_in(dir, &["bode.png".to_string()], "--out")?,
         None => Vec::new(),
     };
-    let sampled = axis.sampled().map_err(failed)?;
-    let continuous = axis.continuous().map_err(failed)?;
-    let rep = AnalyzeReport {
-        axis: AxisSpec {
-            order: axis.order,
-            bandwidth: axis.bandwidth,
-            poles: axis
-                .poles
-                .as_ref()
-                .map(|p| p.as_slice().iter().map(|z| [z.re, z.im]).collect()),
-            sample_time: axis.sample_time,
-            mass: axis.mass,
-            damping: axis.damping,
-            eps: axis.eps,
-            lag: axis.lag.unwrap_or(0.0),
-            measurement_delay: axis.measurement_delay,
-            kp: axis.kp,
-            kd: axis.kd,
-            compensation: format!("{:?}", plant.compensation).to_lowercase(),
-            controller: format!("{:?}", plant.controller).to_lowercase(),
-            plant: resolved.plant_name.clone(),
-            sources: resolved.sources.clone(),
-            left_out: resolved.left_out.clone(),
-        },
-        sampled: report(
-            &sampled,
-            axis.eps,
-            resolved.noise,
-            {
-                let mut priced = Vec::new();
-                if sampled.is_stable() {
-                    for f in &resolved.forcings {
-                        priced.push(price(axis, &sampled, f).map_err(failed)?);
-                    }
-                }
-                priced
-            },
-            resolved.trajectory.as_ref(),
-        )?,
-        continuous: report(&continuous, axis.eps, resolved.noise, Vec::new(), None)?,
-    };
+    let rep = analyze(&resolved).map_err(failure)?;
     let value = serde_json::to_value(&rep).map_err(|e| Failure {
         code: 1,
         message: e.to_string(),
     })?;
-    crate::honest::check_json(
-        &value,
-        "the analysis",
-        &[
-            "gain_db",
-            "gain_low_db",
-            "phase_deg",
-            "delay_s",
-            "noise",
-            "ripple",
-            "predicted_rms_error",
-            "move_error",
-            "plant",
-            "poles",
-        ],
-    )?;
+    crate::honest::check_json(&value, "the analysis", &NULLABLE)?;
     let text = match args.format {
         AnalyzeFormat::Table => table(&rep),
         AnalyzeFormat::Json => format!(

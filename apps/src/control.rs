@@ -23,10 +23,11 @@
 use serde::{Deserialize, Serialize};
 
 /// Which law.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ControllerKind {
     /// Law (10) with the GESO's disturbance estimate.
+    #[default]
     Geso,
     /// PD with acceleration feed-forward (law (10) without `xi^`).
     Pdff,

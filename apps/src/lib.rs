@@ -11,6 +11,7 @@
 //! | [`plant`] | what the loop drives: the planar stage, or a user's own axis from a plant file |
 //! | [`sampled_loop`] | the sampled loop around any plant and any reference |
 //! | [`plots`] | PNG figures |
+//! | [`request`] | the axis an analysis is about, from explicit values or a plant file, each value with its source |
 //! | [`trajectory_file`] | a reference from a CSV file |
 //! | [`scenario`] | the reference scenarios (the paper's y-axis move, a scan, a circle) |
 //! | [`sci_format`] | fast exponent-form numbers for the trace CSV |
@@ -21,6 +22,7 @@ pub mod control;
 pub mod observers;
 pub mod plant;
 pub mod plots;
+pub mod request;
 pub mod sampled_loop;
 pub mod scenario;
 pub mod sci_format;

@@ -11,6 +11,7 @@ pub mod forcing;
 pub mod hessenberg;
 pub mod loop_model;
 pub mod noise;
+pub mod report;
 pub mod response;
 pub mod tracking;
 pub mod tune;
