@@ -6,7 +6,7 @@ use crate::Failure;
 use clap::{Args, ValueEnum};
 use geso::control::{Compensation, ControllerKind};
 use geso::request::{AxisRequest, PlantInput, RequestError, TrajectoryInput};
-pub use geso::request::{FromDesign, Resolved, Sourced, LAW_RATIO};
+pub use geso::request::{Resolved, Sourced, LAW_RATIO};
 use std::path::PathBuf;
 
 /// Compensation of the sampled law.
@@ -110,18 +110,6 @@ pub fn failure(e: RequestError) -> Failure {
     }
 }
 
-/// `lo <= v <= hi` (or `lo < v` when `open_lo`), else the flag, the value and `range`.
-pub fn range_check(
-    name: &str,
-    v: f64,
-    lo: f64,
-    hi: f64,
-    open_lo: bool,
-    range: &str,
-) -> Result<(), Failure> {
-    geso::request::range_check(name, v, lo, hi, open_lo, range).map_err(failure)
-}
-
 impl PlantArgs {
     /// The request of the flags, the plant and trajectory files read.
     pub fn request(&self) -> Result<AxisRequest, Failure> {
@@ -168,18 +156,5 @@ impl PlantArgs {
             ripple_frequency: self.ripple_frequency,
             ripple_force: self.ripple_force,
         })
-    }
-
-    /// The resolved axis (see [`AxisRequest::resolve`]).
-    pub fn resolve(
-        &self,
-        order: usize,
-        bandwidth: f64,
-        eps: Option<f64>,
-        design: FromDesign,
-    ) -> Result<Resolved, Failure> {
-        self.request()?
-            .resolve(order, bandwidth, eps, design)
-            .map_err(failure)
     }
 }

@@ -2,11 +2,11 @@
 //! under the stated noise and ripple, subject to a minimum modulus margin and a range of
 //! eps that must stay stable (`geso::analysis::tune`).
 
-use crate::plant_args::{range_check, FromDesign, PlantArgs, Resolved, Sourced};
+use crate::plant_args::{failure, PlantArgs, Resolved, Sourced};
 use crate::Failure;
 use clap::{Args, ValueEnum};
 use geso::analysis::forcing::Band;
-use geso::analysis::tune::{tune, Candidate, TuneSpec};
+use geso::analysis::tune::{tune_axis, Candidate, TuneOptions, TuneOutcome};
 use observer_design::limits::num;
 use serde::Serialize;
 
@@ -97,115 +97,40 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
     if let Some(out) = &args.out {
         crate::output::check_file(out, "--out")?;
     }
-    let Resolved {
-        axis: base,
-        noise,
-        forcings,
-        law_ratio,
-        mut sources,
-        plant_name,
-        left_out,
-        trajectory,
-    } = p.resolve(5, 1e-3, None, FromDesign::default())?;
-    if law_ratio.is_some() {
-        if let Some(law) = sources.get_mut("law") {
-            law.value = "w_c = w_o / 4 for each design".into();
-        }
-    }
-    if noise == 0.0 && forcings.iter().all(|f| f.force == 0.0) {
-        return Err(Failure::usage(
-            "--plant: no sensor noise and no disturbance force to trade the bandwidth against (every design predicts 0); give sensor.noise or a disturbance term, or --noise",
-        ));
-    }
-    let t = base.sample_time;
-    range_check("--min-modulus", args.min_modulus, 0.0, 1.0, true, "(0, 1]")?;
-    let [lo, hi] = match args.eps_range[..] {
-        [lo, hi] => [lo, hi],
-        _ => {
-            return Err(Failure::usage(format!(
-                "--eps-range: give two numbers LOW,HIGH ({} given)",
-                args.eps_range.len()
-            )))
-        }
-    };
-    range_check("--eps-range LOW", lo, 1e-3, 1.0, false, "[1e-3, 1]")?;
-    range_check("--eps-range HIGH", hi, 1.0, 1e3, false, "[1, 1e3]")?;
-    if !(1..=12).contains(&args.max_order) {
-        return Err(Failure::usage(format!(
-            "--max-order {}: must be an integer in 1..=12",
-            args.max_order
-        )));
-    }
-    if !(2..=50).contains(&args.points) {
-        return Err(Failure::usage(format!(
-            "--points {}: must be an integer in 2..=50",
-            args.points
-        )));
-    }
     if !(1..=1000).contains(&args.top) {
         return Err(Failure::usage(format!(
             "--top {}: must be an integer in 1..=1000",
             args.top
         )));
     }
-    let bottom = args.min_bandwidth.unwrap_or(10.0);
-    // 0.3 / T to 12 digits (3000, not 2999.9999999999995)
-    let top = args.max_bandwidth.unwrap_or_else(|| {
-        format!("{:.11e}", (0.3 / t).min(1e6))
-            .parse()
-            .unwrap_or(1e6)
-    });
-    range_check("--min-bandwidth", bottom, 1e-3, 1e6, false, "[1e-3, 1e6]")?;
-    range_check("--max-bandwidth", top, 1e-3, 1e6, false, "[1e-3, 1e6]")?;
-    if top * t > 10.0 {
-        return Err(Failure::usage(format!(
-            "--max-bandwidth {}: w_o T = {} must be <= 10",
-            num(top),
-            num(top * t)
-        )));
-    }
-    if bottom >= top {
-        return Err(Failure::usage(format!(
-            "--min-bandwidth {} must lie below the highest bandwidth tried, {} rad/s{}",
-            num(bottom),
-            num(top),
-            if args.max_bandwidth.is_none() {
-                " (0.3 / T; set --max-bandwidth)"
-            } else {
-                ""
-            }
-        )));
-    }
-    let spec = TuneSpec {
-        orders: (1..=args.max_order).collect(),
-        bandwidths: (0..args.points)
-            .map(|k| bottom * (top / bottom).powf(k as f64 / (args.points - 1) as f64))
-            .collect(),
-        noise,
-        forcings: forcings.clone(),
-        law_ratio,
-        min_modulus: args.min_modulus,
-        eps: (lo, hi),
-        trajectory: trajectory
-            .clone()
-            .map(|t| geso::analysis::tune::Move(std::sync::Arc::new(t))),
-        ..TuneSpec::new(base.clone())
-    };
-    let candidates = tune(&spec);
-    if !candidates.first().is_some_and(|c| c.accepted) {
-        return Err(Failure {
-            code: 1,
-            message: format!(
-                "no design of order 1..={} and bandwidth {}..{} rad/s is stable for eps in [{}, {}] with a modulus margin of at least {}",
-                args.max_order,
-                num(bottom),
-                num(top),
-                num(lo),
-                num(hi),
-                num(args.min_modulus)
-            ),
-        });
-    }
+    let TuneOutcome {
+        resolved:
+            Resolved {
+                axis: base,
+                noise,
+                forcings,
+                law_ratio,
+                sources,
+                plant_name,
+                left_out,
+                trajectory,
+            },
+        bandwidth_grid,
+        best_on_grid_edge,
+        candidates,
+    } = tune_axis(
+        &p.request()?,
+        &TuneOptions {
+            min_modulus: args.min_modulus,
+            eps_range: args.eps_range.clone(),
+            max_order: args.max_order,
+            points: args.points,
+            min_bandwidth: args.min_bandwidth,
+            max_bandwidth: args.max_bandwidth,
+        },
+    )
+    .map_err(failure)?;
+    let (lo, hi) = (args.eps_range[0], args.eps_range[1]);
     let best = &candidates[0];
     if let Some(out) = &args.out {
         write_design(out, &base, best, law_ratio, plant_name.as_deref())?;
@@ -241,17 +166,8 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
         simulated_rms_error,
         min_modulus: args.min_modulus,
         eps_range: [lo, hi],
-        bandwidth_grid: [bottom, top],
-        best_on_grid_edge: {
-            let w = candidates[0].bandwidth;
-            if w == spec.bandwidths[0] {
-                "min-bandwidth"
-            } else if w == spec.bandwidths[spec.bandwidths.len() - 1] {
-                "max-bandwidth"
-            } else {
-                "inside"
-            }
-        },
+        bandwidth_grid,
+        best_on_grid_edge,
         candidates,
     };
     let text = match args.format {

@@ -37,6 +37,8 @@ use super::eps_range::{stable_range, EpsRange};
 use super::forcing::{price, rms_of, Band, Forcing};
 use super::loop_model::AxisLoop;
 use super::noise::noise_rms;
+use crate::request::{range_check, AxisRequest, FromDesign, RequestError, Resolved};
+use observer_design::limits::num;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -238,4 +240,187 @@ pub fn tune(spec: &TuneSpec) -> Vec<Candidate> {
         )
     });
     out
+}
+
+/// What [`tune_axis`] searches and requires (the command line's `geso tune` flags).
+#[derive(Clone, Debug)]
+pub struct TuneOptions {
+    /// the smallest modulus margin accepted, in (0, 1]
+    pub min_modulus: f64,
+    /// the eps range that must stay stable, `[LOW, HIGH]`, LOW in [1e-3, 1], HIGH in [1, 1e3]
+    pub eps_range: Vec<f64>,
+    /// the highest order tried, 1..=12
+    pub max_order: usize,
+    /// bandwidths tried, 2..=50, logarithmically spaced
+    pub points: usize,
+    /// the lowest bandwidth (rad/s), default 10
+    pub min_bandwidth: Option<f64>,
+    /// the highest bandwidth (rad/s), default `0.3 / T` (at most 1e6)
+    pub max_bandwidth: Option<f64>,
+}
+
+impl Default for TuneOptions {
+    fn default() -> Self {
+        Self {
+            min_modulus: 0.3,
+            eps_range: vec![0.8, 1.25],
+            max_order: 8,
+            points: 25,
+            min_bandwidth: None,
+            max_bandwidth: None,
+        }
+    }
+}
+
+/// The outcome of [`tune_axis`].
+#[derive(Debug)]
+pub struct TuneOutcome {
+    /// the axis (its order and bandwidth are the grid's; the law as resolved)
+    pub resolved: Resolved,
+    /// the bandwidth grid's ends (rad/s)
+    pub bandwidth_grid: [f64; 2],
+    /// `"min-bandwidth"` or `"max-bandwidth"` when the best design lies on that end of the
+    /// grid (the optimum may lie beyond it), else `"inside"`
+    pub best_on_grid_edge: &'static str,
+    /// every design, accepted ones first by predicted RMS error; the first is accepted
+    pub candidates: Vec<Candidate>,
+}
+
+/// `geso tune` on the axis of a request: every option checked against its range (errors
+/// name the command line's flag), the grid searched, the best design accepted or the
+/// request refused (code 1, naming the requirements).
+///
+/// ```
+/// use geso::analysis::tune::{tune_axis, TuneOptions};
+/// use geso::request::AxisRequest;
+/// let opts = TuneOptions { max_order: 3, points: 5, ..TuneOptions::default() };
+/// let out = tune_axis(&AxisRequest::default(), &opts).unwrap();
+/// assert!(out.candidates[0].accepted);
+/// assert_eq!(out.candidates.len(), 15);
+/// ```
+pub fn tune_axis(req: &AxisRequest, opts: &TuneOptions) -> Result<TuneOutcome, RequestError> {
+    let Resolved {
+        axis: base,
+        noise,
+        forcings,
+        law_ratio,
+        mut sources,
+        plant_name,
+        left_out,
+        trajectory,
+    } = req.resolve(5, 1e-3, None, FromDesign::default())?;
+    if law_ratio.is_some() {
+        if let Some(law) = sources.get_mut("law") {
+            law.value = "w_c = w_o / 4 for each design".into();
+        }
+    }
+    if noise == 0.0 && forcings.iter().all(|f| f.force == 0.0) {
+        return Err(RequestError::usage(
+            "--plant: no sensor noise and no disturbance force to trade the bandwidth against (every design predicts 0); give sensor.noise or a disturbance term, or --noise",
+        ));
+    }
+    let t = base.sample_time;
+    range_check("--min-modulus", opts.min_modulus, 0.0, 1.0, true, "(0, 1]")?;
+    let [lo, hi] = match opts.eps_range[..] {
+        [lo, hi] => [lo, hi],
+        _ => {
+            return Err(RequestError::usage(format!(
+                "--eps-range: give two numbers LOW,HIGH ({} given)",
+                opts.eps_range.len()
+            )))
+        }
+    };
+    range_check("--eps-range LOW", lo, 1e-3, 1.0, false, "[1e-3, 1]")?;
+    range_check("--eps-range HIGH", hi, 1.0, 1e3, false, "[1, 1e3]")?;
+    if !(1..=12).contains(&opts.max_order) {
+        return Err(RequestError::usage(format!(
+            "--max-order {}: must be an integer in 1..=12",
+            opts.max_order
+        )));
+    }
+    if !(2..=50).contains(&opts.points) {
+        return Err(RequestError::usage(format!(
+            "--points {}: must be an integer in 2..=50",
+            opts.points
+        )));
+    }
+    let bottom = opts.min_bandwidth.unwrap_or(10.0);
+    // 0.3 / T to 12 digits (3000, not 2999.9999999999995)
+    let top = opts.max_bandwidth.unwrap_or_else(|| {
+        format!("{:.11e}", (0.3 / t).min(1e6))
+            .parse()
+            .unwrap_or(1e6)
+    });
+    range_check("--min-bandwidth", bottom, 1e-3, 1e6, false, "[1e-3, 1e6]")?;
+    range_check("--max-bandwidth", top, 1e-3, 1e6, false, "[1e-3, 1e6]")?;
+    if top * t > 10.0 {
+        return Err(RequestError::usage(format!(
+            "--max-bandwidth {}: w_o T = {} must be <= 10",
+            num(top),
+            num(top * t)
+        )));
+    }
+    if bottom >= top {
+        return Err(RequestError::usage(format!(
+            "--min-bandwidth {} must lie below the highest bandwidth tried, {} rad/s{}",
+            num(bottom),
+            num(top),
+            if opts.max_bandwidth.is_none() {
+                " (0.3 / T; set --max-bandwidth)"
+            } else {
+                ""
+            }
+        )));
+    }
+    let spec = TuneSpec {
+        orders: (1..=opts.max_order).collect(),
+        bandwidths: (0..opts.points)
+            .map(|k| bottom * (top / bottom).powf(k as f64 / (opts.points - 1) as f64))
+            .collect(),
+        noise,
+        forcings: forcings.clone(),
+        law_ratio,
+        min_modulus: opts.min_modulus,
+        eps: (lo, hi),
+        trajectory: trajectory.clone().map(|t| Move(std::sync::Arc::new(t))),
+        ..TuneSpec::new(base.clone())
+    };
+    let candidates = tune(&spec);
+    if !candidates.first().is_some_and(|c| c.accepted) {
+        return Err(RequestError {
+            code: 1,
+            message: format!(
+                "no design of order 1..={} and bandwidth {}..{} rad/s is stable for eps in [{}, {}] with a modulus margin of at least {}",
+                opts.max_order,
+                num(bottom),
+                num(top),
+                num(lo),
+                num(hi),
+                num(opts.min_modulus)
+            ),
+        });
+    }
+    let w = candidates[0].bandwidth;
+    let best_on_grid_edge = if w == spec.bandwidths[0] {
+        "min-bandwidth"
+    } else if w == spec.bandwidths[spec.bandwidths.len() - 1] {
+        "max-bandwidth"
+    } else {
+        "inside"
+    };
+    Ok(TuneOutcome {
+        resolved: Resolved {
+            axis: base,
+            noise,
+            forcings,
+            law_ratio,
+            sources,
+            plant_name,
+            left_out,
+            trajectory,
+        },
+        bandwidth_grid: [bottom, top],
+        best_on_grid_edge,
+        candidates,
+    })
 }
