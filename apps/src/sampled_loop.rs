@@ -471,3 +471,39 @@ pub fn run_plant(
         linear_stable: None,
     })
 }
+
+/// The verdict of `geso analyze` on the loop of a run of `cfg` around the plant file's axis
+/// `plant` with `controller` (the one definition of stable: every pole of the sampled
+/// linear loop inside the unit circle); `poles` the observer's when they come from a design
+/// file. `None` where the analysis does not model the run (the GPI-plus or the continuous
+/// observer) or cannot decide.
+pub fn linear_verdict(
+    plant: &crate::plant::single_axis::AxisParams,
+    cfg: &ClosedLoopConfig,
+    poles: Option<&observer_design::PoleSet>,
+    controller: ControllerKind,
+) -> Option<bool> {
+    if cfg.observer != crate::observers::ObserverKind::Discrete {
+        return None;
+    }
+    let nominal = plant.nominal_mass.unwrap_or(plant.mass);
+    let axis = crate::analysis::loop_model::AxisLoop {
+        order: cfg.order,
+        bandwidth: poles.map_or(cfg.bandwidth, |p| p.max_modulus()),
+        poles: poles.cloned(),
+        mass: nominal,
+        damping: plant.damping,
+        eps: nominal / plant.mass,
+        lag: (plant.lag > 0.0).then_some(plant.lag),
+        measurement_delay: plant.sensor.delay,
+        kp: cfg.law.kp[0],
+        kd: cfg.law.kd[0],
+        controller,
+        compensation: cfg.compensation,
+        sample_time: cfg.sample_time,
+    };
+    let cl = axis.sampled().ok()?;
+    crate::analysis::eps_range::stable_range(&cl)
+        .ok()
+        .map(|r| r.nominal_stable)
+}

@@ -51,38 +51,11 @@ pub fn collect(
     Ok((summary.with_linear_verdict(verdict), kept))
 }
 
-/// The verdict of `geso analyze` on the loop of a plant-file run (the one definition of
-/// stable: every pole of the sampled linear loop inside the unit circle); `None` where the
-/// analysis does not model the run (the stage, the GPI-plus observer) or cannot decide.
+/// The verdict of `geso analyze` on the loop of a plant-file run
+/// ([`geso::sampled_loop::linear_verdict`]); `None` for the stage.
 pub fn linear_verdict(setup: &Setup, controller: ControllerKind) -> Option<bool> {
     let plant = setup.plant.as_ref()?.params();
-    let cfg = &setup.cfg;
-    if cfg.observer != geso::observers::ObserverKind::Discrete {
-        return None;
-    }
-    let nominal = plant.nominal_mass.unwrap_or(plant.mass);
-    let axis = geso::analysis::loop_model::AxisLoop {
-        order: cfg.order,
-        bandwidth: setup
-            .observer_poles
-            .as_ref()
-            .map_or(cfg.bandwidth, |p| p.max_modulus()),
-        poles: setup.observer_poles.clone(),
-        mass: nominal,
-        damping: plant.damping,
-        eps: nominal / plant.mass,
-        lag: (plant.lag > 0.0).then_some(plant.lag),
-        measurement_delay: plant.sensor.delay,
-        kp: cfg.law.kp[0],
-        kd: cfg.law.kd[0],
-        controller,
-        compensation: cfg.compensation,
-        sample_time: cfg.sample_time,
-    };
-    let cl = axis.sampled().ok()?;
-    geso::analysis::eps_range::stable_range(&cl)
-        .ok()
-        .map(|r| r.nominal_stable)
+    geso::sampled_loop::linear_verdict(plant, &setup.cfg, setup.observer_poles.as_ref(), controller)
 }
 
 /// The axis the figures show: the one whose reference moves the most (the first on a tie).

@@ -204,29 +204,14 @@ fn write_design(
     law_ratio: Option<f64>,
     plant: Option<&str>,
 ) -> Result<(), Failure> {
-    use observer_design::design_file::{DesignFile, FileFormat, Law};
-    let spec = observer_design::DesignSpec {
-        order: best.order,
-        axes: 1,
-        bandwidth: Some(best.bandwidth),
-        poles: None,
-        input_gain: vec![1.0 / base.mass],
-        kappa: 1.0,
-        q: None,
-        sample_time: Some(base.sample_time),
-    };
+    use observer_design::design_file::FileFormat;
     let failed = |m: String| Failure {
         code: 1,
         message: format!("--out {}: {m}", out.display()),
     };
-    let mut file = DesignFile::new(&spec).map_err(|e| failed(e.to_string()))?;
+    let file = geso::analysis::tune::design_file(base, best, law_ratio, plant)
+        .map_err(|e| failed(e.to_string()))?;
     crate::design_cmd::check_design(&file.design)?;
-    file.law = Some(Law {
-        kp: vec![best.law[0]],
-        kd: vec![best.law[1]],
-        rule: law_ratio.map(|_| "geso tune: w_c = w_o / 4, k_p = w_c^2, k_d = 2 w_c".to_string()),
-    });
-    file.plant = plant.map(str::to_string);
     let text = file
         .to_text(FileFormat::of_path(out))
         .map_err(|e| failed(e.to_string()))?;

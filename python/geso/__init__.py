@@ -11,30 +11,130 @@ carry out raises :class:`DesignError`.
 (1, 7)
 >>> float(d.gains[0, 0])  # 7 w_o for all poles at -w_o
 2100.0
+
+Your own axis, from the plant file ``geso simulate --plant`` reads (every value of the
+analysis comes from it, from an argument, or from a rule the report names):
+
+>>> a = geso.analyze(plant={"mass": 2.5, "damping": 10.0, "force_limit": 80.0}, sample_time=5e-4)
+>>> a.sampled.stable, a.axis["sources"]["law"]["source"].split(":")[0]
+(True, 'rule')
 """
 
 from __future__ import annotations
 
 import json
+import numbers
+import os
+import re
 from dataclasses import dataclass
-from typing import Optional, Sequence, Union
+from typing import Any, Dict, List, Optional, Sequence, Union
 
 import numpy as np
 
 from . import _geso
 from ._geso import DesignError
 
+__version__: str = _geso.version()
+
 __all__ = [
+    "AnalyzeResult",
     "Design",
     "DesignError",
     "Discrete",
+    "LoopResult",
+    "TuneResult",
+    "analyze",
     "codegen",
     "design",
     "dlyap",
+    "loop_statespace",
     "lyap",
     "place",
     "simulate",
+    "tune",
 ]
+
+
+# --- argument checks: each error names the argument, its value and the rule ---------------
+
+
+def _integer(name: str, v: Any, lo: int, hi: int) -> int:
+    """An integral number in ``lo..=hi`` (``5.0`` is 5; ``5.7``, ``True`` and ``"5"`` are refused)."""
+    if isinstance(v, bool) or not isinstance(v, numbers.Real):
+        raise TypeError(f"{name}={v!r}: must be an integer in {lo}..={hi}")
+    if isinstance(v, numbers.Integral):
+        iv = int(v)
+    else:
+        f = float(v)
+        if not (np.isfinite(f) and f == int(f)):
+            raise ValueError(f"{name}={v!r}: must be an integer in {lo}..={hi}")
+        iv = int(f)
+    if not lo <= iv <= hi:
+        raise ValueError(f"{name}={v!r}: must be an integer in {lo}..={hi}")
+    return iv
+
+
+def _real(name: str, v: Any, rule: str = "must be a finite real number") -> float:
+    """A finite real number (a numpy scalar is fine; a complex number, a bool or a string is not)."""
+    if isinstance(v, bool) or isinstance(v, (complex, np.complexfloating)) or not isinstance(
+        v, numbers.Real
+    ):
+        raise TypeError(f"{name}={v!r}: {rule}")
+    f = float(v)
+    if not np.isfinite(f):
+        raise ValueError(f"{name}={v!r}: {rule}")
+    return f
+
+
+def _opt_real(name: str, v: Any) -> Optional[float]:
+    return None if v is None else _real(name, v)
+
+
+def _choice(name: str, v: Any, options: Sequence[str]) -> str:
+    if not isinstance(v, str) or v not in options:
+        raise ValueError(f"{name}={v!r}: must be one of {', '.join(repr(o) for o in options)}")
+    return v
+
+
+def _matrix(name: str, a: Any, max_n: int) -> np.ndarray:
+    """A real 2-D array of at most ``max_n`` rows and columns, checked before any copy."""
+    arr = np.asarray(a)
+    if np.iscomplexobj(arr):
+        raise TypeError(f"{name}: a complex array (dtype {arr.dtype}); a real array is required")
+    if arr.dtype == object or not (
+        np.issubdtype(arr.dtype, np.floating)
+        or np.issubdtype(arr.dtype, np.integer)
+        or np.issubdtype(arr.dtype, np.bool_)
+    ):
+        raise TypeError(f"{name}: dtype {arr.dtype} is not a real number type")
+    if arr.ndim != 2:
+        raise ValueError(f"{name}: must be a 2-D array (a matrix), got shape {arr.shape}")
+    if max(arr.shape) > max_n:
+        raise ValueError(
+            f"{name}: {arr.shape[0]}x{arr.shape[1]} is beyond the {max_n}x{max_n} this function takes"
+        )
+    out = np.ascontiguousarray(arr, dtype=float)
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"{name}: every entry must be finite")
+    return out
+
+
+_FLAG = re.compile(r"--([a-z][a-z-]*)")
+
+
+def _python_words(message: str) -> str:
+    """The library's message with the command line's ``--flag-name`` as ``flag_name``."""
+    return _FLAG.sub(lambda m: m.group(1).replace("-", "_"), message)
+
+
+def _call(f, *args):
+    """Calls the extension; its errors speak the Python argument names."""
+    try:
+        return f(*args)
+    except ValueError as e:
+        raise ValueError(_python_words(str(e))) from None
+    except DesignError as e:
+        raise DesignError(_python_words(str(e))) from None
 
 Poles = Union[str, Sequence[complex]]
 
@@ -43,8 +143,16 @@ def _pole_pairs(poles: Poles) -> list:
     """Poles as the ``[re, im]`` pairs of the design file; a string is read by the library's
     parser (``"-300,-400+100i,-400-100i"``, ``j`` works like ``i``)."""
     if isinstance(poles, str):
-        return [list(p) for p in _geso.parse_poles(poles)]
-    return [[complex(p).real, complex(p).imag] for p in poles]
+        return [list(p) for p in _call(_geso.parse_poles, poles)]
+    out = []
+    for p in poles:
+        if isinstance(p, bool) or not isinstance(p, numbers.Number):
+            raise TypeError(f"poles: {p!r} is not a number")
+        z = complex(p)
+        if not (np.isfinite(z.real) and np.isfinite(z.imag)):
+            raise ValueError(f"poles: {p!r} is not finite")
+        out.append([z.real, z.imag])
+    return out
 
 
 @dataclass(frozen=True)
@@ -187,11 +295,20 @@ def design(
     """
     if bandwidth is not None and poles is not None:
         raise ValueError("give bandwidth or poles, not both")
-    spec: dict = {"order": int(order), "axes": int(axes), "kappa": float(kappa)}
-    gains = [float(input_gain)] if np.isscalar(input_gain) else [float(g) for g in input_gain]
+    max_order, max_axes = _geso.limits()
+    spec: dict = {
+        "order": _integer("order", order, 1, max_order),
+        "axes": _integer("axes", axes, 1, max_axes),
+        "kappa": _real("kappa", kappa),
+    }
+    gains = (
+        [_real("input_gain", input_gain)]
+        if np.isscalar(input_gain)
+        else [_real(f"input_gain[{i}]", g) for i, g in enumerate(input_gain)]
+    )
     spec["input_gain"] = gains
     if poles is None:
-        spec["bandwidth"] = float(300.0 if bandwidth is None else bandwidth)
+        spec["bandwidth"] = 300.0 if bandwidth is None else _real("bandwidth", bandwidth)
     else:
         per_axis = (
             not isinstance(poles, str)
@@ -202,42 +319,72 @@ def design(
         lists = list(poles) if per_axis else [poles]
         spec["poles"] = [_pole_pairs(p) for p in lists]
     if sample_time is not None:
-        spec["sample_time"] = float(sample_time)
-    return Design(_geso.design(json.dumps(spec)))
+        spec["sample_time"] = _real("sample_time", sample_time)
+    return Design(_call(_geso.design, json.dumps(spec)))
+
+
+_MAX_LYAPUNOV = 2000
 
 
 def lyap(a, q) -> np.ndarray:
     """``X`` with ``A X + X A^T + Q = 0``: python-control's ``lyap(A, Q)`` convention
     (scipy's ``solve_continuous_lyapunov(A, -Q)``). The library solves ``A^T P + P A = -Q``
     by Bartels-Stewart on the real Schur form with balancing, accurate on the badly scaled,
-    defective error matrices of high-bandwidth observers."""
-    return _geso.lyap(np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(q, dtype=float))
+    defective error matrices of high-bandwidth observers. ``a`` and ``q`` are real square
+    arrays of the same size, n <= 2000; the interpreter lock is released while it solves.
+
+    >>> import numpy as np, geso
+    >>> geso.lyap(np.array([[-1.0, 0.0], [0.0, -2.0]]), np.eye(2))
+    array([[0.5 , 0.  ],
+           [0.  , 0.25]])
+    """
+    return _call(_geso.lyap, _matrix("a", a, _MAX_LYAPUNOV), _matrix("q", q, _MAX_LYAPUNOV))
 
 
 def dlyap(a, q) -> np.ndarray:
     """``X`` with ``A X A^T - X + Q = 0``: python-control's ``dlyap(A, Q)`` convention
-    (scipy's ``solve_discrete_lyapunov(A, Q)``)."""
-    return _geso.dlyap(np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(q, dtype=float))
+    (scipy's ``solve_discrete_lyapunov(A, Q)``); real square arrays, n <= 2000.
+
+    >>> import numpy as np, geso
+    >>> geso.dlyap(np.array([[0.5]]), np.array([[0.75]]))
+    array([[1.]])
+    """
+    return _call(_geso.dlyap, _matrix("a", a, _MAX_LYAPUNOV), _matrix("q", q, _MAX_LYAPUNOV))
 
 
 def place(a, c, poles: Poles) -> np.ndarray:
     """The observer gain ``L`` (n x p) with ``eig(A - L C) = poles``: exact for one output,
     robust eigenstructure assignment for several. python-control's state-feedback
     ``place(A, B, p)`` returning ``K`` with ``eig(A - B K) = p`` is ``place(A.T, B.T, p).T``
-    here."""
+    here. ``a`` is real n x n with n <= 64, ``c`` real p x n.
+
+    >>> import numpy as np, geso
+    >>> L = geso.place(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[1.0, 0.0]]), [-1, -2])
+    >>> L.ravel().tolist()
+    [3.0, 2.0]
+    """
     pairs = _pole_pairs(poles)
-    gain, _method, _error, _cond = _geso.place_observer(
-        np.ascontiguousarray(a, dtype=float),
-        np.ascontiguousarray(c, dtype=float),
-        [(float(re), float(im)) for re, im in pairs],
+    gain, _method, _error, _cond = _call(
+        _geso.place_observer,
+        _matrix("a", a, 64),
+        _matrix("c", c, 64),
+        [(_real("poles", re), _real("poles", im)) for re, im in pairs],
     )
     return gain
 
 
 def codegen(d: Design, lang: str = "rust", float: str = "f64", name: str = "Observer"):
     """The generated fixed-size observer of a design: Rust source text (``lang="rust"``), or
-    C as a ``(header, source)`` pair (``lang="c"``), in ``float`` ``"f64"`` or ``"f32"``."""
-    text = _geso.codegen_source(d.to_json(), lang, float, name)
+    C as a ``(header, source)`` pair (``lang="c"``), in ``float`` ``"f64"`` or ``"f32"``.
+
+    >>> import geso
+    >>> header, source = geso.codegen(geso.design(order=1, input_gain=0.4, sample_time=5e-4), lang="c")
+    >>> "void observer_correct(" in header
+    True
+    """
+    if not isinstance(d, Design):
+        raise TypeError(f"d={d!r}: must be a geso.Design")
+    text = _call(_geso.codegen_source, d.to_json(), lang, float, name)
     if lang == "c":
         header, source = text.split("\f", 1)
         return header, source
@@ -257,6 +404,10 @@ def simulate(
     initial_pose: Optional[Sequence[float]] = None,
     observer_start: str = "reference",
     as_frame: bool = False,
+    plant=None,
+    trajectory=None,
+    design=None,
+    wc: Optional[float] = None,
 ):
     """One closed-loop run of the built-in planar stage, as ``geso simulate`` runs it.
 
@@ -268,28 +419,473 @@ def simulate(
     ``status``), the trace as a dict of numpy arrays named like ``trace.csv``'s columns
     (``t``, ``q_x``, ``q_ref_x``, ..., ``saturated``), or a ``pandas.DataFrame`` with
     ``as_frame=True``.
+
+    With ``plant`` (a plant file's path or a dict of its keys) and ``trajectory`` (a CSV
+    path, a DataFrame or a dict of arrays) it runs ``geso simulate --plant --trajectory``'s
+    loop around the user's axis instead: the observer from ``design`` (a :class:`Design` or
+    a design file's path, with the law it carries) or ``order``/``bandwidth``/
+    ``sample_time``; the law from ``kp``/``kd``, ``wc``, the design, or the rule
+    ``w_c = w_o / 4``. Its summary has ``status`` (stable as ``geso analyze`` defines it),
+    ``linear_stable``, ``law`` (with its source) and per axis ``rms_error``, ...; the trace's
+    columns are named after the plant's axis (``q_x``, ...).
+
+    >>> import geso
+    >>> summary, trace = geso.simulate(duration=0.05)
+    >>> summary["status"], len(trace["t"])
+    ('ok', 500)
     """
-    pose = None if initial_pose is None else tuple(float(v) for v in initial_pose)
+    if plant is not None or trajectory is not None or design is not None or wc is not None:
+        if plant is None or trajectory is None:
+            raise ValueError("plant and trajectory: give both for a run around your own axis")
+        plant_toml, _ = _plant_toml(plant)
+        m = re.search(r'^name\s*=\s*"([A-Za-z0-9_]{1,16})"', plant_toml, re.M)
+        csv, _ = _trajectory_csv(trajectory, m.group(1) if m else "q")
+        design_json = None
+        if design is not None:
+            if isinstance(design, (str, os.PathLike)):
+                with open(os.fspath(design), encoding="utf-8") as f:
+                    text = f.read()
+                design = (
+                    Design.from_toml(text) if os.fspath(design).endswith(".toml") else Design.from_json(text)
+                )
+            if not isinstance(design, Design):
+                raise TypeError(f"design={design!r}: a geso.Design or a design file's path")
+            design_json = design.to_json()
+        text, columns = _call(
+            _geso.simulate_plant,
+            plant_toml,
+            csv,
+            design_json,
+            _choice("controller", controller, ["geso", "pdff"]),
+            _integer("order", order, 1, _geso.limits()[0]),
+            _real("bandwidth", bandwidth),
+            _real("sample_time", sample_time),
+            _opt_real("kp", kp),
+            _opt_real("kd", kd),
+            _opt_real("wc", wc),
+        )
+        summary = json.loads(text)
+        return summary, _frame(columns) if as_frame else columns
+    pose = None if initial_pose is None else tuple(_real("initial_pose", v) for v in initial_pose)
     if pose is not None and len(pose) != 3:
-        raise ValueError(f"initial_pose {initial_pose!r}: give three numbers x, y, phi")
-    text, columns = _geso.simulate(
+        raise ValueError(f"initial_pose={initial_pose!r}: give three numbers x, y, phi")
+    text, columns = _call(
+        _geso.simulate,
         scenario,
         controller,
         observer,
-        int(order),
-        float(bandwidth),
-        float(sample_time),
-        None if duration is None else float(duration),
-        None if kp is None else float(kp),
-        None if kd is None else float(kd),
+        _integer("order", order, 1, _geso.limits()[0]),
+        _real("bandwidth", bandwidth),
+        _real("sample_time", sample_time),
+        _opt_real("duration", duration),
+        _opt_real("kp", kp),
+        _opt_real("kd", kd),
         pose,
         observer_start,
     )
     summary = json.loads(text)
-    if as_frame:
-        try:
-            import pandas
-        except ImportError:
-            raise ImportError("simulate(as_frame=True) needs pandas: pip install pandas") from None
-        return summary, pandas.DataFrame(columns)
-    return summary, columns
+    return summary, _frame(columns) if as_frame else columns
+
+
+def _frame(columns: dict):
+    try:
+        import pandas
+    except ImportError:
+        raise ImportError("simulate(as_frame=True) needs pandas: pip install pandas") from None
+    return pandas.DataFrame(columns)
+
+
+# --- the engineer's own axis: analyze, tune, the loop as state space -----------------------
+
+
+def _plant_toml(plant: Any) -> tuple:
+    """A plant file's text and its label: a path to a TOML file, or a dict of its keys."""
+    if plant is None:
+        return None, None
+    if isinstance(plant, dict):
+        return _toml_of(plant), "plant dict"
+    if isinstance(plant, (str, os.PathLike)):
+        path = os.fspath(plant)
+        if not os.path.isfile(path):
+            raise ValueError(f"plant={path!r}: not a regular file")
+        if os.path.getsize(path) > 1 << 20:
+            raise ValueError(f"plant={path!r}: larger than 1 MiB; a plant file is a few lines")
+        with open(path, encoding="utf-8") as f:
+            return f.read(), f"plant file {path}"
+    raise TypeError(f"plant={plant!r}: give a path to a plant file or a dict of its keys")
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, numbers.Integral):
+        return str(int(v))
+    if isinstance(v, numbers.Real):
+        f = float(v)
+        if not np.isfinite(f):
+            raise ValueError(f"plant: {v!r} is not finite")
+        return repr(f)
+    if isinstance(v, str):
+        return json.dumps(v)
+    raise TypeError(f"plant: {v!r} is not a number, a bool or a string")
+
+
+def _toml_of(d: dict) -> str:
+    """The TOML of a plant dict: scalars, tables (``sensor``, ``disturbance``) and arrays of
+    tables (``disturbance.sinusoid``, ``disturbance.ripple``)."""
+    lines: List[str] = []
+    tables: List[tuple] = []
+
+    def emit(prefix: str, table: dict):
+        for k, v in table.items():
+            if isinstance(v, dict):
+                tables.append((f"{prefix}{k}", v))
+            elif isinstance(v, (list, tuple)) and all(isinstance(x, dict) for x in v):
+                for x in v:
+                    tables.append((f"[{prefix}{k}]", x))
+            else:
+                lines.append(f"{k} = {_toml_value(v)}")
+
+    emit("", d)
+    while tables:
+        name, t = tables.pop(0)
+        lines.append(f"[{name}]")
+        inner = [(k, v) for k, v in t.items()]
+        for k, v in inner:
+            if isinstance(v, (list, tuple)) and all(isinstance(x, dict) for x in v):
+                for x in v:
+                    tables.append((f"[{name}.{k}]", x))
+            elif isinstance(v, dict):
+                tables.append((f"{name}.{k}", v))
+            else:
+                lines.append(f"{k} = {_toml_value(v)}")
+    return "\n".join(lines) + "\n"
+
+
+def _trajectory_csv(trajectory: Any, axis: str) -> tuple:
+    """A trajectory's CSV text and its label: a CSV path, a ``pandas.DataFrame`` with the
+    file's columns, or a dict of numpy arrays (``t``, ``<axis>``, optionally ``<axis>_vel``,
+    ``<axis>_acc``)."""
+    if trajectory is None:
+        return None, None
+    if isinstance(trajectory, (str, os.PathLike)):
+        path = os.fspath(trajectory)
+        if not os.path.isfile(path):
+            raise ValueError(f"trajectory={path!r}: not a regular file")
+        if os.path.getsize(path) > 64 << 20:
+            raise ValueError(f"trajectory={path!r}: larger than 64 MiB")
+        with open(path, encoding="utf-8") as f:
+            return f.read(), path
+    if hasattr(trajectory, "to_dict") and hasattr(trajectory, "columns"):
+        trajectory = {str(c): trajectory[c].to_numpy() for c in trajectory.columns}
+    if not isinstance(trajectory, dict):
+        raise TypeError(
+            f"trajectory: give a CSV path, a DataFrame or a dict of arrays (t, {axis}, ...)"
+        )
+    names = list(trajectory)
+    cols = []
+    for n in names:
+        c = np.asarray(trajectory[n])
+        if np.iscomplexobj(c) or c.ndim != 1:
+            raise ValueError(f"trajectory[{n!r}]: must be a real 1-D array, got shape {c.shape}")
+        cols.append(np.asarray(c, dtype=float))
+    if len({len(c) for c in cols}) > 1:
+        raise ValueError("trajectory: every column must have the same length")
+    rows = [",".join(names)]
+    for k in range(len(cols[0]) if cols else 0):
+        rows.append(",".join(repr(float(c[k])) for c in cols))
+    return "\n".join(rows) + "\n", "trajectory arrays"
+
+
+def _request(
+    plant=None,
+    trajectory=None,
+    speed=None,
+    sample_time=None,
+    mass=None,
+    input_gain=None,
+    damping=None,
+    lag=None,
+    delay=False,
+    kp=None,
+    kd=None,
+    wc=None,
+    compensation="interval",
+    controller="geso",
+    noise=None,
+    ripple_frequency=None,
+    ripple_force=None,
+) -> str:
+    plant_toml, plant_label = _plant_toml(plant)
+    axis_name = "q"
+    if plant_toml is not None:
+        m = re.search(r'^name\s*=\s*"([A-Za-z0-9_]{1,16})"', plant_toml, re.M)
+        axis_name = m.group(1) if m else "q"
+    csv, csv_label = _trajectory_csv(trajectory, axis_name)
+    if not isinstance(delay, (bool, np.bool_)):
+        raise TypeError(f"delay={delay!r}: must be True or False")
+    return json.dumps(
+        {
+            "plant_toml": plant_toml,
+            "plant_label": plant_label,
+            "trajectory_csv": csv,
+            "trajectory_label": csv_label,
+            "speed": _opt_real("speed", speed),
+            "sample_time": _opt_real("sample_time", sample_time),
+            "mass": _opt_real("mass", mass),
+            "input_gain": _opt_real("input_gain", input_gain),
+            "damping": _opt_real("damping", damping),
+            "lag": _opt_real("lag", lag),
+            "delay": bool(delay),
+            "kp": _opt_real("kp", kp),
+            "kd": _opt_real("kd", kd),
+            "wc": _opt_real("wc", wc),
+            "compensation": _choice("compensation", compensation, ["interval", "hold"]),
+            "controller": _choice("controller", controller, ["geso", "pdff"]),
+            "noise": _opt_real("noise", noise),
+            "ripple_frequency": _opt_real("ripple_frequency", ripple_frequency),
+            "ripple_force": _opt_real("ripple_force", ripple_force),
+        }
+    )
+
+
+def _observer(order, bandwidth, poles, design, axis) -> str:
+    if design is not None:
+        if bandwidth is not None or poles is not None:
+            raise ValueError("design: gives the observer; leave out bandwidth and poles")
+        if isinstance(design, (str, os.PathLike)):
+            with open(os.fspath(design), encoding="utf-8") as f:
+                text = f.read()
+            design = Design.from_toml(text) if os.fspath(design).endswith(".toml") else Design.from_json(text)
+        if not isinstance(design, Design):
+            raise TypeError(f"design={design!r}: a geso.Design or a design file's path")
+        return json.dumps(
+            {"design_json": design.to_json(), "axis": None if axis is None else _integer("axis", axis, 0, 15)}
+        )
+    if axis is not None:
+        raise ValueError("axis: needs design")
+    if bandwidth is not None and poles is not None:
+        raise ValueError("give bandwidth or poles, not both")
+    o: Dict[str, Any] = {"order": _integer("order", order, 1, _geso.limits()[0])}
+    if poles is not None:
+        o["poles"] = _pole_pairs(poles)
+    else:
+        o["bandwidth"] = 300.0 if bandwidth is None else _real("bandwidth", bandwidth)
+    return json.dumps(o)
+
+
+def _complex(pairs) -> np.ndarray:
+    return np.asarray([complex(re, im) for re, im in pairs], dtype=complex)
+
+
+class LoopResult:
+    """The analysis of one loop (sampled or continuous): ``stable``, ``eps_range`` (low, high;
+    ``eps_crossings`` every crossing), ``margins`` (a dict), ``closed_loop_poles`` (complex
+    array: z for the sampled loop, s for the continuous one), ``omega`` and ``responses``
+    (name -> complex array), ``noise``, ``ripple`` (list of dicts), ``move_error`` and
+    ``predicted_rms_error`` (sampled loop)."""
+
+    def __init__(self, d: dict):
+        self._d = d
+        self.stable: bool = d["stable"]
+        r = d["eps_range"]
+        self.eps_range = np.array([r["low"], r["high"]], dtype=float)
+        self.eps_crossings = np.asarray(d["eps_crossings"], dtype=float)
+        self.margins: dict = d["margins"]
+        self.closed_loop_poles = _complex(d["closed_loop_poles"])
+        fr = d["frequency_response"]
+        self.omega = np.asarray(fr["omega"], dtype=float)
+        self.responses: Dict[str, np.ndarray] = {
+            name: _complex(v) for name, v in zip(d["responses"], fr["values"])
+        }
+        self.noise: Optional[dict] = d.get("noise")
+        self.ripple: List[dict] = d.get("ripple") or []
+        self.move_error: Optional[dict] = d.get("move_error")
+        self.predicted_rms_error: Optional[float] = d.get("predicted_rms_error")
+
+    def to_dict(self) -> dict:
+        """The report as ``geso analyze -f json`` writes it."""
+        return self._d
+
+    def __repr__(self) -> str:
+        return f"LoopResult(stable={self.stable}, eps_range=({self.eps_range[0]:.6g}, {self.eps_range[1]:.6g}))"
+
+
+class AnalyzeResult:
+    """``geso analyze``'s report: ``axis`` (the values analysed, with ``sources``),
+    ``sampled`` and ``continuous`` (:class:`LoopResult`)."""
+
+    def __init__(self, text: str):
+        self._d = json.loads(text)
+        self.axis: dict = self._d["axis"]
+        self.sampled = LoopResult(self._d["sampled"])
+        self.continuous = LoopResult(self._d["continuous"])
+
+    def to_dict(self) -> dict:
+        """The report as ``geso analyze -f json`` writes it."""
+        return self._d
+
+    def __repr__(self) -> str:
+        return f"AnalyzeResult(m={self.axis['order']}, T={self.axis['sample_time']:g} s, sampled={self.sampled!r})"
+
+
+def analyze(
+    plant=None,
+    *,
+    design=None,
+    order: int = 5,
+    bandwidth: Optional[float] = None,
+    poles=None,
+    axis: Optional[int] = None,
+    eps: Optional[float] = None,
+    trajectory=None,
+    speed: Optional[float] = None,
+    sample_time: Optional[float] = None,
+    mass: Optional[float] = None,
+    input_gain: Optional[float] = None,
+    damping: Optional[float] = None,
+    lag: Optional[float] = None,
+    delay: bool = False,
+    kp: Optional[float] = None,
+    kd: Optional[float] = None,
+    wc: Optional[float] = None,
+    compensation: str = "interval",
+    controller: str = "geso",
+    noise: Optional[float] = None,
+    ripple_frequency: Optional[float] = None,
+    ripple_force: Optional[float] = None,
+) -> AnalyzeResult:
+    """``geso analyze``: the linear analysis of one axis (stable eps range, margins,
+    closed-loop poles, frequency responses, noise, forces, the move), the same options and
+    ranges as the command line (``geso analyze --help``).
+
+    ``plant`` is a plant file's path or a dict of its keys (``geso simulate --plant``'s
+    file); ``design`` a :class:`Design` or a design file's path (its order, poles, input
+    gain, sample time and law); ``trajectory`` a CSV path, a DataFrame or a dict of arrays.
+    Each value comes from its argument, the design, the plant, a named rule, or (without a
+    plant) the paper's stage: ``result.axis["sources"]`` lists them. The work runs without
+    the interpreter lock.
+
+    >>> import geso
+    >>> r = geso.analyze()
+    >>> round(float(r.sampled.eps_range[1]), 4)  # the paper's y axis
+    2.6049
+    """
+    text = _call(
+        _geso.analyze,
+        _request(plant, trajectory, speed, sample_time, mass, input_gain, damping, lag, delay,
+                 kp, kd, wc, compensation, controller, noise, ripple_frequency, ripple_force),
+        _observer(order, bandwidth, poles, design, axis),
+        _opt_real("eps", eps),
+    )
+    return AnalyzeResult(text)
+
+
+class TuneResult:
+    """``geso tune``'s result: ``best`` (the best design's row), ``candidates`` (every design
+    tried, accepted ones first), ``sources``, ``bandwidth_grid``, ``best_on_grid_edge`` and
+    ``design`` (the best design as a :class:`Design`, carrying the law's gains)."""
+
+    def __init__(self, text: str):
+        self._d = json.loads(text)
+        self.candidates: List[dict] = self._d["candidates"]
+        self.best: dict = self.candidates[0]
+        self.sources: dict = self._d["sources"]
+        self.bandwidth_grid = np.asarray(self._d["bandwidth_grid"], dtype=float)
+        self.best_on_grid_edge: str = self._d["best_on_grid_edge"]
+        self.design = Design(json.dumps(self._d["design"]))
+        self.law: dict = self._d["design"]["law"]
+
+    def to_dict(self) -> dict:
+        """Everything, as ``geso tune -f json`` holds it."""
+        return self._d
+
+    def __repr__(self) -> str:
+        b = self.best
+        return f"TuneResult(best m={b['order']}, w_o={b['bandwidth']:.4g} rad/s, predicted {b['total_rms']:.4g} m)"
+
+
+def tune(
+    plant=None,
+    *,
+    trajectory=None,
+    speed: Optional[float] = None,
+    min_modulus: float = 0.3,
+    eps_range: Sequence[float] = (0.8, 1.25),
+    max_order: int = 8,
+    points: int = 25,
+    min_bandwidth: Optional[float] = None,
+    max_bandwidth: Optional[float] = None,
+    sample_time: Optional[float] = None,
+    mass: Optional[float] = None,
+    input_gain: Optional[float] = None,
+    damping: Optional[float] = None,
+    lag: Optional[float] = None,
+    delay: bool = False,
+    kp: Optional[float] = None,
+    kd: Optional[float] = None,
+    wc: Optional[float] = None,
+    compensation: str = "interval",
+    controller: str = "geso",
+    noise: Optional[float] = None,
+    ripple_frequency: Optional[float] = None,
+    ripple_force: Optional[float] = None,
+) -> TuneResult:
+    """``geso tune``: the order and bandwidth with the least predicted RMS error (noise,
+    forces, and the move of ``trajectory``) among the designs stable over ``eps_range`` with
+    a modulus margin of at least ``min_modulus``; the same options and ranges as the command
+    line. With a ``plant`` the law follows each design (``w_c = w_o / 4``) unless ``wc`` or
+    ``kp``/``kd`` fix it.
+
+    >>> import geso
+    >>> t = geso.tune(max_order=3, points=5)
+    >>> t.best["accepted"], t.design.order == t.best["order"]
+    (True, True)
+    """
+    lohi = [_real("eps_range", v) for v in eps_range]
+    text = _call(
+        _geso.tune,
+        _request(plant, trajectory, speed, sample_time, mass, input_gain, damping, lag, delay,
+                 kp, kd, wc, compensation, controller, noise, ripple_frequency, ripple_force),
+        _real("min_modulus", min_modulus),
+        lohi,
+        _integer("max_order", max_order, 1, 12),
+        _integer("points", points, 2, 50),
+        _opt_real("min_bandwidth", min_bandwidth),
+        _opt_real("max_bandwidth", max_bandwidth),
+    )
+    return TuneResult(text)
+
+
+def loop_statespace(plant=None, *, discrete: bool = True, **kwargs) -> dict:
+    """The closed loop :func:`analyze` analyses, as state-space matrices: a dict with
+    ``A, B, C, D, dt`` (``control.ss(*r["ss"])`` builds it; ``dt`` 0 for the continuous
+    loop), ``inputs`` (``q_ref, qd_ref, qdd_ref, noise, disturbance``), ``outputs``
+    (``error, position, force``) and ``open_loop``, the loop broken at the plant input
+    (``control.margin(control.ss(*r["open_loop"]))`` gives ``geso analyze``'s margins). The
+    arguments are :func:`analyze`'s; the state is scaled (a similarity transform of the
+    model's coordinates: the same poles and responses).
+
+    >>> import geso, numpy as np
+    >>> r = geso.loop_statespace()
+    >>> A, B, C, D, dt = r["ss"]
+    >>> bool(np.max(np.abs(np.linalg.eigvals(A))) < 1.0)
+    True
+    """
+    keys = ("design", "order", "bandwidth", "poles", "axis", "eps")
+    obs = {k: kwargs.pop(k) for k in keys if k in kwargs}
+    text_req = _request(plant, **kwargs)
+    r = _call(
+        _geso.loop_statespace,
+        text_req,
+        _observer(obs.get("order", 5), obs.get("bandwidth"), obs.get("poles"), obs.get("design"), obs.get("axis")),
+        _opt_real("eps", obs.get("eps")),
+    )
+    part = r["sampled" if discrete else "continuous"]
+    return {
+        "ss": (part["a"], part["b"], part["c"], part["d"], part["dt"]),
+        "open_loop": tuple(part["open_loop"]) + (part["dt"],),
+        "inputs": list(r["inputs"]),
+        "outputs": list(r["outputs"]),
+        "eps": part["eps"],
+    }

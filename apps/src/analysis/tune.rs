@@ -424,3 +424,33 @@ pub fn tune_axis(req: &AxisRequest, opts: &TuneOptions) -> Result<TuneOutcome, R
         candidates,
     })
 }
+
+/// The design file of a tuned design: one axis of model mass `base.mass`, the design's
+/// order, bandwidth and the sample time of `base`, the law it was tuned with (and the rule,
+/// when it follows the bandwidth), the plant's name (what `geso tune -o FILE` writes).
+pub fn design_file(
+    base: &AxisLoop,
+    best: &Candidate,
+    law_ratio: Option<f64>,
+    plant: Option<&str>,
+) -> Result<observer_design::design_file::DesignFile, observer_design::DesignError> {
+    use observer_design::design_file::{DesignFile, Law};
+    let spec = observer_design::DesignSpec {
+        order: best.order,
+        axes: 1,
+        bandwidth: Some(best.bandwidth),
+        poles: None,
+        input_gain: vec![1.0 / base.mass],
+        kappa: 1.0,
+        q: None,
+        sample_time: Some(base.sample_time),
+    };
+    let mut file = DesignFile::new(&spec)?;
+    file.law = Some(Law {
+        kp: vec![best.law[0]],
+        kd: vec![best.law[1]],
+        rule: law_ratio.map(|_| "geso tune: w_c = w_o / 4, k_p = w_c^2, k_d = 2 w_c".to_string()),
+    });
+    file.plant = plant.map(str::to_string);
+    Ok(file)
+}

@@ -1,0 +1,85 @@
+"""Figures of :func:`geso.analyze` and :func:`geso.simulate` results, with matplotlib
+(``pip install "./python[plot]"``).
+
+>>> import geso, geso.plot                     # doctest: +SKIP
+>>> fig = geso.plot.bode(geso.analyze())       # doctest: +SKIP
+>>> fig.savefig("bode.png")                    # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from typing import Any, Optional, Sequence
+
+import numpy as np
+
+
+def _pyplot():
+    try:
+        import matplotlib
+
+        if matplotlib.get_backend().lower() not in ("agg",) and not _interactive():
+            matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise ImportError('geso.plot needs matplotlib: pip install "./python[plot]"') from None
+    return plt
+
+
+def _interactive() -> bool:
+    import os
+
+    return bool(os.environ.get("DISPLAY")) or bool(os.environ.get("MPLBACKEND"))
+
+
+def bode(result: Any, loop: str = "sampled", responses: Optional[Sequence[str]] = None):
+    """Magnitude (dB) and phase (deg) of the frequency responses of an
+    :class:`geso.AnalyzeResult` (``loop`` ``"sampled"`` or ``"continuous"``), with the gain
+    and phase crossovers of the margins marked. Returns the matplotlib figure."""
+    plt = _pyplot()
+    lr = getattr(result, loop, None)
+    if lr is None:
+        raise ValueError(f"loop={loop!r}: must be 'sampled' or 'continuous'")
+    names = list(responses) if responses is not None else list(lr.responses)
+    unknown = [n for n in names if n not in lr.responses]
+    if unknown:
+        raise ValueError(f"responses: {unknown} not among {list(lr.responses)}")
+    fig, (mag, ph) = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
+    for n in names:
+        h = lr.responses[n]
+        mag.semilogx(lr.omega, 20 * np.log10(np.maximum(np.abs(h), 1e-300)), label=n)
+        ph.semilogx(lr.omega, np.degrees(np.angle(h)), label=n)
+    m = lr.margins
+    for key, style in (("phase_deg", "--"), ("gain_db", ":"), ("gain_low_db", ":")):
+        if m.get(key):
+            for ax in (mag, ph):
+                ax.axvline(m[key]["omega"], color="k", linestyle=style, linewidth=0.8)
+    mag.set_ylabel("magnitude (dB)")
+    ph.set_ylabel("phase (deg)")
+    ph.set_xlabel("frequency (rad/s)")
+    mag.legend(fontsize="small")
+    mag.set_title(f"{loop} loop: m = {result.axis['order']}, T = {result.axis['sample_time']:g} s")
+    fig.tight_layout()
+    return fig
+
+
+def trace(trace: Any, axis: str = "y"):
+    """Position error, force and disturbance estimate of a :func:`geso.simulate` trace (a
+    dict of arrays or a DataFrame) on ``axis``. Returns the matplotlib figure."""
+    plt = _pyplot()
+    col = lambda name: np.asarray(trace[f"{name}_{axis}"])  # noqa: E731
+    try:
+        t = np.asarray(trace["t"])
+        err = col("q") - col("q_ref")
+        force, f_hat = col("tau_r"), col("f_hat")
+    except KeyError as e:
+        raise ValueError(f"trace: no column {e.args[0]!r} (axis={axis!r})") from None
+    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 7))
+    axes[0].plot(t, err)
+    axes[0].set_ylabel("error (m)")
+    axes[1].plot(t, force)
+    axes[1].set_ylabel("force (N)")
+    axes[2].plot(t, f_hat)
+    axes[2].set_ylabel("disturbance estimate")
+    axes[2].set_xlabel("t (s)")
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,23 @@
+"""The tests import the installed package. When pytest runs from ``python/`` (``python -m
+pytest`` puts the working folder first), the source folder ``python/geso`` would shadow it;
+without the compiled extension in it (a ``pip install ./python``, not an editable install) it
+is taken off ``sys.path``."""
+
+import pathlib
+import sys
+
+_SOURCE = pathlib.Path(__file__).resolve().parents[1]
+if not any(_SOURCE.joinpath("geso").glob("_geso*")):
+    sys.path[:] = [p for p in sys.path if pathlib.Path(p or ".").resolve() != _SOURCE]
+
+import os
+
+import pytest
+
+
+@pytest.fixture
+def geso_bin():
+    """The ``geso`` binary the round-trip tests call: ``$GESO_BIN``, else target/debug."""
+    exe = os.environ.get("GESO_BIN", str(_SOURCE.parent / "target" / "debug" / "geso"))
+    assert os.path.exists(exe), f"the geso binary is needed at {exe} (cargo build -p geso, or set GESO_BIN)"
+    return exe
