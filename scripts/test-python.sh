@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The Python package's tests: builds and installs it into a fresh virtual environment with
-# the README's command (`pip install ./python`, which runs maturin), adds the test
+# The Python package's tests: builds the manylinux2014 wheel (scripts/build-wheel.sh: the
+# same maturin build as `pip install ./python`, linked by zig against glibc 2.17 and checked
+# for compliance), installs it into a fresh virtual environment, adds the test
 # dependencies (pytest, scipy, python-control, pandas, matplotlib, nbclient) and runs the
 # pytest suite, from the root and from python/, and executes python/examples/your_axis.ipynb. The round-trip
 # tests call the `geso` binary of target/debug (built here if missing).
@@ -12,7 +13,11 @@ python3 -m venv "$venv"
 # shellcheck disable=SC1091
 . "$venv/bin/activate"
 python -m pip install -q --upgrade pip
-python -m pip install -q ./python
+python -m pip install -q maturin ziglang
+start=$(date +%s)
+scripts/build-wheel.sh
+echo "the wheel built in $(( $(date +%s) - start )) s (cold in a clean clone: the cost of a cold pip install ./python)"
+python -m pip install -q target/wheels/geso-*manylinux2014_x86_64*.whl
 python -m pip install -q pytest scipy control pandas matplotlib nbclient nbformat ipykernel
 cargo build -q -p geso --bin geso
 python -m pytest -q python/tests

@@ -112,6 +112,9 @@ pub struct ClosedLoopConfig {
     pub generated_observer: bool,
     /// the plant
     pub params: StageParams,
+    /// set by another thread to stop the run at the next sample (it ends `diverged` with
+    /// the message [`INTERRUPTED`] and the samples so far): Python's Ctrl-C
+    pub interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 /// The fewest RK4 substeps per 100 us sample that are converged over the paper run (the
@@ -150,9 +153,22 @@ impl Default for ClosedLoopConfig {
             observer_gains: None,
             generated_observer: true,
             params: StageParams::default(),
+            interrupt: None,
         }
     }
 }
+
+impl ClosedLoopConfig {
+    /// Whether the caller asked the run to stop ([`ClosedLoopConfig::interrupt`]).
+    pub fn interrupted(&self) -> bool {
+        self.interrupt
+            .as_ref()
+            .is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed))
+    }
+}
+
+/// The message of a run stopped by [`ClosedLoopConfig::interrupt`].
+pub const INTERRUPTED: &str = "interrupted";
 
 /// Where the observer's position estimates start; its velocity and disturbance estimates
 /// start at zero.
@@ -669,6 +685,11 @@ fn run_continuous(
     let continuous_law = cfg.timing == ControlTiming::Continuous;
     for k in 0..steps {
         let t = k as f64 * ts;
+        if cfg.interrupted() {
+            diverged = true;
+            message = Some(format!("{INTERRUPTED} at t = {t:.4} s"));
+            break;
+        }
         let y = stage.measure();
         if k == 0 && cfg.observer_start == ObserverStart::Measurement {
             c.start_at(y);

@@ -262,6 +262,14 @@ pub(crate) fn drive(
     let mut message = None;
     for k in 0..steps {
         let t = k as f64 * cfg.sample_time;
+        if cfg.interrupted() {
+            diverged = true;
+            message = Some(format!(
+                "{} at t = {t:.4} s",
+                crate::closed_loop::INTERRUPTED
+            ));
+            break;
+        }
         let y = plant.measure();
         if k == 0 && cfg.observer_start == ObserverStart::Measurement {
             observer.start_at(y);

@@ -65,6 +65,48 @@ fn read_design(text: &str, toml: bool) -> PyResult<String> {
     file.to_text(FileFormat::Json).map_err(design_error)
 }
 
+/// Runs `work` on a worker thread while this thread waits without the interpreter lock,
+/// taking it back every 20 ms to check for signals: Ctrl-C raises `KeyboardInterrupt` at once.
+/// The worker is told through `stop` when it listens (the simulations stop at the next
+/// sample); work that does not (a Lyapunov solve) finishes in the background and its result
+/// is dropped. A panic of the worker is a `DesignError`, not a crash.
+fn interruptible<T: Send + 'static>(
+    py: Python<'_>,
+    stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    work: impl FnOnce() -> T + Send + 'static,
+) -> PyResult<T> {
+    use std::sync::mpsc::RecvTimeoutError;
+    let (tx, mut rx) = std::sync::mpsc::channel();
+    std::thread::Builder::new()
+        .name("geso-worker".into())
+        .spawn(move || {
+            let _ = tx.send(work());
+        })
+        .map_err(|e| design_error(format!("cannot start a worker thread: {e}")))?;
+    loop {
+        let (got, back) = py.detach(move || {
+            let got = rx.recv_timeout(std::time::Duration::from_millis(20));
+            (got, rx)
+        });
+        rx = back;
+        match got {
+            Ok(v) => return Ok(v),
+            Err(RecvTimeoutError::Timeout) => {}
+            Err(RecvTimeoutError::Disconnected) => {
+                return Err(design_error(
+                    "the computation stopped without a result (a panic in the library: please report it)",
+                ))
+            }
+        }
+        if let Err(e) = py.check_signals() {
+            if let Some(s) = &stop {
+                s.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
+            return Err(e);
+        }
+    }
+}
+
 /// The matrix of a numpy array, checked finite.
 fn matrix(a: &PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<Mat<f64>> {
     let v = a.as_array();
@@ -130,15 +172,14 @@ fn solve<'py>(
         )));
     }
     let at = a.transpose().to_owned();
-    let s = py
-        .detach(|| {
-            if stein {
-                solve_stein(at.as_ref(), q.as_ref())
-            } else {
-                solve_continuous(at.as_ref(), q.as_ref())
-            }
-        })
-        .map_err(lyapunov_error)?;
+    let s = interruptible(py, None, move || {
+        if stein {
+            solve_stein(at.as_ref(), q.as_ref())
+        } else {
+            solve_continuous(at.as_ref(), q.as_ref())
+        }
+    })?
+    .map_err(lyapunov_error)?;
     finite_result(&s.p, if stein { "dlyap" } else { "lyap" })?;
     Ok(to_numpy(py, &s.p))
 }
@@ -205,12 +246,13 @@ fn place_observer<'py>(
     }
     // the same validation as the CLI: stable, finite, conjugate pairs
     let set = PoleSet::new(poles).map_err(value_error)?;
-    let p = py
-        .detach(|| place(a.as_ref(), c.as_ref(), set.as_slice()))
-        .map_err(|e| match e {
-            PlacementError::Inaccurate { .. } => design_error(e),
-            other => value_error(other),
-        })?;
+    let p = interruptible(py, None, move || {
+        place(a.as_ref(), c.as_ref(), set.as_slice())
+    })?
+    .map_err(|e| match e {
+        PlacementError::Inaccurate { .. } => design_error(e),
+        other => value_error(other),
+    })?;
     finite_result(&p.gain, "place")?;
     let method = serde_json::to_value(p.method)
         .ok()
@@ -341,14 +383,20 @@ fn simulate<'py>(
         observer_start,
         ..ClosedLoopConfig::default()
     };
-    let mut samples = Vec::new();
-    let summary = py
-        .detach(|| run(&cfg, |s| samples.push(s.clone())))
-        .map_err(|e| match e {
-            SimError::Range(r) => value_error(r),
-            SimError::Params(p) => value_error(p),
-            other => design_error(other),
-        })?;
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let cfg = ClosedLoopConfig {
+        interrupt: Some(stop.clone()),
+        ..cfg
+    };
+    let (summary, samples) = interruptible(py, Some(stop), move || {
+        let mut samples = Vec::new();
+        (run(&cfg, |s| samples.push(s.clone())), samples)
+    })?;
+    let summary = summary.map_err(|e| match e {
+        SimError::Range(r) => value_error(r),
+        SimError::Params(p) => value_error(p),
+        other => design_error(other),
+    })?;
     let mut value = serde_json::to_value(&summary).map_err(design_error)?;
     value["status"] = serde_json::to_value(summary.status()).map_err(design_error)?;
     let columns = pyo3::types::PyDict::new(py);
@@ -536,14 +584,14 @@ fn analyze(
 ) -> PyResult<String> {
     let req = axis_request(request_json)?;
     let observer = observer_of(observer_json)?;
-    py.detach(|| {
+    interruptible(py, None, move || {
         let r = geso::analysis::report::resolve_observer(&req, &observer, eps)?;
         let rep = geso::analysis::report::analyze(&r)?;
         serde_json::to_string(&rep).map_err(|e| geso::request::RequestError {
             code: 1,
             message: e.to_string(),
         })
-    })
+    })?
     .map_err(request_error)
 }
 
@@ -572,9 +620,8 @@ fn tune(
         min_bandwidth,
         max_bandwidth,
     };
-    let out = py
-        .detach(|| tune_axis(&req, &opts))
-        .map_err(request_error)?;
+    let work = opts.clone();
+    let out = interruptible(py, None, move || tune_axis(&req, &work))?.map_err(request_error)?;
     let r = &out.resolved;
     let best = &out.candidates[0];
     let file =
@@ -610,16 +657,15 @@ fn loop_statespace<'py>(
 ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
     let req = axis_request(request_json)?;
     let observer = observer_of(observer_json)?;
-    let (sampled, continuous) = py
-        .detach(|| {
-            let r = geso::analysis::report::resolve_observer(&req, &observer, eps)?;
-            let f = geso::analysis::report::failed;
-            Ok((
-                r.axis.sampled().map_err(f)?,
-                r.axis.continuous().map_err(f)?,
-            ))
-        })
-        .map_err(request_error)?;
+    let (sampled, continuous) = interruptible(py, None, move || {
+        let r = geso::analysis::report::resolve_observer(&req, &observer, eps)?;
+        let f = geso::analysis::report::failed;
+        Ok((
+            r.axis.sampled().map_err(f)?,
+            r.axis.continuous().map_err(f)?,
+        ))
+    })?
+    .map_err(request_error)?;
     let out = pyo3::types::PyDict::new(py);
     for (name, cl) in [("sampled", &sampled), ("continuous", &continuous)] {
         let d = pyo3::types::PyDict::new(py);
@@ -764,15 +810,22 @@ fn simulate_plant<'py>(
         1,
     )
     .map_err(|e| value_error(e.to_string()))?;
-    let mut samples = Vec::new();
-    let summary = py
-        .detach(|| {
-            geso::sampled_loop::run_plant(&mut plant, &traj, &cfg, |s| samples.push(s.clone()))
-        })
-        .map_err(|e| match e {
-            SimError::Range(r) => value_error(r),
-            other => design_error(other),
-        })?;
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let cfg = ClosedLoopConfig {
+        interrupt: Some(stop.clone()),
+        ..cfg
+    };
+    let run_cfg = cfg.clone();
+    let (summary, samples, plant) = interruptible(py, Some(stop), move || {
+        let mut samples = Vec::new();
+        let r =
+            geso::sampled_loop::run_plant(&mut plant, &traj, &run_cfg, |s| samples.push(s.clone()));
+        (r, samples, plant)
+    })?;
+    let summary = summary.map_err(|e| match e {
+        SimError::Range(r) => value_error(r),
+        other => design_error(other),
+    })?;
     let verdict =
         geso::sampled_loop::linear_verdict(plant.params(), &cfg, poles.as_ref(), controller);
     let summary = summary.with_linear_verdict(verdict);

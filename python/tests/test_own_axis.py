@@ -200,3 +200,19 @@ def test_simulate_runs_your_axis_as_the_command_line_does(geso_bin, tmp_path):
     np.testing.assert_array_equal(frame["q_x"].to_numpy(), trace["q_x"])
     with pytest.raises(ValueError, match="give both"):
         geso.simulate(plant=plant)
+
+
+def test_ctrl_c_interrupts_a_long_simulation():
+    # 150000 samples of the stage (about 1.5 s); Ctrl-C after 0.2 s raises KeyboardInterrupt
+    # from inside the call, and the next call runs as usual
+    import _thread
+
+    timer = threading.Timer(0.2, _thread.interrupt_main)
+    timer.start()
+    returned = None
+    with pytest.raises(KeyboardInterrupt):
+        returned = geso.simulate(sample_time=1e-5, duration=1.5)
+    timer.cancel()
+    assert returned is None
+    summary, _ = geso.simulate(duration=0.05)
+    assert summary["status"] == "ok"
