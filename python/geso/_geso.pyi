@@ -44,3 +44,15 @@ def loop_statespace(
     request_json: str, observer_json: str, eps: Optional[float] = None
 ) -> Dict[str, object]: ...
 def version() -> str: ...
+def simulate_plant(
+    plant_toml: str,
+    trajectory_csv: str,
+    design_json: Optional[str] = None,
+    controller: str = "geso",
+    order: int = 5,
+    bandwidth: float = 300.0,
+    sample_time: float = 1e-4,
+    kp: Optional[float] = None,
+    kd: Optional[float] = None,
+    wc: Optional[float] = None,
+) -> Tuple[str, Dict[str, np.ndarray]]: ...
