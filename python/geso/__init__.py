@@ -403,7 +403,7 @@ def simulate(
     kd: Optional[float] = None,
     initial_pose: Optional[Sequence[float]] = None,
     observer_start: str = "reference",
-    as_frame: bool = False,
+    as_frame: Optional[bool] = None,
     plant=None,
     trajectory=None,
     design=None,
@@ -416,9 +416,10 @@ def simulate(
     ``"gpi-plus"`` or ``"continuous"``. ``kp``/``kd`` (together) replace the paper's
     ``w0 = 4 pi``, ``zeta = 0.7``. Returns ``(summary, trace)``: the summary as a dict (per
     axis ``x``, ``y``, ``phi``: ``rms_error``, ``max_error``, ``peak_force``, ...; and
-    ``status``), the trace as a dict of numpy arrays named like ``trace.csv``'s columns
-    (``t``, ``q_x``, ``q_ref_x``, ..., ``saturated``), or a ``pandas.DataFrame`` with
-    ``as_frame=True``.
+    ``status``), the trace with columns named like ``trace.csv``'s (``t``, ``q_x``,
+    ``q_ref_x``, ..., ``saturated``): a ``pandas.DataFrame`` when pandas is installed, else a
+    dict of numpy arrays (``as_frame=False`` always gives the dict, ``True`` requires
+    pandas).
 
     With ``plant`` (a plant file's path or a dict of its keys) and ``trajectory`` (a CSV
     path, a DataFrame or a dict of arrays) it runs ``geso simulate --plant --trajectory``'s
@@ -465,7 +466,7 @@ def simulate(
             _opt_real("wc", wc),
         )
         summary = json.loads(text)
-        return summary, _frame(columns) if as_frame else columns
+        return summary, _trace(columns, as_frame)
     pose = None if initial_pose is None else tuple(_real("initial_pose", v) for v in initial_pose)
     if pose is not None and len(pose) != 3:
         raise ValueError(f"initial_pose={initial_pose!r}: give three numbers x, y, phi")
@@ -484,14 +485,20 @@ def simulate(
         observer_start,
     )
     summary = json.loads(text)
-    return summary, _frame(columns) if as_frame else columns
+    return summary, _trace(columns, as_frame)
 
 
-def _frame(columns: dict):
+def _trace(columns: dict, as_frame: Optional[bool]):
+    """The trace: a DataFrame when pandas is present (``as_frame=None``) or asked for
+    (``True``), else the dict of numpy arrays."""
+    if as_frame is False:
+        return columns
     try:
         import pandas
     except ImportError:
-        raise ImportError("simulate(as_frame=True) needs pandas: pip install pandas") from None
+        if as_frame:
+            raise ImportError("simulate(as_frame=True) needs pandas: pip install pandas") from None
+        return columns
     return pandas.DataFrame(columns)
 
 

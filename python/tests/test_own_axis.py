@@ -195,9 +195,11 @@ def test_simulate_runs_your_axis_as_the_command_line_does(geso_bin, tmp_path):
     assert summary["axes"][0]["rms_error"] == cli["axes"][0]["rms_error"]
     # the simulated error is tune's prediction to within 20 % (measured 0.951)
     assert abs(summary["axes"][0]["rms_error"] / t.best["total_rms"] - 1) < 0.2
-    frame = geso.simulate(plant=plant, trajectory=move, design=t.design, as_frame=True)[1]
-    assert list(frame.columns[:3]) == ["t", "q_x", "q_ref_x"]
-    np.testing.assert_array_equal(frame["q_x"].to_numpy(), trace["q_x"])
+    # pandas is installed here: the trace is a DataFrame; as_frame=False gives the arrays
+    assert list(trace.columns[:3]) == ["t", "q_x", "q_ref_x"]
+    arrays = geso.simulate(plant=plant, trajectory=move, design=t.design, as_frame=False)[1]
+    assert isinstance(arrays, dict)
+    np.testing.assert_array_equal(arrays["q_x"], trace["q_x"].to_numpy())
     with pytest.raises(ValueError, match="give both"):
         geso.simulate(plant=plant)
 
