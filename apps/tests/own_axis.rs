@@ -341,3 +341,27 @@ fn the_status_follows_the_linear_verdict() {
     assert_eq!(s(true, None).status(), RunStatus::Unstable);
     assert_eq!(s(false, None).status(), RunStatus::Ok);
 }
+
+#[test]
+fn a_move_too_long_to_predict_for_every_design_is_refused_up_front() {
+    // 20 s at 1e-5 s: 2e6 samples for each of 600 designs
+    let d = dir("own-axis-long");
+    let traj = d.join("long.csv");
+    std::fs::write(&traj, "t,x\n0,0\n10,0.01\n20,0.01\n").unwrap();
+    let (code, _, err) = geso(&[
+        "tune",
+        "--plant",
+        &example("lm.toml"),
+        "--trajectory",
+        traj.to_str().unwrap(),
+        "-t",
+        "1e-5",
+        "--max-order",
+        "12",
+        "--points",
+        "50",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("beyond the prediction budget"), "{err}");
+    std::fs::remove_dir_all(d).unwrap();
+}

@@ -242,6 +242,10 @@ pub fn tune(spec: &TuneSpec) -> Vec<Candidate> {
     out
 }
 
+/// The most multiply-adds the moves of one [`tune_axis`] may take together (samples times
+/// states squared, summed over the designs): about 3 s of CPU on a 2-core machine.
+pub const MAX_MOVE_WORK: f64 = 4e9;
+
 /// What [`tune_axis`] searches and requires (the command line's `geso tune` flags).
 #[derive(Clone, Debug)]
 pub struct TuneOptions {
@@ -385,6 +389,22 @@ pub fn tune_axis(req: &AxisRequest, opts: &TuneOptions) -> Result<TuneOutcome, R
         trajectory: trajectory.clone().map(|t| Move(std::sync::Arc::new(t))),
         ..TuneSpec::new(base.clone())
     };
+    if let Some(m) = &spec.trajectory {
+        // every design runs the move through its loop: about samples x n^2 multiply-adds
+        // each, n <= m + 7 states; bounded so that a command stays within seconds
+        let samples = (m.0.end() / spec.base.sample_time).floor() + 1.0;
+        let n = (opts.max_order + 7) as f64;
+        let work = samples * n * n * spec.orders.len() as f64 * spec.bandwidths.len() as f64;
+        if work > MAX_MOVE_WORK {
+            return Err(RequestError::usage(format!(
+                "--trajectory: {} samples per design x {} designs is beyond the prediction budget ({} multiply-adds, about {} here); shorten the move, lengthen --sample-time, or lower --points or --max-order",
+                num(samples),
+                spec.orders.len() * spec.bandwidths.len(),
+                num(MAX_MOVE_WORK),
+                num((work / 1e9).ceil() * 1e9)
+            )));
+        }
+    }
     let candidates = tune(&spec);
     if !candidates.first().is_some_and(|c| c.accepted) {
         return Err(RequestError {
