@@ -205,16 +205,17 @@ def test_simulate_runs_your_axis_as_the_command_line_does(geso_bin, tmp_path):
 
 
 def test_ctrl_c_interrupts_a_long_simulation():
-    # 150000 samples of the stage (about 1.5 s); Ctrl-C after 0.2 s raises KeyboardInterrupt
-    # from inside the call, and the next call runs as usual
+    # Ctrl-C 0.2 s in, while long simulations (6e5 samples each) run one after another: the
+    # KeyboardInterrupt comes out of a call (from inside the library's worker wait), and the
+    # next call runs as usual
     import _thread
 
     timer = threading.Timer(0.2, _thread.interrupt_main)
     timer.start()
-    returned = None
-    with pytest.raises(KeyboardInterrupt):
-        returned = geso.simulate(sample_time=1e-5, duration=1.5)
+    with pytest.raises(KeyboardInterrupt) as e:
+        for _ in range(1000):
+            geso.simulate(sample_time=2.5e-6, duration=1.5)
     timer.cancel()
-    assert returned is None
+    assert any("geso" in str(entry.path) for entry in e.traceback[1:]), e.traceback
     summary, _ = geso.simulate(duration=0.05)
     assert summary["status"] == "ok"
