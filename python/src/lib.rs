@@ -399,39 +399,7 @@ fn simulate<'py>(
     })?;
     let mut value = serde_json::to_value(&summary).map_err(design_error)?;
     value["status"] = serde_json::to_value(summary.status()).map_err(design_error)?;
-    let columns = pyo3::types::PyDict::new(py);
-    columns.set_item(
-        "t",
-        numpy::PyArray1::from_vec(py, samples.iter().map(|s| s.t).collect()),
-    )?;
-    type Field = fn(&geso::closed_loop::Sample) -> [f64; 3];
-    let fields: [(&str, Field); 12] = [
-        ("q", |s| s.q),
-        ("q_ref", |s| s.q_ref),
-        ("qd", |s| s.qd),
-        ("qd_ref", |s| s.qd_ref),
-        ("qdd", |s| s.qdd),
-        ("qdd_ref", |s| s.qdd_ref),
-        ("tau_r", |s| s.tau_r),
-        ("tau_applied", |s| s.tau_applied),
-        ("f", |s| s.f),
-        ("f_hat", |s| s.f_hat),
-        ("qd_hat", |s| s.qd_hat),
-        ("y", |s| s.y),
-    ];
-    for (name, get) in fields {
-        for (a, axis) in ["x", "y", "phi"].iter().enumerate() {
-            let column: Vec<f64> = samples.iter().map(|s| get(s)[a]).collect();
-            columns.set_item(
-                format!("{name}_{axis}"),
-                numpy::PyArray1::from_vec(py, column),
-            )?;
-        }
-    }
-    columns.set_item(
-        "saturated",
-        numpy::PyArray1::from_vec(py, samples.iter().map(|s| s.saturated).collect()),
-    )?;
+    let columns = trace_columns(py, &samples, &["x", "y", "phi"])?;
     Ok((value.to_string(), columns))
 }
 
@@ -832,6 +800,17 @@ fn simulate_plant<'py>(
     let mut value = serde_json::to_value(&summary).map_err(design_error)?;
     value["status"] = serde_json::to_value(summary.status()).map_err(design_error)?;
     value["law"] = serde_json::json!({"kp": law.kp[0], "kd": law.kd[0], "source": law_source});
+    let columns = trace_columns(py, &samples, &[name.as_str()])?;
+    Ok((value.to_string(), columns))
+}
+
+/// The trace of a run as numpy columns named like `trace.csv`'s: `t`, then per field and
+/// axis `q_x`, `q_ref_x`, ..., `y_phi` (the axes named `axes`, in order), then `saturated`.
+fn trace_columns<'py>(
+    py: Python<'py>,
+    samples: &[geso::closed_loop::Sample],
+    axes: &[&str],
+) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
     let columns = pyo3::types::PyDict::new(py);
     columns.set_item(
         "t",
@@ -853,17 +832,19 @@ fn simulate_plant<'py>(
         ("y", |s| s.y),
     ];
     for (field, get) in fields {
-        let column: Vec<f64> = samples.iter().map(|s| get(s)[0]).collect();
-        columns.set_item(
-            format!("{field}_{name}"),
-            numpy::PyArray1::from_vec(py, column),
-        )?;
+        for (a, axis) in axes.iter().enumerate() {
+            let column: Vec<f64> = samples.iter().map(|s| get(s)[a]).collect();
+            columns.set_item(
+                format!("{field}_{axis}"),
+                numpy::PyArray1::from_vec(py, column),
+            )?;
+        }
     }
     columns.set_item(
         "saturated",
         numpy::PyArray1::from_vec(py, samples.iter().map(|s| s.saturated).collect()),
     )?;
-    Ok((value.to_string(), columns))
+    Ok(columns)
 }
 
 /// The package version.
