@@ -39,5 +39,5 @@ fn main() {
             std::hint::black_box(solve_continuous(a.as_ref(), q.as_ref()).expect("stable"));
         }));
     }
-    println!("n = {n}: Schur (faer Hessenberg + Francis QR) {ours:.1} ms, nalgebra Schur {theirs:.1} ms, whole Lyapunov solve {whole:.1} ms");
+    println!("n = {n}: Schur (faer Hessenberg + multishift QR) {ours:.1} ms, nalgebra Schur {theirs:.1} ms, whole Lyapunov solve {whole:.1} ms");
 }

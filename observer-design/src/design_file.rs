@@ -8,7 +8,10 @@
 //! authoritative: [`DesignFile::parse`] designs it again and requires every stored number to
 //! match (relative 1e-9) and everything else to be equal, so that a file edited by hand, or
 //! written by a version whose numerics differ, is refused rather than silently used with
-//! other numbers.
+//! other numbers. The measures of rounding error ([`ROUNDING_MEASURES`]: residuals, the
+//! forward error estimate, the accuracy of the worst-case sums) are the exception: they
+//! depend on the processor's vector width and fused multiply-adds, so they agree when both
+//! are at most 1e-10 or within a factor of 10 of each other.
 //!
 //! ```
 //! use observer_design::design_file::{DesignFile, FileFormat};
@@ -154,8 +157,26 @@ impl Law {
     }
 }
 
-/// The first place where two JSON values differ: a number by more than 1e-9 relative, or
-/// anything else at all; `None` when they agree.
+/// Fields that measure rounding error, compared loosely (see the module docs): on another
+/// processor the same design measures, for example, a forward error estimate of 1.6e-14
+/// instead of 4.4e-15.
+pub const ROUNDING_MEASURES: [&str; 4] = [
+    "residual",
+    "balanced_residual",
+    "forward_error_estimate",
+    "component_worst_case_accuracy",
+];
+
+/// Whether two values of a rounding-error measure agree: both at most 1e-10, or within a
+/// factor of 10.
+fn rounding_agrees(a: f64, b: f64) -> bool {
+    let (lo, hi) = (a.abs().min(b.abs()), a.abs().max(b.abs()));
+    hi <= 1e-10 || hi <= 10.0 * lo
+}
+
+/// The first place where two JSON values differ: a number by more than 1e-9 relative (a
+/// rounding-error measure by [`rounding_agrees`]), or anything else at all; `None` when
+/// they agree.
 fn first_difference(
     stored: &serde_json::Value,
     fresh: &serde_json::Value,
@@ -166,7 +187,13 @@ fn first_difference(
         (Value::Number(a), Value::Number(b)) => {
             let (a, b) = (a.as_f64()?, b.as_f64()?);
             let scale = a.abs().max(b.abs()).max(f64::MIN_POSITIVE);
-            ((a - b).abs() / scale > 1e-9).then(|| format!("{at} = {a:e} (its spec designs {b:e})"))
+            let field = at.rsplit('.').next().unwrap_or(at);
+            let agree = if ROUNDING_MEASURES.contains(&field) {
+                rounding_agrees(a, b)
+            } else {
+                (a - b).abs() / scale <= 1e-9
+            };
+            (!agree).then(|| format!("{at} = {a:e} (its spec designs {b:e})"))
         }
         (Value::Array(a), Value::Array(b)) if a.len() == b.len() => a
             .iter()
@@ -412,6 +439,36 @@ mod tests {
             1,
         );
         assert!(DesignFile::parse(&twice, FileFormat::Toml).is_err());
+    }
+
+    #[test]
+    fn rounding_measures_agree_loosely_and_only_they() {
+        // another processor's rounding: a tiny measure 3x off is the same design
+        let file = DesignFile::new(&DesignSpec::paper()).unwrap();
+        let mut value = serde_json::to_value(&file).unwrap();
+        let fe = &mut value["bound"]["lyapunov"]["forward_error_estimate"];
+        let stored = fe.as_f64().unwrap();
+        assert!(stored > 0.0 && stored < 1e-10, "{stored}");
+        *fe = serde_json::json!(3.0 * stored);
+        let text = serde_json::to_string(&value).unwrap();
+        assert!(DesignFile::parse(&text, FileFormat::Json).is_ok());
+        // a measure that says the solve lost its accuracy is another design
+        value["bound"]["lyapunov"]["forward_error_estimate"] = serde_json::json!(1e-3);
+        let text = serde_json::to_string(&value).unwrap();
+        assert!(matches!(
+            DesignFile::parse(&text, FileFormat::Json),
+            Err(DesignFileError::Stale { at }) if at.contains("forward_error_estimate")
+        ));
+        // the rule itself
+        assert!(rounding_agrees(4.4e-15, 1.55e-14) && rounding_agrees(0.0, 1e-11));
+        assert!(rounding_agrees(1e-6, 5e-6) && !rounding_agrees(1e-6, 2e-5));
+        assert!(!rounding_agrees(0.0, 1e-9));
+        // every other number keeps the 1e-9 rule: sep_estimate 0.1 % off is refused
+        let mut value = serde_json::to_value(&file).unwrap();
+        let sep = &mut value["bound"]["lyapunov"]["sep_estimate"];
+        *sep = serde_json::json!(sep.as_f64().unwrap() * 1.001);
+        let text = serde_json::to_string(&value).unwrap();
+        assert!(DesignFile::parse(&text, FileFormat::Json).is_err());
     }
 
     #[test]

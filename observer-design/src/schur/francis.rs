@@ -27,12 +27,12 @@ fn at(n: usize, i: usize, j: usize) -> usize {
 /// Householder reflector `I - tau [1; v] [1; v]^T` mapping `(alpha, x)` to `(beta, 0)`
 /// (LAPACK `dlarfg`): returns `(beta, tau)` and overwrites `x` by `v`.
 #[inline]
-fn reflector(alpha: f64, x: &mut [f64]) -> (f64, f64) {
-    let xnorm = x.iter().fold(0.0_f64, |s, &v| s.hypot(v));
+pub(super) fn reflector(alpha: f64, x: &mut [f64]) -> (f64, f64) {
+    let xnorm = norm(x);
     if xnorm == 0.0 {
         return (alpha, 0.0);
     }
-    let beta = -alpha.hypot(xnorm).copysign(alpha);
+    let beta = -pair_norm(alpha, xnorm).copysign(alpha);
     let tau = (beta - alpha) / beta;
     let scale = 1.0 / (alpha - beta);
     for v in x.iter_mut() {
@@ -41,9 +41,35 @@ fn reflector(alpha: f64, x: &mut [f64]) -> (f64, f64) {
     (beta, tau)
 }
 
+/// Squares of magnitude in this range neither overflow nor lose accuracy to underflow.
+const SAFE_SQUARES: std::ops::Range<f64> = 1e-290..1e290;
+
+/// The Euclidean norm of `x`: the plain sum of squares where it is safe, `hypot`
+/// otherwise (the hot path of every reflector: `hypot` costs several times more).
+#[inline]
+fn norm(x: &[f64]) -> f64 {
+    let sq: f64 = x.iter().map(|v| v * v).sum();
+    if SAFE_SQUARES.contains(&sq) {
+        sq.sqrt()
+    } else {
+        x.iter().fold(0.0_f64, |s, &v| s.hypot(v))
+    }
+}
+
+/// `sqrt(a^2 + b^2)` without overflow or harmful underflow.
+#[inline]
+fn pair_norm(a: f64, b: f64) -> f64 {
+    let sq = a * a + b * b;
+    if SAFE_SQUARES.contains(&sq) {
+        sq.sqrt()
+    } else {
+        a.hypot(b)
+    }
+}
+
 /// `x <- c x + s y`, `y <- c y - s x` (BLAS `drot`).
 #[inline]
-fn rotate(x: &mut f64, y: &mut f64, c: f64, s: f64) {
+pub(super) fn rotate(x: &mut f64, y: &mut f64, c: f64, s: f64) {
     let (a, b) = (*x, *y);
     *x = c * a + s * b;
     *y = c * b - s * a;
@@ -63,7 +89,7 @@ fn sign(a: f64, b: f64) -> f64 {
 /// `dlanv2`): returns `(a, b, c, d, cs, sn)` with
 /// `[[a, b], [c, d]]_in = [[cs, -sn], [sn, cs]] [[a, b], [c, d]]_out [[cs, sn], [-sn, cs]]`,
 /// `c_out = 0` for real eigenvalues, otherwise `a_out = d_out` and `b_out c_out < 0`.
-fn standardize_2x2(
+pub(super) fn standardize_2x2(
     mut a: f64,
     mut b: f64,
     mut c: f64,
@@ -151,27 +177,64 @@ fn standardize_2x2(
     (a, b, c, d, cs, sn)
 }
 
-/// Reduces the upper Hessenberg `h` (`n x n`, column-major) to real Schur form in place and
-/// post-multiplies `z` (`n x n`, column-major) by the transformations.
-pub(crate) fn schur_in_place(h: &mut [f64], z: &mut [f64], n: usize) -> Result<(), NoConvergence> {
-    debug_assert!(h.len() == n * n && z.len() == n * n);
-    if n == 0 {
-        return Ok(());
+/// The Francis iteration on the diagonal block `ilo..=ihi` of the upper Hessenberg `h`
+/// (`n x n`, column-major; `h[ilo, ilo - 1]` must be zero, as must `h[ihi + 1, ihi]`): the
+/// block becomes quasi-triangular, every transformation is applied to the whole rows and
+/// columns of `h` (the full Schur form) and post-multiplied into `z` (`n x n`).
+pub(crate) fn schur_range(
+    h: &mut [f64],
+    z: &mut [f64],
+    n: usize,
+    ilo: usize,
+    ihi: usize,
+) -> Result<(), NoConvergence> {
+    // compiled again for the vector instructions this processor has (AVX2 and FMA where
+    // present): the loops below vectorize four-wide instead of two
+    pulp::Arch::new().dispatch(Iterate { h, z, n, ilo, ihi })
+}
+
+/// [`schur_range`]'s arguments, for `pulp`'s dispatch.
+struct Iterate<'a> {
+    h: &'a mut [f64],
+    z: &'a mut [f64],
+    n: usize,
+    ilo: usize,
+    ihi: usize,
+}
+
+impl pulp::WithSimd for Iterate<'_> {
+    type Output = Result<(), NoConvergence>;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> Self::Output {
+        iterate(self.h, self.z, self.n, self.ilo, self.ihi)
     }
-    for j in 0..n {
-        for i in j + 2..n {
+}
+
+/// The body of [`schur_range`].
+#[inline(always)]
+fn iterate(
+    h: &mut [f64],
+    z: &mut [f64],
+    n: usize,
+    ilo: usize,
+    ihi: usize,
+) -> Result<(), NoConvergence> {
+    debug_assert!(h.len() == n * n && z.len() == n * n && ilo <= ihi && ihi < n);
+    for j in ilo..=ihi {
+        for i in j + 2..=ihi {
             h[at(n, i, j)] = 0.0;
         }
     }
     let ulp = f64::EPSILON;
     let smlnum = f64::MIN_POSITIVE * (n as f64 / ulp);
-    let itmax = 30 * n.max(10);
+    let itmax = 30 * (ihi - ilo + 1).max(10);
     let mut kdefl = 0usize;
     // i: last row of the active block (its eigenvalues not yet found)
-    let mut i = n as isize - 1;
-    while i >= 0 {
+    let mut i = ihi as isize;
+    while i >= ilo as isize {
         let iu = i as usize;
-        let mut l = 0usize;
+        let mut l = ilo;
         let mut converged = false;
         for _ in 0..=itmax {
             // a single negligible subdiagonal entry splits the problem
@@ -380,14 +443,14 @@ pub(crate) fn schur_in_place(h: &mut [f64], z: &mut [f64], n: usize) -> Result<(
 
 /// Two distinct entries of a slice, mutably (`p < q`).
 #[inline]
-fn two(s: &mut [f64], p: usize, q: usize) -> (&mut f64, &mut f64) {
+pub(super) fn two(s: &mut [f64], p: usize, q: usize) -> (&mut f64, &mut f64) {
     let (lo, hi) = s.split_at_mut(q);
     (&mut lo[p], &mut hi[0])
 }
 
 /// Applies the 3-element reflector from the right to columns `k..k+2`, rows `0..rows`.
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[inline(always)]
 fn columns3(
     m: &mut [f64],
     n: usize,
@@ -414,7 +477,7 @@ fn columns3(
 }
 
 /// Applies the 2-element reflector from the right to columns `k, k+1`, rows `0..rows`.
-#[inline]
+#[inline(always)]
 fn columns2(m: &mut [f64], n: usize, k: usize, rows: usize, v2: f64, t1: f64, t2: f64) {
     let (c0, c1) = m[k * n..(k + 2) * n].split_at_mut(n);
     for (a, b) in c0[..rows].iter_mut().zip(&mut c1[..rows]) {

@@ -1,11 +1,23 @@
 //! The real Schur form `A = U T U^T` (`U` orthogonal, `T` upper quasi-triangular with 1x1
 //! and 2x2 diagonal blocks), the basis of the Bartels-Stewart solvers.
 //!
-//! Two steps: faer's blocked Householder reduction to Hessenberg form `A = Q H Q^T`, then the
-//! Francis double-shift QR iteration of `francis` (faer 0.24 keeps its own real Schur
-//! routine crate-private). The block structure of `T` is then made explicit. Defective
-//! matrices (repeated poles, Jordan blocks) are fine here: nothing goes through
-//! eigenvectors.
+//! Two steps: faer's blocked Householder reduction to Hessenberg form `A = Q H Q^T`, then
+//! the QR iteration (faer 0.24 keeps its own real Schur routine crate-private), in the
+//! organisation of LAPACK's `dhseqr`:
+//!
+//! | module | what it does | LAPACK |
+//! |---|---|---|
+//! | `multishift` | the driver: deflation window, then a sweep with its shifts | `dlaqr0` |
+//! | `aed` | aggressive early deflation on a trailing window | `dlaqr3` |
+//! | `sweep` | a chain of small bulges chased together, level-3 updates | `dlaqr5` |
+//! | `francis` | double-shift iteration for small blocks and the windows | `dlahqr` |
+//! | `swap` | reordering adjacent diagonal blocks | `dlaexc`, `dtrexc` |
+//! | `window` | a window's similarity applied to the rest by matrix products | |
+//!
+//! Matrices below 75 rows go to `francis` whole. The inner loops are compiled for the
+//! processor's vector instructions at run time (`pulp`, faer's SIMD layer). The block
+//! structure of `T` is then made explicit. Defective matrices (repeated poles, Jordan
+//! blocks) are fine here: nothing goes through eigenvectors.
 //!
 //! ```
 //! use observer_design::schur::RealSchur;
@@ -15,7 +27,12 @@
 //! assert!((&back - &a).norm_max() < 1e-14);
 //! ```
 
+mod aed;
 mod francis;
+mod multishift;
+mod swap;
+mod sweep;
+mod window;
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::evd::hessenberg::{hessenberg_in_place, hessenberg_in_place_scratch};
@@ -38,7 +55,7 @@ pub struct RealSchur {
 
 /// The Schur iteration did not converge.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("the real Schur (Francis QR) iteration did not converge for a {n}x{n} matrix")]
+#[error("the real Schur (QR) iteration did not converge for a {n}x{n} matrix")]
 pub struct SchurError {
     /// Matrix dimension.
     pub n: usize,
@@ -51,7 +68,7 @@ impl RealSchur {
         let (h, q) = hessenberg(a);
         let mut hv: Vec<f64> = (0..n * n).map(|k| h[(k % n, k / n)]).collect();
         let mut zv: Vec<f64> = (0..n * n).map(|k| q[(k % n, k / n)]).collect();
-        francis::schur_in_place(&mut hv, &mut zv, n).map_err(|_| SchurError { n })?;
+        multishift::schur_in_place(&mut hv, &mut zv, n).map_err(|_| SchurError { n })?;
         let u = Mat::from_fn(n, n, |i, j| zv[i + j * n]);
         let mut t = Mat::from_fn(n, n, |i, j| if i > j + 1 { 0.0 } else { hv[i + j * n] });
         // Make the block structure explicit: a subdiagonal entry is either kept (2x2 block)
@@ -239,11 +256,105 @@ mod tests {
     }
 
     #[test]
-    fn a_jordan_block_of_size_twenty() {
-        // defective: the eigenvalues are only determined to eps^(1/20), but the Schur form
-        // itself is backward stable
-        let n = 20;
-        let a = Mat::from_fn(n, n, |i, j| {
+    fn multishift_sizes_and_structures() {
+        // from n = 75 on the multishift driver runs (deflation windows, bulge chains,
+        // block swaps); a second method checks the eigenvalues (faer's QR)
+        let mut rng = crate::placement::Random::seeded(11);
+        for n in [75usize, 76, 99, 151, 230] {
+            check(&Mat::from_fn(n, n, |_, _| rng.normal()));
+            // symmetric: every eigenvalue real, so the windows deflate 1x1 blocks only
+            let g = Mat::from_fn(n, n, |_, _| rng.normal());
+            check(&Mat::from_fn(n, n, |i, j| g[(i, j)] + g[(j, i)]));
+            // skew plus a small diagonal: complex pairs only (2x2 swaps everywhere)
+            check(&Mat::from_fn(n, n, |i, j| {
+                g[(i, j)] - g[(j, i)] + if i == j { 1e-3 * i as f64 } else { 0.0 }
+            }));
+        }
+        // block diagonal: exact zero couplings split the active block early
+        let n = 160;
+        let d = Mat::from_fn(n, n, |_, _| rng.normal());
+        check(&Mat::from_fn(n, n, |i, j| {
+            if i / 40 == j / 40 {
+                d[(i, j)]
+            } else {
+                0.0
+            }
+        }));
+        // widely scaled: the tests are relative
+        let a = Mat::from_fn(120, 120, |_, _| rng.normal());
+        for scale in [1e-150, 1e150] {
+            check(&Mat::from_fn(120, 120, |i, j| scale * a[(i, j)]));
+        }
+    }
+
+    #[test]
+    fn large_defective_and_companion_matrices() {
+        // defective and terribly conditioned eigenvalues (a Jordan block of 120, the
+        // companion matrix of (s + 1)^100, the GESO error matrix's form): only the
+        // backward-stable properties can be checked, and must hold
+        let jordan = jordan_block(120);
+        let n = 100;
+        let mut binom = vec![1.0_f64; n + 1];
+        for k in 1..=n {
+            binom[k] = binom[k - 1] * (n + 1 - k) as f64 / k as f64;
+        }
+        // scaled so that the coefficients stay representable: (s + 1)^n -> companion of
+        // the monic polynomial with coefficients binom[k]
+        let companion = Mat::from_fn(n, n, |i, j| {
+            if i == 0 {
+                -binom[j + 1] / 1e20
+            } else if i == j + 1 {
+                1.0
+            } else {
+                0.0
+            }
+        });
+        for a in [jordan, companion] {
+            let n = a.nrows();
+            let s = RealSchur::new(a.as_ref()).unwrap();
+            let back = &s.u * &s.t * s.u.transpose();
+            let scale = a.norm_l2();
+            assert!((&back - &a).norm_l2() <= 10.0 * f64::EPSILON * n as f64 * scale);
+            let ortho = s.u.transpose() * &s.u - Mat::<f64>::identity(n, n);
+            assert!(ortho.norm_l2() <= 10.0 * f64::EPSILON * n as f64);
+            assert_eq!(s.blocks.iter().map(|b| b.1).sum::<usize>(), n);
+        }
+    }
+
+    #[test]
+    fn random_draws_across_sizes_and_families() {
+        // 24 draws: size in 2..=260, one of four families, every property of `check`
+        let mut rng = crate::placement::Random::seeded(2026);
+        for draw in 0..24 {
+            let n = 2 + (rng.uniform() * 259.0) as usize;
+            let g = Mat::from_fn(n, n, |_, _| rng.normal());
+            let a = match draw % 4 {
+                0 => g,
+                1 => Mat::from_fn(n, n, |i, j| g[(i, j)] + g[(j, i)]),
+                2 => Mat::from_fn(n, n, |i, j| {
+                    // stable and strongly non-normal: upper part much larger
+                    if i > j {
+                        0.01 * g[(i, j)]
+                    } else {
+                        g[(i, j)] * if i == j { 1.0 } else { 10.0 }
+                    }
+                }),
+                _ => Mat::from_fn(n, n, |i, j| {
+                    // upper Hessenberg with some exact zero subdiagonal entries
+                    if i > j + 1 || (i == j + 1 && i % 17 == 0) {
+                        0.0
+                    } else {
+                        g[(i, j)]
+                    }
+                }),
+            };
+            check(&a);
+        }
+    }
+
+    /// The `n x n` Jordan block of eigenvalue -1.
+    fn jordan_block(n: usize) -> Mat<f64> {
+        Mat::from_fn(n, n, |i, j| {
             if i == j {
                 -1.0
             } else if j == i + 1 {
@@ -251,7 +362,14 @@ mod tests {
             } else {
                 0.0
             }
-        });
+        })
+    }
+
+    #[test]
+    fn a_jordan_block_of_size_twenty() {
+        // defective: the eigenvalues are only determined to eps^(1/20), but the Schur form
+        // itself is backward stable
+        let a = jordan_block(20);
         let s = RealSchur::new(a.as_ref()).unwrap();
         let back = &s.u * &s.t * s.u.transpose();
         assert!((&back - &a).norm_l2() < 1e-13);
