@@ -1,4 +1,4 @@
-"""The README's design-choice table: `geso analyze` (sampled loop, the stage's y axis with
+"""The design-choice table of docs/guide/bandwidth.md: `geso analyze` (sampled loop, the stage's y axis with
 its 50 us current lag, interval compensation, 1 nm white sensor noise) over the observer
 order m at w_o = 300 rad/s and over w_o at m = 5. Needs the release build
 (`cargo build --release -p apps`). Prints markdown."""

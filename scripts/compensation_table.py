@@ -1,4 +1,4 @@
-"""The README's hold / interval / continuous-time table from the eps_sweep of four
+"""The hold / interval / continuous-time table of docs/results.md from the eps_sweep of four
 `geso simulate` runs (scripts/regenerate-figures.sh writes them). Prints markdown."""
 import json
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The worst-case cost table of the README's contract ("Inside the ranges below every command
+# The worst-case cost table of the error contract (docs/guide/errors-and-ranges.md) ("Inside the ranges below every command
 # finishes within 5 s of CPU and 500 MB"): CPU seconds (user + system) and peak resident
 # memory of the costliest requests inside the documented ranges, by /usr/bin/time (GNU
 # time: apt-get install time), on whatever machine runs it (print `lscpu` beside it; a

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The embedded cost table of the README ("Running on the controller"): instructions, FPU
+# The embedded cost table of docs/guide/controller.md: instructions, FPU
 # operations and estimated cycles of one observer step on the Cortex-M4F and Cortex-M7, the
 # generated code beside nalgebra's SMatrix, counted in the firmware under QEMU (see
 # tests/pil/src/host/cost.rs). Needs scripts/install-test-deps.sh.

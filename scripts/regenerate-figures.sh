@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Regenerates every figure and table under docs/figures that the README shows: the paper
+# Regenerates every figure and table under docs/figures that the README, the guide and
+# docs/results.md show: the linear-motor axis of the README's tour, the paper
 # scenario (realistic set-up and --setup paper), hold vs interval compensation vs the
 # continuous-time loop, the five sweeps, and the Bode figure and design table of geso
 # analyze. Takes about 20 s after the release build.
@@ -8,6 +9,8 @@ cd "$(dirname "$0")/.."
 cargo build -q --release -p geso
 geso=./target/release/geso
 $geso simulate --scenario paper --out docs/figures
+(cd examples/linear-motor && ../../$geso simulate --plant lm.toml --trajectory move.csv \
+  --design design.json --out ../../docs/figures/linear-motor)
 $geso simulate --scenario paper --setup paper --out docs/figures/paper-setup
 $geso simulate --scenario paper --compensation hold --out docs/figures/hold
 $geso simulate --scenario paper --observer continuous --timing continuous --out docs/figures/continuous

@@ -1,7 +1,7 @@
 //! Safe output files: checked before anything is written, written to a unique temporary
 //! file in the target's folder, renamed over the target only when complete.
 //!
-//! The rules (the README's "Output files"):
+//! The rules (docs/guide/errors-and-ranges.md, "Output files"):
 //!
 //! * only regular files are replaced: a device, FIFO or socket at the path is refused, and
 //!   so is a symbolic link (geso does not write through links at a file path; a folder

@@ -102,7 +102,7 @@ pub struct LoopArgs {
     #[arg(long, value_enum, default_value_t = ScenarioArg::Paper)]
     pub scenario: ScenarioArg,
     /// Stage parameter file (TOML, units and ranges as in stage-model/params/default.toml
-    /// and the README).
+    /// and docs/guide/errors-and-ranges.md).
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Control law.
@@ -157,11 +157,11 @@ pub struct LoopArgs {
     #[arg(long)]
     pub runtime_observer: bool,
     /// A user's own axis from a plant file (TOML: mass, damping, force limit, sensor and
-    /// disturbances; see the README): the sampled loop runs around it instead of the stage.
+    /// disturbances; see docs/guide/simulating.md): the sampled loop runs around it instead of the stage.
     #[arg(long, conflicts_with_all = ["config", "setup"])]
     pub plant: Option<PathBuf>,
     /// A reference trajectory from a CSV file (columns t, then per axis its position and
-    /// optionally <axis>_vel, <axis>_acc; see the README) instead of --scenario.
+    /// optionally <axis>_vel, <axis>_acc; see docs/guide/simulating.md) instead of --scenario.
     #[arg(long)]
     pub trajectory: Option<PathBuf>,
     /// A design file written by `geso design -o FILE` with --sample-time: the observer's

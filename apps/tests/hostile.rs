@@ -1,6 +1,6 @@
 //! Hostile input: every subcommand against values outside and at the edges of its documented
 //! ranges, broken stage files, and unusable `--out` paths. Each case asserts the error
-//! contract of the README:
+//! contract of the guide (`docs/guide/errors-and-ranges.md`):
 //!
 //! * exit 0, 1 or 2, never a signal, a panic or a hang (a run is killed after 60 s, far
 //!   above the few seconds any case needs: a hang guard, not a speed test);
@@ -726,10 +726,13 @@ fn runs_that_diverge_or_saturate_are_marked_as_such() {
 
 #[test]
 fn the_readme_and_the_help_state_the_ranges() {
-    let readme = include_str!("../../README.md");
+    let readme = include_str!("../../docs/guide/errors-and-ranges.md");
     for r in stage_model::params::RANGES {
         let row = format!("| `{}` | {} |", r.name, r.rule);
-        assert!(readme.contains(&row), "the README lacks the row {row}");
+        assert!(
+            readme.contains(&row),
+            "the guide's ranges lack the row {row}"
+        );
     }
     let dir = scratch("help");
     let cases: &[(&str, &[&str])] = &[

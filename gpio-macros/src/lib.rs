@@ -33,8 +33,13 @@
 //! `input_gain` (one number or one per axis), `kappa` (default 1), `fma` (default `false`;
 //! `fma = true` fuses every multiply-add with `mul_add`, which needs `std` and pays off only
 //! where the target's FMA instruction is enabled at compile time, such as `-C
-//! target-feature=+fma` on x86-64; elsewhere `mul_add` is a slow library call). Mistakes are
-//! compile errors at the offending token:
+//! target-feature=+fma` on x86-64; elsewhere `mul_add` is a slow library call), and
+//! `design = "FILE"`: a design file written by `geso design -o FILE` or `geso tune -o FILE`
+//! (JSON or TOML, the path relative to the crate's `Cargo.toml`; cargo rebuilds when it
+//! changes), which replaces the design keys (`fma` may be added). The file's spec is
+//! designed again and a file whose numbers are no longer its spec's design is refused, so
+//! firmware never builds from stale gains. Mistakes are compile errors at the offending
+//! token:
 //!
 //! ```compile_fail
 //! use gpio_macros::Geso;

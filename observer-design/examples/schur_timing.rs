@@ -1,6 +1,6 @@
 //! The real Schur step of the Lyapunov solver against nalgebra's Schur (the one it used
 //! before), and the whole dense solve, at n = 400 on the matrices of `lyapunov_timing`: the
-//! best of 15 alternating runs each (ms). Used by the README's "Against LAPACK" paragraph.
+//! best of 15 alternating runs each (ms). Used by the "Against LAPACK" paragraph of docs/results.md.
 //!
 //! Run: `cargo run --release -p observer-design --example schur_timing`
 

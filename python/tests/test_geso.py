@@ -213,11 +213,11 @@ def test_the_readme_session_runs_as_written(tmp_path, monkeypatch):
     import doctest
     import re
 
-    text = (ROOT / "README.md").read_text()
-    section = text[text.index("## Python: `pip install ./python`"):]
+    text = (ROOT / "docs" / "guide" / "python.md").read_text()
+    section = text[text.index("# Python: `pip install ./python`"):]
     block = re.search(r"```python\n(.*?)```", section, re.S).group(1)
     monkeypatch.chdir(tmp_path)
-    test = doctest.DocTestParser().get_doctest(block, {}, "README", "README.md", 0)
+    test = doctest.DocTestParser().get_doctest(block, {}, "guide", "docs/guide/python.md", 0)
     runner = doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)
     runner.run(test)
     result = runner.summarize(verbose=False)

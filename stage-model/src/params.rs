@@ -397,7 +397,7 @@ pub struct KeyRange {
     pub min: f64,
     /// largest allowed value
     pub max: f64,
-    /// the rule as written in error messages and the README
+    /// the rule as written in error messages and docs/guide/errors-and-ranges.md
     pub rule: &'static str,
 }
 

@@ -1,4 +1,4 @@
-//! The embedded cost table of the README ("Running on the controller"): builds the firmware
+//! The embedded cost table of docs/guide/controller.md: builds the firmware
 //! for the Cortex-M4F (the target's default ARMv7E-M code and `-C target-cpu=cortex-m4`) and
 //! the Cortex-M7 (`-C target-cpu=cortex-m7`), runs eight samples of the paper run under QEMU
 //! with every executed instruction logged, and prints per step (`correct` + `predict`) the
