@@ -4,7 +4,9 @@
 # for compliance), installs it into a fresh virtual environment, adds the test
 # dependencies (pytest, scipy, python-control, pandas, matplotlib, nbclient) and runs the
 # pytest suite, from the root and from python/, and executes python/examples/your_axis.ipynb. The round-trip
-# tests call the `geso` binary of target/debug (built here if missing).
+# tests call the `geso` binary at $GESO_BIN, or else the one of target/debug, built here
+# (.ci/run passes the binary its tests have just built: a dev build of it here compiled 32
+# crates again, about 190 s).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 venv=target/python-venv
@@ -19,7 +21,9 @@ scripts/build-wheel.sh
 echo "the wheel built in $(( $(date +%s) - start )) s (cold in a clean clone: the cost of a cold pip install ./python)"
 python -m pip install -q target/wheels/geso-*manylinux2014_x86_64*.whl
 python -m pip install -q pytest scipy control pandas matplotlib nbclient nbformat ipykernel
-cargo build -q -p geso --bin geso
+if [ -z "${GESO_BIN:-}" ]; then
+  cargo build -q -p geso --bin geso
+fi
 python -m pytest -q python/tests
 # from inside python/ as well (the source folder must not shadow the installed package)
 (cd python && python -m pytest -q tests -k "names_itself")
