@@ -41,17 +41,16 @@ pub(super) fn move_up(t: &mut [f64], q: &mut [f64], m: usize, from: usize, to: u
         if here < to + above || !swap(t, q, m, here - above, above, size) {
             return;
         }
+        // a 2x2 block may come out of the swap split into two real eigenvalues: the next
+        // round measures the block at its new place again and moves on with its first
         here -= above;
-        // a 2x2 block may come out of the swap split into two real eigenvalues: move on
-        // with its first
-        let _ = size;
     }
 }
 
 /// A 3-element reflector `I - tau u u^T` mapping `x` onto a multiple of `e_pivot`
 /// (LAPACK `dlarfg` with the pivot anywhere): returns `(u, tau)`, `u[pivot] = 1`.
 fn reflector3(x: [f64; 3], pivot: usize) -> ([f64; 3], f64) {
-    let others: Vec<usize> = (0..3).filter(|&i| i != pivot).collect();
+    let others = [[1, 2], [0, 2], [0, 1]][pivot];
     let mut tail = [x[others[0]], x[others[1]]];
     let (_, tau) = reflector(x[pivot], &mut tail);
     let mut u = [0.0; 3];

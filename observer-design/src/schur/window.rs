@@ -96,46 +96,46 @@ pub(super) fn apply_far(
     let w = q - p;
     let mut hm = MatMut::from_column_major_slice_mut(h, n, n);
     if q < n {
-        let cols = n - q;
-        resize(tmp, w, cols);
-        let mut t = tmp.as_mut().submatrix_mut(0, 0, w, cols);
-        matmul(
+        transform(
+            hm.as_mut().submatrix_mut(p, q, w, n - q),
+            u,
+            Side::Left,
+            tmp,
+        );
+    }
+    if p > 0 {
+        transform(hm.as_mut().submatrix_mut(0, p, p, w), u, Side::Right, tmp);
+    }
+    let mut zm = MatMut::from_column_major_slice_mut(z, n, n);
+    transform(zm.as_mut().submatrix_mut(0, p, n, w), u, Side::Right, tmp);
+}
+
+/// Which side of a block [`transform`] multiplies.
+#[derive(Clone, Copy)]
+enum Side {
+    /// `B <- U^T B`.
+    Left,
+    /// `B <- B U`.
+    Right,
+}
+
+/// `block <- U^T block` or `block <- block U`, through the scratch `tmp`.
+fn transform(mut block: MatMut<'_, f64>, u: MatRef<'_, f64>, side: Side, tmp: &mut Mat<f64>) {
+    let (rows, cols) = (block.nrows(), block.ncols());
+    resize(tmp, rows, cols);
+    let mut t = tmp.as_mut().submatrix_mut(0, 0, rows, cols);
+    match side {
+        Side::Left => matmul(
             t.as_mut(),
             Accum::Replace,
             u.transpose(),
-            hm.as_ref().submatrix(p, q, w, cols),
+            block.as_ref(),
             1.0,
             Par::Seq,
-        );
-        hm.as_mut()
-            .submatrix_mut(p, q, w, cols)
-            .copy_from(t.as_ref());
+        ),
+        Side::Right => matmul(t.as_mut(), Accum::Replace, block.as_ref(), u, 1.0, Par::Seq),
     }
-    if p > 0 {
-        resize(tmp, p, w);
-        let mut t = tmp.as_mut().submatrix_mut(0, 0, p, w);
-        matmul(
-            t.as_mut(),
-            Accum::Replace,
-            hm.as_ref().submatrix(0, p, p, w),
-            u,
-            1.0,
-            Par::Seq,
-        );
-        hm.as_mut().submatrix_mut(0, p, p, w).copy_from(t.as_ref());
-    }
-    let mut zm = MatMut::from_column_major_slice_mut(z, n, n);
-    resize(tmp, n, w);
-    let mut t = tmp.as_mut().submatrix_mut(0, 0, n, w);
-    matmul(
-        t.as_mut(),
-        Accum::Replace,
-        zm.as_ref().submatrix(0, p, n, w),
-        u,
-        1.0,
-        Par::Seq,
-    );
-    zm.as_mut().submatrix_mut(0, p, n, w).copy_from(t.as_ref());
+    block.copy_from(t.as_ref());
 }
 
 /// Grows the scratch matrix to at least `rows x cols`.
