@@ -268,24 +268,26 @@ pub fn spec_from_args(args: &SpecArgs) -> Result<DesignSpec, Failure> {
 /// report for inputs inside the ranges is a valid request that cannot be carried out, exit 1.
 pub fn design_failure(e: DesignError) -> Failure {
     use observer_design::bound::BoundError;
+    use observer_design::design::SpecError;
     use observer_design::discrete::DiscretizeError;
+    use observer_design::discrete::GainsError;
     use observer_design::model::ModelError;
     let flag: String = match &e {
-        DesignError::Range(r) => format!("--{}", r.name.replace('_', "-")),
+        DesignError::Spec(SpecError::Range(r)) => format!("--{}", r.name.replace('_', "-")),
         DesignError::Model(ModelError::Order { .. }) => "--order".into(),
         DesignError::Model(ModelError::Axes { .. }) => "--axes".into(),
         DesignError::Model(ModelError::InputGain { .. } | ModelError::InputGainCount { .. }) => {
             "--input-gain".into()
         }
-        DesignError::Poles(PoleError::Bandwidth { .. }) => "--bandwidth".into(),
-        DesignError::Poles(_) | DesignError::PoleListCount { .. } | DesignError::PoleSpec => {
-            "--poles".into()
-        }
+        DesignError::Spec(SpecError::Poles(PoleError::Bandwidth { .. })) => "--bandwidth".into(),
+        DesignError::Spec(_) => "--poles".into(),
         DesignError::Bound(BoundError::Kappa { .. }) => "--kappa".into(),
-        DesignError::Discretize(DiscretizeError::SampleTime { .. }) => "--sample-time".into(),
+        DesignError::Discretize(DiscretizeError::Gains(GainsError::SampleTime { .. })) => {
+            "--sample-time".into()
+        }
         _ => String::new(),
     };
-    let message = if let DesignError::Range(r) = &e {
+    let message = if let DesignError::Spec(SpecError::Range(r)) = &e {
         format!("{flag} {}: {}", r.value, r.rule)
     } else if flag.is_empty() {
         format!("the design cannot be computed: {e}")

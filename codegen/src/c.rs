@@ -9,8 +9,8 @@
 
 use crate::coefficients::{coefficients, Float};
 use crate::rounding::rounding_bound;
+use crate::Source;
 use crate::{CodegenError, OpCount};
-use observer_design::Design;
 use std::fmt::Write as _;
 
 /// C header and source of the observer.
@@ -61,25 +61,30 @@ fn num(float: Float, v: f64) -> String {
 }
 
 /// Generates the C99 `f64` (`double`) observer for `design` with type name `name`.
-pub fn generate_c(design: &Design, name: &str) -> Result<CCode, CodegenError> {
+pub fn generate_c(design: &(impl Source + ?Sized), name: &str) -> Result<CCode, CodegenError> {
     generate_c_float(design, name, Float::F64)
 }
 
 /// Generates the C99 observer in `double` or, with [`Float::F32`], in `float` with the
 /// scaled state of [`crate::coefficients`] (see module docs).
-pub fn generate_c_float(design: &Design, name: &str, float: Float) -> Result<CCode, CodegenError> {
+pub fn generate_c_float(
+    design: &(impl Source + ?Sized),
+    name: &str,
+    float: Float,
+) -> Result<CCode, CodegenError> {
     generate_c_files(design, name, float, &format!("{}.h", snake_case(name)))
 }
 
 /// [`generate_c_float`] for a header written as `header_file` (the name the source's
 /// `#include` uses, for example `x.h` when the files are `x.h` and `x.c`).
 pub fn generate_c_files(
-    design: &Design,
+    design: &(impl Source + ?Sized),
     name: &str,
     float: Float,
     header_file: &str,
 ) -> Result<CCode, CodegenError> {
-    let d = design.discrete.as_ref().ok_or(CodegenError::NoSampleTime)?;
+    let design = &*design.to_sampled()?;
+    let d = design;
     let valid = name.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
         && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
     if !valid {

@@ -10,7 +10,7 @@
 //!   constant and every scale factor is checked to be a normal `f32`.
 
 use crate::CodegenError;
-use observer_design::Design;
+use crate::Source;
 
 /// Floating-point type of the generated code.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -114,8 +114,12 @@ fn check_f32(what: &str, v: f64) -> Result<(), CodegenError> {
 }
 
 /// The coefficients of `design` for `float` (see module docs).
-pub fn coefficients(design: &Design, float: Float) -> Result<Coefficients, CodegenError> {
-    let d = design.discrete.as_ref().ok_or(CodegenError::NoSampleTime)?;
+pub fn coefficients(
+    design: &(impl Source + ?Sized),
+    float: Float,
+) -> Result<Coefficients, CodegenError> {
+    let design = &*design.to_sampled()?;
+    let d = design;
     let n = design.order + 2;
     let t = d.sample_time;
     let split = |h: f64| -> Vec<[f64; 2]> {
@@ -141,7 +145,7 @@ pub fn coefficients(design: &Design, float: Float) -> Result<Coefficients, Codeg
     };
     let axes: Vec<AxisCoefficients> = (0..design.axes)
         .map(|a| AxisCoefficients {
-            gains: (0..n).map(|i| scale[i] * d.gains[a][i]).collect(),
+            gains: (0..n).map(|i| scale[i] * d.discrete_gains[a][i]).collect(),
             phi: phi.clone(),
             gamma: (0..n).map(|i| scale[i] * d.gamma[a][i]).collect(),
         })

@@ -1,6 +1,7 @@
 //! The expansion of `#[derive(Geso)]` (the `gpio-macros` crate is a thin shell over
 //! [`expand`]): parse the `#[geso(...)]` attributes, validate every key and the state field,
-//! design the observer with `observer-design` at compile time, and emit the `impl`.
+//! design the observer with `observer-core` at compile time (the gains of `observer-design`,
+//! bit for bit, without its linear-algebra stack), and emit the `impl`.
 //!
 //! ```text
 //! #[derive(Geso)]
@@ -28,8 +29,10 @@ use crate::coefficients::{coefficients, Float};
 use crate::rounding::rounding_bound;
 use crate::rust::{doc_lines, expand_impl, Arithmetic, StateField};
 use num_complex::Complex64;
-use observer_design::poles::{format_pole, parse_pole};
-use observer_design::{Design, DesignSpec, PoleSet};
+use observer_core::design_file::FileFormat;
+use observer_core::poles::{format_pole, parse_pole, PoleSet};
+use observer_core::sampled::{SampledDesign, SampledError};
+use observer_core::spec::{DesignSpec, SpecError};
 use proc_macro2::TokenStream;
 use quote::{quote, ToTokens};
 use syn::punctuated::Punctuated;
@@ -424,14 +427,15 @@ fn design_path(name: &str) -> std::path::PathBuf {
     }
 }
 
-/// The spec of `design = "FILE"`: read, version-checked and re-designed by
-/// `observer_design::design_file`; the other design keys must be absent.
+/// The design of `design = "FILE"`: read, version-checked, designed again from its spec and
+/// its numbers checked by `observer_core::design_file`; the other design keys must be
+/// absent.
 fn design_file_spec(
     d: &Located<String>,
     attrs: &Attrs,
     field: Option<&Field>,
     errors: &mut Errors,
-) -> Option<DesignSpec> {
+) -> Option<Spec> {
     let given: Vec<&str> = [
         ("order", attrs.order.is_some()),
         ("axes", attrs.axes.is_some()),
@@ -468,15 +472,14 @@ fn design_file_spec(
             return None;
         }
     };
-    let format = observer_design::design_file::FileFormat::of_path(&path);
-    let file = match observer_design::design_file::DesignFile::parse(&text, format) {
+    let file = match observer_core::design_file::read(&text, FileFormat::of_path(&path)) {
         Ok(f) => f,
         Err(e) => {
             errors.at(&d.tokens, format!("design = {:?}: {e}", d.value));
             return None;
         }
     };
-    let spec = file.spec;
+    let spec = &file.spec;
     if spec.sample_time.is_none() {
         errors.at(
             &d.tokens,
@@ -507,7 +510,19 @@ fn design_file_spec(
     if errors.0.is_some() || field.is_none() {
         return None;
     }
-    Some(spec)
+    match file.sampled() {
+        Ok(design) => Some(Spec::File(design)),
+        Err(e) => {
+            errors.at(&d.tokens, format!("design = {:?}: {e}", d.value));
+            None
+        }
+    }
+}
+
+/// A validated request: keys, or the design of a design file (its numbers checked).
+enum Spec {
+    Keys(DesignSpec),
+    File(SampledDesign),
 }
 
 fn validate(
@@ -515,7 +530,7 @@ fn validate(
     attrs: &Attrs,
     field: Option<&Field>,
     errors: &mut Errors,
-) -> Option<DesignSpec> {
+) -> Option<Spec> {
     if let Some(d) = &attrs.design {
         return design_file_spec(d, attrs, field, errors);
     }
@@ -668,7 +683,7 @@ fn validate(
     if errors.0.is_some() || field.is_none() {
         return None;
     }
-    Some(DesignSpec {
+    Some(Spec::Keys(DesignSpec {
         order: order?,
         axes: axes?,
         bandwidth: attrs.bandwidth.as_ref().map(|b| b.value),
@@ -677,7 +692,7 @@ fn validate(
         kappa: attrs.kappa.as_ref().map_or(1.0, |k| k.value),
         q: None,
         sample_time,
-    })
+    }))
 }
 
 /// Methods with the right signatures but no design, emitted next to the errors.
@@ -718,23 +733,17 @@ pub const COARSE_MODULUS_T: f64 = 1.0;
 /// A compile-time warning at `sample_time` when the design's `max|s| T` is above
 /// [`COARSE_MODULUS_T`]: stable Rust has no warning API for derives, so the warning is the
 /// use of a deprecated constant whose note says why (`#[allow(deprecated)]` silences it).
-fn coarse_sampling_warning(design: &Design, at: Option<&Located<f64>>) -> TokenStream {
-    let Some(d) = &design.discrete else {
-        return TokenStream::new();
-    };
-    let modulus = design
-        .poles
-        .iter()
-        .map(|p| p.max_modulus())
-        .fold(0.0_f64, f64::max);
+fn coarse_sampling_warning(design: &SampledDesign, at: Option<&Located<f64>>) -> TokenStream {
+    let d = design;
+    let modulus = design.max_modulus();
     let wt = modulus * d.sample_time;
     if !(wt > COARSE_MODULUS_T) {
         return TokenStream::new();
     }
     let note = format!(
         "max|s| T = {wt:.3} (sample_time = {}, fastest pole |s| = {}): the fastest observer pole decays by e^-{wt:.2} = {:.2e} per sample, a coarse sampled design (typical is below {COARSE_MODULUS_T}; the paper's is 0.03); it is accepted up to 10. Sample faster or lower the bandwidth, or allow(deprecated) if intended",
-        observer_design::limits::num(d.sample_time),
-        observer_design::limits::num(modulus),
+        observer_core::limits::num(d.sample_time),
+        observer_core::limits::num(modulus),
         (-wt).exp()
     );
     let span = at
@@ -765,8 +774,12 @@ pub fn expand(input: TokenStream) -> TokenStream {
         .clone()
         .unwrap_or_else(|| input.ident.to_token_stream());
     if let (Some(spec), Some(f), None) = (spec, &field, &errors.0) {
+        let designed = match spec {
+            Spec::File(design) => Ok(design),
+            Spec::Keys(keys) => SampledDesign::new(&keys),
+        };
         // an input outside its documented range is reported at that key
-        if let Err(observer_design::DesignError::Range(r)) = Design::new(&spec) {
+        if let Err(SampledError::Spec(SpecError::Range(r))) = &designed {
             let tokens = match r.name {
                 "order" => attrs.order.as_ref().map(|a| a.tokens.clone()),
                 "axes" => attrs.axes.as_ref().map(|a| a.tokens.clone()),
@@ -782,7 +795,7 @@ pub fn expand(input: TokenStream) -> TokenStream {
             let stub = fallback(&input.ident, f);
             return quote! { #errs #stub };
         }
-        let generated = Design::new(&spec)
+        let generated = designed
             .map_err(|e| format!("observer design failed: {e}"))
             .and_then(|design| {
                 let c = coefficients(&design, f.float).map_err(|e| e.to_string())?;

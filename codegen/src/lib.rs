@@ -1,6 +1,7 @@
 //! Generated fixed-size GESO code.
 //!
-//! From a [`Design`] with a sample time, [`generate`] emits the discrete current observer of
+//! From a design with a sample time ([`Source`]: `observer_design::Design` or the
+//! derive's [`SampledDesign`]), [`generate`] emits the discrete current observer of
 //! `observer_design::discrete` as a `proc_macro2::TokenStream`: a `Copy` struct holding
 //! `[[f64; m + 2]; axes]`, with `correct(y)` and `predict(u)` fully unrolled and only the
 //! non-zero terms of `Phi` (upper-triangular Toeplitz), `Gamma` and `L_c`. The generated code
@@ -31,8 +32,32 @@ pub use coefficients::Float;
 pub use rounding::RoundingBound;
 pub use rust::generate_float;
 
-use observer_design::Design;
+pub use observer_core::sampled::SampledDesign;
 use proc_macro2::TokenStream;
+use std::borrow::Cow;
+
+/// What the generators read: a design with a sample time. [`SampledDesign`] (the derive's
+/// path, `observer-core` only) and, with the default feature `design`,
+/// `observer_design::Design` (its discrete part, the same numbers bit for bit).
+pub trait Source {
+    /// The sampled design, or [`CodegenError::NoSampleTime`].
+    fn to_sampled(&self) -> Result<Cow<'_, SampledDesign>, CodegenError>;
+}
+
+impl Source for SampledDesign {
+    fn to_sampled(&self) -> Result<Cow<'_, SampledDesign>, CodegenError> {
+        Ok(Cow::Borrowed(self))
+    }
+}
+
+#[cfg(feature = "design")]
+impl Source for observer_design::Design {
+    fn to_sampled(&self) -> Result<Cow<'_, SampledDesign>, CodegenError> {
+        self.sampled_design()
+            .map(Cow::Owned)
+            .ok_or(CodegenError::NoSampleTime)
+    }
+}
 
 /// Errors of the generator.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -84,16 +109,17 @@ pub struct Generated {
 
 /// Operations of one `correct` + `predict` step of the generated `f64` code (see
 /// [`coefficients::Coefficients::ops`]).
-pub fn op_count(design: &Design) -> Result<OpCount, CodegenError> {
-    Ok(coefficients::coefficients(design, Float::F64)?.ops())
+pub fn op_count(design: &(impl Source + ?Sized)) -> Result<OpCount, CodegenError> {
+    Ok(coefficients::coefficients(&*design.to_sampled()?, Float::F64)?.ops())
 }
 
 /// Generates the `f64` observer type `name` for `design` (see the crate docs).
-pub fn generate(design: &Design, name: &str) -> Result<Generated, CodegenError> {
+pub fn generate(design: &(impl Source + ?Sized), name: &str) -> Result<Generated, CodegenError> {
     rust::generate_float(design, name, Float::F64)
 }
 
-/// Formats generated code with prettyplease.
+/// Formats generated code with prettyplease (default feature `pretty`).
+#[cfg(feature = "pretty")]
 pub fn to_source(g: &Generated) -> Result<String, CodegenError> {
     let file: syn::File =
         syn::parse2(g.tokens.clone()).map_err(|e| CodegenError::Parse(e.to_string()))?;

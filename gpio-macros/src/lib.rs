@@ -1,7 +1,10 @@
 //! `#[derive(Geso)]`: an unrolled fixed-size GESO, designed at compile time.
 //!
-//! The gains are computed by `observer-design` while the crate compiles; the expansion is
-//! `codegen::derive::expand` (this crate is only the proc-macro shell). The struct has one
+//! The gains are computed while the crate compiles by `observer-core`, the light core of
+//! `observer-design` (the same functions, so the same gains bit for bit as `geso design`,
+//! without the linear-algebra stack: a fresh crate with this one dependency compiles 28
+//! crates); the expansion is `codegen::derive::expand` (this crate is only the proc-macro
+//! shell). The struct has one
 //! field, the state `[[f64; m + 2]; axes]`; with `[[f32; m + 2]; axes]` the scaled `f32`
 //! code is generated. The generated code uses only `core`.
 //!
@@ -37,8 +40,10 @@
 //! `design = "FILE"`: a design file written by `geso design -o FILE` or `geso tune -o FILE`
 //! (JSON or TOML, the path relative to the crate's `Cargo.toml`; cargo rebuilds when it
 //! changes), which replaces the design keys (`fma` may be added). The file's spec is
-//! designed again and a file whose numbers are no longer its spec's design is refused, so
-//! firmware never builds from stale gains. Mistakes are compile errors at the offending
+//! designed again and a file whose numbers the code is built from (poles, gains, `Phi`,
+//! `Gamma`, the discrete gains) are no longer its spec's design is refused, so firmware
+//! never builds from stale gains; the bounds a file holds are checked by the commands that
+//! read them (`geso bound --design FILE`, ...), which need the full design. Mistakes are compile errors at the offending
 //! token:
 //!
 //! ```compile_fail

@@ -28,56 +28,9 @@ pub struct Balanced {
 /// Balances `a` by powers of two so that the 1-norms of row `i` and column `i` of
 /// `D^-1 A D` are comparable (the LAPACK `dgebal` iteration without permutations).
 pub fn balance(a: MatRef<'_, f64>) -> Balanced {
-    let n = a.nrows();
-    let mut b = a.to_owned();
-    let mut d = vec![1.0_f64; n];
-    let radix = 2.0_f64;
-    let mut converged = false;
-    let mut sweeps = 0;
-    while !converged && sweeps < 200 {
-        converged = true;
-        sweeps += 1;
-        for i in 0..n {
-            let mut c = 0.0;
-            let mut r = 0.0;
-            for j in 0..n {
-                if j != i {
-                    c += b[(j, i)].abs();
-                    r += b[(i, j)].abs();
-                }
-            }
-            if c == 0.0 || r == 0.0 {
-                continue;
-            }
-            let s = c + r;
-            let mut f = 1.0;
-            let mut cc = c;
-            let mut rr = r;
-            while cc < rr / radix {
-                cc *= radix;
-                rr /= radix;
-                f *= radix;
-            }
-            while cc >= rr * radix {
-                cc /= radix;
-                rr *= radix;
-                f /= radix;
-            }
-            if (cc + rr) < 0.95 * s {
-                converged = false;
-                d[i] *= f;
-                // column i scaled by f, row i scaled by 1/f
-                for j in 0..n {
-                    b[(j, i)] *= f;
-                    b[(i, j)] /= f;
-                }
-            }
-        }
-    }
-    Balanced {
-        matrix: b,
-        scale: d,
-    }
+    let mut matrix = a.to_owned();
+    let scale = observer_core::dense::balance_in_place(&mut matrix, a.nrows());
+    Balanced { matrix, scale }
 }
 
 /// `D M D` for a diagonal `D = diag(d)`.

@@ -24,9 +24,7 @@
 //! ```
 
 use crate::bound::{bound9_from_solution, spectral_norm, BoundError, SolverReport};
-use crate::discrete::{
-    axis_discrete, chain_phi, discrete_bound, AxisInput, DiscreteBound, DiscretizeError,
-};
+use crate::discrete::{chain_phi, discrete_bound, AxisInput, DiscreteBound, DiscretizeError};
 use crate::l1::{impulse_l1, L1Error};
 use crate::limits::RangeError;
 use crate::lyapunov::solve_continuous_blocks;
@@ -35,6 +33,7 @@ use crate::observer::DiscreteObserver;
 use crate::placement::chain_gains;
 use crate::poles::{PoleError, PoleSet};
 use faer::Mat;
+pub use observer_core::spec::SpecError;
 use serde::{Deserialize, Serialize};
 
 /// Errors of a complete design.
@@ -43,20 +42,10 @@ pub enum DesignError {
     /// Model description.
     #[error(transparent)]
     Model(#[from] ModelError),
-    /// Poles.
+    /// The spec: an input outside its documented range, the poles, the pole lists
+    /// ([`observer_core::spec::SpecError`]).
     #[error(transparent)]
-    Poles(#[from] PoleError),
-    /// Neither or both of bandwidth and poles.
-    #[error("give exactly one of bandwidth or poles")]
-    PoleSpec,
-    /// Per-axis pole lists do not match the axes.
-    #[error("{got} pole lists given for {axes} axes: give one list, or one per axis")]
-    PoleListCount {
-        /// axes
-        axes: usize,
-        /// lists
-        got: usize,
-    },
+    Spec(#[from] SpecError),
     /// `Q` has the wrong size or is not symmetric positive definite.
     #[error("Q must be a symmetric positive definite {n}x{n} matrix: {detail}")]
     Q {
@@ -74,94 +63,19 @@ pub enum DesignError {
     /// Discretization.
     #[error(transparent)]
     Discretize(#[from] DiscretizeError),
-    /// An input outside its documented range ([`crate::limits`]).
-    #[error(transparent)]
-    Range(#[from] RangeError),
 }
 
-/// What to design. `input_gain` has one entry per axis, or a single entry for all axes.
-///
-/// ```
-/// use observer_design::{Design, DesignSpec, PoleSet};
-/// // one axis of a 2 kg carriage: m = 3, explicit poles, sampled at 5 kHz
-/// let spec = DesignSpec {
-///     order: 3,
-///     axes: 1,
-///     poles: Some(vec![PoleSet::parse_list("-200,-250,-300+40i,-300-40i,-350").unwrap()]),
-///     input_gain: vec![0.5],
-///     sample_time: Some(2e-4),
-///     ..DesignSpec::default()
-/// };
-/// let design = Design::new(&spec).unwrap();
-/// assert_eq!(design.gains[0].len(), 5);
-/// // a spec out of range is an error naming the rule, not a panic
-/// let bad = DesignSpec { order: 0, ..spec };
-/// assert!(Design::new(&bad).unwrap_err().to_string().contains("order"));
-/// ```
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DesignSpec {
-    /// Disturbance model order `m >= 1`.
-    pub order: usize,
-    /// Number of axes `n >= 1`.
-    pub axes: usize,
-    /// Bandwidth `w_o` in rad/s: all `m + 2` poles of every axis at `-w_o`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub bandwidth: Option<f64>,
-    /// Explicit poles (rad/s): one list for all axes, or one list per axis.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub poles: Option<Vec<PoleSet>>,
-    /// Input gains `beta` (1/kg for a stage axis).
-    pub input_gain: Vec<f64>,
-    /// Bound on `|xi^(m)|` (units of xi per s^m).
-    #[serde(default = "one")]
-    pub kappa: f64,
-    /// Weight `Q` of the Lyapunov equation (default: identity), row-major rows.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub q: Option<Vec<Vec<f64>>>,
-    /// Sample time in seconds for the discrete design.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sample_time: Option<f64>,
-}
+pub use observer_core::spec::DesignSpec;
 
-fn one() -> f64 {
-    1.0
-}
-
-impl Default for DesignSpec {
-    fn default() -> Self {
-        Self {
-            order: 5,
-            axes: 3,
-            bandwidth: None,
-            poles: None,
-            input_gain: vec![1.0],
-            kappa: 1.0,
-            q: None,
-            sample_time: None,
-        }
+impl From<PoleError> for DesignError {
+    fn from(e: PoleError) -> Self {
+        Self::Spec(e.into())
     }
 }
 
-impl DesignSpec {
-    /// The paper's stage observer (Section V): `m = 5` for the axes x, y and phi, every pole
-    /// at `-w_o = -300` rad/s, sampled at 10 kHz, input gains `beta = 1/M` of the 8 kg mover
-    /// and its 0.1 kg m^2 inertia.
-    ///
-    /// ```
-    /// let d = observer_design::Design::new(&observer_design::DesignSpec::paper()).unwrap();
-    /// assert_eq!((d.order, d.axes), (5, 3));
-    /// assert!(d.discrete.is_some());
-    /// ```
-    pub fn paper() -> Self {
-        Self {
-            order: 5,
-            axes: 3,
-            bandwidth: Some(300.0),
-            input_gain: vec![0.125, 0.125, 10.0],
-            sample_time: Some(1e-4),
-            ..Self::default()
-        }
+impl From<RangeError> for DesignError {
+    fn from(e: RangeError) -> Self {
+        Self::Spec(e.into())
     }
 }
 
@@ -267,27 +181,7 @@ impl Design {
         };
         let model = ExtendedModel::new(spec.axes, spec.order, input_gain)?;
         let n = model.axis_dim();
-        let poles: Vec<PoleSet> = match (&spec.bandwidth, &spec.poles) {
-            (Some(w), None) => vec![PoleSet::bandwidth(n, *w)?; spec.axes],
-            (None, Some(lists)) if lists.len() == 1 => vec![lists[0].clone(); spec.axes],
-            (None, Some(lists)) if lists.len() == spec.axes => lists.clone(),
-            (None, Some(lists)) => {
-                return Err(DesignError::PoleListCount {
-                    axes: spec.axes,
-                    got: lists.len(),
-                })
-            }
-            _ => return Err(DesignError::PoleSpec),
-        };
-        for p in &poles {
-            if p.len() != n {
-                return Err(PoleError::Count {
-                    expected: n,
-                    got: p.len(),
-                }
-                .into());
-            }
-        }
+        let poles = spec.axis_poles()?;
         if !(spec.kappa.is_finite() && spec.kappa >= 0.0) {
             return Err(BoundError::Kappa { value: spec.kappa }.into());
         }
@@ -342,16 +236,8 @@ impl Design {
         let discrete = match spec.sample_time {
             None => None,
             Some(t) => {
-                let mut axes_d: Vec<crate::discrete::AxisDiscrete> = Vec::with_capacity(spec.axes);
-                for (a, p) in poles.iter().enumerate() {
-                    match (0..a).find(|&b| poles[b] == *p) {
-                        Some(prev) => {
-                            let d = axes_d[prev].clone();
-                            axes_d.push(d);
-                        }
-                        None => axes_d.push(axis_discrete(p, t)?),
-                    }
-                }
+                let axes_d = observer_core::discrete::axes_discrete(&poles, t)
+                    .map_err(crate::discrete::DiscretizeError::from)?;
                 let inputs: Vec<AxisInput<'_>> = poles
                     .iter()
                     .zip(&axes_d)
@@ -370,12 +256,7 @@ impl Design {
                     gamma: model
                         .input_gain()
                         .iter()
-                        .map(|b| {
-                            let mut g = vec![0.0; n];
-                            g[0] = b * t * t / 2.0;
-                            g[1] = b * t;
-                            g
-                        })
+                        .map(|b| observer_core::discrete::zoh_gamma(*b, n, t))
                         .collect(),
                     gains: axes_d.iter().map(|d| d.gains.clone()).collect(),
                     predictor_gains: axes_d.iter().map(|d| d.predictor_gains.clone()).collect(),
@@ -403,6 +284,25 @@ impl Design {
         ExtendedModel::new(self.axes, self.order, self.input_gain.clone())
     }
 
+    /// The numbers generated code is built from (`None` without a sample time): the same
+    /// as [`observer_core::sampled::SampledDesign::new`] of the spec, bit for bit.
+    pub fn sampled_design(&self) -> Option<observer_core::sampled::SampledDesign> {
+        let d = self.discrete.as_ref()?;
+        Some(observer_core::sampled::SampledDesign {
+            order: self.order,
+            axes: self.axes,
+            input_gain: self.input_gain.clone(),
+            poles: self.poles.clone(),
+            gains: self.gains.clone(),
+            sample_time: d.sample_time,
+            phi: d.phi.clone(),
+            gamma: d.gamma.clone(),
+            discrete_gains: d.gains.clone(),
+            predictor_gains: d.predictor_gains.clone(),
+            poles_z: d.poles_z.clone(),
+        })
+    }
+
     /// The runtime discrete observer (requires a sample time in the spec).
     pub fn observer(&self) -> Result<DiscreteObserver, crate::observer::ObserverError> {
         let d = self
@@ -413,35 +313,10 @@ impl Design {
     }
 }
 
-/// Every input against its documented range ([`crate::limits`]), before any computation.
+/// Every input against its documented range ([`crate::limits`]), before any computation
+/// ([`observer_core::spec::check_ranges`]).
 fn check_ranges(spec: &DesignSpec) -> Result<(), DesignError> {
-    use crate::limits;
-    limits::check_order(spec.order)?;
-    limits::check_axes(spec.axes)?;
-    for &b in &spec.input_gain {
-        limits::check_input_gain(b)?;
-    }
-    limits::check_kappa(spec.kappa)?;
-    let n = spec.order + 2;
-    let sets: Vec<PoleSet> = match (&spec.bandwidth, &spec.poles) {
-        (Some(w), None) => {
-            limits::check_bandwidth(*w)?;
-            vec![PoleSet::bandwidth(n, *w)?]
-        }
-        (None, Some(lists)) => {
-            for p in lists {
-                limits::check_poles(p)?;
-            }
-            lists.clone()
-        }
-        _ => return Err(DesignError::PoleSpec),
-    };
-    if let Some(t) = spec.sample_time {
-        for p in &sets {
-            limits::check_sampled_cost(p, t)?;
-        }
-    }
-    Ok(())
+    Ok(observer_core::spec::check_ranges(spec)?)
 }
 
 fn q_matrix(rows: &[Vec<f64>], dim: usize) -> Result<Mat<f64>, DesignError> {

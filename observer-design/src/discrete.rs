@@ -39,27 +39,17 @@
 
 use crate::bound::{extreme_eigenvalues, spectral_norm, BoundError, SolverReport};
 use crate::lyapunov::{solve_stein_delta_blocks, LyapunovError};
-use crate::placement::{place_single_output, PlacementError};
 use crate::poles::{PoleError, PoleSet};
 use faer::Mat;
-use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
 
 /// Errors of the discretization.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum DiscretizeError {
-    /// Bad sample time.
-    #[error("sample time {value} must be a finite number > 0 (seconds)")]
-    SampleTime {
-        /// bad value
-        value: f64,
-    },
-    /// The mapped poles are unusable (only possible for extreme `s T`).
-    #[error("discrete poles: {0}")]
-    Poles(#[from] PoleError),
-    /// Placement failure.
+    /// The gains: a bad sample time, unusable mapped poles, a placement failure
+    /// ([`observer_core::discrete::DiscretizeError`]).
     #[error(transparent)]
-    Placement(#[from] PlacementError),
+    Gains(#[from] observer_core::discrete::DiscretizeError),
     /// Stein solver failure.
     #[error(transparent)]
     Stein(#[from] LyapunovError),
@@ -78,92 +68,24 @@ pub enum DiscretizeError {
     NotContracting,
 }
 
+impl From<PoleError> for DiscretizeError {
+    fn from(e: PoleError) -> Self {
+        Self::Gains(e.into())
+    }
+}
+
 /// `Phi = e^(N T)` of an integrator chain of dimension `n`.
 pub fn chain_phi(n: usize, t: f64) -> Mat<f64> {
-    let mut coef = vec![1.0; n];
-    for k in 1..n {
-        coef[k] = coef[k - 1] * t / k as f64;
-    }
+    let coef = observer_core::discrete::chain_phi_coefficients(n, t);
     Mat::from_fn(n, n, |i, j| if j >= i { coef[j - i] } else { 0.0 })
 }
 
-/// `z = e^(s T)` for every pole.
-pub fn z_poles(poles: &PoleSet, t: f64) -> Vec<Complex64> {
-    poles.as_slice().iter().map(|s| (s * t).exp()).collect()
-}
+pub use observer_core::discrete::{z_poles, AxisDiscrete, DiscretizeError as GainsError};
 
-/// `z - 1 = e^(sT) - 1` without cancellation.
-fn delta_pole(s: Complex64, t: f64) -> Complex64 {
-    let (a, b) = (s.re * t, s.im * t);
-    let half = (0.5 * b).sin();
-    Complex64::new(a.exp_m1() * b.cos() - 2.0 * half * half, a.exp() * b.sin())
-}
-
-/// Discrete gains of one axis.
-#[derive(Clone, Debug, PartialEq)]
-pub struct AxisDiscrete {
-    /// Current-observer gain `L_c` (physical coordinates).
-    pub gains: Vec<f64>,
-    /// Predictor gain `L_p = Phi L_c`.
-    pub predictor_gains: Vec<f64>,
-    /// Discrete poles `z = e^(sT)`.
-    pub poles_z: Vec<Complex64>,
-}
-
-/// Discrete current-observer gains of one axis (see module docs).
+/// Discrete current-observer gains of one axis (see module docs; the computation is
+/// [`observer_core::discrete::axis_discrete`], shared with the derive).
 pub fn axis_discrete(poles: &PoleSet, t: f64) -> Result<AxisDiscrete, DiscretizeError> {
-    if !(t.is_finite() && t > 0.0) {
-        return Err(DiscretizeError::SampleTime { value: t });
-    }
-    let n = poles.len();
-    let deltas = PoleSet::new(poles.as_slice().iter().map(|&s| delta_pole(s, t)).collect())?;
-    // Delta form in the coordinates x_i T^(i-1) h^-(i-1), divided by h = min(w T, 1):
-    // M = (e^(hN) - I) / h with entries h^(k-1) / k! on the k-th superdiagonal, poles
-    // (z_i - 1) / h of order one, so every coefficient of the delta polynomial keeps its
-    // relative accuracy even when z_i -> 1.
-    let h = (poles.max_modulus() * t).min(1.0);
-    let deltas = PoleSet::new(deltas.as_slice().iter().map(|d| d / h).collect())?;
-    let mut fact = vec![1.0; n + 1];
-    for k in 1..=n {
-        fact[k] = fact[k - 1] * k as f64;
-    }
-    let m = Mat::from_fn(n, n, |i, j| {
-        if j > i {
-            h.powi((j - i - 1) as i32) / fact[j - i]
-        } else {
-            0.0
-        }
-    });
-    let mut e1 = vec![0.0; n];
-    e1[0] = 1.0;
-    let l_m = place_single_output(m.as_ref(), &e1, &deltas)?;
-    let mut hp = h;
-    let lp_bar: Vec<f64> = l_m
-        .iter()
-        .map(|l| {
-            let v = l * hp;
-            hp *= h;
-            v
-        })
-        .collect();
-    // Phi_bar^-1 = e^{-N}: entries (-1)^k / k!
-    let inv = chain_phi(n, -1.0);
-    let lc_bar: Vec<f64> = (0..n)
-        .map(|i| (0..n).map(|j| inv[(i, j)] * lp_bar[j]).sum())
-        .collect();
-    let mut tpow = 1.0;
-    let mut gains = vec![0.0; n];
-    let mut predictor_gains = vec![0.0; n];
-    for i in 0..n {
-        gains[i] = lc_bar[i] / tpow;
-        predictor_gains[i] = lp_bar[i] / tpow;
-        tpow *= t;
-    }
-    Ok(AxisDiscrete {
-        gains,
-        predictor_gains,
-        poles_z: z_poles(poles, t),
-    })
+    Ok(observer_core::discrete::axis_discrete(poles, t)?)
 }
 
 /// The discrete counterparts of bound (9) for the whole observer.

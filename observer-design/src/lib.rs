@@ -45,9 +45,7 @@ pub mod design;
 pub mod design_file;
 pub mod discrete;
 pub mod ellipsoid;
-pub mod householder;
 pub mod l1;
-pub mod limits;
 #[cfg(feature = "lmi")]
 #[cfg_attr(docsrs, doc(cfg(feature = "lmi")))]
 pub mod lmi;
@@ -56,11 +54,13 @@ pub mod model;
 pub mod observer;
 pub mod overflow;
 pub mod placement;
-pub mod poles;
 pub mod sampled_l1;
 pub mod schur;
 pub mod search;
 pub mod tracking;
+
+// the light core (pole sets, ranges, reflectors), shared with `#[derive(Geso)]`
+pub use observer_core::{householder, limits, poles};
 
 pub use design::{Design, DesignError, DesignSpec};
 pub use observer::DiscreteObserver;

@@ -41,64 +41,7 @@ use crate::poles::PoleSet;
 use faer::{Mat, MatRef};
 use num_complex::Complex64;
 
-/// Errors of the pole-placement algorithms.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum PlacementError {
-    /// Matrix shapes do not fit.
-    #[error("matrix shapes do not fit: {detail}")]
-    Shape {
-        /// what is wrong
-        detail: String,
-    },
-    /// NaN or infinite entries.
-    #[error("the matrix {which} holds NaN or infinite entries")]
-    NonFinite {
-        /// matrix name
-        which: &'static str,
-    },
-    /// Wrong number of poles.
-    #[error("{got} poles given for a state of dimension {expected}")]
-    PoleCount {
-        /// needed
-        expected: usize,
-        /// given
-        got: usize,
-    },
-    /// The pair is not observable.
-    #[error("the pair (A, C) is not observable: {unobservable} of {n} directions are invisible, so their poles cannot be moved")]
-    Unobservable {
-        /// state dimension
-        n: usize,
-        /// unobservable dimension found
-        unobservable: usize,
-    },
-    /// The poles are not a self-conjugate set.
-    #[error("{detail}")]
-    Poles {
-        /// what is wrong
-        detail: String,
-    },
-    /// The computed gain does not reproduce the requested polynomial.
-    #[error("pole placement is numerically unreliable for this pair: the best gain found reaches a relative pole error of {error:.1e}, above 1e-8 (a Jordan block: of its characteristic polynomial, above 1e-10)")]
-    Inaccurate {
-        /// largest relative coefficient error
-        error: f64,
-    },
-}
-
-/// Gains of one axis of the stage observer: the coefficients `c_1..c_n` of the
-/// characteristic polynomial of `poles` (exact structure, see module docs).
-///
-/// ```
-/// use observer_design::placement::chain_gains;
-/// use observer_design::PoleSet;
-/// // (s + 1)(s + 2)(s + 3) = s^3 + 6 s^2 + 11 s + 6
-/// let l = chain_gains(&PoleSet::parse_list("-1,-2,-3").unwrap());
-/// assert_eq!(l, vec![6.0, 11.0, 6.0]);
-/// ```
-pub fn chain_gains(poles: &PoleSet) -> Vec<f64> {
-    poles.char_poly()[1..].to_vec()
-}
+pub use observer_core::placement::{chain_gains, PlacementError};
 
 fn check_pair(
     a: MatRef<'_, f64>,
@@ -145,97 +88,17 @@ pub fn place_single_output(
     single_output(a, c, poles.as_slice())
 }
 
-/// [`place_single_output`] for poles ordered by [`crate::poles::conjugate_ordered`].
+/// [`place_single_output`] for poles ordered by [`crate::poles::conjugate_ordered`]: the
+/// algorithm of [`observer_core::placement::single_output`] (shared with the derive).
 fn single_output(
     a: MatRef<'_, f64>,
     c: &[f64],
     poles: &[Complex64],
 ) -> Result<Vec<f64>, PlacementError> {
-    let n = a.nrows();
     let c_mat = Mat::from_fn(1, c.len(), |_, j| c[j]);
     check_pair(a, c_mat.as_ref(), poles.len())?;
-    let bal = balance(a);
-    let d = &bal.scale;
-    // Dual pair (F, g) = (A_b^T, (c D)^T).
-    let mut f = bal.matrix.transpose().to_owned();
-    let mut g: Vec<f64> = (0..n).map(|i| c[i] * d[i]).collect();
-    let mut u = Mat::<f64>::identity(n, n);
-    let h0 = Reflector::new(&g);
-    h0.apply_vec(&mut g);
-    h0.apply_left(&mut f, 0);
-    h0.apply_right(&mut f, 0);
-    h0.apply_right(&mut u, 0);
-    let gamma = g[0];
-    for k in 0..n.saturating_sub(2) {
-        let x: Vec<f64> = (k + 1..n).map(|i| f[(i, k)]).collect();
-        let h = Reflector::new(&x);
-        h.apply_left(&mut f, k + 1);
-        h.apply_right(&mut f, k + 1);
-        h.apply_right(&mut u, k + 1);
-        for i in k + 2..n {
-            f[(i, k)] = 0.0;
-        }
-    }
-    let scale = f.norm_l2().max(gamma.abs());
-    let tol = 16.0 * (n as f64) * f64::EPSILON * scale;
-    if !(gamma.abs() > tol) {
-        return Err(PlacementError::Unobservable { n, unobservable: n });
-    }
-    for i in 0..n.saturating_sub(1) {
-        if !(f[(i + 1, i)].abs() > tol) {
-            return Err(PlacementError::Unobservable {
-                n,
-                unobservable: n - 1 - i,
-            });
-        }
-    }
-    // Row recursion r^T <- r^T (H - s I) / h, leading entry kept at 1.
-    let mut r = vec![0.0; n];
-    r[n - 1] = 1.0;
-    let mut step = 0usize; // number of linear factors applied
-    let divisor = |step: usize, f: &Mat<f64>| -> f64 {
-        // after `step` factors, the leading nonzero of r moves to n-1-step
-        if step < n {
-            f[(n - step, n - step - 1)]
-        } else {
-            1.0
-        }
-    };
-    // (r^T H)_j = sum_{i <= j+1} r_i h_ij  (H upper Hessenberg)
-    let row_times_h = |r: &[f64], f: &Mat<f64>| -> Vec<f64> {
-        (0..n)
-            .map(|j| (0..n.min(j + 2)).map(|i| r[i] * f[(i, j)]).sum::<f64>())
-            .collect()
-    };
-    for fac in crate::poles::real_factors(poles) {
-        if fac.len() == 2 {
-            // r (H + a I) / h
-            let rh = row_times_h(&r, &f);
-            step += 1;
-            let dv = divisor(step, &f);
-            for j in 0..n {
-                r[j] = (rh[j] + fac[1] * r[j]) / dv;
-            }
-        } else {
-            // r (H^2 + b1 H + b2 I) / (h_a h_b) = (s H + b1 s + (b2/h_a) r) / h_b, s = r H / h_a
-            let rh = row_times_h(&r, &f);
-            step += 1;
-            let ha = divisor(step, &f);
-            let s: Vec<f64> = rh.iter().map(|v| v / ha).collect();
-            let sh = row_times_h(&s, &f);
-            step += 1;
-            let hb = divisor(step, &f);
-            for j in 0..n {
-                r[j] = (sh[j] + fac[1] * s[j] + fac[2] / ha * r[j]) / hb;
-            }
-        }
-    }
-    // k = U k~, k~ = r / gamma; then undo the balancing: l = D k.
-    let kt: Vec<f64> = r.iter().map(|v| v / gamma).collect();
-    let l: Vec<f64> = (0..n)
-        .map(|i| d[i] * (0..n).map(|j| u[(i, j)] * kt[j]).sum::<f64>())
-        .collect();
-    Ok(l)
+    let square = observer_core::dense::Square::from_fn(a.nrows(), |i, j| a[(i, j)]);
+    observer_core::placement::single_output(&square, c, poles)
 }
 
 /// Multi-output observer gain `L` (`n x p`) with `eig(A - L C) = poles`: the gain of
@@ -577,8 +440,8 @@ pub fn char_poly(a: MatRef<'_, f64>) -> Vec<f64> {
     for k in 0..n.saturating_sub(2) {
         let x: Vec<f64> = (k + 1..n).map(|i| h[(i, k)]).collect();
         let r = Reflector::new(&x);
-        r.apply_left(&mut h, k + 1);
-        r.apply_right(&mut h, k + 1);
+        r.apply_left(&mut h, k + 1, n);
+        r.apply_right(&mut h, k + 1, n);
         for i in k + 2..n {
             h[(i, k)] = 0.0;
         }

@@ -9,9 +9,9 @@
 //!   most about a second (m = 12); at spread 1e6 with a pole repeated ten or more times their
 //!   step budget can run out (exit 1, in about 2.5 s). `geso bound` (the tracking cascade and
 //!   the simulated bang-bang check) and the LMI synthesis region stay at spreads of 1e3, the
-//!   range they are tested over; the exact worst cases ([`crate::l1`]) alone
+//!   range they are tested over; the exact worst cases (observer-design's `l1`) alone
 //!   take spreads of 1e6 in milliseconds (doubling steps after the fast modes decay);
-//! * the discrete worst cases ([`crate::sampled_l1`]) span about `1 / (alpha T)` samples;
+//! * the discrete worst cases (observer-design's `sampled_l1`) span about `1 / (alpha T)` samples;
 //!   after the first 200 they are summed in doubling blocks, so their cost no longer
 //!   grows with `1 / (alpha T)` (`alpha T = 1e-9` in 0.1 s at m = 12); below
 //!   `alpha T = `[`MIN_ALPHA_T`] the doubled powers of the sampled error map stop contracting
@@ -32,10 +32,10 @@
 //! | `alpha T` (slowest decay rate times `T`) | `>= 1e-9` ([`MIN_ALPHA_T`]) |
 //!
 //! ```
-//! use observer_design::{limits, Design, DesignSpec, DesignError};
+//! use observer_core::spec::{check_ranges, DesignSpec, SpecError};
 //! let spec = DesignSpec { order: 30, axes: 1, bandwidth: Some(300.0), ..DesignSpec::default() };
-//! let e = Design::new(&spec).unwrap_err();
-//! assert!(matches!(e, DesignError::Range(ref r) if r.name == "order"));
+//! let e = check_ranges(&spec).unwrap_err();
+//! assert!(matches!(e, SpecError::Range(ref r) if r.name == "order"));
 //! assert!(e.to_string().contains("1..=12"));
 //! ```
 
@@ -65,7 +65,7 @@ pub const MIN_ALPHA_T: f64 = 1e-9;
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("{name} = {value}: {rule}")]
 pub struct RangeError {
-    /// the input's name (a [`crate::DesignSpec`] field: `order`, `axes`, `bandwidth`,
+    /// the input's name (a [`crate::spec::DesignSpec`] field: `order`, `axes`, `bandwidth`,
     /// `poles`, `input_gain`, `kappa`, `sample_time`)
     pub name: &'static str,
     /// the value as given
@@ -100,7 +100,7 @@ pub fn num(v: f64) -> String {
 /// length.
 ///
 /// ```
-/// use observer_design::limits::quoted;
+/// use observer_core::limits::quoted;
 /// assert_eq!(quoted("out\ndir", 64), "out\\ndir");
 /// assert_eq!(quoted(&"x".repeat(100), 8), "xxxxxxxx... (100 characters)");
 /// ```
@@ -128,7 +128,7 @@ pub fn quoted(text: &str, max: usize) -> String {
 /// strings and comments are left as they are; integers too.
 ///
 /// ```
-/// use observer_design::limits::toml_exponent_form;
+/// use observer_core::limits::toml_exponent_form;
 /// let t = "a = 0.000000000001\nb = [2.5, 300000000000.0]\nname = \"0.0000001\"\nn = 5\n";
 /// assert_eq!(toml_exponent_form(t), "a = 1e-12\nb = [2.5, 3e11]\nname = \"0.0000001\"\nn = 5\n");
 /// ```
@@ -203,7 +203,7 @@ fn is_word(b: u8) -> bool {
 /// `count(3, "axis", "axes")` is `"3 axes"`.
 ///
 /// ```
-/// use observer_design::limits::count;
+/// use observer_core::limits::count;
 /// assert_eq!(count(1, "axis", "axes"), "1 axis");
 /// assert_eq!(count(0, "axis", "axes"), "0 axes");
 /// ```

@@ -8,7 +8,7 @@
 //! accurate to a few ulps.
 //!
 //! ```
-//! use observer_design::poles::PoleSet;
+//! use observer_core::poles::PoleSet;
 //! let p = PoleSet::bandwidth(3, 2.0).unwrap();          // (s + 2)^3
 //! assert_eq!(p.char_poly(), vec![1.0, 6.0, 12.0, 8.0]);
 //! let q = PoleSet::parse_list("-1, -3+4i, -3-4i").unwrap();
@@ -92,7 +92,7 @@ pub fn parse_pole(text: &str) -> Result<Complex64, PoleError> {
 /// A validated set of stable continuous-time poles, closed under conjugation.
 ///
 /// ```
-/// use observer_design::PoleSet;
+/// use observer_core::poles::PoleSet;
 /// let p = PoleSet::parse_list("-300, -400+100i, -400-100i").unwrap();
 /// assert_eq!((p.len(), p.alpha(), p.max_modulus()), (3, 300.0, 100.0f64.hypot(400.0)));
 /// // (s + 300) (s^2 + 800 s + 170000), ascending after the leading 1

@@ -2,7 +2,7 @@
 //! reductions of the pole-placement and observability algorithms.
 //!
 //! ```
-//! use observer_design::householder::Reflector;
+//! use observer_core::householder::Reflector;
 //! let x = [3.0, 4.0];
 //! let h = Reflector::new(&x);
 //! let mut y = x;
@@ -10,7 +10,7 @@
 //! assert!((y[0].abs() - 5.0).abs() < 1e-15 && y[1].abs() < 1e-15);
 //! ```
 
-use faer::Mat;
+use std::ops::IndexMut;
 
 /// A Householder reflector that maps a vector `x` to `beta e_1`.
 #[derive(Clone, Debug)]
@@ -69,12 +69,16 @@ impl Reflector {
         }
     }
 
-    /// `M[off.., :] <- H M[off.., :]` (reflect rows `off..off+len`).
-    pub fn apply_left(&self, m: &mut Mat<f64>, off: usize) {
+    /// `M[off.., :] <- H M[off.., :]` (reflect rows `off..off+len`) of a matrix with `ncols`
+    /// columns (any matrix indexed by `(row, column)`).
+    pub fn apply_left<M>(&self, m: &mut M, off: usize, ncols: usize)
+    where
+        M: IndexMut<(usize, usize), Output = f64> + ?Sized,
+    {
         if self.tau == 0.0 {
             return;
         }
-        for j in 0..m.ncols() {
+        for j in 0..ncols {
             let mut s = 0.0;
             for (k, vk) in self.v.iter().enumerate() {
                 s += vk * m[(off + k, j)];
@@ -86,12 +90,16 @@ impl Reflector {
         }
     }
 
-    /// `M[:, off..] <- M[:, off..] H` (reflect columns `off..off+len`).
-    pub fn apply_right(&self, m: &mut Mat<f64>, off: usize) {
+    /// `M[:, off..] <- M[:, off..] H` (reflect columns `off..off+len`) of a matrix with
+    /// `nrows` rows.
+    pub fn apply_right<M>(&self, m: &mut M, off: usize, nrows: usize)
+    where
+        M: IndexMut<(usize, usize), Output = f64> + ?Sized,
+    {
         if self.tau == 0.0 {
             return;
         }
-        for i in 0..m.nrows() {
+        for i in 0..nrows {
             let mut s = 0.0;
             for (k, vk) in self.v.iter().enumerate() {
                 s += m[(i, off + k)] * vk;
