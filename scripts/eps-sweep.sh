@@ -5,5 +5,5 @@
 # solver). Prints one table per population; fails on any disagreement.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo test --release -p geso --test eps_methods -- --ignored --nocapture --test-threads 1 2>/dev/null \
+cargo test --release -p geso-lib --test eps_methods -- --ignored --nocapture --test-threads 1 2>/dev/null \
   | grep -E '^\|'

@@ -7,7 +7,7 @@
 
 use crate::motors::{sin_cos_near, sin_cos_near4, sin_near, AngleBase, ForceLaw};
 use crate::params::StageParams;
-use crate::stage::{State, G};
+use crate::state::{State, G};
 
 /// The mechanical state `(x, y, phi, x', y', phi')`.
 pub type Mech = nalgebra::SVector<f64, 6>;

@@ -13,6 +13,7 @@
 //! | [`motors`] | the four two-phase linear motors: geometry, electrical angles, force law |
 //! | [`allocation`] | the commutation law: minimum-norm and current-limited (exact active-set QP; clarabel cross-check) |
 //! | [`stage`] | the whole plant, its right-hand side and the sampled-data stepping API |
+//! | [`state`] | the 14-entry state vector and the constants the stage and its hot path share |
 //! | [`hot`] | the same right-hand side in straight-line form for the integrator |
 //! | [`integrator`] | fixed-step RK4 with integer substeps |
 //! | [`sensor`] | quantization, yaw from two encoders, noise, delay |
@@ -44,5 +45,6 @@ pub mod motors;
 pub mod params;
 pub mod sensor;
 pub mod stage;
+pub mod state;
 pub mod tabulated;
 pub mod trajectory;

@@ -28,11 +28,7 @@ use crate::params::{ParamError, StageParams};
 use crate::sensor::Sensor;
 use nalgebra::SVector;
 
-/// The 14-dimensional state.
-pub type State = SVector<f64, 14>;
-
-/// Gravity (m/s^2), for the slope force.
-pub const G: f64 = 9.80665;
+pub use crate::state::{State, G};
 
 /// `e^(-h / (2 tau_i))` and the [`decay_weights`] `(w_v, w_q)` of one substep length.
 type DecayWeights = (f64, [f64; 3], [f64; 3]);

@@ -6,7 +6,7 @@
 //! the one-sample sensor delay, both compensations, both controllers, kp in [1e-6, 1e12],
 //! kd in [1e-6, 1e6], eps in [1e-3, 1e3]; the sampled and the continuous loop of each.
 //!
-//! `cargo test -p geso --test eps_methods` runs 40 loops; the full sweep of 400 is
+//! `cargo test -p geso-lib --test eps_methods` runs 40 loops; the full sweep of 400 is
 //! `scripts/eps-sweep.sh` (an ignored test printing its table).
 
 use geso::analysis::eps_range::{stable_range, EpsRange};

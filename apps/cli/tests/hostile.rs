@@ -726,7 +726,7 @@ fn runs_that_diverge_or_saturate_are_marked_as_such() {
 
 #[test]
 fn the_readme_and_the_help_state_the_ranges() {
-    let readme = include_str!("../../docs/guide/errors-and-ranges.md");
+    let readme = include_str!("../../../docs/guide/errors-and-ranges.md");
     for r in stage_model::params::RANGES {
         let row = format!("| `{}` | {} |", r.name, r.rule);
         assert!(

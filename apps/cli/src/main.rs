@@ -16,21 +16,15 @@
 //! Exit codes: 0 on success, 2 on bad input (one line on stderr naming the value and the
 //! rule it breaks), 1 on any other failure, 130 when interrupted (Ctrl-C, SIGTERM).
 
-mod analyze_cmd;
-mod bound_cmd;
-mod codegen_cmd;
-mod design_cmd;
+mod commands;
 mod honest;
 mod inputs;
+mod loop_args;
 mod output;
-mod place_cmd;
 mod plant_args;
 mod report;
-mod simulate_cmd;
-mod simulate_plant;
-mod sweep_cmd;
+mod runs;
 mod synthesis;
-mod tune_cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -46,21 +40,21 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Design a GESO: gains, poles, bound (9), exact worst-case errors, optional ZOH design.
-    Design(design_cmd::DesignArgs),
+    Design(commands::design::DesignArgs),
     /// Every bound of a design side by side: ellipsoid, exact worst case, simulated, bound (9), tracking.
-    Bound(bound_cmd::BoundArgs),
+    Bound(commands::bound::BoundArgs),
     /// Generate the unrolled fixed-size discrete observer of a design as Rust or C source.
-    Codegen(codegen_cmd::CodegenArgs),
+    Codegen(commands::codegen::CodegenArgs),
     /// Simulate the closed loop on the stage model: summary.json, trace.csv, Figs. 3-5.
-    Simulate(simulate_cmd::SimulateArgs),
+    Simulate(commands::simulate::SimulateArgs),
     /// Sweep eps, bandwidth, order, sample time or noise in parallel: CSV, markdown, plot.
-    Sweep(sweep_cmd::SweepArgs),
+    Sweep(commands::sweep::SweepArgs),
     /// Robust observer pole placement for any (A, C) read from a JSON or TOML file.
-    Place(place_cmd::PlaceArgs),
+    Place(commands::place::PlaceArgs),
     /// Linear analysis of one axis: stable eps range, margins, poles, responses, noise.
-    Analyze(analyze_cmd::AnalyzeArgs),
+    Analyze(commands::analyze::AnalyzeArgs),
     /// The order and bandwidth with the least predicted error under robustness requirements.
-    Tune(tune_cmd::TuneArgs),
+    Tune(commands::tune::TuneArgs),
 }
 
 /// The longest error message printed, in characters (the rest is cut, with its length).
@@ -137,14 +131,14 @@ fn main() -> ExitCode {
     };
     output::remove_unfinished_on_signal();
     let result = match cli.command {
-        Command::Design(args) => design_cmd::run(&args),
-        Command::Codegen(args) => codegen_cmd::run(&args),
-        Command::Bound(args) => bound_cmd::run(&args),
-        Command::Simulate(args) => simulate_cmd::run_simulate(&args),
-        Command::Sweep(args) => sweep_cmd::run_sweep(&args),
-        Command::Place(args) => place_cmd::run(&args),
-        Command::Analyze(args) => analyze_cmd::run(&args),
-        Command::Tune(args) => tune_cmd::run(&args),
+        Command::Design(args) => commands::design::run(&args),
+        Command::Codegen(args) => commands::codegen::run(&args),
+        Command::Bound(args) => commands::bound::run(&args),
+        Command::Simulate(args) => commands::simulate::run_simulate(&args),
+        Command::Sweep(args) => commands::sweep::run_sweep(&args),
+        Command::Place(args) => commands::place::run(&args),
+        Command::Analyze(args) => commands::analyze::run(&args),
+        Command::Tune(args) => commands::tune::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -6,7 +6,7 @@
 //! start-up) of the paper scenario; simulated seconds per wall-clock second = 1 s / (reported
 //! time).
 //!
-//! Run: `cargo bench -p geso --bench closed_loop`.
+//! Run: `cargo bench -p geso-lib --bench closed_loop`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use geso::closed_loop::{run, ClosedLoopConfig};

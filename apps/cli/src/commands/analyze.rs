@@ -4,7 +4,7 @@
 
 use crate::output::{reserve_in, Batch};
 use crate::plant_args::{failure, PlantArgs};
-use crate::simulate_cmd::figure;
+use crate::report::figure;
 use crate::Failure;
 use clap::{Args, ValueEnum};
 use geso::analysis::report::{
@@ -100,7 +100,7 @@ fn without_nulls(v: serde_json::Value) -> serde_json::Value {
 /// The observer of the flags: `--design`, `--poles` or `--order` with `--bandwidth`.
 fn observer_of(args: &AnalyzeArgs) -> Result<Observer, Failure> {
     if let Some(path) = &args.design {
-        let file = crate::design_cmd::read_design_file(path, "--design")?;
+        let file = crate::commands::design::read_design_file(path, "--design")?;
         return Ok(Observer::Design {
             file: Box::new(file),
             axis: args.axis,

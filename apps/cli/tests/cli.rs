@@ -293,7 +293,7 @@ fn simulate_bad_config_exits_2() {
 /// The body of an insta snapshot of the tests crate (after its `---` header).
 fn snapshot(name: &str) -> String {
     let text = std::fs::read_to_string(format!(
-        "{}/../tests/tests/snapshots/codegen_snapshots__{name}.snap",
+        "{}/../../tests/tests/snapshots/codegen_snapshots__{name}.snap",
         env!("CARGO_MANIFEST_DIR")
     ))
     .unwrap();

@@ -9,7 +9,7 @@
 //! plus bound (9) with `Q = I` (`r_P`, `r_alpha`, the proven radius) and the worst-case
 //! tracking error of law (10) with this observer for the given `kp`, `kd`.
 
-use crate::design_cmd::{design_failure, spec_from_args, SpecArgs};
+use crate::commands::design::{design_failure, spec_from_args, SpecArgs};
 use crate::Failure;
 use clap::{Args, ValueEnum};
 use observer_design::bang_bang::aligned_bang_bang_all;

@@ -211,7 +211,7 @@ fn write_design(
     };
     let file = geso::analysis::tune::design_file(base, best, law_ratio, plant)
         .map_err(|e| failed(e.to_string()))?;
-    crate::design_cmd::check_design(&file.design)?;
+    crate::commands::design::check_design(&file.design)?;
     let text = file
         .to_text(FileFormat::of_path(out))
         .map_err(|e| failed(e.to_string()))?;
@@ -260,14 +260,14 @@ fn simulate_pick(argv: &[String]) -> Result<f64, Failure> {
     #[derive(Parser)]
     struct Simulate {
         #[command(flatten)]
-        common: crate::simulate_cmd::LoopArgs,
+        common: crate::loop_args::LoopArgs,
     }
     let parsed = Simulate::try_parse_from(&argv[1..]).map_err(|e| Failure {
         code: 1,
         message: format!("the simulation of the pick: {}", e.to_string().trim()),
     })?;
     let setup = parsed.common.setup()?;
-    let (summary, _) = crate::simulate_plant::collect(&setup, setup.cfg.controller, None)?;
+    let (summary, _) = crate::runs::collect_plant(&setup, setup.cfg.controller, None)?;
     Ok(summary.axes[0].summary.rms_error)
 }
 

@@ -3,7 +3,9 @@
 
 use crate::output::{reserve_in, Batch};
 use crate::report::{fig4, fig5, PlotSamples, TraceWriter};
-use crate::simulate_cmd::{comparison_line, figure, window_text, Setup};
+use crate::loop_args::Setup;
+use crate::report::{comparison_line, figure, window_text};
+use crate::runs::collect_plant;
 use crate::Failure;
 use geso::closed_loop::{ClosedLoopConfig, RunStatus, Sample, SimError};
 use geso::control::ControllerKind;
@@ -18,45 +20,6 @@ const FILES: [&str; 4] = [
     "fig4_geso_vs_pdff.png",
 ];
 
-/// One run of the setup with `controller`: its trace streamed to `trace` (when given), the
-/// samples a figure draws kept.
-pub fn collect(
-    setup: &Setup,
-    controller: ControllerKind,
-    mut trace: Option<&mut TraceWriter>,
-) -> Result<(PlantSummary, PlotSamples), Failure> {
-    let cfg = ClosedLoopConfig {
-        controller,
-        ..setup.cfg.clone()
-    };
-    let mut plant = setup.new_plant()?;
-    let reference = setup.reference();
-    let mut kept = PlotSamples::new();
-    let summary = run_plant(plant.as_mut(), reference.as_ref(), &cfg, |s| {
-        kept.push(s);
-        if let Some(t) = trace.as_deref_mut() {
-            t.push(s);
-        }
-    })
-    .map_err(|e| match e {
-        // the ranges were checked with the flags' names before; what is left is a valid
-        // request that cannot be carried out
-        SimError::Range(r) => Failure::usage(r.to_string()),
-        other => Failure {
-            code: 1,
-            message: other.to_string(),
-        },
-    })?;
-    let verdict = linear_verdict(setup, controller);
-    Ok((summary.with_linear_verdict(verdict), kept))
-}
-
-/// The verdict of `geso analyze` on the loop of a plant-file run
-/// ([`geso::sampled_loop::linear_verdict`]); `None` for the stage.
-pub fn linear_verdict(setup: &Setup, controller: ControllerKind) -> Option<bool> {
-    let plant = setup.plant.as_ref()?.params();
-    geso::sampled_loop::linear_verdict(plant, &setup.cfg, setup.observer_poles.as_ref(), controller)
-}
 
 /// The axis the figures show: the one whose reference moves the most (the first on a tie).
 fn moving_axis(samples: &[Sample], axes: usize) -> usize {
@@ -94,7 +57,7 @@ pub fn run(
     let mut writer =
         TraceWriter::create(trace.tmp_path(), &name_refs, trace_every, cfg.sample_time)
             .map_err(io)?;
-    let (summary, kept) = collect(setup, cfg.controller, Some(&mut writer))?;
+    let (summary, kept) = collect_plant(setup, cfg.controller, Some(&mut writer))?;
     writer.finish().map_err(io)?;
     let mut batch = Batch::new();
     batch.add(trace);
@@ -103,7 +66,7 @@ pub fn run(
         ControllerKind::Geso => ControllerKind::Pdff,
         ControllerKind::Pdff => ControllerKind::Geso,
     };
-    let (other_summary, other_kept) = collect(setup, other, None)?;
+    let (other_summary, other_kept) = collect_plant(setup, other, None)?;
     let other_samples = other_kept.samples();
     let (geso, pdff, gs, ps) = match cfg.controller {
         ControllerKind::Geso => (samples, other_samples, &summary, &other_summary),
@@ -206,7 +169,7 @@ pub fn run(
     crate::print_out(&format!(
         "wrote {}/summary.json, trace.csv{}\n",
         out.display(),
-        crate::simulate_cmd::drawn_list(&drawn)
+        crate::report::drawn_list(&drawn)
     ))?;
     if summary.diverged {
         return Err(Failure {

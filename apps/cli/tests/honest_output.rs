@@ -300,7 +300,7 @@ fn trace_max_error(trace: &str, axis: &str, from: f64) -> f64 {
 
 #[test]
 fn the_summary_window_is_named_and_defaults_to_the_whole_run_for_a_users_trajectory() {
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/user-axis");
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/user-axis");
     let (plant, traj) = (format!("{root}/axis.toml"), format!("{root}/move.csv"));
     // (extra flags, axis, the window's start, the line's words)
     let user = ["--plant", plant.as_str(), "--trajectory", traj.as_str()];

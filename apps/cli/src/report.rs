@@ -2,7 +2,10 @@
 //! paper (Fig. 3: tracking error for several eps; Fig. 4: GESO vs PD+FF; Fig. 5: signals,
 //! estimates and estimation errors of one axis).
 
-use geso::closed_loop::Sample;
+use crate::output::{Batch, Output};
+use crate::Failure;
+use geso::closed_loop::{RunStatus, Sample};
+use observer_design::limits::num;
 use geso::plots::{draw, draw_scaled, thin, Panel, Scale, Series};
 use geso::sci_format::push_sci9;
 use std::path::Path;
@@ -296,7 +299,7 @@ pub fn fig4(
 pub const PLOT_POINTS: usize = 4000;
 
 /// Fig. 3 style: tracking error of one axis for several runs, each given as its
-/// `(t, e)` points (see [`crate::simulate_cmd::collect_error`]).
+/// `(t, e)` points (see [`crate::commands::simulate::collect_error`]).
 pub fn fig_runs(
     path: &Path,
     title: &str,
@@ -318,4 +321,76 @@ pub fn fig_runs(
     // the runs' errors can lie orders of magnitude apart (a stable eps beside a saturated
     // one): on a log scale of |e| every curve shows
     draw_scaled(path, title, "t (s)", &[panel], Scale::LogMagnitude)
+}
+
+
+/// Draws a figure into its reserved file and adds it to `batch` (renamed with the others at
+/// the end). The file's name when it was drawn, `None` when its data could not be plotted
+/// (then a warning says why, and its temporary file is removed), so that the `wrote` line
+/// names only the figures that exist.
+pub fn figure(
+    out: Output,
+    batch: &mut Batch,
+    draw: impl FnOnce(&std::path::Path) -> Result<Option<String>, String>,
+) -> Result<Option<String>, Failure> {
+    let io = |message: String| Failure { code: 1, message };
+    let name = out
+        .target()
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    match draw(out.tmp_path()).map_err(io)? {
+        None => {
+            batch.add(out);
+            Ok(Some(name))
+        }
+        Some(reason) => {
+            eprintln!("warning: {} not drawn: {reason}", out.target().display());
+            Ok(None)
+        }
+    }
+}
+
+/// The summary line's window: "over the whole run", or "over t >= 0.1 s; whole run: max
+/// 1.0e-5" (`whole_max` the whole run's max error).
+pub fn window_text(settle: f64, whole_max: f64) -> String {
+    if settle == 0.0 {
+        "over the whole run".into()
+    } else {
+        format!(
+            "over t >= {} s; whole run: max {whole_max:.3e}",
+            num(settle)
+        )
+    }
+}
+
+/// `", a, b"` for the figures drawn, or `""`.
+pub fn drawn_list(drawn: &[Option<String>]) -> String {
+    drawn.iter().flatten().map(|n| format!(", {n}")).collect()
+}
+
+/// `a / b` in words for people: "5531x" or "0.42x".
+pub fn ratio_text(r: f64) -> String {
+    if !r.is_finite() {
+        "n/a".into()
+    } else if r >= 10.0 {
+        format!("{r:.0}x")
+    } else {
+        format!("{r:.3}x")
+    }
+}
+
+/// The line comparing the GESO's RMS error on axis `name` with PD+FF's (`rms` and `status`
+/// in that order): their ratio when both runs are `ok`, else why not.
+pub fn comparison_line(name: &str, rms: [f64; 2], status: [RunStatus; 2]) -> String {
+    let compared = status.iter().all(|s| *s == RunStatus::Ok);
+    let verdict = if compared {
+        ratio_text(rms[1] / rms[0])
+    } else {
+        format!("not compared: GESO {:?}, PD+FF {:?}", status[0], status[1]).to_lowercase()
+    };
+    format!(
+        "GESO vs PD+FF RMS error on {name}: {:.3e} vs {:.3e} ({verdict})\n",
+        rms[0], rms[1]
+    )
 }

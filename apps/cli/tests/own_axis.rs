@@ -8,7 +8,7 @@ use std::path::Path;
 
 fn example(file: &str) -> String {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../examples/linear-motor")
+        .join("../../examples/linear-motor")
         .join(file)
         .to_str()
         .unwrap()

@@ -29,9 +29,9 @@
 //! assert!(s.axes[0].summary.max_error < 1e-5, "{s:?}");
 //! ```
 
-use crate::closed_loop::{
-    check_with, status_of, AxisSummary, ClosedLoopConfig, ObserverStart, RunStatus, Sample,
-    SimError, GROWTH_FACTOR, GROWTH_FLOOR,
+use crate::loop_config::{check_with, ClosedLoopConfig, ObserverStart, SimError};
+use crate::loop_record::{
+    status_of, AxisSummary, RunStatus, Sample, GROWTH_FACTOR, GROWTH_FLOOR,
 };
 use crate::control::{ControllerKind, TrackingLaw};
 use crate::observers::{GpiPlus, ObserverKind, SampledGeso};
@@ -266,7 +266,7 @@ pub(crate) fn drive(
             diverged = true;
             message = Some(format!(
                 "{} at t = {t:.4} s",
-                crate::closed_loop::INTERRUPTED
+                crate::loop_config::INTERRUPTED
             ));
             break;
         }

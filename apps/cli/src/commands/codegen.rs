@@ -1,7 +1,7 @@
 //! `geso codegen`: the unrolled fixed-size observer of a design as Rust source, or as a C
 //! header and source (`--lang c`).
 
-use crate::design_cmd::{design_failure, spec_from_args, SpecArgs, SynthesisArgs};
+use crate::commands::design::{design_failure, spec_from_args, SpecArgs, SynthesisArgs};
 use crate::output::{check_file, check_not_folder, Output};
 use crate::Failure;
 use clap::{Args, ValueEnum};

@@ -1,4 +1,4 @@
-//! PNG figures (plotters, pure Rust: the DejaVu Sans font ships in `apps/assets`).
+//! PNG figures (plotters, pure Rust: the DejaVu Sans font ships in `apps/lib/assets`).
 //!
 //! A figure is a column of panels sharing the time axis; each panel holds labelled series.
 

@@ -26,7 +26,7 @@ fn temp(name: &str) -> PathBuf {
 
 fn example(file: &str) -> String {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../examples/user-axis")
+        .join("../../examples/user-axis")
         .join(file)
         .to_str()
         .unwrap()

@@ -3,7 +3,9 @@
 
 use crate::output::{reserve_in, Batch};
 use crate::report::{fig_runs, AXES};
-use crate::simulate_cmd::{check_loop, collect_error, figure, main_axis, LoopArgs};
+use crate::loop_args::{check_loop, LoopArgs};
+use crate::report::figure;
+use crate::runs::{collect_error, main_axis};
 use crate::Failure;
 use clap::{Args, ValueEnum};
 use geso::closed_loop::ClosedLoopConfig;

@@ -1,0 +1,10 @@
+//! One module per `geso` command: its arguments (clap) and its `run`.
+
+pub mod analyze;
+pub mod bound;
+pub mod codegen;
+pub mod design;
+pub mod place;
+pub mod simulate;
+pub mod sweep;
+pub mod tune;
