@@ -32,12 +32,7 @@ fn design_error(message: impl std::fmt::Display) -> PyErr {
 fn from_design(e: observer_design::DesignError) -> PyErr {
     use observer_design::DesignError as E;
     match e {
-        E::Range(_)
-        | E::Poles(_)
-        | E::PoleSpec
-        | E::PoleListCount { .. }
-        | E::Q { .. }
-        | E::Model(_) => value_error(e),
+        E::Spec(_) | E::Q { .. } | E::Model(_) => value_error(e),
         other => design_error(other),
     }
 }

@@ -26,7 +26,6 @@ use crate::integrator::decay_weights;
 use crate::motors::{AngleBase, ForceLaw, Geometry};
 use crate::params::{ParamError, StageParams};
 use crate::sensor::Sensor;
-use nalgebra::SVector;
 
 pub use crate::state::{State, G};
 

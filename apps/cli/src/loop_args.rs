@@ -2,11 +2,10 @@
 //! (`LoopArgs`), and the run they set up (`Setup`: the stage or a plant file, a scenario or a
 //! trajectory file, the observer's design).
 
-use crate::output::{reserve_in, Batch, Output};
-use crate::report::{fig4, fig5, fig_runs, PlotSamples, TraceWriter, AXES, PLOT_POINTS};
+use crate::report::AXES;
 use crate::Failure;
 use clap::{Args, ValueEnum};
-use geso::closed_loop::{run, ClosedLoopConfig, RunStatus, Summary};
+use geso::closed_loop::ClosedLoopConfig;
 use geso::control::{ControllerKind, LawGains};
 use geso::observers::ObserverKind;
 use geso::plant::single_axis::SingleAxis;
@@ -18,7 +17,6 @@ use stage_model::stage::Stage;
 use stage_model::tabulated::Tabulated;
 use stage_model::trajectory::Trajectory;
 use std::path::PathBuf;
-
 
 /// Scenario names on the command line.
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -652,7 +650,7 @@ pub fn check_loop(cfg: &ClosedLoopConfig) -> Result<(), (&'static str, String)> 
 }
 
 /// A range violation as the flag of the command line and the rule.
-fn range_flag(v: geso::closed_loop::RangeViolation) -> (&'static str, String) {
+pub fn range_flag(v: geso::closed_loop::RangeViolation) -> (&'static str, String) {
     {
         let flag = match v.key {
             "order" => "--order",
@@ -669,5 +667,13 @@ fn range_flag(v: geso::closed_loop::RangeViolation) -> (&'static str, String) {
             other => other,
         };
         (flag, v.rule)
+    }
+}
+
+/// The axis a scenario moves (and its figures show).
+pub fn main_axis(s: Scenario) -> usize {
+    match s {
+        Scenario::Paper => 1,
+        _ => 0,
     }
 }

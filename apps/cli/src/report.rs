@@ -5,9 +5,9 @@
 use crate::output::{Batch, Output};
 use crate::Failure;
 use geso::closed_loop::{RunStatus, Sample};
-use observer_design::limits::num;
 use geso::plots::{draw, draw_scaled, thin, Panel, Scale, Series};
 use geso::sci_format::push_sci9;
+use observer_design::limits::num;
 use std::path::Path;
 
 /// Axis names.
@@ -322,7 +322,6 @@ pub fn fig_runs(
     // one): on a log scale of |e| every curve shows
     draw_scaled(path, title, "t (s)", &[panel], Scale::LogMagnitude)
 }
-
 
 /// Draws a figure into its reserved file and adds it to `batch` (renamed with the others at
 /// the end). The file's name when it was drawn, `None` when its data could not be plotted

@@ -2,24 +2,12 @@
 //! streamed: on the stage ([`collect`], [`collect_error`]) or on a `Setup`'s plant
 //! ([`collect_plant`]).
 
-use crate::output::{reserve_in, Batch, Output};
-use crate::report::{fig4, fig5, fig_runs, PlotSamples, TraceWriter, AXES, PLOT_POINTS};
-use crate::Failure;
-use clap::{Args, ValueEnum};
-use geso::closed_loop::{run, ClosedLoopConfig, RunStatus, Summary};
-use geso::control::{ControllerKind, LawGains};
-use geso::observers::ObserverKind;
-use geso::plant::single_axis::SingleAxis;
-use geso::plant::Plant;
-use geso::scenario::Scenario;
-use observer_design::limits::{count, num};
-use stage_model::params::StageParams;
-use stage_model::stage::Stage;
-use stage_model::tabulated::Tabulated;
-use stage_model::trajectory::Trajectory;
-use std::path::PathBuf;
 use crate::loop_args::Setup;
-use geso::closed_loop::{Sample, SimError};
+use crate::report::{PlotSamples, TraceWriter, PLOT_POINTS};
+use crate::Failure;
+use geso::closed_loop::SimError;
+use geso::closed_loop::{run, ClosedLoopConfig, Summary};
+use geso::control::ControllerKind;
 use geso::sampled_loop::{run_plant, PlantSummary};
 
 /// Runs one configuration: its trace streamed to `trace` (when given), and the samples a
@@ -66,15 +54,6 @@ pub fn collect_error(
     })?;
     Ok((summary, points))
 }
-
-/// The axis a scenario moves (and its figures show).
-pub fn main_axis(s: Scenario) -> usize {
-    match s {
-        Scenario::Paper => 1,
-        _ => 0,
-    }
-}
-
 
 /// One run of the setup with `controller`: its trace streamed to `trace` (when given), the
 /// samples a figure draws kept.

@@ -28,16 +28,13 @@
 //! assert!(!summary.diverged);
 //! ```
 
+use crate::control::Compensation;
 use crate::control::TrackingLaw;
-use crate::control::{Compensation, ControllerKind, LawGains};
 use crate::observers::{ContinuousObserver, ObserverKind};
 use crate::plant::Plant;
 use crate::sampled_loop::{drive, leaves_range, Metrics, Outcome, SampledObserver};
-use crate::scenario::Scenario;
 use observer_design::model::ExtendedModel;
-use observer_design::{DesignError, PoleSet};
-use serde::{Deserialize, Serialize};
-use stage_model::params::StageParams;
+use observer_design::DesignError;
 use stage_model::stage::{Stage, State};
 use stage_model::trajectory::Trajectory;
 

@@ -9,8 +9,8 @@
 //! | [`analysis`] | the exact linear loop per axis (sampled and continuous): stable range of `eps`, margins, responses, noise, tuning |
 //! | [`control`] | the tracking law (10), PD+FF, saturation, smooth clutching |
 //! | [`closed_loop`] | the planar stage's loop: controller at `T_s`, plant by RK4 substeps, sensor |
-| [`loop_config`] | what a run is asked ([`loop_config::ClosedLoopConfig`]), its errors and range check |
-| [`loop_record`] | what a run records: samples, per-axis summaries, the run's status |
+//! | [`loop_config`] | what a run is asked ([`loop_config::ClosedLoopConfig`]), its errors and range check |
+//! | [`loop_record`] | what a run records: samples, per-axis summaries, the run's status |
 //! | [`observers`] | discrete ZOH GESO, GPI+ (integral injection), continuous-time (7) |
 //! | [`plant`] | what the loop drives: the planar stage, or a user's own axis from a plant file |
 //! | [`sampled_loop`] | the sampled loop around any plant and any reference |

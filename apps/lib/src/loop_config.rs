@@ -1,18 +1,12 @@
 //! What a closed-loop run is asked: [`ClosedLoopConfig`] with its defaults, the errors that
 //! stop a run ([`SimError`]), and its range check ([`check`], the RK4 step budgets).
 
-use crate::control::TrackingLaw;
 use crate::control::{Compensation, ControllerKind, LawGains};
-use crate::observers::{ContinuousObserver, ObserverKind};
-use crate::plant::Plant;
+use crate::observers::ObserverKind;
 use crate::scenario::Scenario;
-use observer_design::model::ExtendedModel;
-use observer_design::{DesignError, PoleSet};
+use observer_design::PoleSet;
 use serde::{Deserialize, Serialize};
 use stage_model::params::StageParams;
-use stage_model::stage::{Stage, State};
-use stage_model::trajectory::Trajectory;
-
 
 /// Errors that stop a run before it starts or inside the actuator chain.
 #[derive(Debug, thiserror::Error)]
@@ -222,7 +216,7 @@ pub struct RangeViolation {
 /// `max|s| T <= 10`), 1..=256 substeps, at most [`MAX_RK4_STEPS`] RK4 steps in the run, a
 /// duration in (0, 100] s, a clutch time in [0, 10] s, an initial pose within 0.05 (m, m,
 /// rad), a settle time in [0, 100] s (a window that starts at or after the run's end holds
-/// no sample: its errors are 0; the command line refuses it) and a feed-forward lead in [0, T]. [`run`] calls
+/// no sample: its errors are 0; the command line refuses it) and a feed-forward lead in [0, T]. [`crate::closed_loop::run`] calls
 /// it; the stage parameters check themselves ([`StageParams::validate`]). Law gains
 /// `k_p` in (0, 1e12] 1/s^2 and `k_d` in [0, 1e6] 1/s; explicit observer gains: `m + 2`
 /// finite numbers per axis, three axes, the discrete observer only.
@@ -329,4 +323,3 @@ pub fn check_with(
     }
     Ok(())
 }
-

@@ -1,19 +1,9 @@
 //! What a closed-loop run records: every [`Sample`], the per-axis [`AxisSummary`], the
 //! run's [`Summary`] and its [`RunStatus`].
 
-use crate::control::TrackingLaw;
-use crate::control::{Compensation, ControllerKind, LawGains};
-use crate::observers::{ContinuousObserver, ObserverKind};
-use crate::plant::Plant;
+use crate::control::ControllerKind;
 use crate::scenario::Scenario;
-use observer_design::model::ExtendedModel;
-use observer_design::{DesignError, PoleSet};
 use serde::{Deserialize, Serialize};
-use stage_model::params::StageParams;
-use stage_model::stage::{Stage, State};
-use stage_model::trajectory::Trajectory;
-
-use crate::loop_config::ClosedLoopConfig;
 
 /// One logged sample (Fig. 5's signals, per axis x, y, phi).
 #[derive(Clone, Debug, PartialEq)]
@@ -40,7 +30,7 @@ pub struct Sample {
     /// `(q'(t + T) - q'(t)) / T - M^-1 tau_applied` (the continuous-time law: the applied
     /// force averaged over the interval's RK4 stages)
     pub f: [f64; 3],
-    /// the disturbance estimate law (10) used for that interval (see [`Compensation`])
+    /// the disturbance estimate law (10) used for that interval (see [`crate::control::Compensation`])
     pub f_hat: [f64; 3],
     /// velocity estimate
     pub qd_hat: [f64; 3],
@@ -161,4 +151,3 @@ pub fn status_of(
         RunStatus::Ok
     }
 }
-

@@ -29,11 +29,9 @@
 //! assert!(s.axes[0].summary.max_error < 1e-5, "{s:?}");
 //! ```
 
-use crate::loop_config::{check_with, ClosedLoopConfig, ObserverStart, SimError};
-use crate::loop_record::{
-    status_of, AxisSummary, RunStatus, Sample, GROWTH_FACTOR, GROWTH_FLOOR,
-};
 use crate::control::{ControllerKind, TrackingLaw};
+use crate::loop_config::{check_with, ClosedLoopConfig, ObserverStart, SimError};
+use crate::loop_record::{status_of, AxisSummary, RunStatus, Sample, GROWTH_FACTOR, GROWTH_FLOOR};
 use crate::observers::{GpiPlus, ObserverKind, SampledGeso};
 use crate::plant::Plant;
 use observer_design::discrete::axis_discrete;

@@ -1,11 +1,11 @@
 //! `geso sweep`: one parameter over a list of values, runs in parallel with a progress bar;
 //! writes a CSV table, a markdown table and a plot of the tracking errors.
 
+use crate::loop_args::{check_loop, main_axis, LoopArgs};
 use crate::output::{reserve_in, Batch};
-use crate::report::{fig_runs, AXES};
-use crate::loop_args::{check_loop, LoopArgs};
 use crate::report::figure;
-use crate::runs::{collect_error, main_axis};
+use crate::report::{fig_runs, AXES};
+use crate::runs::collect_error;
 use crate::Failure;
 use clap::{Args, ValueEnum};
 use geso::closed_loop::ClosedLoopConfig;

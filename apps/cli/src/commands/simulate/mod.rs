@@ -2,25 +2,16 @@
 
 pub mod plant;
 
-use crate::output::{reserve_in, Batch, Output};
-use crate::report::{fig4, fig5, fig_runs, PlotSamples, TraceWriter, AXES, PLOT_POINTS};
+use crate::loop_args::{main_axis, range_flag, LoopArgs, SetupArg};
+use crate::output::{reserve_in, Batch};
+use crate::report::{comparison_line, drawn_list, figure, window_text};
+use crate::report::{fig4, fig5, fig_runs, TraceWriter, AXES};
+use crate::runs::{collect, collect_error};
 use crate::Failure;
-use clap::{Args, ValueEnum};
-use geso::closed_loop::{run, ClosedLoopConfig, RunStatus, Summary};
-use geso::control::{ControllerKind, LawGains};
-use geso::observers::ObserverKind;
-use geso::plant::single_axis::SingleAxis;
-use geso::plant::Plant;
-use geso::scenario::Scenario;
-use observer_design::limits::{count, num};
-use stage_model::params::StageParams;
-use stage_model::stage::Stage;
-use stage_model::tabulated::Tabulated;
-use stage_model::trajectory::Trajectory;
-use std::path::PathBuf;
-use crate::loop_args::{LoopArgs, Setup};
-use crate::report::{comparison_line, drawn_list, figure, ratio_text, window_text};
-use crate::runs::{collect, main_axis};
+use clap::Args;
+use geso::closed_loop::{ClosedLoopConfig, RunStatus, Summary};
+use geso::control::ControllerKind;
+use observer_design::limits::num;
 
 /// Arguments of `geso simulate`.
 #[derive(Args, Debug)]
@@ -32,7 +23,6 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
     pub trace_every: usize,
 }
-
 
 /// The files `geso simulate` writes into `--out`.
 const FILES: [&str; 5] = [

@@ -1,15 +1,14 @@
 //! `geso simulate --plant FILE` and `--trajectory FILE`: the sampled loop around a user's
 //! axis or the stage, along a trajectory file or a scenario, GESO beside PD+FF.
 
-use crate::output::{reserve_in, Batch};
-use crate::report::{fig4, fig5, PlotSamples, TraceWriter};
 use crate::loop_args::Setup;
+use crate::output::{reserve_in, Batch};
 use crate::report::{comparison_line, figure, window_text};
+use crate::report::{fig4, fig5, TraceWriter};
 use crate::runs::collect_plant;
 use crate::Failure;
-use geso::closed_loop::{ClosedLoopConfig, RunStatus, Sample, SimError};
+use geso::closed_loop::{RunStatus, Sample};
 use geso::control::ControllerKind;
-use geso::sampled_loop::{run_plant, PlantSummary};
 use std::path::Path;
 
 /// The files written into `--out`.
@@ -19,7 +18,6 @@ const FILES: [&str; 4] = [
     "fig5_signals.png",
     "fig4_geso_vs_pdff.png",
 ];
-
 
 /// The axis the figures show: the one whose reference moves the most (the first on a tie).
 fn moving_axis(samples: &[Sample], axes: usize) -> usize {
