@@ -18,7 +18,7 @@ python -m pip install -q --upgrade pip
 python -m pip install -q maturin ziglang
 start=$(date +%s)
 scripts/build-wheel.sh
-echo "the wheel built in $(( $(date +%s) - start )) s (profile ${WHEEL_PROFILE:-release}; cold in a clean clone with the release profile: the cost of a cold pip install ./python)"
+echo "the wheel built in $(( $(date +%s) - start )) s (cold in a clean clone: the cost of a cold pip install ./python)"
 python -m pip install -q target/wheels/geso-*manylinux2014_x86_64*.whl
 python -m pip install -q pytest scipy control pandas matplotlib nbclient nbformat ipykernel
 if [ -z "${GESO_BIN:-}" ]; then
