@@ -119,9 +119,8 @@ pub fn coefficients(
     float: Float,
 ) -> Result<Coefficients, CodegenError> {
     let design = &*design.to_sampled()?;
-    let d = design;
     let n = design.order + 2;
-    let t = d.sample_time;
+    let t = design.sample_time;
     let split = |h: f64| -> Vec<[f64; 2]> {
         (0..n)
             .map(|i| match float {
@@ -134,7 +133,7 @@ pub fn coefficients(
     let scale: Vec<f64> = scale_parts.iter().map(|[a, b]| a * b).collect();
     // Phi in scaled coordinates: T^i * T^(j-i)/(j-i)! * T^-j = 1/(j-i)!
     let phi: Vec<f64> = match float {
-        Float::F64 => (0..n).map(|k| d.phi[0][k]).collect(),
+        Float::F64 => (0..n).map(|k| design.phi[0][k]).collect(),
         Float::F32 => {
             let mut f = vec![1.0; n];
             for k in 1..n {
@@ -145,9 +144,11 @@ pub fn coefficients(
     };
     let axes: Vec<AxisCoefficients> = (0..design.axes)
         .map(|a| AxisCoefficients {
-            gains: (0..n).map(|i| scale[i] * d.discrete_gains[a][i]).collect(),
+            gains: (0..n)
+                .map(|i| scale[i] * design.discrete_gains[a][i])
+                .collect(),
             phi: phi.clone(),
-            gamma: (0..n).map(|i| scale[i] * d.gamma[a][i]).collect(),
+            gamma: (0..n).map(|i| scale[i] * design.gamma[a][i]).collect(),
         })
         .collect();
     if float == Float::F32 {

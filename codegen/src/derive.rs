@@ -734,15 +734,14 @@ pub const COARSE_MODULUS_T: f64 = 1.0;
 /// [`COARSE_MODULUS_T`]: stable Rust has no warning API for derives, so the warning is the
 /// use of a deprecated constant whose note says why (`#[allow(deprecated)]` silences it).
 fn coarse_sampling_warning(design: &SampledDesign, at: Option<&Located<f64>>) -> TokenStream {
-    let d = design;
     let modulus = design.max_modulus();
-    let wt = modulus * d.sample_time;
+    let wt = modulus * design.sample_time;
     if !(wt > COARSE_MODULUS_T) {
         return TokenStream::new();
     }
     let note = format!(
         "max|s| T = {wt:.3} (sample_time = {}, fastest pole |s| = {}): the fastest observer pole decays by e^-{wt:.2} = {:.2e} per sample, a coarse sampled design (typical is below {COARSE_MODULUS_T}; the paper's is 0.03); it is accepted up to 10. Sample faster or lower the bandwidth, or allow(deprecated) if intended",
-        observer_core::limits::num(d.sample_time),
+        observer_core::limits::num(design.sample_time),
         observer_core::limits::num(modulus),
         (-wt).exp()
     );

@@ -24,7 +24,7 @@
 //! ```
 
 use crate::bound::{bound9_from_solution, spectral_norm, BoundError, SolverReport};
-use crate::discrete::{chain_phi, discrete_bound, AxisInput, DiscreteBound, DiscretizeError};
+use crate::discrete::{discrete_bound, AxisInput, DiscreteBound, DiscretizeError};
 use crate::l1::{impulse_l1, L1Error};
 use crate::limits::RangeError;
 use crate::lyapunov::solve_continuous_blocks;
@@ -247,12 +247,9 @@ impl Design {
                     })
                     .collect();
                 let dbound = discrete_bound(&inputs, t, q.as_ref(), spec.kappa)?;
-                let phi = chain_phi(n, t);
                 Some(DiscreteDesign {
                     sample_time: t,
-                    phi: (0..n)
-                        .map(|i| (0..n).map(|j| phi[(i, j)]).collect())
-                        .collect(),
+                    phi: observer_core::discrete::chain_phi_rows(n, t),
                     gamma: model
                         .input_gain()
                         .iter()

@@ -98,11 +98,26 @@ proptest! {
             (Err(SampledError::Spec(SpecError::Range(a))), Err(DesignError::Spec(SpecError::Range(b)))) => {
                 prop_assert_eq!(a, b);
             }
-            // a spec in range that designs in the core can only fail later in the full
-            // design (its bounds): never seen over these draws
+            // a spec in range that designs in the core can fail only later in the full
+            // design, in its bounds (for example the discrete worst case's step budget at
+            // alpha T ~ 2e-6 with m = 11), never in the gains both compute
+            (Ok(_), Err(e)) if after_the_gains(e) => {}
             _ => prop_assert!(false, "light {:?} vs full {:?} for {:?}", light, full.err(), spec),
         }
     }
+}
+
+/// Whether a full design's error comes from the bounds, after the gains were computed.
+fn after_the_gains(e: &DesignError) -> bool {
+    use observer_design::discrete::DiscretizeError as D;
+    matches!(
+        e,
+        DesignError::Bound(_)
+            | DesignError::L1(_)
+            | DesignError::Discretize(
+                D::Stein(_) | D::Bound(_) | D::TooSlow { .. } | D::NotContracting
+            )
+    )
 }
 
 #[test]
