@@ -11,7 +11,9 @@
 //! * `geso analyze`: the linear analysis of one axis (stable eps range, margins, poles,
 //!   frequency responses, noise) with a Bode figure;
 //! * `geso tune`: the order and bandwidth with the least predicted error under a minimum
-//!   modulus margin and a range of eps that must stay stable.
+//!   modulus margin and a range of eps that must stay stable;
+//! * `geso identify`: an axis's plant file with intervals from a recorded experiment, and
+//!   the experiment's reference (`--design-experiment`).
 //!
 //! Exit codes: 0 on success, 2 on bad input (one line on stderr naming the value and the
 //! rule it breaks), 1 on any other failure, 130 when interrupted (Ctrl-C, SIGTERM).
@@ -55,6 +57,8 @@ enum Command {
     Analyze(commands::analyze::AnalyzeArgs),
     /// The order and bandwidth with the least predicted error under robustness requirements.
     Tune(commands::tune::TuneArgs),
+    /// An axis's plant file, with intervals, from a recorded (closed-loop) experiment.
+    Identify(commands::identify::IdentifyArgs),
 }
 
 /// The longest error message printed, in characters (the rest is cut, with its length).
@@ -103,7 +107,7 @@ fn main() -> ExitCode {
             }
             if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
                 eprintln!(
-                    "error: a command is required: design, bound, codegen, simulate, sweep, place, analyze or tune (`geso --help` describes them)"
+                    "error: a command is required: design, bound, codegen, simulate, sweep, place, analyze, tune or identify (`geso --help` describes them)"
                 );
                 return ExitCode::from(2);
             }
@@ -139,6 +143,7 @@ fn main() -> ExitCode {
         Command::Place(args) => commands::place::run(&args),
         Command::Analyze(args) => commands::analyze::run(&args),
         Command::Tune(args) => commands::tune::run(&args),
+        Command::Identify(args) => commands::identify::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -8,6 +8,7 @@
 //! |---|---|
 //! | [`analysis`] | the exact linear loop per axis (sampled and continuous): stable range of `eps`, margins, responses, noise, tuning |
 //! | [`control`] | the tracking law (10), PD+FF, saturation, smooth clutching |
+//! | [`identify`] | an axis from a recorded experiment: the plant file's numbers with intervals (instrumental variables, closed loop) |
 //! | [`closed_loop`] | the planar stage's loop: controller at `T_s`, plant by RK4 substeps, sensor |
 //! | [`loop_config`] | what a run is asked ([`loop_config::ClosedLoopConfig`]), its errors and range check |
 //! | [`loop_record`] | what a run records: samples, per-axis summaries, the run's status |
@@ -24,6 +25,7 @@
 pub mod analysis;
 pub mod closed_loop;
 pub mod control;
+pub mod identify;
 pub mod loop_config;
 pub mod loop_record;
 pub mod observers;

@@ -520,6 +520,12 @@ impl AxisRequest {
             left_out
                 .push("disturbance.constant (the observer removes it in steady state)".to_string());
         }
+        if d.stiffness != 0.0 {
+            left_out.push(format!(
+                "disturbance.stiffness {} N/m (a spring; `geso simulate --plant` has it)",
+                num(d.stiffness)
+            ));
+        }
         if d.coulomb > 0.0 {
             left_out.push(
                 "disturbance.coulomb (nonlinear; `geso simulate --plant` has it)".to_string(),

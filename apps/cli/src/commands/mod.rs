@@ -4,6 +4,7 @@ pub mod analyze;
 pub mod bound;
 pub mod codegen;
 pub mod design;
+pub mod identify;
 pub mod place;
 pub mod simulate;
 pub mod sweep;

@@ -19,6 +19,7 @@
 //! assert!((axis.velocity()[0] - 4.0 * (1.0 - (-0.005f64).exp())).abs() < 1e-12);
 //! ```
 
+pub mod identified;
 pub mod single_axis;
 pub mod stage;
 

@@ -4,6 +4,7 @@
 //!
 //! ```text
 //! d(t, q, q') = constant
+//!             - stiffness q                                  (a spring: cables, hoses)
 //!             + sum A_k sin(2 pi f_k t + phi_k)             (sinusoids in time)
 //!             + sum A_k sin(2 pi q / p_k + phi_k)           (ripple periodic in position)
 //!             - F_c tanh(q' / v_c)                           (Coulomb friction)
@@ -14,7 +15,7 @@
 //! commanded force is clipped to `force_limit` (reported as saturated when it reaches it)
 //! and held over each sample; with a current-loop time constant `lag` the force `u` acting
 //! on the mass follows it as `lag u' = u_cmd - u` (the observer is fed the command, as on a
-//! real drive). The sensor rounds `q` plus Gaussian noise to its resolution, and with
+//! real drive; over a sample that force is exact, `u_cmd + (u_0 - u_cmd) e^(-s / lag)`). The sensor rounds `q` plus Gaussian noise to its resolution, and with
 //! `sensor.delay` delivers it one sample late. The axis is integrated by RK4 with
 //! [`SingleAxis::default_substeps`] steps per sample (at least one step per unit of the
 //! stiffest rate, `h (D + F_c / v_c) / M <= 1` and `h <= lag`). For a rotary axis read
@@ -41,6 +42,7 @@
 //! constant = 0.5          # N, |.| <= 1e9
 //! coulomb = 0.3           # N, F_c, [0, 1e9]
 //! coulomb_velocity = 1e-3 # m/s, v_c, [1e-9, 1]; default 1e-3
+//! stiffness = 10.0        # N/m, a spring towards q = 0, [-1e6, 1e6]; default 0
 //!
 //! [[disturbance.sinusoid]] # at most 16
 //! amplitude = 0.2         # N, |.| <= 1e9
@@ -51,7 +53,12 @@
 //! amplitude = 0.1         # N, |.| <= 1e9
 //! period = 0.02           # m, [1e-6, 10]
 //! phase = 0.0             # rad, |.| <= 1e3; default 0
+//!
+//! [identified]             # written by `geso identify`: the intervals of its estimates
 //! ```
+//!
+//! The `[identified]` table ([`super::identified::Identified`]) is read and checked but not
+//! simulated: it records the intervals of the estimates.
 
 use super::{Actuation, Plant};
 use serde::{Deserialize, Serialize};
@@ -83,6 +90,9 @@ pub struct AxisParams {
     /// the disturbance terms
     #[serde(default)]
     pub disturbance: Disturbance,
+    /// what an identification found (`geso identify`): the estimates' intervals
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub identified: Option<super::identified::Identified>,
 }
 
 fn is_zero(v: &f64) -> bool {
@@ -147,6 +157,9 @@ pub struct Disturbance {
     /// regularization velocity `v_c` of the friction (m/s)
     #[serde(default = "default_coulomb_velocity")]
     pub coulomb_velocity: f64,
+    /// a spring towards `q = 0` (N/m): the force `-stiffness q`
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub stiffness: f64,
     /// sinusoids in time
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub sinusoid: Vec<Sinusoid>,
@@ -165,6 +178,7 @@ impl Default for Disturbance {
             constant: 0.0,
             coulomb: 0.0,
             coulomb_velocity: default_coulomb_velocity(),
+            stiffness: 0.0,
             sinusoid: Vec::new(),
             ripple: Vec::new(),
         }
@@ -242,7 +256,7 @@ impl AxisParams {
             );
         }
         let within = |v: f64, lo: f64, hi: f64| v.is_finite() && v >= lo && v <= hi;
-        let checks: [(&str, f64, f64, f64, &'static str); 12] = [
+        let checks: [(&str, f64, f64, f64, &'static str); 13] = [
             ("mass", self.mass, 1e-6, 1e6, "must be in [1e-6, 1e6] kg"),
             (
                 "nominal_mass",
@@ -302,6 +316,13 @@ impl AxisParams {
                 "must be in [1e-9, 1] m/s",
             ),
             (
+                "disturbance.stiffness",
+                self.disturbance.stiffness,
+                -1e6,
+                1e6,
+                "must be in [-1e6, 1e6] N/m",
+            ),
+            (
                 "disturbance.sinusoid",
                 self.disturbance.sinusoid.len() as f64,
                 0.0,
@@ -320,6 +341,9 @@ impl AxisParams {
             if !within(v, lo, hi) {
                 return bad(key, num(v), rule);
             }
+        }
+        if let Some(Err((key, value, rule))) = self.identified.as_ref().map(|i| i.check()) {
+            return bad(&key, value, rule);
         }
         for (i, s) in self.disturbance.sinusoid.iter().enumerate() {
             let key = |k: &str| format!("disturbance.sinusoid[{i}].{k}");
@@ -363,7 +387,7 @@ impl AxisParams {
     /// `d(t, q, q')` (N).
     pub fn disturbance(&self, t: f64, q: f64, qd: f64) -> f64 {
         let d = &self.disturbance;
-        let mut f = d.constant;
+        let mut f = d.constant - d.stiffness * q;
         for s in &d.sinusoid {
             f += s.amplitude * (TAU * s.frequency * t + s.phase).sin();
         }
@@ -376,9 +400,9 @@ impl AxisParams {
         f
     }
 
-    /// The stiffest rate of the dynamics (1/s): the larger of
+    /// The stiffest rate of the dynamics (1/s): the largest of
     /// `(D + F_c / v_c + sum 2 pi |A_k| / p_k) / M` (the damper, the friction's slope at rest
-    /// and the ripple's spring) and `1 / lag`.
+    /// and the ripple's spring), the spring's `sqrt(|stiffness| / M)` and `1 / lag`.
     pub fn stiffest_rate(&self) -> f64 {
         let d = &self.disturbance;
         let ripple: f64 = d
@@ -386,7 +410,8 @@ impl AxisParams {
             .iter()
             .map(|r| TAU * r.amplitude.abs() / r.period)
             .sum();
-        let mechanical = (self.damping + d.coulomb / d.coulomb_velocity + ripple) / self.mass;
+        let mechanical = ((self.damping + d.coulomb / d.coulomb_velocity + ripple) / self.mass)
+            .max((d.stiffness.abs() / self.mass).sqrt());
         if self.lag > 0.0 {
             mechanical.max(1.0 / self.lag)
         } else {
@@ -452,16 +477,6 @@ impl SingleAxis {
         let p = &self.params;
         (f + p.disturbance(t, q, qd) - p.damping * qd) / p.mass
     }
-
-    /// `u'` of the current loop at the force `f` (0 without a lag: `f` is the command).
-    fn force_rate(&self, f: f64) -> f64 {
-        let lag = self.params.lag;
-        if lag > 0.0 {
-            (self.u - f) / lag
-        } else {
-            0.0
-        }
-    }
 }
 
 impl Plant for SingleAxis {
@@ -522,32 +537,39 @@ impl Plant for SingleAxis {
         })
     }
 
+    /// RK4 on `(q, q')` with the force on the mass taken exactly at every stage: over a
+    /// sample the command is held, so the lag's force is `u + (f_0 - u) e^(-s / lag)`.
     fn advance(&mut self, span: f64, substeps: u32) {
         let steps = substeps.max(1);
         let h = span / steps as f64;
-        let (mut q, mut v, mut f) = (self.q, self.qd, self.f);
+        let (mut q, mut v) = (self.q, self.qd);
+        let (u, f0, lag) = (self.u, self.f, self.params.lag);
+        let force = |s: f64| {
+            if lag > 0.0 {
+                u + (f0 - u) * (-s / lag).exp()
+            } else {
+                u
+            }
+        };
         self.start_acceleration = None;
         for k in 0..steps {
-            let t = self.t + k as f64 * h;
-            let a1 = self.acceleration(t, q, v, f);
-            let g1 = self.force_rate(f);
-            let (q2, v2, f2) = (q + 0.5 * h * v, v + 0.5 * h * a1, f + 0.5 * h * g1);
-            let a2 = self.acceleration(t + 0.5 * h, q2, v2, f2);
-            let g2 = self.force_rate(f2);
-            let (q3, v3, f3) = (q + 0.5 * h * v2, v + 0.5 * h * a2, f + 0.5 * h * g2);
-            let a3 = self.acceleration(t + 0.5 * h, q3, v3, f3);
-            let g3 = self.force_rate(f3);
-            let (q4, v4, f4) = (q + h * v3, v + h * a3, f + h * g3);
-            let a4 = self.acceleration(t + h, q4, v4, f4);
-            let g4 = self.force_rate(f4);
+            let s = k as f64 * h;
+            let t = self.t + s;
+            let (fa, fm, fb) = (force(s), force(s + 0.5 * h), force(s + h));
+            let a1 = self.acceleration(t, q, v, fa);
+            let (q2, v2) = (q + 0.5 * h * v, v + 0.5 * h * a1);
+            let a2 = self.acceleration(t + 0.5 * h, q2, v2, fm);
+            let (q3, v3) = (q + 0.5 * h * v2, v + 0.5 * h * a2);
+            let a3 = self.acceleration(t + 0.5 * h, q3, v3, fm);
+            let (q4, v4) = (q + h * v3, v + h * a3);
+            let a4 = self.acceleration(t + h, q4, v4, fb);
             q += h / 6.0 * (v + 2.0 * (v2 + v3) + v4);
             v += h / 6.0 * (a1 + 2.0 * (a2 + a3) + a4);
-            f += h / 6.0 * (g1 + 2.0 * (g2 + g3) + g4);
             self.start_acceleration.get_or_insert(a1);
         }
         self.q = q;
         self.qd = v;
-        self.f = f;
+        self.f = force(span);
         self.t += span;
     }
 
@@ -591,8 +613,9 @@ mod tests {
         axis.advance(5e-3, axis.default_substeps(5e-3) * 4);
         let (t, lag) = (5e-3f64, 1e-3f64);
         let v = 2.0 * (t - lag * (1.0 - (-t / lag).exp()));
-        // RK4 at h = lag / 4: the global error of e^(-t/lag) is about (h / lag)^4 / 120 =
-        // 3e-5 of the lag's transient, which is a fifth of v: 1e-6 relative bounds it
+        // the force is exact; RK4 at h = lag / 4 integrates it into v by Simpson's rule,
+        // whose error on e^(-t/lag) is (h / lag)^4 / 2880 = 1.4e-6 of the lag's transient,
+        // a quarter of v: 3.4e-7 of v (measured 3.36e-7); 1e-6 bounds it
         assert!(
             (axis.velocity()[0] - v).abs() < 1e-6 * v,
             "{}",

@@ -1,0 +1,239 @@
+//! `geso identify`: an axis's plant file, with intervals, from a recorded experiment
+//! (`geso::identify`); `--design-experiment` writes the reference to record it with.
+
+use crate::output::Output;
+use crate::Failure;
+use clap::Args;
+use geso::identify::experiment::{self, Limits};
+use geso::identify::record::{Columns, Record};
+use geso::identify::{identify, IdentifyError, Options};
+use std::path::PathBuf;
+
+/// The largest data file (bytes): about a million rows of a `geso simulate` trace.
+const MAX_DATA_BYTES: u64 = 256 << 20;
+
+/// `geso identify` arguments.
+#[derive(Args, Debug)]
+pub struct IdentifyArgs {
+    /// The recorded experiment, a CSV with a header: time (s), the commanded force (N, held
+    /// over each sample), the measured position (m) and, in closed loop, the reference (m).
+    /// A `geso simulate` trace of one axis is recognised; other files name their columns
+    /// with --columns.
+    #[arg(long, required_unless_present = "design_experiment")]
+    pub data: Option<PathBuf>,
+    /// The columns of --data for time, force, position and (optional) reference: t,u,y or
+    /// t,u,y,r; default: a trace's t,tau_applied_A,y_A,q_ref_A, else t,u,y (and r if
+    /// present).
+    #[arg(long)]
+    pub columns: Option<String>,
+    /// Write the plant file (TOML) here, or with --design-experiment the trajectory CSV.
+    #[arg(long, short = 'o')]
+    pub out: Option<PathBuf>,
+    /// The axis's name in the plant file (or the trajectory's column), 1..=16 letters,
+    /// digits or _.
+    #[arg(long, default_value = "x")]
+    pub name: String,
+    /// The force limit written into the plant file (N), (0, 1e9]; default the largest
+    /// force of the record.
+    #[arg(long, allow_hyphen_values = true)]
+    pub force_limit: Option<f64>,
+    /// The force ripple's spatial period (m), [1e-6, 10], the magnet pitch: its harmonics
+    /// are estimated. Without it no ripple is.
+    #[arg(long, allow_hyphen_values = true)]
+    pub ripple_period: Option<f64>,
+    /// The ripple harmonics estimated, 1..=8.
+    #[arg(long, default_value_t = 2, requires = "ripple_period")]
+    pub harmonics: usize,
+    /// The velocity over which Coulomb friction is regularized (m/s), [1e-9, 1].
+    #[arg(long, default_value_t = 1e-3, allow_hyphen_values = true)]
+    pub coulomb_velocity: f64,
+    /// Leave Coulomb friction out of the model.
+    #[arg(long, conflicts_with = "coulomb_velocity")]
+    pub no_friction: bool,
+    /// The largest sensor delay tried (samples), 0..=8.
+    #[arg(long, default_value_t = 3)]
+    pub max_delay: usize,
+    /// The intervals' confidence level, [0.5, 0.999].
+    #[arg(long, default_value_t = 0.95, allow_hyphen_values = true)]
+    pub confidence: f64,
+    /// Write the identification experiment's reference (a trajectory CSV for `geso simulate
+    /// --trajectory` or your own controller) to --out instead of identifying.
+    #[arg(long, requires = "out", conflicts_with_all = ["data", "columns"])]
+    pub design_experiment: bool,
+    /// With --design-experiment: the plant file whose mass (nominal_mass if given), force
+    /// limit and sensor the experiment is sized for.
+    #[arg(long, requires = "design_experiment")]
+    pub plant: Option<PathBuf>,
+    /// With --design-experiment: the mass assumed (kg), [1e-6, 1e6], instead of --plant's.
+    #[arg(long, requires = "design_experiment", allow_hyphen_values = true)]
+    pub mass: Option<f64>,
+    /// With --design-experiment: the whole travel (m), (0, 2]; the reference stays within
+    /// +- half of it around 0.
+    #[arg(long, default_value_t = 0.1, allow_hyphen_values = true)]
+    pub travel: f64,
+    /// With --design-experiment: the top speed (m/s), (0, 100].
+    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
+    pub speed: f64,
+    /// With --design-experiment: the controller's sample time (s), [1e-6, 1e-2].
+    #[arg(long, default_value_t = 1e-4, allow_hyphen_values = true)]
+    pub sample_time: f64,
+    /// With --design-experiment: the duration (s), at least 1; default the shortest (at
+    /// least 4 s) in which the sensor noise leaves the mass within 1 %.
+    #[arg(long, allow_hyphen_values = true)]
+    pub duration: Option<f64>,
+}
+
+fn usage(e: IdentifyError, what: &str) -> Failure {
+    let code = match e {
+        IdentifyError::NotIdentifiable(_) => 1,
+        _ => 2,
+    };
+    Failure {
+        code,
+        message: format!("{what}: {e}"),
+    }
+}
+
+/// Runs `geso identify`.
+pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
+    let name_ok = (1..=16).contains(&args.name.len())
+        && args
+            .name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_');
+    if !name_ok {
+        return Err(Failure::usage(format!(
+            "--name {:?}: 1..=16 ASCII letters, digits or _",
+            args.name
+        )));
+    }
+    if args.design_experiment {
+        return design_experiment(args);
+    }
+    let data = args.data.as_ref().expect("clap requires --data");
+    if let Some(f) = args.force_limit {
+        if !(f.is_finite() && f > 0.0 && f <= 1e9) {
+            return Err(Failure::usage(format!(
+                "--force-limit {}: must be in (0, 1e9] N",
+                observer_design::limits::num(f)
+            )));
+        }
+    }
+    let options = Options {
+        confidence: args.confidence,
+        max_delay: args.max_delay,
+        coulomb_velocity: (!args.no_friction).then_some(args.coulomb_velocity),
+        ripple: args.ripple_period.map(|p| (p, args.harmonics)),
+    };
+    options.check().map_err(|e| {
+        let flag = match &e {
+            IdentifyError::Option { name, .. } => format!("--{}", name.replace('_', "-")),
+            _ => "geso identify".into(),
+        };
+        Failure::usage(format!("{flag}: {e}"))
+    })?;
+    let columns = args
+        .columns
+        .as_deref()
+        .map(Columns::parse)
+        .transpose()
+        .map_err(|e| Failure::usage(format!("--columns: {e}")))?;
+    let out = args
+        .out
+        .as_ref()
+        .map(|p| Output::reserve(p, "--out"))
+        .transpose()?;
+    crate::output::check_input_sized(data, "--data", MAX_DATA_BYTES)?;
+    let label = format!("--data {}", data.display());
+    let text =
+        std::fs::read_to_string(data).map_err(|e| Failure::usage(format!("{label}: {e}")))?;
+    let record = Record::from_csv(&text, columns.as_ref()).map_err(|e| usage(e, &label))?;
+    let id = identify(&record, &options).map_err(|e| usage(e, &label))?;
+    let mut report = format!(
+        "{} from {} samples at {} s: {}\n",
+        data.display(),
+        record.len(),
+        observer_design::limits::num(record.sample_time),
+        id.method()
+    );
+    report.push_str(&id.table());
+    if let Some(out) = out {
+        let plant = id
+            .to_plant(&args.name, args.force_limit)
+            .map_err(|e| usage(e, &label))?;
+        let text = toml::to_string(&plant).map_err(|e| Failure {
+            code: 1,
+            message: format!("the plant file: {e}"),
+        })?;
+        let header = format!(
+            "# identified by `geso identify` from {}: {}\n# every key: geso::plant::single_axis; the intervals: [identified]\n",
+            data.display(),
+            id.method()
+        );
+        let target = out.target().display().to_string();
+        out.write(format!("{header}{text}").as_bytes())?;
+        report.push_str(&format!("wrote {target}\n"));
+    }
+    crate::print_out(&report)
+}
+
+fn design_experiment(args: &IdentifyArgs) -> Result<(), Failure> {
+    let plant = args
+        .plant
+        .as_ref()
+        .map(|p| crate::inputs::read_plant(p, "--plant"))
+        .transpose()?;
+    let p = plant.as_ref().map(|a| a.params());
+    let mass =
+        match (args.mass, p) {
+            (Some(m), _) => m,
+            (None, Some(p)) => p.nominal_mass.unwrap_or(p.mass),
+            (None, None) => return Err(Failure::usage(
+                "--design-experiment: give --mass M (kg) and --force-limit F (N), or --plant FILE",
+            )),
+        };
+    let force_limit = match (args.force_limit, p) {
+        (Some(f), _) => f,
+        (None, Some(p)) => p.force_limit,
+        (None, None) => {
+            return Err(Failure::usage(
+                "--design-experiment: give --force-limit F (N) or --plant FILE",
+            ))
+        }
+    };
+    let limits = Limits {
+        mass,
+        force_limit,
+        travel: args.travel,
+        speed: args.speed,
+        sample_time: args.sample_time,
+        noise: p.map_or(10e-9, |p| p.sensor.noise),
+        resolution: p.map_or(1e-9, |p| p.sensor.resolution),
+        duration: args.duration,
+    };
+    let flag = |e: IdentifyError| match &e {
+        IdentifyError::Option { name, .. } => {
+            Failure::usage(format!("--{}: {e}", name.replace('_', "-")))
+        }
+        _ => usage(e, "--design-experiment"),
+    };
+    let exp = experiment::design(&limits).map_err(flag)?;
+    let out_path = args.out.as_ref().expect("clap requires --out");
+    let out = Output::reserve(out_path, "--out")?;
+    out.write(exp.to_csv(&args.name).as_bytes())?;
+    let num = observer_design::limits::num;
+    crate::print_out(&format!(
+        "wrote {}: {} samples ({} s at {} s), multisine {:.1}..{:.1} Hz and a slow back-and-forth, RMS acceleration {:.3} m/s^2; the sensor noise alone leaves the mass a standard deviation of {:.2e} kg ({:.3} %)\nrun it: geso simulate --plant PLANT --trajectory {} --sample-time {}, then geso identify --data OUT/trace.csv\n",
+        out_path.display(),
+        exp.t.len(),
+        num(exp.t[exp.t.len() - 1]),
+        num(limits.sample_time),
+        exp.frequencies[0],
+        exp.frequencies[exp.frequencies.len() - 1],
+        exp.rms_acceleration,
+        exp.mass_sd,
+        100.0 * exp.mass_sd / mass,
+        out_path.display(),
+        num(limits.sample_time),
+    ))
+}

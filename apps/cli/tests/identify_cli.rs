@@ -1,0 +1,161 @@
+//! End-to-end: `geso identify --design-experiment`, `geso simulate` along it on the
+//! linear-motor example, `geso identify` of the trace into a plant file that `geso simulate
+//! --plant` runs; and the refusals.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn geso(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_geso"))
+        .args(args)
+        .output()
+        .expect("run geso");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("geso-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn plant() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/linear-motor/lm.toml")
+        .to_str()
+        .unwrap()
+        .to_string()
+}
+
+#[test]
+fn experiment_simulate_identify_simulate() {
+    let dir = temp("identify-e2e");
+    let p = |f: &str| dir.join(f).to_str().unwrap().to_string();
+    let (code, out, err) = geso(&[
+        "identify",
+        "--design-experiment",
+        "--plant",
+        &plant(),
+        "--duration",
+        "2",
+        "-o",
+        &p("exp.csv"),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("the sensor noise alone leaves the mass"),
+        "{out}"
+    );
+    let (code, _, err) = geso(&[
+        "simulate",
+        "--plant",
+        &plant(),
+        "--trajectory",
+        &p("exp.csv"),
+        "--out",
+        &p("run"),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (code, out, err) = geso(&[
+        "identify",
+        "--data",
+        &p("run/trace.csv"),
+        "--ripple-period",
+        "0.008",
+        "--harmonics",
+        "1",
+        "--force-limit",
+        "80",
+        "-o",
+        &p("identified.toml"),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("the reference as instrument"), "{out}");
+    assert!(out.contains("the model is not rejected"), "{out}");
+    let text = std::fs::read_to_string(dir.join("identified.toml")).unwrap();
+    let file: toml::Value = toml::from_str(&text).unwrap();
+    // lm.toml: 2.5 kg, 10 N s/m, lag 1e-4 s, one-sample delay
+    let mass = file["mass"].as_float().unwrap();
+    assert!((mass - 2.5).abs() < 0.025, "{mass}");
+    let lag = file["lag"].as_float().unwrap();
+    assert!((lag - 1e-4).abs() < 1e-5, "{lag}");
+    assert_eq!(file["sensor"]["delay"].as_bool(), Some(true));
+    let interval = file["identified"]["mass"].as_array().unwrap();
+    assert!(interval[0].as_float().unwrap() < 2.5 && 2.5 < interval[1].as_float().unwrap());
+    let (code, _, err) = geso(&[
+        "simulate",
+        "--plant",
+        &p("identified.toml"),
+        "--trajectory",
+        &p("exp.csv"),
+        "--out",
+        &p("run2"),
+    ]);
+    assert_eq!(code, 0, "the identified plant file runs: {err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_requests_exit_2_naming_the_value() {
+    let dir = temp("identify-bad");
+    let p = |f: &str| dir.join(f).to_str().unwrap().to_string();
+    std::fs::write(dir.join("short.csv"), "t,u,y\n0,1,0\n1e-4,2,1e-9\n").unwrap();
+    let (code, _, err) = geso(&["identify", "--data", &p("short.csv")]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("2 samples: an identification needs at least 1000"),
+        "{err}"
+    );
+    let (code, _, err) = geso(&["identify", "--data", &p("short.csv"), "--confidence", "1.5"]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("--confidence: confidence = 1.5: must be in [0.5, 0.999]"),
+        "{err}"
+    );
+    let (code, _, err) = geso(&["identify", "--data", &p("short.csv"), "--columns", "t,u"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("give 3 or 4 column names"), "{err}");
+    let (code, _, err) = geso(&["identify", "--data", &p("missing.csv")]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--data"), "{err}");
+    // a folder as the output is not replaced
+    std::fs::create_dir_all(dir.join("folder.toml")).unwrap();
+    let (code, _, err) = geso(&[
+        "identify",
+        "--data",
+        &p("short.csv"),
+        "-o",
+        &p("folder.toml"),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(dir.join("folder.toml").is_dir());
+    let (code, _, err) = geso(&["identify", "--design-experiment", "-o", &p("e.csv")]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("give --mass M (kg) and --force-limit F (N), or --plant FILE"),
+        "{err}"
+    );
+    let (code, _, err) = geso(&[
+        "identify",
+        "--design-experiment",
+        "--mass",
+        "2",
+        "--force-limit",
+        "50",
+        "--travel",
+        "5",
+        "-o",
+        &p("e.csv"),
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("--travel: travel = 5: must be in (0, 2] m"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,0 +1,333 @@
+//! The fit: the delay and the lag by the model test, the rest by efficient GMM, and the
+//! intervals from the moments' long-run covariance.
+//!
+//! 1. For every delay `0..=max_delay` and every lag on a grid (0 and 0.01 T .. 20 T), the
+//!    two-stage least-squares fit and its objective; the smallest picks the delay (a wrong
+//!    delay leaves the surplus moments far from zero) and a first lag.
+//! 2. At that delay, the moments' long-run covariance `S` from the first fit's residuals,
+//!    then the lag that minimizes Hansen's `J = R g' S^-1 g` (golden section on the grid's
+//!    best bracket) with the other unknowns in closed form.
+//! 3. The covariance of (theta, lag) from `(G' S^-1 G)^-1 / R`, `G` the moments' Jacobian
+//!    (the lag's column by a central difference); the lag's interval is the profile
+//!    `{tau : J(tau) - J(tau_hat) <= z^2}`, which stays honest at the boundary `tau = 0`.
+
+use super::equation::{self, Instruments, Structure};
+use super::gmm;
+use super::record::Record;
+use super::IdentifyError;
+use nalgebra::{DMatrix, DVector};
+
+/// The largest lag tried, in sample times.
+pub const MAX_LAG_SAMPLES: f64 = 20.0;
+
+/// One fitted number with its interval.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Estimate {
+    /// the estimate
+    pub value: f64,
+    /// the interval's lower end
+    pub low: f64,
+    /// the interval's upper end
+    pub high: f64,
+}
+
+impl Estimate {
+    fn symmetric(value: f64, sd: f64, z: f64) -> Self {
+        Self {
+            value,
+            low: value - z * sd,
+            high: value + z * sd,
+        }
+    }
+
+    /// Whether `x` is inside the interval.
+    pub fn holds(&self, x: f64) -> bool {
+        self.low <= x && x <= self.high
+    }
+}
+
+/// What the fit returns, in the units of the plant file.
+#[derive(Clone, Debug)]
+pub struct Fit {
+    /// the parameter names ([`equation::parameter_names`]) with their estimates
+    pub parameters: Vec<(String, Estimate)>,
+    /// the joint covariance of the parameters (their order) and the lag (last)
+    pub covariance: DMatrix<f64>,
+    /// the current-loop lag (s)
+    pub lag: Estimate,
+    /// the sensor delay (samples)
+    pub delay: usize,
+    /// Hansen's J at each delay tried, with the chosen delay's weight
+    pub delay_j: Vec<f64>,
+    /// how the instruments were made
+    pub instruments: Instruments,
+    /// Hansen's J at the estimate, its degrees of freedom and its p-value
+    pub j: (f64, usize, f64),
+    /// the long-run covariance's bandwidth (samples, Parzen kernel)
+    pub bandwidth: usize,
+    /// the residual force: RMS (N) and the share of the force's variance explained
+    pub residual_rms: f64,
+    /// `1 - var(residual) / var(force)`
+    pub explained: f64,
+    /// the residual series (N), for the noise estimate
+    pub residual: Vec<f64>,
+    /// the rows used
+    pub rows: usize,
+}
+
+/// The data of one delay: regressors scaled to unit RMS and their cross products with the
+/// instruments.
+struct Delay {
+    phi: Vec<Vec<f64>>,
+    scale: Vec<f64>,
+    zphi: DMatrix<f64>,
+}
+
+fn unit_rms(cols: &mut [Vec<f64>]) -> Vec<f64> {
+    cols.iter_mut()
+        .map(|c| {
+            let rms = (gmm::dot(c, c) / c.len() as f64).sqrt();
+            let s = if rms > 0.0 { 1.0 / rms } else { 1.0 };
+            c.iter_mut().for_each(|v| *v *= s);
+            s
+        })
+        .collect()
+}
+
+/// The fit's moments at one lag: the target rows and `Z' F / R`.
+struct Target {
+    f: Vec<f64>,
+    zf: DVector<f64>,
+}
+
+fn target(rec: &Record, s: &Structure, z: &[Vec<f64>], tau: f64) -> Target {
+    let all = equation::mean_force(&rec.u, rec.sample_time, tau);
+    let f = all[equation::rows(rec.len(), s)].to_vec();
+    let zf = gmm::project(z, &f);
+    Target { f, zf }
+}
+
+fn residual(t: &Target, d: &Delay, theta: &DVector<f64>) -> Vec<f64> {
+    let mut e = t.f.clone();
+    for (c, th) in d.phi.iter().zip(theta.iter()) {
+        e.iter_mut().zip(c).for_each(|(e, x)| *e -= th * x);
+    }
+    e
+}
+
+/// Golden-section minimum of `f` over `[a, b]`.
+fn golden(mut a: f64, mut b: f64, f: &mut impl FnMut(f64) -> f64) -> f64 {
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
+    let (mut fc, mut fd) = (f(c), f(d));
+    for _ in 0..60 {
+        if fc < fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = f(d);
+        }
+        if (b - a).abs() <= 1e-9 * b.abs().max(1e-300) {
+            break;
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// The lags of the first search: 0 and 0.01 T .. 20 T, geometrically.
+fn lag_grid(t: f64) -> Vec<f64> {
+    let n = 49;
+    let (lo, hi) = (0.01f64.ln(), MAX_LAG_SAMPLES.ln());
+    std::iter::once(0.0)
+        .chain((0..n).map(|i| t * (lo + (hi - lo) * i as f64 / (n - 1) as f64).exp()))
+        .collect()
+}
+
+/// Minimizes `crit` over the lag: the grid, then golden section between the best point's
+/// neighbours (the lags are searched in `ln`, 0 between 0 and the first grid point).
+fn minimize_lag(grid: &[f64], crit: &mut impl FnMut(f64) -> f64) -> (f64, f64) {
+    let values: Vec<f64> = grid.iter().map(|&tau| crit(tau)).collect();
+    let best = (0..grid.len())
+        .min_by(|&a, &b| values[a].total_cmp(&values[b]))
+        .expect("a grid");
+    let lo = grid[best.saturating_sub(1)];
+    let hi = grid[(best + 1).min(grid.len() - 1)];
+    let tau = if best <= 1 {
+        golden(0.0, hi, crit)
+    } else {
+        golden(lo.ln(), hi.ln(), &mut |x| crit(x.exp())).exp()
+    };
+    let v = crit(tau);
+    if v <= values[best] {
+        (tau, v)
+    } else {
+        (grid[best], values[best])
+    }
+}
+
+/// Fits the structure to the record at the confidence level (0.5 .. 0.999).
+pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, IdentifyError> {
+    let (mut z, instruments) = equation::instruments(rec, s);
+    unit_rms(&mut z.cols);
+    let z = z.cols;
+    let zz = gmm::cross(&z, &z);
+    let w1 = gmm::inverse_spd(&zz).ok_or_else(|| {
+        IdentifyError::NotIdentifiable(match instruments {
+            Instruments::Reference => "the reference's signals are linearly dependent: it must accelerate, move at different speeds and cover more than a ripple period".into(),
+            Instruments::Lagged => "the measured motion's signals are linearly dependent: the axis must accelerate and move at different speeds".into(),
+        })
+    })?;
+    let names = equation::parameter_names(s);
+    let delays: Vec<Delay> = (0..=s.max_delay)
+        .map(|d| {
+            let mut phi = equation::regressors(rec, s, d).cols;
+            let scale = unit_rms(&mut phi);
+            let zphi = gmm::cross(&z, &phi);
+            Delay { phi, scale, zphi }
+        })
+        .collect();
+    let rows = z[0].len();
+    let t = rec.sample_time;
+    let grid = lag_grid(t);
+    // 1. two-stage least squares at every delay and lag: its objective `g' (Z'Z/R)^-1 g`,
+    // comparable across them because the instruments are the same (Sargan's statistic
+    // divides it by each fit's own residual variance, which rewards a bad fit when the
+    // sensor noise is small)
+    let sargan = |tg: &Target, d: &Delay| -> f64 {
+        match gmm::solve(&d.zphi, &tg.zf, &w1) {
+            Some((_, g)) => (g.transpose() * &w1 * &g)[(0, 0)],
+            None => f64::INFINITY,
+        }
+    };
+    let targets: Vec<Target> = grid.iter().map(|&tau| target(rec, s, &z, tau)).collect();
+    let mut best = (f64::INFINITY, 0, 0.0);
+    for (di, d) in delays.iter().enumerate() {
+        for (tg, &tau) in targets.iter().zip(&grid) {
+            let v = sargan(tg, d);
+            if v < best.0 {
+                best = (v, di, tau);
+            }
+        }
+    }
+    if !best.0.is_finite() {
+        return Err(IdentifyError::NotIdentifiable(format!(
+            "the fit is singular: the data do not separate {}",
+            names.join(", ")
+        )));
+    }
+    let delay = best.1;
+    let d = &delays[delay];
+    let (tau1, _) = minimize_lag(&grid, &mut |tau| sargan(&target(rec, s, &z, tau), d));
+    // 2. the long-run covariance at the first fit, Hansen's J over the lag
+    let t1 = target(rec, s, &z, tau1);
+    let (theta1, _) = gmm::solve(&d.zphi, &t1.zf, &w1).expect("solved in the search");
+    let e1 = residual(&t1, d, &theta1);
+    let (lrc, bandwidth) = gmm::long_run_covariance(&z, &e1);
+    let w2 = gmm::inverse_spd(&lrc).ok_or_else(|| {
+        IdentifyError::NotIdentifiable("the moments' covariance is singular: the residual vanishes (noise-free data with nothing unmodelled?)".into())
+    })?;
+    let hansen = |tg: &Target, d: &Delay| -> f64 {
+        gmm::solve(&d.zphi, &tg.zf, &w2)
+            .map(|(_, g)| rows as f64 * (g.transpose() * &w2 * &g)[(0, 0)])
+            .unwrap_or(f64::INFINITY)
+    };
+    let (tau, j) = minimize_lag(&grid, &mut |tau| hansen(&target(rec, s, &z, tau), d));
+    let delay_j: Vec<f64> = delays
+        .iter()
+        .map(|dd| minimize_lag(&grid, &mut |tau| hansen(&target(rec, s, &z, tau), dd)).1)
+        .collect();
+    let tg = target(rec, s, &z, tau);
+    let (theta, _) = gmm::solve(&d.zphi, &tg.zf, &w2).expect("solved in the search");
+    // 3. covariance: G = [-A, dZ'F/dtau]
+    let h = (1e-3 * tau).max(1e-4 * t);
+    let (lo, hi) = ((tau - h).max(0.0), tau + h);
+    let dzf = (target(rec, s, &z, hi).zf - target(rec, s, &z, lo).zf) / (hi - lo);
+    let k = names.len();
+    let mut g = DMatrix::zeros(z.len(), k + 1);
+    g.view_mut((0, 0), (z.len(), k)).copy_from(&(-&d.zphi));
+    g.set_column(k, &dzf);
+    let info = g.transpose() * &w2 * &g;
+    let cov_scaled = gmm::inverse_spd(&info).ok_or_else(|| {
+        IdentifyError::NotIdentifiable(format!(
+            "the lag cannot be told apart from the other unknowns ({}): excite the axis at higher frequencies",
+            names.join(", ")
+        ))
+    })? / rows as f64;
+    let mut unscale = DVector::from_iterator(k + 1, d.scale.iter().copied().chain([1.0]));
+    unscale[k] = 1.0;
+    let covariance = DMatrix::from_fn(k + 1, k + 1, |i, jj| {
+        cov_scaled[(i, jj)] * unscale[i] * unscale[jj]
+    });
+    let zq = gmm::normal_quantile(0.5 + 0.5 * confidence);
+    let parameters = names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| {
+            let value = theta[i] * d.scale[i];
+            (
+                n.clone(),
+                Estimate::symmetric(value, covariance[(i, i)].sqrt(), zq),
+            )
+        })
+        .collect();
+    // the lag's profile interval
+    let limit = j + zq * zq;
+    let mut crit = |tau: f64| hansen(&target(rec, s, &z, tau), d);
+    let bisect = |mut inside: f64, mut outside: f64, crit: &mut dyn FnMut(f64) -> f64| {
+        for _ in 0..50 {
+            let mid = 0.5 * (inside + outside);
+            if crit(mid) <= limit {
+                inside = mid;
+            } else {
+                outside = mid;
+            }
+        }
+        inside
+    };
+    let low = if tau == 0.0 || crit(0.0) <= limit {
+        0.0
+    } else {
+        bisect(tau, 0.0, &mut crit)
+    };
+    let top = MAX_LAG_SAMPLES * t;
+    let high = if crit(top) <= limit {
+        top
+    } else {
+        bisect(tau, top, &mut crit)
+    };
+    let e = residual(&tg, d, &theta);
+    let mean_f = tg.f.iter().sum::<f64>() / rows as f64;
+    let var_f = tg.f.iter().map(|f| (f - mean_f).powi(2)).sum::<f64>() / rows as f64;
+    let mean_e = e.iter().sum::<f64>() / rows as f64;
+    let var_e = e.iter().map(|x| (x - mean_e).powi(2)).sum::<f64>() / rows as f64;
+    let dof = z.len() - k - 1;
+    Ok(Fit {
+        parameters,
+        covariance,
+        lag: Estimate {
+            value: tau,
+            low,
+            high,
+        },
+        delay,
+        delay_j,
+        instruments,
+        j: (j, dof, gmm::chi_square_survival(j, dof)),
+        bandwidth,
+        residual_rms: (gmm::dot(&e, &e) / rows as f64).sqrt(),
+        explained: if var_f > 0.0 {
+            1.0 - var_e / var_f
+        } else {
+            0.0
+        },
+        residual: e,
+        rows,
+    })
+}

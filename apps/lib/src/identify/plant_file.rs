@@ -1,0 +1,168 @@
+//! An identification as the plant file that `geso simulate`, `analyze` and `tune` read, and
+//! as the table `geso identify` prints.
+
+use super::{Identification, IdentifyError};
+use crate::plant::identified::Identified;
+use crate::plant::single_axis::{AxisParams, AxisSensor, Disturbance, Ripple};
+
+/// Below this p-value of the model test the report says the data reject the model.
+pub const REJECT_P: f64 = 0.01;
+
+fn interval(e: &super::fit::Estimate) -> [f64; 2] {
+    [e.low, e.high]
+}
+
+impl Identification {
+    /// The plant file of the identified axis named `name`, with `force_limit` (N) or, when
+    /// `None`, the largest force of the record. Estimates outside a key's range (a negative
+    /// damping or friction, within its interval of 0) are written at the range's end.
+    pub fn to_plant(
+        &self,
+        name: &str,
+        force_limit: Option<f64>,
+    ) -> Result<AxisParams, IdentifyError> {
+        let fit = &self.fit;
+        if fit.delay > 1 {
+            return Err(IdentifyError::NotIdentifiable(format!(
+                "the sensor delay is {} samples; a plant file holds 0 or 1 (sensor.delay)",
+                fit.delay
+            )));
+        }
+        let get = |n: &str| self.estimate(n);
+        let mass = get("mass").expect("always fitted");
+        let damping = get("damping").expect("always fitted");
+        let constant = get("constant").expect("always fitted");
+        let stiffness = get("stiffness").expect("always fitted");
+        let coulomb = get("coulomb");
+        let params = AxisParams {
+            name: name.to_string(),
+            mass: mass.value,
+            nominal_mass: None,
+            damping: damping.value.clamp(0.0, 1e6),
+            force_limit: force_limit.unwrap_or(self.peak_force),
+            lag: fit.lag.value.min(1.0),
+            sensor: AxisSensor {
+                resolution: self.sensor.resolution.unwrap_or(1e-12).clamp(1e-12, 1e-3),
+                noise: self.sensor.noise.value.min(1e-3),
+                seed: 1,
+                delay: fit.delay == 1,
+            },
+            disturbance: Disturbance {
+                constant: constant.value,
+                coulomb: coulomb.map_or(0.0, |c| c.value.max(0.0)),
+                coulomb_velocity: self.options.coulomb_velocity.unwrap_or(1e-3),
+                stiffness: stiffness.value.clamp(-1e6, 1e6),
+                sinusoid: Vec::new(),
+                ripple: self
+                    .ripple
+                    .iter()
+                    .map(|h| Ripple {
+                        amplitude: h.amplitude.value,
+                        period: h.period,
+                        phase: h.phase,
+                    })
+                    .collect(),
+            },
+            identified: Some(Identified {
+                method: self.method().to_string(),
+                confidence: self.options.confidence,
+                samples: self.samples,
+                sample_time: self.sample_time,
+                mass: interval(mass),
+                damping: Some(interval(damping)),
+                lag: Some(interval(&fit.lag)),
+                delay: fit.delay,
+                model_test_p: Some(fit.j.2),
+                constant: Some(interval(constant)),
+                stiffness: Some(interval(stiffness)),
+                coulomb: coulomb.map(interval),
+                noise: Some(interval(&self.sensor.noise)),
+            }),
+        };
+        params.validate().map_err(|e| {
+            IdentifyError::NotIdentifiable(format!("the estimates do not make a plant file: {e}"))
+        })?;
+        Ok(params)
+    }
+
+    /// The report: every estimate with its interval and unit, then the fit's quality.
+    pub fn table(&self) -> String {
+        let num = observer_design::limits::num;
+        let level = format!("{} % interval", num(100.0 * self.options.confidence));
+        let mut s = format!(
+            "  {:<17} {:>14}   {:<32} unit\n",
+            "parameter", "estimate", level
+        );
+        let mut row = |name: &str, e: &super::fit::Estimate, unit: &str| {
+            let interval = format!("[{:.6e}, {:.6e}]", e.low, e.high);
+            s.push_str(&format!(
+                "  {name:<17} {:>14}   {interval:<32} {unit}\n",
+                format!("{:.6e}", e.value)
+            ));
+        };
+        let units = [
+            ("mass", "kg"),
+            ("damping", "N s/m"),
+            ("constant", "N"),
+            ("stiffness", "N/m"),
+            ("coulomb", "N"),
+        ];
+        for (n, unit) in units {
+            if let Some(e) = self.estimate(n) {
+                row(n, e, unit);
+            }
+        }
+        row("lag", &self.fit.lag, "s");
+        for (k, h) in self.ripple.iter().enumerate() {
+            row(
+                &format!("ripple[{k}]"),
+                &h.amplitude,
+                &format!("N, period {} m, phase {:.4} rad", num(h.period), h.phase),
+            );
+        }
+        row("sensor.noise", &self.sensor.noise, "m");
+        let f = &self.fit;
+        let others: Vec<String> = f
+            .delay_j
+            .iter()
+            .enumerate()
+            .filter(|(d, _)| *d != f.delay)
+            .map(|(d, j)| format!("{d}: {j:.3e}"))
+            .collect();
+        s.push_str(&format!(
+            "  {:<17} {:>14}   (Hansen's J {:.3e}; at the other delays {})  samples\n",
+            "delay",
+            f.delay,
+            f.delay_j[f.delay],
+            others.join(", ")
+        ));
+        s.push_str(&format!(
+            "  {:<17} {:>14}   (the finest grid of the measurements{})\n",
+            "sensor.resolution",
+            self.sensor
+                .resolution
+                .map_or("none".into(), |r| format!("{r:.4e}")),
+            if self.sensor.resolution.is_none() {
+                ": none found"
+            } else {
+                ""
+            }
+        ));
+        let (j, dof, p) = f.j;
+        let verdict = if p < REJECT_P {
+            format!("the data reject the model at {} %: a force it does not hold (a time-periodic disturbance, a wrong ripple period, a delay beyond --max-delay) biases the estimates, and the intervals do not hold that bias", num(100.0 * REJECT_P))
+        } else {
+            "the model is not rejected".into()
+        };
+        s.push_str(&format!(
+            "fit: {} rows; residual force RMS {:.4e} N, {:.2} % of the force's variance explained; Hansen's J = {:.3} with {dof} degrees of freedom, p = {:.3}: {verdict} (long-run covariance: Parzen kernel, bandwidth {} samples)\n",
+            f.rows,
+            f.residual_rms,
+            100.0 * f.explained,
+            j,
+            p,
+            f.bandwidth
+        ));
+        s
+    }
+}

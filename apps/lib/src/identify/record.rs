@@ -1,0 +1,325 @@
+//! A recorded experiment: time, the commanded force, the measured position and, in closed
+//! loop, the reference; read from CSV columns and checked before anything is fitted.
+
+use super::IdentifyError;
+
+/// The fewest samples a record needs (the fit skips [`BURN_IN`] of them and estimates up to
+/// 40 numbers).
+pub const MIN_SAMPLES: usize = 1000;
+/// The most samples a record may hold (memory and time stay bounded: about 200 MB and a
+/// minute at this size).
+pub const MAX_SAMPLES: usize = 2_000_000;
+/// Samples skipped at the start, where the force lag's state is not yet known.
+pub const BURN_IN: usize = 200;
+/// A run of this many equal extreme inputs counts as clipped.
+pub const CLIP_RUN: usize = 5;
+
+/// The columns of a record, by their CSV names.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Columns {
+    /// the time (s)
+    pub t: String,
+    /// the commanded force (N), held over each sample
+    pub u: String,
+    /// the measured position (m)
+    pub y: String,
+    /// the reference position (m), `None` for open-loop data or a record without it
+    pub r: Option<String>,
+    /// a 0/1 column that marks saturated samples (a `geso simulate` trace's `saturated`)
+    pub saturated: Option<String>,
+}
+
+impl Columns {
+    /// `t,u,y` or `t,u,y,r`, as `--columns` takes them.
+    pub fn parse(list: &str) -> Result<Self, IdentifyError> {
+        let names: Vec<&str> = list.split(',').map(str::trim).collect();
+        if !(3..=4).contains(&names.len()) || names.iter().any(|n| n.is_empty()) {
+            return Err(IdentifyError::Columns(format!(
+                "{list:?}: give 3 or 4 column names, t,u,y or t,u,y,r"
+            )));
+        }
+        Ok(Self {
+            t: names[0].into(),
+            u: names[1].into(),
+            y: names[2].into(),
+            r: names.get(3).map(|s| s.to_string()),
+            saturated: None,
+        })
+    }
+
+    /// The columns of a header: a `geso simulate` trace of one axis (`t`, `tau_applied_<a>`,
+    /// `y_<a>`, `q_ref_<a>`, `saturated`), otherwise `t`, `u`, `y` and `r` when present.
+    pub fn detect(header: &[&str]) -> Result<Self, IdentifyError> {
+        let axes: Vec<&str> = header
+            .iter()
+            .filter_map(|h| h.strip_prefix("tau_applied_"))
+            .collect();
+        let has = |n: &str| header.contains(&n);
+        match axes.as_slice() {
+            [a] => Ok(Self {
+                t: "t".into(),
+                u: format!("tau_applied_{a}"),
+                y: format!("y_{a}"),
+                r: has(&format!("q_ref_{a}")).then(|| format!("q_ref_{a}")),
+                saturated: has("saturated").then(|| "saturated".into()),
+            }),
+            [] if has("t") && has("u") && has("y") => Ok(Self {
+                t: "t".into(),
+                u: "u".into(),
+                y: "y".into(),
+                r: has("r").then(|| "r".into()),
+                saturated: None,
+            }),
+            [] => Err(IdentifyError::Columns(format!(
+                "the header {:?} has neither t,u,y nor a geso trace's columns: name them with --columns t,u,y[,r]",
+                header.join(",")
+            ))),
+            many => Err(IdentifyError::Columns(format!(
+                "the trace has {} axes ({}): name one with --columns t,tau_applied_A,y_A,q_ref_A",
+                many.len(),
+                many.join(", ")
+            ))),
+        }
+    }
+}
+
+/// A checked record, uniformly sampled.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Record {
+    /// the sample time (s)
+    pub sample_time: f64,
+    /// the commanded force per sample (N)
+    pub u: Vec<f64>,
+    /// the measured position per sample (m)
+    pub y: Vec<f64>,
+    /// the reference per sample (m)
+    pub r: Option<Vec<f64>>,
+}
+
+impl Record {
+    /// Reads a CSV (lines starting with `#` are comments) and checks it ([`Record::new`]).
+    pub fn from_csv(text: &str, columns: Option<&Columns>) -> Result<Self, IdentifyError> {
+        let mut reader = csv::ReaderBuilder::new()
+            .comment(Some(b'#'))
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let header: Vec<String> = reader
+            .headers()
+            .map_err(|e| IdentifyError::Csv(e.to_string()))?
+            .iter()
+            .map(str::to_string)
+            .collect();
+        let refs: Vec<&str> = header.iter().map(String::as_str).collect();
+        let cols = match columns {
+            Some(c) => c.clone(),
+            None => Columns::detect(&refs)?,
+        };
+        let index = |name: &str| {
+            refs.iter().position(|h| *h == name).ok_or_else(|| {
+                let near = crate::trajectory_file::suggest(name, refs.iter().copied());
+                IdentifyError::Columns(format!(
+                    "no column {name:?}{} in the header {:?}",
+                    near.map(|s| format!(" (did you mean {s:?}?)"))
+                        .unwrap_or_default(),
+                    header.join(",")
+                ))
+            })
+        };
+        let (it, iu, iy) = (index(&cols.t)?, index(&cols.u)?, index(&cols.y)?);
+        let ir = cols.r.as_deref().map(index).transpose()?;
+        let is = cols.saturated.as_deref().map(index).transpose()?;
+        let (mut t, mut u, mut y, mut r) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for (row, rec) in reader.records().enumerate() {
+            let rec = rec.map_err(|e| IdentifyError::Csv(e.to_string()))?;
+            if t.len() == MAX_SAMPLES {
+                return Err(IdentifyError::TooLong { max: MAX_SAMPLES });
+            }
+            let field = |i: usize, name: &str| -> Result<f64, IdentifyError> {
+                let text = rec.get(i).unwrap_or("");
+                text.parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| IdentifyError::NotANumber {
+                        row: row + 2,
+                        column: name.to_string(),
+                        text: text.to_string(),
+                    })
+            };
+            t.push(field(it, &cols.t)?);
+            u.push(field(iu, &cols.u)?);
+            y.push(field(iy, &cols.y)?);
+            if let (Some(i), Some(name)) = (ir, cols.r.as_deref()) {
+                r.push(field(i, name)?);
+            }
+            if let (Some(i), Some(name)) = (is, cols.saturated.as_deref()) {
+                if field(i, name)? != 0.0 {
+                    return Err(IdentifyError::Saturated {
+                        row: row + 2,
+                        why: format!("column {name:?} marks it saturated"),
+                    });
+                }
+            }
+        }
+        Self::new(&t, u, y, ir.map(|_| r))
+    }
+
+    /// Checks the samples: at least [`MIN_SAMPLES`], time increasing in equal steps (within
+    /// 10 %, the rounding of a printed time), an input that varies and is not clipped (no
+    /// [`CLIP_RUN`] equal samples at its extreme), a sensor that moves where the input does.
+    pub fn new(
+        t: &[f64],
+        u: Vec<f64>,
+        y: Vec<f64>,
+        r: Option<Vec<f64>>,
+    ) -> Result<Self, IdentifyError> {
+        let n = t.len();
+        if n < MIN_SAMPLES {
+            return Err(IdentifyError::TooShort {
+                samples: n,
+                min: MIN_SAMPLES,
+            });
+        }
+        if n > MAX_SAMPLES {
+            return Err(IdentifyError::TooLong { max: MAX_SAMPLES });
+        }
+        let lengths = [u.len(), y.len(), r.as_ref().map_or(n, Vec::len)];
+        if lengths.iter().any(|&l| l != n) {
+            return Err(IdentifyError::Columns(format!(
+                "the columns have different lengths: t {n}, u {}, y {}{}",
+                lengths[0],
+                lengths[1],
+                r.as_ref()
+                    .map(|r| format!(", r {}", r.len()))
+                    .unwrap_or_default()
+            )));
+        }
+        let all = [Some(t), Some(&u[..]), Some(&y[..]), r.as_deref()];
+        for (name, col) in ["t", "u", "y", "r"].iter().zip(all) {
+            if let Some(row) = col.and_then(|c| c.iter().position(|v| !v.is_finite())) {
+                return Err(IdentifyError::NotANumber {
+                    row: row + 2,
+                    column: name.to_string(),
+                    text: format!("{}", col.unwrap()[row]),
+                });
+            }
+        }
+        for k in 1..n {
+            if t[k] <= t[k - 1] {
+                return Err(IdentifyError::TimeNotIncreasing {
+                    row: k + 2,
+                    previous: t[k - 1],
+                    time: t[k],
+                });
+            }
+        }
+        let sample_time = (t[n - 1] - t[0]) / (n - 1) as f64;
+        for k in 1..n {
+            let step = t[k] - t[k - 1];
+            if (step - sample_time).abs() > 0.1 * sample_time {
+                return Err(IdentifyError::Unequal {
+                    row: k + 2,
+                    step,
+                    sample_time,
+                });
+            }
+        }
+        if !(1e-7..=1.0).contains(&sample_time) {
+            return Err(IdentifyError::SampleTime(sample_time));
+        }
+        let (lo, hi) = range(&u);
+        if hi - lo <= 1e-12 * hi.abs().max(lo.abs()).max(1e-300) {
+            return Err(IdentifyError::NoExcitation(format!(
+                "the input is constant ({}): nothing moves the axis to identify it",
+                observer_design::limits::num(lo)
+            )));
+        }
+        for (extreme, name) in [(hi, "largest"), (lo, "smallest")] {
+            if let Some(row) = run_at(&u, extreme, CLIP_RUN) {
+                return Err(IdentifyError::Saturated {
+                    row: row + 2,
+                    why: format!(
+                        "the input stays at its {name} value {} for {CLIP_RUN} or more samples (clipped or saturated: the model does not hold there)",
+                        observer_design::limits::num(extreme)
+                    ),
+                });
+            }
+        }
+        let (ylo, yhi) = range(&y);
+        if yhi == ylo {
+            return Err(IdentifyError::Stuck(format!(
+                "the position is {} in every sample",
+                observer_design::limits::num(ylo)
+            )));
+        }
+        check_not_stuck(&u, &y, hi - lo)?;
+        Ok(Self {
+            sample_time,
+            u,
+            y,
+            r,
+        })
+    }
+
+    /// The number of samples.
+    pub fn len(&self) -> usize {
+        self.u.len()
+    }
+
+    /// Never: a record has at least [`MIN_SAMPLES`].
+    pub fn is_empty(&self) -> bool {
+        self.u.is_empty()
+    }
+}
+
+fn range(v: &[f64]) -> (f64, f64) {
+    v.iter()
+        .fold((f64::MAX, f64::MIN), |(lo, hi), &x| (lo.min(x), hi.max(x)))
+}
+
+/// The first index of `run` or more consecutive samples equal to `value`.
+fn run_at(v: &[f64], value: f64, run: usize) -> Option<usize> {
+    let mut start = 0;
+    let mut len = 0;
+    for (k, &x) in v.iter().enumerate() {
+        if x == value {
+            if len == 0 {
+                start = k;
+            }
+            len += 1;
+            if len >= run {
+                return Some(start);
+            }
+        } else {
+            len = 0;
+        }
+    }
+    None
+}
+
+/// A sensor stuck at one value: a stretch of at least 50 samples and 5 % of the record in
+/// which the position never changes while the input sweeps more than half its whole range.
+fn check_not_stuck(u: &[f64], y: &[f64], u_range: f64) -> Result<(), IdentifyError> {
+    let min_len = 50.max(y.len() / 20);
+    let mut start = 0;
+    while start < y.len() {
+        let mut end = start + 1;
+        let (mut lo, mut hi) = (u[start], u[start]);
+        while end < y.len() && y[end] == y[start] {
+            lo = lo.min(u[end]);
+            hi = hi.max(u[end]);
+            end += 1;
+        }
+        if end - start >= min_len && hi - lo > 0.5 * u_range {
+            return Err(IdentifyError::Stuck(format!(
+                "the position stays at {} over rows {}..={} while the input sweeps {} of its range {}",
+                observer_design::limits::num(y[start]),
+                start + 2,
+                end + 1,
+                observer_design::limits::num(hi - lo),
+                observer_design::limits::num(u_range)
+            )));
+        }
+        start = end;
+    }
+    Ok(())
+}

@@ -1,0 +1,101 @@
+//! The `[identified]` table of a plant file: what `geso identify` estimated, with the
+//! interval of every estimate: the uncertainty that tuning needs.
+//!
+//! ```toml
+//! [identified]
+//! method = "instrumental variables (GMM), the reference as instrument"
+//! confidence = 0.95        # the intervals' level, [0.5, 0.999]
+//! samples = 60000          # the record's samples and its sample time (s)
+//! sample_time = 1e-4
+//! mass = [2.49, 2.51]      # kg, [low, high]
+//! damping = [9.6, 10.4]    # N s/m
+//! lag = [9.4e-5, 1.06e-4]  # s
+//! delay = 1                # samples
+//! model_test_p = 0.42      # Hansen's J test: below 0.01 the data reject the model
+//! ```
+//!
+//! Every interval is optional but `mass`; each is `[low, high]` with `low <= high`, finite.
+
+use serde::{Deserialize, Serialize};
+
+/// The intervals of an identification.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Identified {
+    /// how the estimates were made
+    pub method: String,
+    /// the intervals' confidence level
+    pub confidence: f64,
+    /// the record's samples
+    pub samples: usize,
+    /// the record's sample time (s)
+    pub sample_time: f64,
+    /// the mass's interval (kg)
+    pub mass: [f64; 2],
+    /// the damping's interval (N s/m)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping: Option<[f64; 2]>,
+    /// the lag's interval (s)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lag: Option<[f64; 2]>,
+    /// the sensor delay found (samples)
+    #[serde(default)]
+    pub delay: usize,
+    /// the p-value of the model test (Hansen's J): below 0.01 the data reject the model
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_test_p: Option<f64>,
+    /// the constant force's interval (N)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub constant: Option<[f64; 2]>,
+    /// the stiffness's interval (N/m)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness: Option<[f64; 2]>,
+    /// the Coulomb friction's interval (N)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coulomb: Option<[f64; 2]>,
+    /// the sensor noise's interval (m)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise: Option<[f64; 2]>,
+}
+
+impl Identified {
+    /// Checks the level and the intervals: `(key, value, rule)` of the first that breaks one.
+    pub fn check(&self) -> Result<(), (String, String, &'static str)> {
+        let num = observer_design::limits::num;
+        if !(0.5..=0.999).contains(&self.confidence) {
+            return Err((
+                "identified.confidence".into(),
+                num(self.confidence),
+                "must be in [0.5, 0.999]",
+            ));
+        }
+        let intervals = [
+            ("mass", Some(self.mass)),
+            ("damping", self.damping),
+            ("lag", self.lag),
+            ("constant", self.constant),
+            ("stiffness", self.stiffness),
+            ("coulomb", self.coulomb),
+            ("noise", self.noise),
+        ];
+        for (key, v) in intervals {
+            if let Some([lo, hi]) = v {
+                if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                    return Err((
+                        format!("identified.{key}"),
+                        format!("[{}, {}]", num(lo), num(hi)),
+                        "must be [low, high], finite, low <= high",
+                    ));
+                }
+            }
+        }
+        if !(self.mass[0] > 0.0) {
+            return Err((
+                "identified.mass".into(),
+                format!("[{}, {}]", num(self.mass[0]), num(self.mass[1])),
+                "must be positive: a mass interval reaching 0 does not bound the input gain",
+            ));
+        }
+        Ok(())
+    }
+}

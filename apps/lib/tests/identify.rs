@@ -1,0 +1,306 @@
+//! Identification on closed-loop data the sampled loop records on a user's axis whose true
+//! values the fit is not given: the estimates against them, their intervals' coverage over
+//! noise seeds, and bad data refused.
+
+use geso::closed_loop::ClosedLoopConfig;
+use geso::control::{ControllerKind, LawGains};
+use geso::identify::experiment::{self, Limits};
+use geso::identify::record::Record;
+use geso::identify::{identify, Identification, IdentifyError, Options};
+use geso::plant::single_axis::{AxisParams, SingleAxis};
+use geso::plant::Plant;
+use geso::sampled_loop::run_plant;
+
+/// A linear-motor axis: the controller assumes 2.3 kg (the truth 2.5 kg), a current-loop lag
+/// of one sample time, a one-sample sensor delay, 5 nm of noise on a 1 nm encoder, a cable
+/// pull, friction and cogging.
+const AXIS: &str = "name = \"x\"\nmass = 2.5\nnominal_mass = 2.3\ndamping = 10.0\nforce_limit = 80.0\nlag = 1e-4\n[sensor]\nresolution = 1e-9\nnoise = 5e-9\ndelay = true\n[disturbance]\nconstant = 0.3\ncoulomb = 0.2\n[[disturbance.ripple]]\namplitude = 0.3\nperiod = 0.008\n";
+
+const T: f64 = 1e-4;
+
+fn truth() -> AxisParams {
+    toml::from_str(AXIS).unwrap()
+}
+
+/// The experiment of `geso identify --design-experiment` for the axis, `duration` s long.
+fn reference(duration: f64) -> stage_model::tabulated::Tabulated {
+    let limits = Limits {
+        mass: 2.3,
+        force_limit: 80.0,
+        travel: 0.1,
+        speed: 0.5,
+        sample_time: T,
+        noise: 5e-9,
+        resolution: 1e-9,
+        duration: Some(duration),
+    };
+    let exp = experiment::design(&limits).unwrap();
+    geso::trajectory_file::parse(exp.to_csv("x").as_bytes(), &["x".to_string()]).unwrap()
+}
+
+/// The record of a closed-loop run: time, the applied command, the measurement, the reference.
+fn record(
+    reference: &stage_model::tabulated::Tabulated,
+    controller: ControllerKind,
+    seed: u64,
+) -> Record {
+    let mut params = truth();
+    params.sensor.seed = seed;
+    let axis = SingleAxis::new(params).unwrap();
+    let cfg = ClosedLoopConfig {
+        controller,
+        law: LawGains::paper(),
+        substeps: axis.default_substeps(T),
+        sample_time: T,
+        settle: 0.0,
+        ..ClosedLoopConfig::default()
+    };
+    let (mut t, mut u, mut y, mut r) = (vec![], vec![], vec![], vec![]);
+    let mut plant = axis.clone();
+    let summary = run_plant(&mut plant, reference, &cfg, |s| {
+        t.push(s.t);
+        u.push(s.tau_applied[0]);
+        y.push(s.y[0]);
+        r.push(s.q_ref[0]);
+    })
+    .unwrap();
+    assert_eq!(summary.saturated_samples, 0);
+    Record::new(&t, u, y, Some(r)).unwrap()
+}
+
+fn options() -> Options {
+    Options {
+        ripple: Some((0.008, 1)),
+        ..Options::default()
+    }
+}
+
+/// Every true value the model holds, against its estimate and interval.
+fn check(id: &Identification, label: &str) {
+    let p = truth();
+    let est = |n: &str| id.estimate(n).unwrap().clone();
+    let cases = [
+        ("mass", est("mass"), p.mass, 0.01),
+        ("damping", est("damping"), p.damping, 0.1),
+        ("lag", id.fit.lag.clone(), p.lag, 0.1),
+        ("coulomb", est("coulomb"), p.disturbance.coulomb, 0.2),
+        ("constant", est("constant"), p.disturbance.constant, 0.2),
+        ("ripple", id.ripple[0].amplitude.clone(), 0.3, 0.1),
+        ("noise", id.sensor.noise.clone(), p.sensor.noise, 0.1),
+    ];
+    for (name, e, truth, rel) in cases {
+        assert!(
+            (e.value - truth).abs() <= rel * truth,
+            "{label}: {name} {e:?}, the truth {truth}"
+        );
+        assert!(e.holds(truth), "{label}: {name} {e:?} misses {truth}");
+    }
+    assert_eq!(id.fit.delay, 1, "{label}");
+    assert_eq!(id.sensor.resolution, Some(1e-9), "{label}");
+    assert!(
+        id.fit.j.2 > 0.001,
+        "{label}: the model test rejects: {:?}",
+        id.fit.j
+    );
+}
+
+#[test]
+fn closed_loop_data_under_both_controllers_give_the_axis_back() {
+    let r = reference(4.0);
+    for controller in [ControllerKind::Geso, ControllerKind::Pdff] {
+        let id = identify(&record(&r, controller, 11), &options()).unwrap();
+        check(&id, &format!("{controller:?}"));
+        let plant = id.to_plant("x", Some(80.0)).unwrap();
+        assert!(plant.sensor.delay);
+        let text = toml::to_string(&plant).unwrap();
+        let back = SingleAxis::from_toml(&text).unwrap();
+        assert_eq!(back.params(), &plant, "the written plant file reads back");
+        let iv = plant.identified.unwrap();
+        assert!(iv.mass[0] < 2.5 && 2.5 < iv.mass[1]);
+    }
+}
+
+/// The fast Monte Carlo: 12 noise seeds, the 95 % intervals of mass, damping and lag must
+/// hold the truth in at least 9 (a binomial(12, 0.95) falls below 10 with probability
+/// 0.02, below 9 with 0.002); the 100-seed version is `coverage_over_100_seeds`.
+#[test]
+fn the_intervals_hold_the_truth_over_seeds() {
+    let r = reference(2.0);
+    let (covered, runs) = coverage(&r, 1..13);
+    for (name, c) in covered {
+        assert!(c >= 9, "{name}: {c} of {runs}");
+    }
+}
+
+fn coverage(
+    r: &stage_model::tabulated::Tabulated,
+    seeds: std::ops::Range<u64>,
+) -> (Vec<(&'static str, usize)>, usize) {
+    let p = truth();
+    let mut hits = [0usize; 4];
+    let runs = seeds.end - seeds.start;
+    for seed in seeds {
+        let id = identify(&record(r, ControllerKind::Geso, seed), &options()).unwrap();
+        let values = [
+            id.estimate("mass").unwrap().holds(p.mass),
+            id.estimate("damping").unwrap().holds(p.damping),
+            id.fit.lag.holds(p.lag),
+            id.fit.delay == 1,
+        ];
+        for (h, v) in hits.iter_mut().zip(values) {
+            *h += v as usize;
+        }
+    }
+    let names = ["mass", "damping", "lag", "delay exact"];
+    (names.into_iter().zip(hits).collect(), runs as usize)
+}
+
+/// The Monte Carlo of the guide's table: `cargo test --release -p geso-lib --test identify
+/// -- --ignored --nocapture`.
+#[test]
+#[ignore = "100 closed-loop runs of 4 s: about two minutes in release"]
+fn coverage_over_100_seeds() {
+    let r = reference(4.0);
+    let (covered, runs) = coverage(&r, 1..101);
+    for (name, c) in &covered {
+        println!("{name}: the 95 % interval holds the truth in {c} of {runs} runs");
+    }
+    // too narrow an interval is the dangerous side: at least 90; the damping's comes out
+    // conservative (100 of 100: its stated sd is about 1.25 times the spread over seeds)
+    for (name, c) in covered {
+        assert!(c >= 90, "{name}: {c} of {runs}");
+    }
+}
+
+fn times(n: usize) -> Vec<f64> {
+    (0..n).map(|k| k as f64 * T).collect()
+}
+
+fn wave(n: usize) -> Vec<f64> {
+    (0..n).map(|k| (k as f64 * 0.01).sin()).collect()
+}
+
+#[test]
+fn bad_data_is_refused_with_the_reason() {
+    let n = 2000;
+    let err = |t: &[f64], u: Vec<f64>, y: Vec<f64>| Record::new(t, u, y, None).unwrap_err();
+    // too short
+    let e = err(&times(500), wave(500), wave(500));
+    assert_eq!(
+        e,
+        IdentifyError::TooShort {
+            samples: 500,
+            min: 1000
+        }
+    );
+    // a constant input
+    let e = err(&times(n), vec![1.5; n], wave(n));
+    assert!(matches!(e, IdentifyError::NoExcitation(_)), "{e}");
+    assert!(e.to_string().contains("the input is constant (1.5)"), "{e}");
+    // time going back
+    let mut t = times(n);
+    t[700] = t[698];
+    let e = err(&t, wave(n), wave(n));
+    assert!(
+        matches!(e, IdentifyError::TimeNotIncreasing { row: 702, .. }),
+        "{e}"
+    );
+    // a gap
+    let mut t = times(n);
+    t.iter_mut().skip(900).for_each(|x| *x += 5.0 * T);
+    let e = err(&t, wave(n), wave(n));
+    assert!(matches!(e, IdentifyError::Unequal { row: 902, .. }), "{e}");
+    // a clipped input: five samples at the extreme
+    let mut u = wave(n);
+    let top = u.iter().cloned().fold(f64::MIN, f64::max);
+    (300..306).for_each(|k| u[k] = top);
+    let e = err(&times(n), u, wave(n));
+    assert!(
+        matches!(e, IdentifyError::Saturated { row: 302, .. }),
+        "{e}"
+    );
+    // a sensor stuck while the input sweeps
+    let mut y = wave(n);
+    (100..900).for_each(|k| y[k] = 0.25);
+    let e = err(&times(n), wave(n), y);
+    assert!(matches!(e, IdentifyError::Stuck(_)), "{e}");
+    // a sensor stuck everywhere
+    let e = err(&times(n), wave(n), vec![0.0; n]);
+    assert!(
+        e.to_string().contains("the position is 0 in every sample"),
+        "{e}"
+    );
+    // a non-finite value
+    let mut y = wave(n);
+    y[5] = f64::NAN;
+    let e = err(&times(n), wave(n), y);
+    assert!(matches!(e, IdentifyError::NotANumber { row: 7, .. }), "{e}");
+}
+
+#[test]
+fn a_csv_names_its_columns_or_is_a_trace() {
+    let mut csv = String::from("t,tau_applied_x,y_x,q_ref_x,saturated\n");
+    for k in 0..1200 {
+        let s = (k as f64 * 0.01).sin();
+        csv.push_str(&format!(
+            "{},{},{},{},0\n",
+            k as f64 * T,
+            s,
+            1e-3 * s,
+            1e-3 * s
+        ));
+    }
+    let rec = Record::from_csv(&csv, None).unwrap();
+    assert_eq!(rec.len(), 1200);
+    assert!(rec.r.is_some());
+    assert!((rec.sample_time - T).abs() < 1e-15);
+    let wrong = geso::identify::record::Columns::parse("t,force,y_x").unwrap();
+    let e = Record::from_csv(&csv, Some(&wrong)).unwrap_err();
+    assert!(e.to_string().starts_with("no column \"force\""), "{e}");
+    let saturated = csv.replacen(",0\n", ",1\n", 3);
+    let e = Record::from_csv(&saturated, None).unwrap_err();
+    assert!(matches!(e, IdentifyError::Saturated { row: 2, .. }), "{e}");
+}
+
+/// With an exact sensor (no noise, a 1e-12 m grid) only the model's own approximations (the
+/// two-sample equation, RK4 in the simulator) are left: measured, the mass 7.5e-5 and the
+/// lag 1.1e-3 of their values off; the model test sees them (J rejects at this precision).
+#[test]
+fn an_exact_sensor_leaves_the_discretization_floor() {
+    let r = reference(2.0);
+    let text = AXIS
+        .replace("noise = 5e-9", "noise = 0.0")
+        .replace("resolution = 1e-9", "resolution = 1e-12");
+    let params: AxisParams = toml::from_str(&text).unwrap();
+    let axis = SingleAxis::new(params.clone()).unwrap();
+    let cfg = ClosedLoopConfig {
+        law: LawGains::paper(),
+        substeps: axis.default_substeps(T),
+        sample_time: T,
+        settle: 0.0,
+        ..ClosedLoopConfig::default()
+    };
+    let (mut t, mut u, mut y, mut rr) = (vec![], vec![], vec![], vec![]);
+    let mut plant = axis.clone();
+    run_plant(&mut plant, &r, &cfg, |s| {
+        t.push(s.t);
+        u.push(s.tau_applied[0]);
+        y.push(s.y[0]);
+        rr.push(s.q_ref[0]);
+    })
+    .unwrap();
+    let id = identify(&Record::new(&t, u, y, Some(rr)).unwrap(), &options()).unwrap();
+    let rel = |v: f64, truth: f64| ((v - truth) / truth).abs();
+    assert!(
+        rel(id.value("mass"), params.mass) < 2e-4,
+        "{:?}",
+        id.estimate("mass")
+    );
+    assert!(
+        rel(id.value("damping"), params.damping) < 1e-3,
+        "{:?}",
+        id.estimate("damping")
+    );
+    assert!(rel(id.fit.lag.value, params.lag) < 1e-2, "{:?}", id.fit.lag);
+    assert_eq!(id.fit.delay, 1);
+}
