@@ -2,27 +2,10 @@
 //! linear-motor example, `geso identify` of the trace into a plant file that `geso simulate
 //! --plant` runs; and the refusals.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
-fn geso(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_geso"))
-        .args(args)
-        .output()
-        .expect("run geso");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("geso-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use common::{dir as temp, geso};
+use std::path::Path;
 
 fn plant() -> String {
     Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -260,8 +260,8 @@ pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, Identify
             names.join(", ")
         ))
     })? / rows as f64;
-    let mut unscale = DVector::from_iterator(k + 1, d.scale.iter().copied().chain([1.0]));
-    unscale[k] = 1.0;
+    // the regressors were scaled to unit RMS; the lag was not
+    let unscale = DVector::from_iterator(k + 1, d.scale.iter().copied().chain([1.0]));
     let covariance = DMatrix::from_fn(k + 1, k + 1, |i, jj| {
         cov_scaled[(i, jj)] * unscale[i] * unscale[jj]
     });
