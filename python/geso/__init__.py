@@ -41,12 +41,14 @@ __all__ = [
     "Design",
     "DesignError",
     "Discrete",
+    "Identification",
     "LoopResult",
     "TuneResult",
     "analyze",
     "codegen",
     "design",
     "dlyap",
+    "identify",
     "loop_statespace",
     "lyap",
     "place",
@@ -96,8 +98,8 @@ def _choice(name: str, v: Any, options: Sequence[str]) -> str:
     return v
 
 
-def _matrix(name: str, a: Any, max_n: int) -> np.ndarray:
-    """A real 2-D array of at most ``max_n`` rows and columns, checked before any copy."""
+def _real_array(name: str, a: Any) -> np.ndarray:
+    """``a`` as an array of a real number type (complex, object and string arrays refused)."""
     arr = np.asarray(a)
     if np.iscomplexobj(arr):
         raise TypeError(f"{name}: a complex array (dtype {arr.dtype}); a real array is required")
@@ -107,6 +109,12 @@ def _matrix(name: str, a: Any, max_n: int) -> np.ndarray:
         or np.issubdtype(arr.dtype, np.bool_)
     ):
         raise TypeError(f"{name}: dtype {arr.dtype} is not a real number type")
+    return arr
+
+
+def _matrix(name: str, a: Any, max_n: int) -> np.ndarray:
+    """A real 2-D array of at most ``max_n`` rows and columns, checked before any copy."""
+    arr = _real_array(name, a)
     if arr.ndim != 2:
         raise ValueError(f"{name}: must be a 2-D array (a matrix), got shape {arr.shape}")
     if max(arr.shape) > max_n:
@@ -506,9 +514,12 @@ def _trace(columns: dict, as_frame: Optional[bool]):
 
 
 def _plant_toml(plant: Any) -> tuple:
-    """A plant file's text and its label: a path to a TOML file, or a dict of its keys."""
+    """A plant file's text and its label: a path to a TOML file, a dict of its keys, or an
+    :class:`Identification`."""
     if plant is None:
         return None, None
+    if isinstance(plant, Identification):
+        return plant.plant_toml, "identified plant"
     if isinstance(plant, dict):
         return _toml_of(plant), "plant dict"
     if isinstance(plant, (str, os.PathLike)):
@@ -818,7 +829,7 @@ def tune(
     trajectory=None,
     speed: Optional[float] = None,
     min_modulus: float = 0.3,
-    eps_range: Sequence[float] = (0.8, 1.25),
+    eps_range: Optional[Sequence[float]] = None,
     max_order: int = 8,
     points: int = 25,
     min_bandwidth: Optional[float] = None,
@@ -842,14 +853,16 @@ def tune(
     forces, and the move of ``trajectory``) among the designs stable over ``eps_range`` with
     a modulus margin of at least ``min_modulus``; the same options and ranges as the command
     line. With a ``plant`` the law follows each design (``w_c = w_o / 4``) unless ``wc`` or
-    ``kp``/``kd`` fix it.
+    ``kp``/``kd`` fix it. Without ``eps_range``, the range comes from the plant file's
+    identified mass interval (``geso identify``; its sides widened 3x), else (0.8, 1.25);
+    ``sources["eps_range"]`` says which.
 
     >>> import geso
     >>> t = geso.tune(max_order=3, points=5)
     >>> t.best["accepted"], t.design.order == t.best["order"]
     (True, True)
     """
-    lohi = [_real("eps_range", v) for v in eps_range]
+    lohi = None if eps_range is None else [_real("eps_range", v) for v in eps_range]
     text = _call(
         _geso.tune,
         _request(plant, trajectory, speed, sample_time, mass, input_gain, damping, lag, delay,
@@ -896,3 +909,185 @@ def loop_statespace(plant=None, *, discrete: bool = True, **kwargs) -> dict:
         "outputs": list(r["outputs"]),
         "eps": part["eps"],
     }
+
+
+# --- identification: a recorded experiment to the plant file, with intervals --------------
+
+
+class Identification:
+    """``geso identify``'s result: the plant file with an interval on every number.
+
+    ``estimates`` maps each name (``mass``, ``damping``, ``constant``, ``stiffness``,
+    ``coulomb`` when estimated, ``lag``, ``sensor.noise``) to ``(value, low, high)`` at
+    ``confidence``; ``ripple`` lists the harmonics (``period``, ``amplitude`` as the same
+    triple, ``phase``); ``delay`` is the sensor delay (samples), ``resolution`` the
+    measurements' grid (m, or None); ``fit`` the fit's quality (``rows``, ``residual_rms``,
+    ``explained``, Hansen's ``j`` with ``dof`` and its p-value ``p``, ``model_rejected``
+    below p = 0.01); ``method`` says how it was made; ``report`` (also ``str(result)``) is
+    the command line's table. ``plant_toml`` is the plant file's text; the result itself
+    can be passed as ``plant=`` to :func:`analyze`, :func:`tune` and :func:`simulate`.
+    """
+
+    def __init__(self, text: str):
+        self._d = json.loads(text)
+        d = self._d
+        self.report: str = d["report"]
+        self.method: str = d["method"]
+        self.estimates: Dict[str, tuple] = {k: tuple(v) for k, v in d["estimates"].items()}
+        self.ripple: List[dict] = [
+            {**h, "amplitude": tuple(h["amplitude"])} for h in d["ripple"]
+        ]
+        self.delay: int = d["delay"]
+        self.resolution: Optional[float] = d["resolution"]
+        self.fit: dict = d["fit"]
+        self.sample_time: float = d["sample_time"]
+        self.samples: int = d["samples"]
+        self.confidence: float = d["confidence"]
+
+    def value(self, name: str) -> float:
+        """The estimate of ``name`` (a key of ``estimates``)."""
+        if name not in self.estimates:
+            raise KeyError(f"{name!r}: not estimated (one of {', '.join(self.estimates)})")
+        return self.estimates[name][0]
+
+    @property
+    def plant_toml(self) -> str:
+        """The plant file's text (``geso identify -o``'s); :class:`DesignError` when the
+        estimates do not make one (a sensor delay beyond one sample)."""
+        if self._d["plant_toml"] is None:
+            raise DesignError(self._d["plant_error"])
+        return self._d["plant_toml"]
+
+    def save(self, path) -> None:
+        """Writes the plant file to ``path`` (a new file, or a regular file it replaces;
+        anything else is refused untouched)."""
+        path = os.fspath(path)
+        if os.path.lexists(path) and not os.path.isfile(path):
+            raise ValueError(f"path={path!r}: not a regular file; it is left as it is")
+        text = self.plant_toml
+        tmp = f"{path}.tmp-{os.getpid()}"
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, path)
+
+    def to_dict(self) -> dict:
+        """Everything, as the extension returned it."""
+        return self._d
+
+    def __str__(self) -> str:
+        return self.report
+
+    def __repr__(self) -> str:
+        m, lo, hi = self.estimates["mass"]
+        return f"Identification(mass={m:.6g} kg in [{lo:.6g}, {hi:.6g}], delay={self.delay}, p={self.fit['p']:.3g})"
+
+
+def _column(name: str, c: Any) -> np.ndarray:
+    """A real 1-D column as contiguous float64, checked before any copy."""
+    arr = _real_array(name, c)
+    if arr.ndim != 1:
+        raise ValueError(f"{name}: must be a 1-D array, got shape {arr.shape}")
+    return np.ascontiguousarray(arr, dtype=float)
+
+
+def identify(
+    data=None,
+    *,
+    t=None,
+    u=None,
+    y=None,
+    r=None,
+    columns: Optional[Sequence[str]] = None,
+    name: str = "x",
+    force_limit: Optional[float] = None,
+    ripple_period: Optional[float] = None,
+    harmonics: int = 2,
+    coulomb_velocity: float = 1e-3,
+    friction: bool = True,
+    max_delay: int = 3,
+    confidence: float = 0.95,
+) -> Identification:
+    """``geso identify``: the plant file of an axis, with intervals, from a recorded
+    experiment (closed loop: the reference as instrument). The same options, ranges and
+    errors as the command line (``geso identify --help``); the work runs without the
+    interpreter lock.
+
+    ``data`` is a CSV path, a ``pandas.DataFrame`` or a dict of arrays whose columns are
+    found as the command line finds them (a ``geso simulate`` trace of one axis, else
+    ``t, u, y`` and ``r`` when present) or named by ``columns`` (``("time", "force", "pos")``
+    or with the reference fourth); or give the arrays ``t`` (s), ``u`` (the commanded
+    force, N), ``y`` (the measured position, m) and optionally ``r`` (the reference, m).
+    Errors name the row as the CSV would (the header is row 1: sample ``k`` is row ``k + 2``).
+
+    >>> import geso, numpy as np
+    >>> dt, m, rng = 1e-3, 2.0, np.random.default_rng(1)
+    >>> tt = np.arange(4000) * dt
+    >>> uu = np.sin(2 * np.pi * 3 * tt) + 0.5 * np.sin(2 * np.pi * 17 * tt + 1)
+    >>> vel = np.concatenate([[0], np.cumsum(uu[:-1]) * dt / m])
+    >>> pos = np.concatenate([[0], np.cumsum(vel[:-1] + 0.5 * dt * uu[:-1] / m) * dt])
+    >>> y = pos + rng.normal(0.0, 10e-9, tt.size)  # open loop, 10 nm of sensor noise
+    >>> ident = geso.identify(t=tt, u=uu, y=y, friction=False, max_delay=1)
+    >>> lo, hi = ident.estimates["mass"][1:]
+    >>> bool(lo < m < hi and hi - lo < 0.01 * m), ident.delay, ident.fit["model_rejected"]
+    (True, 0, False)
+    """
+    opts = {
+        "confidence": _real("confidence", confidence),
+        "max_delay": _integer("max_delay", max_delay, 0, 8),
+        "coulomb_velocity": _real("coulomb_velocity", coulomb_velocity) if friction else None,
+        "ripple_period": _opt_real("ripple_period", ripple_period),
+        "harmonics": _integer("harmonics", harmonics, 1, 8),
+        "name": name,
+        "force_limit": _opt_real("force_limit", force_limit),
+        "source": "data",
+    }
+    if not isinstance(name, str):
+        raise TypeError(f"name={name!r}: 1..=16 ASCII letters, digits or _")
+    if not re.fullmatch(r"[A-Za-z0-9_]{1,16}", name):
+        raise ValueError(f"name={name!r}: 1..=16 ASCII letters, digits or _")
+    if columns is not None:
+        if isinstance(columns, str) or not all(isinstance(c, str) for c in columns):
+            raise TypeError(f"columns={columns!r}: a sequence of 3 or 4 column names")
+        columns = ",".join(columns)
+    arrays = {"t": t, "u": u, "y": y, "r": r}
+    given = [k for k, v in arrays.items() if v is not None]
+    if data is not None and given:
+        raise ValueError(f"data and {', '.join(given)}: give the data or the arrays, not both")
+    if isinstance(data, (str, os.PathLike)):
+        path = os.fspath(data)
+        if not os.path.isfile(path):
+            raise ValueError(f"data={path!r}: not a regular file")
+        if os.path.getsize(path) > 256 << 20:
+            raise ValueError(f"data={path!r}: larger than 256 MiB; split the record")
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+        opts["source"] = path
+        return Identification(_call(_geso.identify_csv, text, columns, json.dumps(opts)))
+    if data is not None:
+        if hasattr(data, "columns") and hasattr(data, "to_numpy"):
+            table = {str(c): data[c] for c in data.columns}
+            opts["source"] = "DataFrame"
+        elif isinstance(data, dict):
+            table = {str(k): v for k, v in data.items()}
+            opts["source"] = "dict"
+        else:
+            raise TypeError(f"data: give a CSV path, a DataFrame or a dict of arrays, not {type(data).__name__}")
+        ct, cu, cy, cr, cs = _call(_geso.identify_columns, list(table), columns)
+        picked = {"t": table[ct], "u": table[cu], "y": table[cy], "r": None if cr is None else table[cr]}
+        names = {"t": ct, "u": cu, "y": cy, "r": cr}
+        sat = (cs, _column(cs, np.asarray(table[cs]))) if cs is not None else (None, None)
+    else:
+        missing = [k for k in ("t", "u", "y") if arrays[k] is None]
+        if missing:
+            raise ValueError(f"{', '.join(missing)}: give data, or the arrays t, u and y (and r)")
+        picked, names, sat = arrays, {k: k for k in arrays}, (None, None)
+        opts["source"] = "arrays"
+    cols = {k: None if v is None else _column(names[k], v) for k, v in picked.items()}
+    lengths = {names[k]: len(v) for k, v in cols.items() if v is not None}
+    if len(set(lengths.values())) > 1:
+        raise ValueError(
+            "the columns have different lengths: "
+            + ", ".join(f"{k} {n}" for k, n in lengths.items())
+        )
+    text = _call(_geso.identify_arrays, cols["t"], cols["u"], cols["y"], cols["r"], sat[0], sat[1], json.dumps(opts))
+    return Identification(text)

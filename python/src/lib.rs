@@ -8,6 +8,8 @@
 //! `geso.DesignError`. No panic reaches Python: pyo3 turns one into `PanicException`, and
 //! the inputs are checked before the numerics run.
 
+mod identify;
+
 use faer::Mat;
 use num_complex::Complex64;
 use numpy::{PyArray2, PyReadonlyArray2};
@@ -567,7 +569,7 @@ fn tune(
     py: Python<'_>,
     request_json: &str,
     min_modulus: f64,
-    eps_range: Vec<f64>,
+    eps_range: Option<Vec<f64>>,
     max_order: usize,
     points: usize,
     min_bandwidth: Option<f64>,
@@ -598,7 +600,7 @@ fn tune(
         "sample_time": r.axis.sample_time,
         "mass": r.axis.mass,
         "min_modulus": min_modulus,
-        "eps_range": opts.eps_range,
+        "eps_range": out.eps_range,
         "bandwidth_grid": out.bandwidth_grid,
         "best_on_grid_edge": out.best_on_grid_edge,
         "candidates": out.candidates,
@@ -875,5 +877,8 @@ fn _geso(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(loop_statespace, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_plant, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::identify_columns, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::identify_arrays, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::identify_csv, m)?)?;
     Ok(())
 }

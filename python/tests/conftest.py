@@ -21,3 +21,31 @@ def geso_bin():
     exe = os.environ.get("GESO_BIN", str(_SOURCE.parent / "target" / "debug" / "geso"))
     assert os.path.exists(exe), f"the geso binary is needed at {exe} (cargo build -p geso, or set GESO_BIN)"
     return exe
+
+
+@pytest.fixture
+def ticks_during():
+    """``ticks_during(work)``: how often a second thread ticked (every 5 ms) while ``work()``
+    ran; with the interpreter lock held throughout it could not have ticked."""
+    import threading
+    import time
+
+    def run(work):
+        ticks = []
+        stop = threading.Event()
+
+        def tick():
+            while not stop.is_set():
+                ticks.append(1)
+                time.sleep(0.005)
+
+        th = threading.Thread(target=tick)
+        th.start()
+        start = len(ticks)
+        work()
+        during = len(ticks) - start
+        stop.set()
+        th.join()
+        return during
+
+    return run

@@ -5,7 +5,6 @@ import json
 import pathlib
 import subprocess
 import threading
-import time
 
 import numpy as np
 import pytest
@@ -141,28 +140,14 @@ def test_the_package_names_itself():
     assert geso.DesignError.__module__ == "geso"
     assert geso.DesignError.__qualname__ == "DesignError"
     assert geso.__version__.count(".") == 2
-    for f in (geso.analyze, geso.tune, geso.loop_statespace, geso.lyap, geso.dlyap, geso.place):
+    for f in (geso.analyze, geso.tune, geso.identify, geso.loop_statespace, geso.lyap, geso.dlyap, geso.place):
         assert ">>>" in f.__doc__, f.__name__
 
 
-def test_the_solves_release_the_interpreter_lock():
+def test_the_solves_release_the_interpreter_lock(ticks_during):
     # a second thread ticks while a 500 x 500 lyap runs: with the lock held it could not
-    ticks = []
-    stop = threading.Event()
-
-    def tick():
-        while not stop.is_set():
-            ticks.append(1)
-            time.sleep(0.005)
-
     a = -np.eye(500) + 0.01 * np.random.default_rng(1).standard_normal((500, 500))
-    th = threading.Thread(target=tick)
-    th.start()
-    start = len(ticks)
-    geso.lyap(a, np.eye(500))
-    during = len(ticks) - start
-    stop.set()
-    th.join()
+    during = ticks_during(lambda: geso.lyap(a, np.eye(500)))
     assert during >= 3, during
 
 

@@ -1,6 +1,8 @@
-//! End-to-end: `geso identify --design-experiment`, `geso simulate` along it on the
-//! linear-motor example, `geso identify` of the trace into a plant file that `geso simulate
-//! --plant` runs; and the refusals.
+//! End-to-end: `geso identify --design-experiment` from the engineer's guesses, `geso
+//! simulate` along it on the linear-motor example (the "real" axis, whose values the
+//! identification is not given), `geso identify` of the trace into a plant file, `geso tune`
+//! on that file (its eps range from the identified mass), and the tuned design simulated on
+//! the real axis beside tune's prediction; and the refusals.
 
 mod common;
 
@@ -19,11 +21,14 @@ fn plant() -> String {
 fn experiment_simulate_identify_simulate() {
     let dir = temp("identify-e2e");
     let p = |f: &str| dir.join(f).to_str().unwrap().to_string();
+    // the engineer's guesses: 2.3 kg (the axis has 2.5), the drive's 80 N
     let (code, out, err) = geso(&[
         "identify",
         "--design-experiment",
-        "--plant",
-        &plant(),
+        "--mass",
+        "2.3",
+        "--force-limit",
+        "80",
         "--duration",
         "2",
         "-o",
@@ -80,6 +85,94 @@ fn experiment_simulate_identify_simulate() {
         &p("run2"),
     ]);
     assert_eq!(code, 0, "the identified plant file runs: {err}");
+    // tune on the identified file: the eps range from its mass interval, said so
+    let traj = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/linear-motor/move.csv")
+        .to_str()
+        .unwrap()
+        .to_string();
+    let (code, out, err) = geso(&[
+        "tune",
+        "--plant",
+        &p("identified.toml"),
+        "--trajectory",
+        &traj,
+        "-t",
+        "5e-4",
+        "--max-order",
+        "3",
+        "--points",
+        "10",
+        "-f",
+        "json",
+        "-o",
+        &p("design.json"),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let t: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let source = t["sources"]["eps_range"]["source"].as_str().unwrap();
+    assert!(source.contains("identified.mass"), "{source}");
+    let range = [
+        interval[0].as_float().unwrap(),
+        interval[1].as_float().unwrap(),
+    ];
+    let expected = geso::analysis::tune::identified_eps_range(mass, mass, range);
+    assert_eq!(t["eps_range"][0].as_f64().unwrap(), expected[0]);
+    assert_eq!(t["eps_range"][1].as_f64().unwrap(), expected[1]);
+    assert!(expected[0] < 1.0 && 1.0 < expected[1] && expected[1] < 1.1);
+    let predicted = t["predicted_move_rms_error"].as_f64().unwrap();
+    // --eps-range given wins
+    let (code, out, err) = geso(&[
+        "tune",
+        "--plant",
+        &p("identified.toml"),
+        "--max-order",
+        "2",
+        "--points",
+        "4",
+        "--eps-range",
+        "0.7,1.4",
+        "--speed",
+        "0.1",
+        "-f",
+        "json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let given: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(given["sources"]["eps_range"]["source"], "flag --eps-range");
+    assert_eq!(given["eps_range"][1].as_f64().unwrap(), 1.4);
+    // the tuned design on the real axis, along the move: within 20 % of tune's prediction;
+    // the axis's controller now assumes the identified mass (the design's input gain)
+    let real = std::fs::read_to_string(plant()).unwrap().replacen(
+        "\nmass = ",
+        &format!("\nnominal_mass = {mass:?}\nmass = "),
+        1,
+    );
+    std::fs::write(dir.join("real.toml"), real).unwrap();
+    let (code, _, err) = geso(&[
+        "simulate",
+        "--plant",
+        &p("real.toml"),
+        "--design",
+        &p("design.json"),
+        "--trajectory",
+        &traj,
+        "--out",
+        &p("run3"),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("run3/summary.json")).unwrap())
+            .unwrap();
+    let simulated = summary["axes"][0]["rms_error"].as_f64().unwrap();
+    eprintln!(
+        "the real axis: simulated / predicted = {}",
+        simulated / predicted
+    );
+    assert!(
+        (simulated / predicted - 1.0).abs() < 0.2,
+        "simulated {simulated} vs predicted {predicted}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

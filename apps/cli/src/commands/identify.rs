@@ -111,27 +111,22 @@ pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
         return design_experiment(args);
     }
     let data = args.data.as_ref().expect("clap requires --data");
-    if let Some(f) = args.force_limit {
-        if !(f.is_finite() && f > 0.0 && f <= 1e9) {
-            return Err(Failure::usage(format!(
-                "--force-limit {}: must be in (0, 1e9] N",
-                observer_design::limits::num(f)
-            )));
-        }
-    }
     let options = Options {
         confidence: args.confidence,
         max_delay: args.max_delay,
         coulomb_velocity: (!args.no_friction).then_some(args.coulomb_velocity),
         ripple: args.ripple_period.map(|p| (p, args.harmonics)),
     };
-    options.check().map_err(|e| {
-        let flag = match &e {
-            IdentifyError::Option { name, .. } => format!("--{}", name.replace('_', "-")),
-            _ => "geso identify".into(),
-        };
-        Failure::usage(format!("{flag}: {e}"))
-    })?;
+    options
+        .check()
+        .and_then(|()| geso::identify::plant_file::check_force_limit(args.force_limit))
+        .map_err(|e| {
+            let flag = match &e {
+                IdentifyError::Option { name, .. } => format!("--{}", name.replace('_', "-")),
+                _ => "geso identify".into(),
+            };
+            Failure::usage(format!("{flag}: {e}"))
+        })?;
     let columns = args
         .columns
         .as_deref()
@@ -158,20 +153,11 @@ pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
     );
     report.push_str(&id.table());
     if let Some(out) = out {
-        let plant = id
-            .to_plant(&args.name, args.force_limit)
+        let text = id
+            .plant_file_text(&args.name, args.force_limit, &data.display().to_string())
             .map_err(|e| usage(e, &label))?;
-        let text = toml::to_string(&plant).map_err(|e| Failure {
-            code: 1,
-            message: format!("the plant file: {e}"),
-        })?;
-        let header = format!(
-            "# identified by `geso identify` from {}: {}\n# every key: geso::plant::single_axis; the intervals: [identified]\n",
-            data.display(),
-            id.method()
-        );
         let target = out.target().display().to_string();
-        out.write(format!("{header}{text}").as_bytes())?;
+        out.write(text.as_bytes())?;
         report.push_str(&format!("wrote {target}\n"));
     }
     crate::print_out(&report)

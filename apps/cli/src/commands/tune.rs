@@ -28,14 +28,11 @@ pub struct TuneArgs {
     #[arg(long, default_value_t = 0.3, allow_hyphen_values = true)]
     pub min_modulus: f64,
     /// The range of eps (plant gain over model gain) that must stay stable, LOW,HIGH with
-    /// LOW in [1e-3, 1] and HIGH in [1, 1e3].
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "0.8,1.25",
-        allow_hyphen_values = true
-    )]
-    pub eps_range: Vec<f64>,
+    /// LOW in [1e-3, 1] and HIGH in [1, 1e3]. Default: from the plant file's identified
+    /// mass interval (`geso identify`), its sides widened 3x about the estimate; without
+    /// one, 0.8,1.25.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub eps_range: Option<Vec<f64>>,
     /// The highest order tried, in 1..=12 (every order from 1).
     #[arg(long, default_value_t = 8, allow_hyphen_values = true)]
     pub max_order: usize,
@@ -115,6 +112,7 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
                 left_out,
                 trajectory,
             },
+        eps_range: [lo, hi],
         bandwidth_grid,
         best_on_grid_edge,
         candidates,
@@ -130,7 +128,6 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
         },
     )
     .map_err(failure)?;
-    let (lo, hi) = (args.eps_range[0], args.eps_range[1]);
     let best = &candidates[0];
     if let Some(out) = &args.out {
         write_design(out, &base, best, law_ratio, plant_name.as_deref())?;

@@ -246,13 +246,52 @@ pub fn tune(spec: &TuneSpec) -> Vec<Candidate> {
 /// states squared, summed over the designs): about 3 s of CPU on a 2-core machine.
 pub const MAX_MOVE_WORK: f64 = 4e9;
 
+/// The eps range required without `--eps-range` and without an identified plant file.
+pub const DEFAULT_EPS_RANGE: [f64; 2] = [0.8, 1.25];
+
+/// How much wider than the identification's interval the mass range tuned for is: each
+/// side of the interval `[M_lo, M_hi]` around the estimate `M` is multiplied by this, so
+/// that a 95 % interval becomes about a 5.9-sigma range (the payload's own changes are the
+/// engineer's to add with `--eps-range`).
+pub const IDENTIFIED_SAFETY: f64 = 3.0;
+
+/// The eps range of an identified plant file: with the model's mass `model` (kg), the
+/// identified estimate `mass` and its interval `[lo, hi]`, the true mass is taken in
+/// `[mass - s (mass - lo), mass + s (hi - mass)]` (`s` = [`IDENTIFIED_SAFETY`]) and eps =
+/// model / true mass; the range is widened to hold 1 (the model's own gain), rounded
+/// outward to 4 significant digits and clipped to `--eps-range`'s limits, `[1e-3, 1e3]`.
+///
+/// ```
+/// use geso::analysis::tune::identified_eps_range;
+/// // 2.5 kg within [2.49, 2.51]: the true mass in [2.47, 2.53], eps in
+/// // [2.5 / 2.53, 2.5 / 2.47] = [0.98814.., 1.01214..]
+/// assert_eq!(identified_eps_range(2.5, 2.5, [2.49, 2.51]), [0.9881, 1.013]);
+/// ```
+pub fn identified_eps_range(model: f64, mass: f64, [lo, hi]: [f64; 2]) -> [f64; 2] {
+    let light = mass - IDENTIFIED_SAFETY * (mass - lo).max(0.0);
+    let heavy = mass + IDENTIFIED_SAFETY * (hi - mass).max(0.0);
+    let high = if light > 0.0 { model / light } else { 1e3 };
+    // 4 significant digits, rounded away from 1 (the range only grows)
+    let round = |x: f64, up: bool| {
+        let scale = 10f64.powi(3 - x.log10().floor() as i32);
+        let y = x * scale;
+        (if up { y.ceil() } else { y.floor() }) / scale
+    };
+    [
+        round((model / heavy).clamp(1e-3, 1.0), false).clamp(1e-3, 1.0),
+        round(high.clamp(1.0, 1e3), true).clamp(1.0, 1e3),
+    ]
+}
+
 /// What [`tune_axis`] searches and requires (the command line's `geso tune` flags).
 #[derive(Clone, Debug)]
 pub struct TuneOptions {
     /// the smallest modulus margin accepted, in (0, 1]
     pub min_modulus: f64,
-    /// the eps range that must stay stable, `[LOW, HIGH]`, LOW in [1e-3, 1], HIGH in [1, 1e3]
-    pub eps_range: Vec<f64>,
+    /// the eps range that must stay stable, `[LOW, HIGH]`, LOW in [1e-3, 1], HIGH in [1, 1e3];
+    /// `None`: from the plant file's identified mass interval ([`identified_eps_range`]),
+    /// else [`DEFAULT_EPS_RANGE`]
+    pub eps_range: Option<Vec<f64>>,
     /// the highest order tried, 1..=12
     pub max_order: usize,
     /// bandwidths tried, 2..=50, logarithmically spaced
@@ -267,7 +306,7 @@ impl Default for TuneOptions {
     fn default() -> Self {
         Self {
             min_modulus: 0.3,
-            eps_range: vec![0.8, 1.25],
+            eps_range: None,
             max_order: 8,
             points: 25,
             min_bandwidth: None,
@@ -281,6 +320,8 @@ impl Default for TuneOptions {
 pub struct TuneOutcome {
     /// the axis (its order and bandwidth are the grid's; the law as resolved)
     pub resolved: Resolved,
+    /// the eps range required (given, identified or the default)
+    pub eps_range: [f64; 2],
     /// the bandwidth grid's ends (rad/s)
     pub bandwidth_grid: [f64; 2],
     /// `"min-bandwidth"` or `"max-bandwidth"` when the best design lies on that end of the
@@ -325,15 +366,55 @@ pub fn tune_axis(req: &AxisRequest, opts: &TuneOptions) -> Result<TuneOutcome, R
     }
     let t = base.sample_time;
     range_check("--min-modulus", opts.min_modulus, 0.0, 1.0, true, "(0, 1]")?;
-    let [lo, hi] = match opts.eps_range[..] {
-        [lo, hi] => [lo, hi],
-        _ => {
-            return Err(RequestError::usage(format!(
-                "--eps-range: give two numbers LOW,HIGH ({} given)",
-                opts.eps_range.len()
-            )))
+    let identified = req
+        .plant
+        .as_ref()
+        .and_then(|p| p.params.identified.as_ref().map(|i| (p, i)));
+    let [lo, hi] = match (&opts.eps_range, identified) {
+        (Some(given), _) => match given[..] {
+            [lo, hi] => [lo, hi],
+            _ => {
+                return Err(RequestError::usage(format!(
+                    "--eps-range: give two numbers LOW,HIGH ({} given)",
+                    given.len()
+                )))
+            }
+        },
+        (None, Some((plant, id))) => {
+            let range = identified_eps_range(base.mass, plant.params.mass, id.mass);
+            sources.insert(
+                "eps_range".into(),
+                crate::request::Sourced {
+                    value: format!("[{}, {}]", num(range[0]), num(range[1])),
+                    source: format!(
+                        "{}: the model's mass {} kg over identified.mass [{}, {}] kg ({} % interval) widened {}x about the estimate {} kg",
+                        plant.label,
+                        super::eps_range::sig7(base.mass),
+                        super::eps_range::sig7(id.mass[0]),
+                        super::eps_range::sig7(id.mass[1]),
+                        num(100.0 * id.confidence),
+                        num(IDENTIFIED_SAFETY),
+                        super::eps_range::sig7(plant.params.mass)
+                    ),
+                },
+            );
+            range
         }
+        (None, None) => DEFAULT_EPS_RANGE,
     };
+    if opts.eps_range.is_some() || identified.is_none() {
+        sources.insert(
+            "eps_range".into(),
+            crate::request::Sourced {
+                value: format!("[{}, {}]", num(lo), num(hi)),
+                source: if opts.eps_range.is_some() {
+                    "flag --eps-range".into()
+                } else {
+                    "default".into()
+                },
+            },
+        );
+    }
     range_check("--eps-range LOW", lo, 1e-3, 1.0, false, "[1e-3, 1]")?;
     range_check("--eps-range HIGH", hi, 1.0, 1e3, false, "[1, 1e3]")?;
     if !(1..=12).contains(&opts.max_order) {
@@ -439,6 +520,7 @@ pub fn tune_axis(req: &AxisRequest, opts: &TuneOptions) -> Result<TuneOutcome, R
             left_out,
             trajectory,
         },
+        eps_range: [lo, hi],
         bandwidth_grid: [bottom, top],
         best_on_grid_edge,
         candidates,

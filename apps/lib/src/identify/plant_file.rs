@@ -12,6 +12,19 @@ fn interval(e: &super::fit::Estimate) -> [f64; 2] {
     [e.low, e.high]
 }
 
+/// Checks the force limit to write into the plant file: `None` (the record's largest force)
+/// or a value in (0, 1e9] N.
+pub fn check_force_limit(force_limit: Option<f64>) -> Result<(), IdentifyError> {
+    match force_limit {
+        Some(f) if !(f.is_finite() && f > 0.0 && f <= 1e9) => Err(IdentifyError::Option {
+            name: "force_limit",
+            value: observer_design::limits::num(f),
+            rule: "must be in (0, 1e9] N",
+        }),
+        _ => Ok(()),
+    }
+}
+
 impl Identification {
     /// The plant file of the identified axis named `name`, with `force_limit` (N) or, when
     /// `None`, the largest force of the record. Estimates outside a key's range (a negative
@@ -83,6 +96,23 @@ impl Identification {
             IdentifyError::NotIdentifiable(format!("the estimates do not make a plant file: {e}"))
         })?;
         Ok(params)
+    }
+
+    /// The plant file's text (TOML) of [`Identification::to_plant`], after a comment that
+    /// names the record (`source`) and the method: what `geso identify -o` writes.
+    pub fn plant_file_text(
+        &self,
+        name: &str,
+        force_limit: Option<f64>,
+        source: &str,
+    ) -> Result<String, IdentifyError> {
+        let plant = self.to_plant(name, force_limit)?;
+        let text = toml::to_string(&plant)
+            .map_err(|e| IdentifyError::NotIdentifiable(format!("the plant file: {e}")))?;
+        Ok(format!(
+            "# identified by `geso identify` from {source}: {}\n# every key: geso::plant::single_axis; the intervals: [identified]\n{text}",
+            self.method()
+        ))
     }
 
     /// The report: every estimate with its interval and unit, then the fit's quality.

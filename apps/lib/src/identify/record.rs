@@ -83,6 +83,22 @@ impl Columns {
     }
 }
 
+fn saturated(index: usize, name: &str) -> IdentifyError {
+    IdentifyError::Saturated {
+        row: index + 2,
+        why: format!("column {name:?} marks it saturated"),
+    }
+}
+
+/// Refuses a record whose 0/1 column `name` marks a sample saturated (any value but 0);
+/// the error's row counts as the CSV's, the header row 1: sample `k` is row `k + 2`.
+pub fn check_unsaturated(flags: &[f64], name: &str) -> Result<(), IdentifyError> {
+    match flags.iter().position(|&f| f != 0.0) {
+        Some(k) => Err(saturated(k, name)),
+        None => Ok(()),
+    }
+}
+
 /// A checked record, uniformly sampled.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Record {
@@ -152,12 +168,8 @@ impl Record {
                 r.push(field(i, name)?);
             }
             if let (Some(i), Some(name)) = (is, cols.saturated.as_deref()) {
-                if field(i, name)? != 0.0 {
-                    return Err(IdentifyError::Saturated {
-                        row: row + 2,
-                        why: format!("column {name:?} marks it saturated"),
-                    });
-                }
+                let flag = field(i, name)?;
+                check_unsaturated(&[flag], name).map_err(|_| saturated(row, name))?;
             }
         }
         Self::new(&t, u, y, ir.map(|_| r))

@@ -1,0 +1,196 @@
+//! `geso.identify`: `geso identify` on arrays (`geso::identify`), the columns found by the
+//! command line's rule, the result as JSON with the plant file's text.
+
+use crate::{design_error, interruptible, value_error};
+use geso::identify::record::{check_unsaturated, Columns, Record};
+use geso::identify::{identify, Identification, IdentifyError, Options};
+use numpy::PyReadonlyArray1;
+use pyo3::prelude::*;
+
+/// The options of `geso.identify`, as JSON (the command line's flags).
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PyOptions {
+    confidence: f64,
+    max_delay: usize,
+    coulomb_velocity: Option<f64>,
+    ripple_period: Option<f64>,
+    harmonics: usize,
+    name: String,
+    force_limit: Option<f64>,
+    source: String,
+}
+
+/// `--data`'s errors: a record that cannot be identified is a `DesignError` (the command
+/// line's exit 1), the rest `ValueError` (exit 2); an option's error names its flag.
+fn identify_error(e: IdentifyError, what: &str) -> PyErr {
+    match &e {
+        IdentifyError::NotIdentifiable(_) => design_error(format!("{what}: {e}")),
+        IdentifyError::Option { name, .. } => {
+            value_error(format!("--{}: {e}", name.replace('_', "-")))
+        }
+        _ => value_error(format!("{what}: {e}")),
+    }
+}
+
+/// The names of `t, u, y, r, saturated`.
+type ColumnNames = (String, String, String, Option<String>, Option<String>);
+
+/// The columns `t, u, y, r, saturated` of a table with these names: `columns` (`"t,u,y"` or
+/// `"t,u,y,r"`) or the command line's detection (a `geso simulate` trace, else `t,u,y[,r]`).
+/// `r` and `saturated` are `None` when absent.
+#[pyfunction]
+#[pyo3(signature = (names, columns = None))]
+pub fn identify_columns(names: Vec<String>, columns: Option<&str>) -> PyResult<ColumnNames> {
+    let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+    let cols = match columns {
+        Some(list) => Columns::parse(list).map_err(|e| value_error(format!("--columns: {e}")))?,
+        None => Columns::detect(&refs).map_err(|e| value_error(format!("--data: {e}")))?,
+    };
+    for name in [Some(&cols.t), Some(&cols.u), Some(&cols.y), cols.r.as_ref()]
+        .into_iter()
+        .flatten()
+    {
+        if !refs.contains(&name.as_str()) {
+            let near = geso::trajectory_file::suggest(name, refs.iter().copied());
+            return Err(value_error(format!(
+                "--data: no column {name:?}{} among {:?}",
+                near.map(|s| format!(" (did you mean {s:?}?)"))
+                    .unwrap_or_default(),
+                names.join(",")
+            )));
+        }
+    }
+    Ok((cols.t, cols.u, cols.y, cols.r, cols.saturated))
+}
+
+/// `geso identify` of the columns (float64 vectors of one length; `saturated` a 0/1 column),
+/// without the interpreter lock. Returns JSON: `report` (the command line's table),
+/// `method`, `estimates` (name -> value, low, high), `ripple`, `delay`, `delay_j`,
+/// `resolution`, `fit`, and `plant_toml` (the plant file) or `plant_error` (why there is
+/// none: a delay beyond one sample).
+#[pyfunction]
+#[pyo3(signature = (t, u, y, r, saturated_name, saturated, options_json))]
+#[allow(clippy::too_many_arguments)]
+pub fn identify_arrays(
+    py: Python<'_>,
+    t: PyReadonlyArray1<'_, f64>,
+    u: PyReadonlyArray1<'_, f64>,
+    y: PyReadonlyArray1<'_, f64>,
+    r: Option<PyReadonlyArray1<'_, f64>>,
+    saturated_name: Option<String>,
+    saturated: Option<PyReadonlyArray1<'_, f64>>,
+    options_json: &str,
+) -> PyResult<String> {
+    let o: PyOptions = serde_json::from_str(options_json).map_err(value_error)?;
+    let what = o.source.clone();
+    if let (Some(name), Some(flags)) = (&saturated_name, &saturated) {
+        check_unsaturated(&flags.as_array().to_vec(), name)
+            .map_err(|e| identify_error(e, &what))?;
+    }
+    let column = |a: &PyReadonlyArray1<'_, f64>| a.as_array().to_vec();
+    let (t, u, y) = (column(&t), column(&u), column(&y));
+    let r = r.as_ref().map(column);
+    run(py, o, move || Record::new(&t, u, y, r))
+}
+
+/// `geso identify --data` of a CSV's text, with `--columns` when given (the record read and
+/// checked by the command line's reader); returns what [`identify_arrays`] does.
+#[pyfunction]
+#[pyo3(signature = (text, columns, options_json))]
+pub fn identify_csv(
+    py: Python<'_>,
+    text: String,
+    columns: Option<&str>,
+    options_json: &str,
+) -> PyResult<String> {
+    let o: PyOptions = serde_json::from_str(options_json).map_err(value_error)?;
+    let cols = columns
+        .map(Columns::parse)
+        .transpose()
+        .map_err(|e| value_error(format!("--columns: {e}")))?;
+    run(py, o, move || Record::from_csv(&text, cols.as_ref()))
+}
+
+/// The record made by `record`, identified with the options, without the interpreter lock;
+/// the result as JSON.
+fn run(
+    py: Python<'_>,
+    o: PyOptions,
+    record: impl FnOnce() -> Result<Record, IdentifyError> + Send + 'static,
+) -> PyResult<String> {
+    let what = o.source.clone();
+    geso::identify::plant_file::check_force_limit(o.force_limit)
+        .map_err(|e| identify_error(e, &what))?;
+    let options = Options {
+        confidence: o.confidence,
+        max_delay: o.max_delay,
+        coulomb_velocity: o.coulomb_velocity,
+        ripple: o.ripple_period.map(|p| (p, o.harmonics)),
+    };
+    options.check().map_err(|e| identify_error(e, &what))?;
+    let work = move || -> Result<(Record, Identification), IdentifyError> {
+        let record = record()?;
+        let id = identify(&record, &options)?;
+        Ok((record, id))
+    };
+    let (record, id) = interruptible(py, None, work)?.map_err(|e| identify_error(e, &what))?;
+    let e = |e: &geso::identify::fit::Estimate| serde_json::json!([e.value, e.low, e.high]);
+    let mut estimates = serde_json::Map::new();
+    for (name, est) in &id.fit.parameters {
+        if !name.starts_with("ripple_") {
+            estimates.insert(name.clone(), e(est));
+        }
+    }
+    estimates.insert("lag".into(), e(&id.fit.lag));
+    estimates.insert("sensor.noise".into(), e(&id.sensor.noise));
+    let ripple: Vec<_> = id
+        .ripple
+        .iter()
+        .map(|h| {
+            serde_json::json!({
+                "period": h.period,
+                "amplitude": e(&h.amplitude),
+                "phase": h.phase,
+            })
+        })
+        .collect();
+    let (plant_toml, plant_error) = match id.plant_file_text(&o.name, o.force_limit, &o.source) {
+        Ok(text) => (Some(text), None),
+        Err(err) => (None, Some(err.to_string())),
+    };
+    let (j, dof, p) = id.fit.j;
+    let report = format!(
+        "{} from {} samples at {} s: {}\n{}",
+        o.source,
+        record.len(),
+        observer_design::limits::num(record.sample_time),
+        id.method(),
+        id.table()
+    );
+    Ok(serde_json::json!({
+        "report": report,
+        "method": id.method(),
+        "estimates": estimates,
+        "ripple": ripple,
+        "delay": id.fit.delay,
+        "delay_j": id.fit.delay_j,
+        "resolution": id.sensor.resolution,
+        "fit": {
+            "rows": id.fit.rows,
+            "residual_rms": id.fit.residual_rms,
+            "explained": id.fit.explained,
+            "j": j,
+            "dof": dof,
+            "p": p,
+            "bandwidth": id.fit.bandwidth,
+            "model_rejected": p < geso::identify::plant_file::REJECT_P,
+        },
+        "sample_time": id.sample_time,
+        "samples": id.samples,
+        "confidence": id.options.confidence,
+        "plant_toml": plant_toml,
+        "plant_error": plant_error,
+    })
+    .to_string())
+}

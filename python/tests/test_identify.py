@@ -1,0 +1,123 @@
+"""``geso.identify`` at parity with ``geso identify``: the same estimates and plant file from
+a DataFrame, a dict of arrays or the CSV, the result usable as ``plant=``, errors in the
+command line's words, the work without the interpreter lock."""
+
+import pathlib
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+import geso
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+LM = ROOT / "examples" / "linear-motor"
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    """The linear-motor axis (2.5 kg, D 10, lag 1e-4, one-sample delay) run along the
+    identification experiment designed from a guess (2.3 kg): its trace, as the CSV and as a
+    DataFrame, and the command line's plant file of it."""
+    exe = os.environ.get("GESO_BIN", str(ROOT / "target" / "debug" / "geso"))
+    d = tmp_path_factory.mktemp("identify")
+    run = lambda *a: subprocess.run([exe, *a], capture_output=True, text=True, check=True)
+    run("identify", "--design-experiment", "--mass", "2.3", "--force-limit", "80", "--duration", "2", "-o", str(d / "exp.csv"))
+    run("simulate", "--plant", str(LM / "lm.toml"), "--trajectory", str(d / "exp.csv"), "--out", str(d / "run"))
+    trace = d / "run" / "trace.csv"
+    run("identify", "--data", str(trace), "--ripple-period", "0.008", "--harmonics", "1", "--force-limit", "80", "-o", str(d / "cli.toml"))
+    import pandas
+
+    return {"csv": trace, "frame": pandas.read_csv(trace, comment="#"), "cli": (d / "cli.toml").read_text(), "dir": d}
+
+
+def _body(toml_text):
+    """A plant file without its comment lines (they name the record's source)."""
+    return "\n".join(l for l in toml_text.splitlines() if not l.startswith("#"))
+
+
+def test_a_dataframe_a_dict_and_the_csv_give_the_command_lines_plant_file(recorded):
+    opts = dict(ripple_period=0.008, harmonics=1, force_limit=80)
+    from_frame = geso.identify(recorded["frame"], **opts)
+    from_csv = geso.identify(str(recorded["csv"]), **opts)
+    frame = recorded["frame"]
+    from_dict = geso.identify({c: frame[c].to_numpy() for c in frame.columns}, **opts)
+    assert _body(from_csv.plant_toml) == _body(recorded["cli"])
+    assert from_frame.estimates == from_csv.estimates == from_dict.estimates
+    mass, lo, hi = from_frame.estimates["mass"]
+    assert lo < 2.5 < hi and abs(mass - 2.5) < 0.025
+    assert from_frame.delay == 1
+    assert from_frame.fit["model_rejected"] is False
+    assert "the reference as instrument" in from_frame.method
+    assert "mass" in str(from_frame) and "Hansen's J" in str(from_frame)
+    # the arrays by name, with the columns of a trace: the same numbers
+    by_name = geso.identify(
+        t=frame["t"], u=frame["tau_applied_x"], y=frame["y_x"], r=frame["q_ref_x"], **opts
+    )
+    assert by_name.estimates == from_frame.estimates
+    named = geso.identify(frame, columns=("t", "tau_applied_x", "y_x", "q_ref_x"), **opts)
+    assert named.estimates == from_frame.estimates
+
+
+def test_the_result_is_a_plant_for_tune_and_simulate(recorded, tmp_path):
+    ident = geso.identify(recorded["frame"], ripple_period=0.008, harmonics=1, force_limit=80)
+    t = geso.tune(ident, speed=0.1, max_order=2, points=4)
+    assert "identified.mass" in t.sources["eps_range"]["source"]
+    low, high = t.to_dict()["eps_range"]
+    assert low < 1 < high < 1.05
+    out = tmp_path / "identified.toml"
+    ident.save(out)
+    assert out.read_text() == ident.plant_toml
+    (tmp_path / "folder.toml").mkdir()
+    with pytest.raises(ValueError, match="not a regular file"):
+        ident.save(tmp_path / "folder.toml")
+    assert (tmp_path / "folder.toml").is_dir()
+
+
+@pytest.mark.parametrize(
+    "kwargs, kind, words",
+    [
+        (dict(max_delay=9), ValueError, "max_delay=9: must be an integer in 0..=8"),
+        (dict(confidence=1.5), ValueError, "confidence = 1.5: must be in [0.5, 0.999]"),
+        (dict(force_limit=-1), ValueError, "force_limit = -1: must be in (0, 1e9] N"),
+        (dict(ripple_period=1e-9), ValueError, "ripple_period = 1e-9: must be in [1e-6, 10] m"),
+        (dict(columns=("t", "force", "y_x")), ValueError, 'no column "force"'),
+        (dict(name="a b"), ValueError, "name='a b'"),
+    ],
+)
+def test_bad_options_are_refused_in_the_command_lines_words(recorded, kwargs, kind, words):
+    with pytest.raises(kind) as e:
+        geso.identify(recorded["frame"], **kwargs)
+    assert words in str(e.value)
+    assert "--" not in str(e.value)
+
+
+def test_bad_data_is_refused_naming_the_row(recorded):
+    frame = recorded["frame"].copy()
+    frame.loc[3000, "saturated"] = 1
+    with pytest.raises(ValueError, match='row 3002: column "saturated" marks it saturated'):
+        geso.identify(frame)
+    t = np.arange(5000) * 1e-4
+    with pytest.raises(ValueError, match="no excitation"):
+        geso.identify(t=t, u=np.ones_like(t), y=np.sin(t))
+    with pytest.raises(ValueError, match="10 samples: an identification needs at least 1000"):
+        geso.identify(t=t[:10], u=t[:10], y=t[:10])
+    with pytest.raises(ValueError, match="different lengths"):
+        geso.identify(t=t, u=t, y=t[:-1])
+    with pytest.raises(TypeError, match="complex"):
+        geso.identify(t=t, u=t + 1j, y=t)
+    with pytest.raises(ValueError, match="1-D"):
+        geso.identify(t=t, u=np.c_[t, t], y=t)
+    with pytest.raises(ValueError, match="give the data or the arrays"):
+        geso.identify(recorded["frame"], t=t)
+    with pytest.raises(ValueError, match="give data, or the arrays t, u and y"):
+        geso.identify(t=t, u=t)
+    with pytest.raises(ValueError, match="not a regular file"):
+        geso.identify(str(recorded["dir"]))
+
+
+def test_identify_releases_the_interpreter_lock(recorded, ticks_during):
+    frame = recorded["frame"]
+    during = ticks_during(lambda: geso.identify(frame, ripple_period=0.008, harmonics=1))
+    assert during >= 3, during
