@@ -235,3 +235,116 @@ fn bad_requests_exit_2_naming_the_value() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The eps of the row of `axis` in `geso identify --trace`'s table, with its interval.
+fn eps_row(out: &str, axis: &str) -> Option<[f64; 3]> {
+    let line = out
+        .lines()
+        .find(|l| l.trim_start().starts_with(&format!("{axis} ")) && l.contains('['))?;
+    let nums: Vec<f64> = line
+        .split(|c: char| c.is_whitespace() || c == '[' || c == ']' || c == ',')
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    Some([nums[0], nums[1], nums[2]])
+}
+
+#[test]
+fn trace_recovers_the_input_gain_error_of_the_stage() {
+    // the built-in stage with its disturbances (ripple, commutation, cogging, lag, hose,
+    // slope; quantization), 2 nm of sensor noise and every motor's gain 1.3 times the model's
+    let dir = temp("identify-trace");
+    let p = |f: &str| dir.join(f).to_str().unwrap().to_string();
+    let stage = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../stage-model/params/default.toml"),
+    )
+    .unwrap()
+    .replace(
+        "input_gain_error = [1.0, 1.0, 1.0]",
+        "input_gain_error = [1.3, 1.3, 1.3]",
+    )
+    .replace("noise = 0.0 ", "noise = 2e-9 ");
+    assert!(stage.contains("[1.3, 1.3, 1.3]") && stage.contains("2e-9"));
+    std::fs::write(dir.join("stage.toml"), &stage).unwrap();
+    let (code, _, err) = geso(&["simulate", "--config", &p("stage.toml"), "--out", &p("run")]);
+    assert_eq!(code, 0, "{err}");
+    let (code, out, err) = geso(&[
+        "identify",
+        "--trace",
+        &p("run/trace.csv"),
+        "--config",
+        &p("stage.toml"),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let [eps, lo, hi] = eps_row(&out, "y").unwrap_or_else(|| panic!("{out}"));
+    assert!((eps / 1.3 - 1.0).abs() < 0.02, "{out}");
+    // the paper's move is along y: x and phi hold still and are refused, not guessed
+    assert!(out.contains("x      not estimated: no excitation"), "{out}");
+    assert!(eps_row(&out, "phi").is_none(), "{out}");
+    // the second method: least squares of the true acceleration on the command and the same
+    // rest terms (the stage's ripple, commutation and cogging make the gain the observer
+    // sees differ from 1.3 a little): inside the interval
+    let text = std::fs::read_to_string(dir.join("run/trace.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let (iu, ia, iv, iq) = (col("tau_r_y"), col("qdd_y"), col("qd_y"), col("q_y"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|f| f.parse().unwrap()).collect())
+        .collect();
+    let x: Vec<[f64; 4]> = rows[200..]
+        .iter()
+        .map(|r| [r[iu] / 8.0, 1.0, r[iv], r[iq]])
+        .collect();
+    let target: Vec<f64> = rows[200..].iter().map(|r| r[ia]).collect();
+    let xtx = nalgebra::Matrix4::from_fn(|i, j| x.iter().map(|r| r[i] * r[j]).sum::<f64>());
+    let xty = nalgebra::Vector4::from_fn(|i, _| x.iter().zip(&target).map(|(r, t)| r[i] * t).sum());
+    let effective = xtx.lu().solve(&xty).unwrap()[0];
+    eprintln!("trace: eps {eps} in [{lo}, {hi}]; the true acceleration's gain {effective}");
+    assert!(lo < effective && effective < hi, "{effective} vs {out}");
+    // a firmware log of the same axis, its columns named, the model's mass given
+    let mut log = String::from("# a firmware log\ntime,cmd,dist,pos,ref\n");
+    let h = |n: &str| col(n);
+    for r in &rows {
+        log.push_str(&format!(
+            "{},{},{},{},{}\n",
+            r[h("t")],
+            r[h("tau_r_y")],
+            r[h("f_hat_y")],
+            r[h("y_y")],
+            r[h("q_ref_y")]
+        ));
+    }
+    std::fs::write(dir.join("log.csv"), log).unwrap();
+    let (code, out, err) = geso(&[
+        "identify",
+        "--trace",
+        &p("log.csv"),
+        "--columns",
+        "time,cmd,dist,pos,ref",
+        "--axis",
+        "y",
+        "--mass",
+        "8",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let [from_log, ..] = eps_row(&out, "y").unwrap_or_else(|| panic!("{out}"));
+    // the log's velocity is the position's difference, not the observer's estimate
+    assert!(
+        (from_log - eps).abs() < 0.3 * (hi - lo),
+        "{from_log} vs {eps}"
+    );
+    // refusals: one gain for three axes; no axis estimated is exit 1
+    let (code, _, err) = geso(&["identify", "--trace", &p("run/trace.csv"), "--mass", "8"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("choose one with --axis"), "{err}");
+    let (code, _, err) = geso(&["identify", "--trace", &p("run/trace.csv"), "--axis", "x"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("no axis's eps could be estimated"), "{err}");
+    let (code, _, err) = geso(&["identify", "--trace", &p("run/trace.csv"), "--axis", "z"]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("--axis \"z\": the trace has the axes x, y, phi"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -19,11 +19,35 @@ pub struct IdentifyArgs {
     /// over each sample), the measured position (m) and, in closed loop, the reference (m).
     /// A `geso simulate` trace of one axis is recognised; other files name their columns
     /// with --columns.
-    #[arg(long, required_unless_present = "design_experiment")]
+    #[arg(long, required_unless_present_any = ["design_experiment", "trace"])]
     pub data: Option<PathBuf>,
+    /// Estimate eps, the plant's input gain over the model's, from a running GESO's
+    /// disturbance estimate instead: a `geso simulate` trace (every axis it holds, or
+    /// --axis), or a firmware log whose columns --columns names (t,u,f_hat[,y[,r]]). The
+    /// model's gain comes from --mass, --input-gain, --plant or --config, else the built-in
+    /// stage's (for the axes x, y, phi).
+    #[arg(long, conflicts_with_all = ["data", "design_experiment"])]
+    pub trace: Option<PathBuf>,
+    /// With --trace: the one axis to estimate (a trace's axis name, or the log's with
+    /// --columns; default x there).
+    #[arg(long, requires = "trace")]
+    pub axis: Option<String>,
+    /// With --trace: the model's input gain beta = 1 / M the observer assumed, (0, 1e6].
+    #[arg(
+        long,
+        requires = "trace",
+        conflicts_with = "mass",
+        allow_hyphen_values = true
+    )]
+    pub input_gain: Option<f64>,
+    /// With --trace: the stage file (`geso simulate --config`) whose masses the observers
+    /// assumed (mass for x and y, inertia for phi).
+    #[arg(long, requires = "trace", conflicts_with_all = ["mass", "input_gain", "plant"])]
+    pub config: Option<PathBuf>,
     /// The columns of --data for time, force, position and (optional) reference: t,u,y or
     /// t,u,y,r; default: a trace's t,tau_applied_A,y_A,q_ref_A, else t,u,y (and r if
-    /// present).
+    /// present). With --trace: t,u,f_hat[,y[,r]] (time, the command, the disturbance
+    /// estimate, the position, the reference).
     #[arg(long)]
     pub columns: Option<String>,
     /// Write the plant file (TOML) here, or with --design-experiment the trajectory CSV.
@@ -61,11 +85,13 @@ pub struct IdentifyArgs {
     #[arg(long, requires = "out", conflicts_with_all = ["data", "columns"])]
     pub design_experiment: bool,
     /// With --design-experiment: the plant file whose mass (nominal_mass if given), force
-    /// limit and sensor the experiment is sized for.
-    #[arg(long, requires = "design_experiment")]
+    /// limit and sensor the experiment is sized for. With --trace: the plant file whose
+    /// nominal_mass (else mass) the observer assumed.
+    #[arg(long)]
     pub plant: Option<PathBuf>,
     /// With --design-experiment: the mass assumed (kg), [1e-6, 1e6], instead of --plant's.
-    #[arg(long, requires = "design_experiment", allow_hyphen_values = true)]
+    /// With --trace: the model's mass the observer assumed (beta = 1 / M).
+    #[arg(long, allow_hyphen_values = true)]
     pub mass: Option<f64>,
     /// With --design-experiment: the whole travel (m), (0, 2]; the reference stays within
     /// +- half of it around 0.
@@ -83,7 +109,7 @@ pub struct IdentifyArgs {
     pub duration: Option<f64>,
 }
 
-fn usage(e: IdentifyError, what: &str) -> Failure {
+pub(crate) fn usage(e: IdentifyError, what: &str) -> Failure {
     let code = match e {
         IdentifyError::NotIdentifiable(_) => 1,
         _ => 2,
@@ -109,6 +135,21 @@ pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
     }
     if args.design_experiment {
         return design_experiment(args);
+    }
+    if !args.design_experiment && args.trace.is_none() {
+        for (given, flag) in [
+            (args.plant.is_some(), "--plant"),
+            (args.mass.is_some(), "--mass"),
+        ] {
+            if given {
+                return Err(Failure::usage(format!(
+                    "{flag}: goes with --design-experiment or --trace (an identification from --data estimates the mass)"
+                )));
+            }
+        }
+    }
+    if let Some(trace) = &args.trace {
+        return super::identify_trace::run(args, trace);
     }
     let data = args.data.as_ref().expect("clap requires --data");
     let options = Options {

@@ -5,6 +5,7 @@ pub mod bound;
 pub mod codegen;
 pub mod design;
 pub mod identify;
+pub mod identify_trace;
 pub mod place;
 pub mod simulate;
 pub mod sweep;

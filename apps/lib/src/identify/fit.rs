@@ -83,17 +83,6 @@ struct Delay {
     zphi: DMatrix<f64>,
 }
 
-fn unit_rms(cols: &mut [Vec<f64>]) -> Vec<f64> {
-    cols.iter_mut()
-        .map(|c| {
-            let rms = (gmm::dot(c, c) / c.len() as f64).sqrt();
-            let s = if rms > 0.0 { 1.0 / rms } else { 1.0 };
-            c.iter_mut().for_each(|v| *v *= s);
-            s
-        })
-        .collect()
-}
-
 /// The fit's moments at one lag: the target rows and `Z' F / R`.
 struct Target {
     f: Vec<f64>,
@@ -175,7 +164,7 @@ fn minimize_lag(grid: &[f64], crit: &mut impl FnMut(f64) -> f64) -> (f64, f64) {
 /// Fits the structure to the record at the confidence level (0.5 .. 0.999).
 pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, IdentifyError> {
     let (mut z, instruments) = equation::instruments(rec, s);
-    unit_rms(&mut z.cols);
+    gmm::unit_rms(&mut z.cols);
     let z = z.cols;
     let zz = gmm::cross(&z, &z);
     let w1 = gmm::inverse_spd(&zz).ok_or_else(|| {
@@ -188,7 +177,7 @@ pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, Identify
     let delays: Vec<Delay> = (0..=s.max_delay)
         .map(|d| {
             let mut phi = equation::regressors(rec, s, d).cols;
-            let scale = unit_rms(&mut phi);
+            let scale = gmm::unit_rms(&mut phi);
             let zphi = gmm::cross(&z, &phi);
             Delay { phi, scale, zphi }
         })

@@ -26,6 +26,19 @@ pub fn project(a: &[Vec<f64>], f: &[f64]) -> DVector<f64> {
     DVector::from_iterator(a.len(), a.iter().map(|c| dot(c, f) / r))
 }
 
+/// Scales each column to unit RMS (an all-zero column stays), returning the factors: the
+/// solves' conditioning then does not depend on the units.
+pub fn unit_rms(cols: &mut [Vec<f64>]) -> Vec<f64> {
+    cols.iter_mut()
+        .map(|c| {
+            let rms = (dot(c, c) / c.len() as f64).sqrt();
+            let s = if rms > 0.0 { 1.0 / rms } else { 1.0 };
+            c.iter_mut().for_each(|v| *v *= s);
+            s
+        })
+        .collect()
+}
+
 /// The dot product.
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()

@@ -51,6 +51,7 @@ pub mod fit;
 pub mod gmm;
 pub mod plant_file;
 pub mod record;
+pub mod trace;
 
 use equation::{Instruments, Structure};
 use fit::{Estimate, Fit};

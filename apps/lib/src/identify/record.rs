@@ -99,6 +99,123 @@ pub fn check_unsaturated(flags: &[f64], name: &str) -> Result<(), IdentifyError>
     }
 }
 
+/// The header of a CSV's text (the first line that is not a `#` comment), its names trimmed.
+pub fn csv_header(text: &str) -> Result<Vec<String>, IdentifyError> {
+    let mut reader = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    Ok(reader
+        .headers()
+        .map_err(|e| IdentifyError::Csv(e.to_string()))?
+        .iter()
+        .map(str::to_string)
+        .collect())
+}
+
+/// The columns a CSV's header names (`pick` chooses them from the header), every field a
+/// finite number, at most [`MAX_SAMPLES`] rows; lines starting with `#` are comments.
+/// Errors name the row (the header is row 1) and the column.
+pub fn read_csv(
+    text: &str,
+    pick: impl FnOnce(&[&str]) -> Result<Vec<String>, IdentifyError>,
+) -> Result<Vec<Vec<f64>>, IdentifyError> {
+    let mut reader = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(|e| IdentifyError::Csv(e.to_string()))?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    let refs: Vec<&str> = header.iter().map(String::as_str).collect();
+    let names = pick(&refs)?;
+    let index: Vec<usize> = names
+        .iter()
+        .map(|name| {
+            refs.iter().position(|h| h == name).ok_or_else(|| {
+                let near = crate::trajectory_file::suggest(name, refs.iter().copied());
+                IdentifyError::Columns(format!(
+                    "no column {name:?}{} in the header {:?}",
+                    near.map(|s| format!(" (did you mean {s:?}?)"))
+                        .unwrap_or_default(),
+                    header.join(",")
+                ))
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let mut out: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
+    for (row, rec) in reader.records().enumerate() {
+        let rec = rec.map_err(|e| IdentifyError::Csv(e.to_string()))?;
+        if row == MAX_SAMPLES {
+            return Err(IdentifyError::TooLong { max: MAX_SAMPLES });
+        }
+        for ((col, &i), name) in out.iter_mut().zip(&index).zip(&names) {
+            let text = rec.get(i).unwrap_or("");
+            let v = text
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| IdentifyError::NotANumber {
+                    row: row + 2,
+                    column: name.to_string(),
+                    text: text.to_string(),
+                })?;
+            col.push(v);
+        }
+    }
+    Ok(out)
+}
+
+/// Checks the time column: at least [`MIN_SAMPLES`] and at most [`MAX_SAMPLES`], increasing
+/// in equal steps (within 10 %, the rounding of a printed time), the step in [1e-7, 1] s;
+/// returns the mean step.
+pub fn check_time(t: &[f64]) -> Result<f64, IdentifyError> {
+    let n = t.len();
+    if n < MIN_SAMPLES {
+        return Err(IdentifyError::TooShort {
+            samples: n,
+            min: MIN_SAMPLES,
+        });
+    }
+    if n > MAX_SAMPLES {
+        return Err(IdentifyError::TooLong { max: MAX_SAMPLES });
+    }
+    if let Some(row) = t.iter().position(|v| !v.is_finite()) {
+        return Err(IdentifyError::NotANumber {
+            row: row + 2,
+            column: "t".into(),
+            text: format!("{}", t[row]),
+        });
+    }
+    for k in 1..n {
+        if t[k] <= t[k - 1] {
+            return Err(IdentifyError::TimeNotIncreasing {
+                row: k + 2,
+                previous: t[k - 1],
+                time: t[k],
+            });
+        }
+    }
+    let sample_time = (t[n - 1] - t[0]) / (n - 1) as f64;
+    for k in 1..n {
+        let step = t[k] - t[k - 1];
+        if (step - sample_time).abs() > 0.1 * sample_time {
+            return Err(IdentifyError::Unequal {
+                row: k + 2,
+                step,
+                sample_time,
+            });
+        }
+    }
+    if !(1e-7..=1.0).contains(&sample_time) {
+        return Err(IdentifyError::SampleTime(sample_time));
+    }
+    Ok(sample_time)
+}
+
 /// A checked record, uniformly sampled.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Record {
@@ -115,64 +232,30 @@ pub struct Record {
 impl Record {
     /// Reads a CSV (lines starting with `#` are comments) and checks it ([`Record::new`]).
     pub fn from_csv(text: &str, columns: Option<&Columns>) -> Result<Self, IdentifyError> {
-        let mut reader = csv::ReaderBuilder::new()
-            .comment(Some(b'#'))
-            .trim(csv::Trim::All)
-            .from_reader(text.as_bytes());
-        let header: Vec<String> = reader
-            .headers()
-            .map_err(|e| IdentifyError::Csv(e.to_string()))?
-            .iter()
-            .map(str::to_string)
-            .collect();
-        let refs: Vec<&str> = header.iter().map(String::as_str).collect();
-        let cols = match columns {
-            Some(c) => c.clone(),
-            None => Columns::detect(&refs)?,
-        };
-        let index = |name: &str| {
-            refs.iter().position(|h| *h == name).ok_or_else(|| {
-                let near = crate::trajectory_file::suggest(name, refs.iter().copied());
-                IdentifyError::Columns(format!(
-                    "no column {name:?}{} in the header {:?}",
-                    near.map(|s| format!(" (did you mean {s:?}?)"))
-                        .unwrap_or_default(),
-                    header.join(",")
-                ))
-            })
-        };
-        let (it, iu, iy) = (index(&cols.t)?, index(&cols.u)?, index(&cols.y)?);
-        let ir = cols.r.as_deref().map(index).transpose()?;
-        let is = cols.saturated.as_deref().map(index).transpose()?;
-        let (mut t, mut u, mut y, mut r) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for (row, rec) in reader.records().enumerate() {
-            let rec = rec.map_err(|e| IdentifyError::Csv(e.to_string()))?;
-            if t.len() == MAX_SAMPLES {
-                return Err(IdentifyError::TooLong { max: MAX_SAMPLES });
-            }
-            let field = |i: usize, name: &str| -> Result<f64, IdentifyError> {
-                let text = rec.get(i).unwrap_or("");
-                text.parse::<f64>()
-                    .ok()
-                    .filter(|v| v.is_finite())
-                    .ok_or_else(|| IdentifyError::NotANumber {
-                        row: row + 2,
-                        column: name.to_string(),
-                        text: text.to_string(),
-                    })
+        let mut cols = None;
+        let data = read_csv(text, |header| {
+            let c = match columns {
+                Some(c) => c.clone(),
+                None => Columns::detect(header)?,
             };
-            t.push(field(it, &cols.t)?);
-            u.push(field(iu, &cols.u)?);
-            y.push(field(iy, &cols.y)?);
-            if let (Some(i), Some(name)) = (ir, cols.r.as_deref()) {
-                r.push(field(i, name)?);
-            }
-            if let (Some(i), Some(name)) = (is, cols.saturated.as_deref()) {
-                let flag = field(i, name)?;
-                check_unsaturated(&[flag], name).map_err(|_| saturated(row, name))?;
-            }
+            let mut names = vec![c.t.clone(), c.u.clone(), c.y.clone()];
+            names.extend(c.r.clone());
+            names.extend(c.saturated.clone());
+            cols = Some(c);
+            Ok(names)
+        })?;
+        let cols = cols.expect("read_csv picked the columns");
+        let mut data = data.into_iter();
+        let (t, u, y) = (
+            data.next().unwrap_or_default(),
+            data.next().unwrap_or_default(),
+            data.next().unwrap_or_default(),
+        );
+        let r = cols.r.as_ref().map(|_| data.next().unwrap_or_default());
+        if let Some(name) = &cols.saturated {
+            check_unsaturated(&data.next().unwrap_or_default(), name)?;
         }
-        Self::new(&t, u, y, ir.map(|_| r))
+        Self::new(&t, u, y, r)
     }
 
     /// Checks the samples: at least [`MIN_SAMPLES`], time increasing in equal steps (within
@@ -191,9 +274,6 @@ impl Record {
                 min: MIN_SAMPLES,
             });
         }
-        if n > MAX_SAMPLES {
-            return Err(IdentifyError::TooLong { max: MAX_SAMPLES });
-        }
         let lengths = [u.len(), y.len(), r.as_ref().map_or(n, Vec::len)];
         if lengths.iter().any(|&l| l != n) {
             return Err(IdentifyError::Columns(format!(
@@ -205,8 +285,8 @@ impl Record {
                     .unwrap_or_default()
             )));
         }
-        let all = [Some(t), Some(&u[..]), Some(&y[..]), r.as_deref()];
-        for (name, col) in ["t", "u", "y", "r"].iter().zip(all) {
+        let all = [Some(&u[..]), Some(&y[..]), r.as_deref()];
+        for (name, col) in ["u", "y", "r"].iter().zip(all) {
             if let Some(row) = col.and_then(|c| c.iter().position(|v| !v.is_finite())) {
                 return Err(IdentifyError::NotANumber {
                     row: row + 2,
@@ -215,29 +295,7 @@ impl Record {
                 });
             }
         }
-        for k in 1..n {
-            if t[k] <= t[k - 1] {
-                return Err(IdentifyError::TimeNotIncreasing {
-                    row: k + 2,
-                    previous: t[k - 1],
-                    time: t[k],
-                });
-            }
-        }
-        let sample_time = (t[n - 1] - t[0]) / (n - 1) as f64;
-        for k in 1..n {
-            let step = t[k] - t[k - 1];
-            if (step - sample_time).abs() > 0.1 * sample_time {
-                return Err(IdentifyError::Unequal {
-                    row: k + 2,
-                    step,
-                    sample_time,
-                });
-            }
-        }
-        if !(1e-7..=1.0).contains(&sample_time) {
-            return Err(IdentifyError::SampleTime(sample_time));
-        }
+        let sample_time = check_time(t)?;
         let (lo, hi) = range(&u);
         if hi - lo <= 1e-12 * hi.abs().max(lo.abs()).max(1e-300) {
             return Err(IdentifyError::NoExcitation(format!(

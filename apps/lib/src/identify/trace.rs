@@ -1,0 +1,343 @@
+//! The input-gain error `eps` from a running GESO's disturbance estimate.
+//!
+//! The observer assumes `q'' = beta u + f` with the model's gain `beta = 1 / M`. When the
+//! plant's gain is `eps beta`, its lumped disturbance holds `(eps - 1) beta u` beside the rest,
+//! here a constant, a viscous and a spring term:
+//!
+//! ```text
+//! f_hat_k = (eps - 1) beta u_k + c_0 + c_1 v_k + c_2 y_k + e_k
+//! ```
+//!
+//! (`v` the velocity: the observer's estimate when logged, else the central difference of
+//! `y`). The command depends on `f_hat` through the law (`u = M (v_law - f_hat)`), so least
+//! squares is biased by the estimate's own noise; with the reference the fit is the
+//! instrumental-variable one (exactly identified), the instruments the reference's
+//! acceleration, 1, velocity and position, which the noise does not reach. Its interval
+//! comes from the moments' long-run covariance (Parzen kernel, [`super::gmm`]). A GESO of
+//! order `m` follows a disturbance polynomial of degree below `m` without lag, so the
+//! estimate's own dynamics leave a move's slow content in place.
+//!
+//! ```
+//! use geso::identify::trace::{estimate_eps, AxisTrace};
+//! // a disturbance estimate that holds 0.3 beta u and a constant: eps = 1.3
+//! let (beta, t) = (0.125, 1e-4);
+//! let r: Vec<f64> = (0..5000).map(|k| 0.01 * (1.0 - (k as f64 * t * 7.0).cos())).collect();
+//! let u: Vec<f64> = (0..5000).map(|k| 8.0 * 0.49 * 0.01 * (k as f64 * t * 7.0).cos() + 0.2).collect();
+//! let f_hat: Vec<f64> = u.iter().map(|u| 0.3 * beta * u + 0.01).collect();
+//! let trace = AxisTrace { sample_time: t, u, f_hat, y: None, velocity: None, r: Some(r) };
+//! let e = estimate_eps(&trace, beta, 0.95).unwrap();
+//! assert!((e.eps.value - 1.3).abs() < 1e-9);
+//! ```
+
+use super::fit::Estimate;
+use super::gmm;
+use super::record::{check_time, check_unsaturated, read_csv, BURN_IN};
+use super::IdentifyError;
+use nalgebra::DMatrix;
+
+/// The columns of one axis in a trace, by their CSV names.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct TraceColumns {
+    /// the axis's name
+    pub axis: String,
+    /// the time (s)
+    pub t: String,
+    /// the command the observer was given (N, or N m)
+    pub u: String,
+    /// the observer's disturbance estimate (in acceleration, `q'' = beta u + f`)
+    pub f_hat: String,
+    /// the measured position
+    pub y: Option<String>,
+    /// the observer's velocity estimate
+    pub velocity: Option<String>,
+    /// the reference position
+    pub r: Option<String>,
+    /// a 0/1 column that marks saturated samples
+    pub saturated: Option<String>,
+}
+
+impl TraceColumns {
+    /// `t,u,f_hat`, `t,u,f_hat,y` or `t,u,f_hat,y,r` for the axis `axis` (a firmware log's
+    /// names, as `--columns` takes them).
+    pub fn parse(list: &str, axis: &str) -> Result<Self, IdentifyError> {
+        let names: Vec<&str> = list.split(',').map(str::trim).collect();
+        if !(3..=5).contains(&names.len()) || names.iter().any(|n| n.is_empty()) {
+            return Err(IdentifyError::Columns(format!(
+                "{list:?}: give 3 to 5 column names, t,u,f_hat[,y[,r]]"
+            )));
+        }
+        Ok(Self {
+            axis: axis.to_string(),
+            t: names[0].into(),
+            u: names[1].into(),
+            f_hat: names[2].into(),
+            y: names.get(3).map(|s| s.to_string()),
+            velocity: None,
+            r: names.get(4).map(|s| s.to_string()),
+            saturated: None,
+        })
+    }
+
+    /// Every axis of a `geso simulate` trace (`tau_r_A`, `f_hat_A`, `y_A`, `qd_hat_A`,
+    /// `q_ref_A`, `saturated`).
+    pub fn detect(header: &[&str]) -> Result<Vec<Self>, IdentifyError> {
+        let has = |n: &str| header.contains(&n);
+        let axes: Vec<Self> = header
+            .iter()
+            .filter_map(|h| h.strip_prefix("f_hat_"))
+            .filter(|a| has(&format!("tau_r_{a}")))
+            .map(|a| {
+                let opt = |n: String| has(&n).then_some(n);
+                Self {
+                    axis: a.to_string(),
+                    t: "t".into(),
+                    u: format!("tau_r_{a}"),
+                    f_hat: format!("f_hat_{a}"),
+                    y: opt(format!("y_{a}")),
+                    velocity: opt(format!("qd_hat_{a}")),
+                    r: opt(format!("q_ref_{a}")),
+                    saturated: opt("saturated".into()),
+                }
+            })
+            .collect();
+        if axes.is_empty() {
+            return Err(IdentifyError::Columns(format!(
+                "the header {:?} is not a geso trace's (tau_r_A, f_hat_A): name the columns with --columns t,u,f_hat[,y[,r]]",
+                header.join(",")
+            )));
+        }
+        Ok(axes)
+    }
+}
+
+/// One axis of a trace, its samples checked.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AxisTrace {
+    /// the sample time (s)
+    pub sample_time: f64,
+    /// the command per sample
+    pub u: Vec<f64>,
+    /// the disturbance estimate per sample
+    pub f_hat: Vec<f64>,
+    /// the measured position
+    pub y: Option<Vec<f64>>,
+    /// the velocity estimate
+    pub velocity: Option<Vec<f64>>,
+    /// the reference
+    pub r: Option<Vec<f64>>,
+}
+
+/// Reads the axes `axes` of a trace's CSV text, each checked: the time as
+/// [`super::record::check_time`] requires, no sample marked saturated.
+pub fn read_trace(text: &str, axes: &[TraceColumns]) -> Result<Vec<AxisTrace>, IdentifyError> {
+    let mut names: Vec<String> = vec![axes[0].t.clone()];
+    let mut at = |n: &String| match names.iter().position(|m| m == n) {
+        Some(i) => i,
+        None => {
+            names.push(n.clone());
+            names.len() - 1
+        }
+    };
+    struct Index {
+        u: usize,
+        f: usize,
+        y: Option<usize>,
+        v: Option<usize>,
+        r: Option<usize>,
+        s: Option<usize>,
+    }
+    let index: Vec<Index> = axes
+        .iter()
+        .map(|c| Index {
+            u: at(&c.u),
+            f: at(&c.f_hat),
+            y: c.y.as_ref().map(&mut at),
+            v: c.velocity.as_ref().map(&mut at),
+            r: c.r.as_ref().map(&mut at),
+            s: c.saturated.as_ref().map(&mut at),
+        })
+        .collect();
+    let picked = names.clone();
+    let data = read_csv(text, |_| Ok(picked))?;
+    let sample_time = check_time(&data[0])?;
+    let col = |i: usize| data[i].clone();
+    let mut out = Vec::new();
+    for (c, i) in axes.iter().zip(&index) {
+        if let (Some(s), Some(name)) = (i.s, &c.saturated) {
+            check_unsaturated(&data[s], name)?;
+        }
+        out.push(AxisTrace {
+            sample_time,
+            u: col(i.u),
+            f_hat: col(i.f),
+            y: i.y.map(col),
+            velocity: i.v.map(col),
+            r: i.r.map(col),
+        });
+    }
+    Ok(out)
+}
+
+/// What [`estimate_eps`] found for one axis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EpsEstimate {
+    /// `eps`, the plant's input gain over the model's, with its interval
+    pub eps: Estimate,
+    /// the model's input gain `beta` used
+    pub input_gain: f64,
+    /// the instruments: the reference (`true`), or none (least squares, biased)
+    pub reference: bool,
+    /// the rest's terms (`constant`, `velocity`, `position`) with their intervals
+    pub rest: Vec<(String, Estimate)>,
+    /// the rows fitted
+    pub rows: usize,
+    /// the residual's RMS (the estimate's units)
+    pub residual_rms: f64,
+    /// `1 - var(residual) / var(f_hat)`
+    pub explained: f64,
+    /// the long-run covariance's bandwidth (samples)
+    pub bandwidth: usize,
+}
+
+impl EpsEstimate {
+    /// How the fit was made, in a sentence.
+    pub fn method(&self) -> &'static str {
+        if self.reference {
+            "instrumental variables, the reference as instrument: consistent in closed loop"
+        } else {
+            "least squares (no reference column): the estimate's own noise, fed back through the law, biases it"
+        }
+    }
+}
+
+fn central(v: &[f64], k: usize, t: f64) -> f64 {
+    (v[k + 1] - v[k - 1]) / (2.0 * t)
+}
+
+fn second(v: &[f64], k: usize, t: f64) -> f64 {
+    (v[k + 1] - 2.0 * v[k] + v[k - 1]) / (t * t)
+}
+
+/// `eps` of one axis from its trace and the model's input gain `beta` (`1 / M`), with an
+/// interval at `confidence` (in [0.5, 0.999]).
+pub fn estimate_eps(
+    tr: &AxisTrace,
+    beta: f64,
+    confidence: f64,
+) -> Result<EpsEstimate, IdentifyError> {
+    if !(beta.is_finite() && beta > 0.0) {
+        return Err(IdentifyError::Option {
+            name: "input_gain",
+            value: observer_design::limits::num(beta),
+            rule: "must be positive and finite",
+        });
+    }
+    if !(0.5..=0.999).contains(&confidence) {
+        return Err(IdentifyError::Option {
+            name: "confidence",
+            value: observer_design::limits::num(confidence),
+            rule: "must be in [0.5, 0.999]",
+        });
+    }
+    let n = tr.u.len();
+    let t = tr.sample_time;
+    if n < BURN_IN + 100 {
+        return Err(IdentifyError::TooShort {
+            samples: n,
+            min: BURN_IN + 100,
+        });
+    }
+    let (lo, hi) = tr.f_hat[BURN_IN..]
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    if hi == lo {
+        return Err(IdentifyError::NoExcitation(format!(
+            "the disturbance estimate is {} in every sample: not the trace of a running GESO (a PD+FF run has none)",
+            observer_design::limits::num(lo)
+        )));
+    }
+    let rows = BURN_IN..n - 1;
+    let column = |f: &dyn Fn(usize) -> f64| rows.clone().map(f).collect::<Vec<f64>>();
+    let mut names = vec!["input".to_string(), "constant".into()];
+    let mut x = vec![column(&|k| beta * tr.u[k]), column(&|_| 1.0)];
+    if let Some(y) = &tr.y {
+        let v = match &tr.velocity {
+            Some(v) => column(&|k| v[k]),
+            None => column(&|k| central(y, k, t)),
+        };
+        x.push(v);
+        x.push(column(&|k| y[k]));
+        names.extend(["velocity".into(), "position".into()]);
+    }
+    let z = match &tr.r {
+        Some(r) => {
+            let acc = column(&|k| second(r, k, t));
+            let rms = (gmm::dot(&acc, &acc) / acc.len() as f64).sqrt();
+            let scale = r.iter().fold(0.0f64, |m, v| m.max(v.abs())) / (t * t);
+            if !(rms > 1e-9 * scale.max(f64::MIN_POSITIVE)) {
+                return Err(IdentifyError::NoExcitation(
+                    "the reference does not accelerate the axis: nothing separates the input's share of the disturbance estimate from the rest".into(),
+                ));
+            }
+            let mut z = vec![acc, column(&|_| 1.0)];
+            if tr.y.is_some() {
+                z.push(column(&|k| central(r, k, t)));
+                z.push(column(&|k| r[k]));
+            }
+            Some(z)
+        }
+        None => None,
+    };
+    let target = column(&|k| tr.f_hat[k]);
+    let sx = gmm::unit_rms(&mut x);
+    let reference = z.is_some();
+    let mut z = z.unwrap_or_else(|| x.clone());
+    gmm::unit_rms(&mut z);
+    let a = gmm::cross(&z, &x);
+    let b = gmm::project(&z, &target);
+    let lu = a.clone().lu();
+    let singular = || {
+        IdentifyError::NotIdentifiable(
+            "the command, the velocity and the position are not independent in this record (a constant or a proportional input): move the axis along a reference that accelerates".into(),
+        )
+    };
+    let theta = lu.solve(&b).ok_or_else(singular)?;
+    let resid: Vec<f64> = (0..target.len())
+        .map(|j| target[j] - (0..x.len()).map(|i| x[i][j] * theta[i]).sum::<f64>())
+        .collect();
+    let (s, bandwidth) = gmm::long_run_covariance(&z, &resid);
+    let inv: DMatrix<f64> = lu.try_inverse().ok_or_else(singular)?;
+    let rcount = target.len() as f64;
+    let cov = &inv * s * inv.transpose() / rcount;
+    let zq = gmm::normal_quantile(0.5 + 0.5 * confidence);
+    let est = |i: usize, offset: f64| {
+        let sd = cov[(i, i)].max(0.0).sqrt() * sx[i];
+        let value = theta[i] * sx[i] + offset;
+        Estimate {
+            value,
+            low: value - zq * sd,
+            high: value + zq * sd,
+        }
+    };
+    let eps = est(0, 1.0);
+    let rest = (1..x.len())
+        .map(|i| (names[i].clone(), est(i, 0.0)))
+        .collect();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let var = |v: &[f64]| {
+        let m = mean(v);
+        v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64
+    };
+    let residual_rms = (gmm::dot(&resid, &resid) / rcount).sqrt();
+    let explained = 1.0 - var(&resid) / var(&target).max(f64::MIN_POSITIVE);
+    Ok(EpsEstimate {
+        eps,
+        input_gain: beta,
+        reference,
+        rest,
+        rows: target.len(),
+        residual_rms,
+        explained,
+        bandwidth,
+    })
+}
