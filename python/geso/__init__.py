@@ -937,6 +937,9 @@ class Identification:
         self.ripple: List[dict] = [
             {**h, "amplitude": tuple(h["amplitude"])} for h in d["ripple"]
         ]
+        self.gain_ripple: List[dict] = [
+            {**h, "amplitude": tuple(h["amplitude"])} for h in d["gain_ripple"]
+        ]
         self.delay: int = d["delay"]
         self.resolution: Optional[float] = d["resolution"]
         self.fit: dict = d["fit"]
@@ -1002,6 +1005,7 @@ def identify(
     force_limit: Optional[float] = None,
     ripple_period: Optional[float] = None,
     harmonics: int = 2,
+    gain_harmonics: int = 0,
     coulomb_velocity: float = 1e-3,
     friction: bool = True,
     max_delay: int = 3,
@@ -1037,6 +1041,7 @@ def identify(
         "coulomb_velocity": _real("coulomb_velocity", coulomb_velocity) if friction else None,
         "ripple_period": _opt_real("ripple_period", ripple_period),
         "harmonics": _integer("harmonics", harmonics, 1, 8),
+        "gain_harmonics": _integer("gain_harmonics", gain_harmonics, 0, 8),
         "name": name,
         "force_limit": _opt_real("force_limit", force_limit),
         "source": "data",

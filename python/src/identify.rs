@@ -16,6 +16,8 @@ struct PyOptions {
     coulomb_velocity: Option<f64>,
     ripple_period: Option<f64>,
     harmonics: usize,
+    #[serde(default)]
+    gain_harmonics: usize,
     name: String,
     force_limit: Option<f64>,
     source: String,
@@ -127,6 +129,7 @@ fn run(
         max_delay: o.max_delay,
         coulomb_velocity: o.coulomb_velocity,
         ripple: o.ripple_period.map(|p| (p, o.harmonics)),
+        gain_harmonics: o.gain_harmonics,
     };
     options.check().map_err(|e| identify_error(e, &what))?;
     let work = move || -> Result<(Record, Identification), IdentifyError> {
@@ -138,23 +141,24 @@ fn run(
     let e = |e: &geso::identify::fit::Estimate| serde_json::json!([e.value, e.low, e.high]);
     let mut estimates = serde_json::Map::new();
     for (name, est) in &id.fit.parameters {
-        if !name.starts_with("ripple_") {
+        if !name.starts_with("ripple_") && !name.starts_with("gain_") {
             estimates.insert(name.clone(), e(est));
         }
     }
     estimates.insert("lag".into(), e(&id.fit.lag));
     estimates.insert("sensor.noise".into(), e(&id.sensor.noise));
-    let ripple: Vec<_> = id
-        .ripple
-        .iter()
-        .map(|h| {
-            serde_json::json!({
-                "period": h.period,
-                "amplitude": e(&h.amplitude),
-                "phase": h.phase,
+    let harmonics = |list: &[geso::identify::Harmonic]| -> Vec<serde_json::Value> {
+        list.iter()
+            .map(|h| {
+                serde_json::json!({
+                    "period": h.period,
+                    "amplitude": e(&h.amplitude),
+                    "phase": h.phase,
+                })
             })
-        })
-        .collect();
+            .collect()
+    };
+    let (ripple, gain_ripple) = (harmonics(&id.ripple), harmonics(&id.gain_ripple));
     let (plant_toml, plant_error) = match id.plant_file_text(&o.name, o.force_limit, &o.source) {
         Ok(text) => (Some(text), None),
         Err(err) => (None, Some(err.to_string())),
@@ -173,6 +177,7 @@ fn run(
         "method": id.method(),
         "estimates": estimates,
         "ripple": ripple,
+        "gain_ripple": gain_ripple,
         "delay": id.fit.delay,
         "delay_j": id.fit.delay_j,
         "resolution": id.sensor.resolution,

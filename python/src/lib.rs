@@ -370,10 +370,7 @@ fn simulate<'py>(
         bandwidth,
         sample_time,
         feedforward_lead: 0.5 * sample_time,
-        substeps: geso::closed_loop::default_substeps(
-            observer,
-            params.disturbances.current_lag.enabled,
-        ),
+        substeps: geso::closed_loop::stage_substeps(observer, &params, sample_time),
         duration,
         law,
         initial_pose,

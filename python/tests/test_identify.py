@@ -121,3 +121,73 @@ def test_identify_releases_the_interpreter_lock(recorded, ticks_during):
     frame = recorded["frame"]
     during = ticks_during(lambda: geso.identify(frame, ripple_period=0.008, harmonics=1))
     assert during >= 3, during
+
+
+def _mean_force(u, dt, tau):
+    """The hat-weighted mean force of the held commands through a first-order lag, by
+    16-point Gauss-Legendre quadrature over each sample (a second derivation of the closed
+    form the library uses): ``fbar_j = (int_0^T s f_l(s) ds + int_0^T (T - s) f_r(s) ds) / T^2``."""
+    from scipy.signal import lfilter
+
+    a = np.exp(-dt / tau)
+    # the force at the sample times: f_j = a f_(j-1) + (1 - a) u_(j-1), from f_0 = u_0
+    f = lfilter([0.0, 1.0 - a], [1.0, -a], u - u[0]) + u[0]
+    x, w = np.polynomial.legendre.leggauss(16)
+    s = 0.5 * dt * (x + 1.0)
+    w = 0.5 * dt * w
+    j = np.arange(1, len(u) - 1)
+    # over [t_(j-1), t_j] the force relaxes from f_(j-1) towards u_(j-1); then towards u_j
+    left = u[j - 1, None] + (f[j - 1, None] - u[j - 1, None]) * np.exp(-s / tau)
+    right = u[j, None] + (f[j, None] - u[j, None]) * np.exp(-s / tau)
+    out = np.zeros_like(u)
+    out[j] = ((left * s) @ w + (right * (dt - s)) @ w) / dt**2
+    return out
+
+
+def test_scipy_least_squares_agrees_where_it_is_consistent(geso_bin, tmp_path):
+    # an exact sensor (no noise, a 1e-12 m grid) and no delay: the equation's least squares
+    # is consistent in closed loop too, so scipy's nonlinear least squares over (M, D,
+    # constant, stiffness, lag), written here from the model's equation, must agree with
+    # geso's instrumental variables on the same record
+    from scipy.optimize import least_squares
+
+    exp = tmp_path / "exp.csv"
+    subprocess.run(
+        [geso_bin, "identify", "--design-experiment", "--mass", "2.3", "--force-limit", "80", "--duration", "2", "-o", str(exp)],
+        check=True,
+        capture_output=True,
+    )
+    plant = {
+        "name": "x",
+        "mass": 2.5,
+        "damping": 10.0,
+        "force_limit": 80.0,
+        "lag": 1e-4,
+        "sensor": {"resolution": 1e-12, "noise": 0.0, "delay": False},
+        "disturbance": {"constant": 0.3},
+    }
+    _, trace = geso.simulate(plant=plant, trajectory=str(exp))
+    ident = geso.identify(trace, friction=False, max_delay=0)
+    t, u, y = (trace[c].to_numpy() for c in ("t", "tau_applied_x", "y_x"))
+    dt = (t[-1] - t[0]) / (len(t) - 1)
+    j = np.arange(200, len(t) - 3)
+    acc = (y[j + 1] - 2 * y[j] + y[j - 1]) / dt**2
+    vel = (y[j + 1] - y[j - 1]) / (2 * dt)
+
+    def residual(p):
+        m, d, c, k, lag_us = p
+        return (m * acc + d * vel - c + k * y[j] - _mean_force(u, dt, lag_us * 1e-6)[j]) / 80.0
+
+    fit = least_squares(residual, x0=[2.0, 5.0, 0.0, 0.0, 50.0], x_scale=[1, 10, 1, 10, 100])
+    m, d, c, k, lag_us = fit.x
+    print(f"scipy: mass {m:.7f}, damping {d:.6f}, constant {c:.6f}, lag {lag_us:.5f} us; "
+          f"geso: {ident.value('mass'):.7f}, {ident.value('damping'):.6f}, "
+          f"{ident.value('constant'):.6f}, {ident.value('lag') * 1e6:.5f} us")
+    # measured: 1.8e-5 apart, both 1e-4 below the truth (the simulator's RK4 and the
+    # equation's trapezoid leave that floor, which the two estimators weigh differently)
+    assert abs(m / ident.value("mass") - 1) < 5e-5
+    assert abs(d / ident.value("damping") - 1) < 1e-3
+    assert abs(lag_us * 1e-6 / ident.value("lag") - 1) < 1e-3
+    assert abs(c - ident.value("constant")) < 1e-3
+    # and both hold the truth the simulator was given
+    assert abs(m / 2.5 - 1) < 2e-4 and abs(lag_us / 100 - 1) < 5e-3

@@ -127,7 +127,9 @@ pub struct LoopArgs {
     pub sample_time: f64,
     /// RK4 substeps per sample, in 1..=256; the default is the fewest whose positions stay
     /// within 1 % of the encoder step of a 16-substep run over the paper scenario: 1, or 2
-    /// with --observer continuous and the current lag on.
+    /// with --observer continuous and the current lag on; with the PWM ripple on, at least
+    /// 4 per PWM period (8 at 20 kHz and T = 1e-4 s: fewer integrate the ripple as a
+    /// constant force).
     #[arg(long, allow_hyphen_values = true)]
     pub substeps: Option<u32>,
     /// Simulation set-up: the realistic stage, or the paper's idealized simulation.
@@ -550,10 +552,7 @@ impl LoopArgs {
             substeps: match (self.substeps, &plant) {
                 (Some(n), _) => n,
                 (None, Some(p)) => p.default_substeps(sample_time),
-                (None, None) => geso::closed_loop::default_substeps(
-                    observer,
-                    params.disturbances.current_lag.enabled,
-                ),
+                (None, None) => geso::closed_loop::stage_substeps(observer, &params, sample_time),
             },
             order,
             bandwidth: self.bandwidth,

@@ -98,6 +98,29 @@ pub fn default_substeps(observer: ObserverKind, current_lag: bool) -> u32 {
     }
 }
 
+/// The default substeps of a run of the stage `params` at `sample_time`:
+/// [`default_substeps`], and with the PWM ripple on at least 4 RK4 steps per PWM period,
+/// `ceil(4 f_pwm T)` (8 at 20 kHz and 100 us). RK4 is Simpson's rule for the ripple's
+/// explicit time dependence: with its nodes a whole number of PWM periods apart (one step of
+/// 100 us samples a 20 kHz ripple at the same phase three times) it integrates the
+/// zero-mean ripple as a constant force, which raised the loop's apparent gain by 1.8 % and
+/// the identified damping by 1.6 %; from 4 steps a period its weights sum to zero over each
+/// period.
+pub fn stage_substeps(
+    observer: ObserverKind,
+    params: &stage_model::params::StageParams,
+    sample_time: f64,
+) -> u32 {
+    let d = &params.disturbances;
+    let base = default_substeps(observer, d.current_lag.enabled);
+    if d.pwm_ripple.enabled {
+        let n = (4.0 * d.pwm_ripple.frequency * sample_time - 1e-9).ceil();
+        base.max(n.clamp(1.0, 256.0) as u32)
+    } else {
+        base
+    }
+}
+
 impl Default for ClosedLoopConfig {
     fn default() -> Self {
         Self {
@@ -256,10 +279,19 @@ pub fn check_with(
     }
     let steps = (duration / cfg.sample_time).ceil() * f64::from(cfg.substeps);
     if !(steps <= MAX_RK4_STEPS) {
+        let pwm = &cfg.params.disturbances.pwm_ripple;
+        let why = if pwm.enabled && cfg.substeps > 1 {
+            format!(
+                "; with the PWM ripple on the default is 4 substeps per PWM period of disturbances.pwm_ripple.frequency = {} Hz, whatever T: give --substeps N to choose (fewer than 4 a period integrate the ripple as a constant force)",
+                limits::num(pwm.frequency)
+            )
+        } else {
+            String::new()
+        };
         return bad(
             if cfg.substeps > 4 { "substeps" } else { "sample_time" },
             format!(
-                "the run would take {steps:.3e} RK4 steps ({duration} s / T times the substeps), more than the limit {MAX_RK4_STEPS:e}: sample slower or take fewer substeps"
+                "the run would take {steps:.3e} RK4 steps ({duration} s / T times the substeps), more than the limit {MAX_RK4_STEPS:e}: sample slower or take fewer substeps{why}"
             ),
         );
     }

@@ -28,9 +28,10 @@ pub struct IdentifyArgs {
     /// stage's (for the axes x, y, phi).
     #[arg(long, conflicts_with_all = ["data", "design_experiment"])]
     pub trace: Option<PathBuf>,
-    /// With --trace: the one axis to estimate (a trace's axis name, or the log's with
-    /// --columns; default x there).
-    #[arg(long, requires = "trace")]
+    /// The axis of a `geso simulate` trace to identify (a stage's trace holds x, y and phi);
+    /// with --trace the one axis to estimate (or the log's name with --columns; default x
+    /// there).
+    #[arg(long, conflicts_with = "design_experiment")]
     pub axis: Option<String>,
     /// With --trace: the model's input gain beta = 1 / M the observer assumed, (0, 1e6].
     #[arg(
@@ -54,9 +55,9 @@ pub struct IdentifyArgs {
     #[arg(long, short = 'o')]
     pub out: Option<PathBuf>,
     /// The axis's name in the plant file (or the trajectory's column), 1..=16 letters,
-    /// digits or _.
-    #[arg(long, default_value = "x")]
-    pub name: String,
+    /// digits or _; default --axis, else x.
+    #[arg(long)]
+    pub name: Option<String>,
     /// The force limit written into the plant file (N), (0, 1e9]; default the largest
     /// force of the record.
     #[arg(long, allow_hyphen_values = true)]
@@ -68,6 +69,11 @@ pub struct IdentifyArgs {
     /// The ripple harmonics estimated, 1..=8.
     #[arg(long, default_value_t = 2, requires = "ripple_period")]
     pub harmonics: usize,
+    /// Harmonics of --ripple-period in the motor's gain, 0..=8: a force ripple proportional
+    /// to the command (a Lorentz motor's), estimated relative to the mean gain. The mass is
+    /// then the mean gain's; the plant file notes them in a comment.
+    #[arg(long, default_value_t = 0, requires = "ripple_period")]
+    pub gain_harmonics: usize,
     /// The velocity over which Coulomb friction is regularized (m/s), [1e-9, 1].
     #[arg(long, default_value_t = 1e-3, allow_hyphen_values = true)]
     pub coulomb_velocity: f64,
@@ -122,19 +128,21 @@ pub(crate) fn usage(e: IdentifyError, what: &str) -> Failure {
 
 /// Runs `geso identify`.
 pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
-    let name_ok = (1..=16).contains(&args.name.len())
-        && args
-            .name
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '_');
+    let name = args
+        .name
+        .clone()
+        .or_else(|| args.axis.clone())
+        .unwrap_or_else(|| "x".into());
+    let name_ok = (1..=16).contains(&name.len())
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
     if !name_ok {
         return Err(Failure::usage(format!(
             "--name {:?}: 1..=16 ASCII letters, digits or _",
-            args.name
+            name
         )));
     }
     if args.design_experiment {
-        return design_experiment(args);
+        return design_experiment(args, &name);
     }
     if !args.design_experiment && args.trace.is_none() {
         for (given, flag) in [
@@ -151,12 +159,18 @@ pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
     if let Some(trace) = &args.trace {
         return super::identify_trace::run(args, trace);
     }
+    if let (Some(axis), Some(_)) = (&args.axis, &args.columns) {
+        return Err(Failure::usage(format!(
+            "--axis {axis:?} picks a geso trace's columns and --columns names them: give one"
+        )));
+    }
     let data = args.data.as_ref().expect("clap requires --data");
     let options = Options {
         confidence: args.confidence,
         max_delay: args.max_delay,
         coulomb_velocity: (!args.no_friction).then_some(args.coulomb_velocity),
         ripple: args.ripple_period.map(|p| (p, args.harmonics)),
+        gain_harmonics: args.gain_harmonics,
     };
     options
         .check()
@@ -183,7 +197,8 @@ pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
     let label = format!("--data {}", data.display());
     let text =
         std::fs::read_to_string(data).map_err(|e| Failure::usage(format!("{label}: {e}")))?;
-    let record = Record::from_csv(&text, columns.as_ref()).map_err(|e| usage(e, &label))?;
+    let record = Record::from_csv_axis(&text, columns.as_ref(), args.axis.as_deref())
+        .map_err(|e| usage(e, &label))?;
     let id = identify(&record, &options).map_err(|e| usage(e, &label))?;
     let mut report = format!(
         "{} from {} samples at {} s: {}\n",
@@ -195,7 +210,7 @@ pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
     report.push_str(&id.table());
     if let Some(out) = out {
         let text = id
-            .plant_file_text(&args.name, args.force_limit, &data.display().to_string())
+            .plant_file_text(&name, args.force_limit, &data.display().to_string())
             .map_err(|e| usage(e, &label))?;
         let target = out.target().display().to_string();
         out.write(text.as_bytes())?;
@@ -204,7 +219,7 @@ pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
     crate::print_out(&report)
 }
 
-fn design_experiment(args: &IdentifyArgs) -> Result<(), Failure> {
+fn design_experiment(args: &IdentifyArgs, name: &str) -> Result<(), Failure> {
     let plant = args
         .plant
         .as_ref()
@@ -247,7 +262,7 @@ fn design_experiment(args: &IdentifyArgs) -> Result<(), Failure> {
     let exp = experiment::design(&limits).map_err(flag)?;
     let out_path = args.out.as_ref().expect("clap requires --out");
     let out = Output::reserve(out_path, "--out")?;
-    out.write(exp.to_csv(&args.name).as_bytes())?;
+    out.write(exp.to_csv(name).as_bytes())?;
     let num = observer_design::limits::num;
     crate::print_out(&format!(
         "wrote {}: {} samples ({} s at {} s), multisine {:.1}..{:.1} Hz and a slow back-and-forth, RMS acceleration {:.3} m/s^2; the sensor noise alone leaves the mass a standard deviation of {:.2e} kg ({:.3} %)\nrun it: geso simulate --plant PLANT --trajectory {} --sample-time {}, then geso identify --data OUT/trace.csv\n",

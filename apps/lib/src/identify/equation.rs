@@ -13,7 +13,10 @@
 //! the exact weighted velocity (its error is second order in `T`, of relative size
 //! `(w T)^2 / 12` at a frequency `w`). The sensor reads `y_k = q_(k - delay)`, so `q_j` is
 //! taken from `y_(j + delay)`. The lumped disturbance `d` is modelled as
-//! `constant - stiffness q - coulomb tanh(v / v_c) + sum_h (a_h sin(2 pi h q / p) + b_h cos(..))`.
+//! `constant - stiffness q - coulomb tanh(v / v_c) + sum_h (a_h sin(2 pi h q / p) + b_h cos(..))`,
+//! and with a gain ripple the force is `fbar (1 + sum_h (g_h sin(2 pi h q / p) + c_h cos(..)))`;
+//! its columns hold `fbar` at a first fit's lag (the ripple is small: the lag's own change
+//! of them is of second order).
 
 use super::record::{Record, BURN_IN};
 
@@ -24,6 +27,9 @@ pub struct Structure {
     pub coulomb_velocity: Option<f64>,
     /// the spatial period of the force ripple (m) and its number of harmonics
     pub ripple: Option<(f64, usize)>,
+    /// harmonics of the ripple's period in the motor's gain (`f (1 + sum_h ..)`, a Lorentz
+    /// motor's force ripple proportional to the command); 0 without (needs `ripple`)
+    pub gain_ripple: usize,
     /// the largest sensor delay tried (samples)
     pub max_delay: usize,
 }
@@ -40,6 +46,10 @@ pub fn parameter_names(s: &Structure) -> Vec<String> {
         for k in 1..=h {
             names.push(format!("ripple_sin_{k}"));
             names.push(format!("ripple_cos_{k}"));
+        }
+        for k in 1..=s.gain_ripple {
+            names.push(format!("gain_sin_{k}"));
+            names.push(format!("gain_cos_{k}"));
         }
     }
     names
@@ -80,12 +90,22 @@ pub fn rows(n: usize, s: &Structure) -> std::ops::Range<usize> {
 }
 
 /// The regressors at row `j` from positions `p` read `shift` samples later (`q_j = p_(j +
-/// shift)`), in [`parameter_names`] order.
-fn regressor_row(p: &[f64], j: usize, shift: usize, t: f64, s: &Structure, out: &mut Vec<f64>) {
+/// shift)`), in [`parameter_names`] order; the gain ripple's columns multiply `force`
+/// (`None`: the row's acceleration, the instruments' stand-in for the force).
+fn regressor_row(
+    p: &[f64],
+    j: usize,
+    shift: usize,
+    t: f64,
+    s: &Structure,
+    force: Option<f64>,
+    out: &mut Vec<f64>,
+) {
     let k = j + shift;
     let (qm, q, qp) = (p[k - 1], p[k], p[k + 1]);
     let v = (qp - qm) / (2.0 * t);
-    out.push((qp - 2.0 * q + qm) / (t * t));
+    let acc = (qp - 2.0 * q + qm) / (t * t);
+    out.push(acc);
     out.push(v);
     out.push(-1.0);
     out.push(q);
@@ -97,6 +117,12 @@ fn regressor_row(p: &[f64], j: usize, shift: usize, t: f64, s: &Structure, out: 
             let x = std::f64::consts::TAU * h as f64 * q / period;
             out.push(-x.sin());
             out.push(-x.cos());
+        }
+        let f = force.unwrap_or(acc);
+        for h in 1..=s.gain_ripple {
+            let x = std::f64::consts::TAU * h as f64 * q / period;
+            out.push(-f * x.sin());
+            out.push(-f * x.cos());
         }
     }
 }
@@ -127,11 +153,20 @@ impl Columns {
     }
 }
 
-/// The regressors for a delay (the measured positions read `delay` samples later).
-pub fn regressors(rec: &Record, s: &Structure, delay: usize) -> Columns {
+/// The regressors for a delay (the measured positions read `delay` samples later); `force`
+/// the mean force per sample ([`mean_force`]) that the gain ripple's columns multiply.
+pub fn regressors(rec: &Record, s: &Structure, delay: usize, force: Option<&[f64]>) -> Columns {
     let width = parameter_names(s).len();
     Columns::from_rows(rows(rec.len(), s), width, |j, out| {
-        regressor_row(&rec.y, j, delay, rec.sample_time, s, out)
+        regressor_row(
+            &rec.y,
+            j,
+            delay,
+            rec.sample_time,
+            s,
+            force.map(|f| f[j]),
+            out,
+        )
     })
 }
 
@@ -163,7 +198,7 @@ pub fn instruments(rec: &Record, s: &Structure) -> (Columns, Instruments) {
         Some(r) => {
             let width = k + REFERENCE_LAGS.len();
             let c = Columns::from_rows(rows, width, |j, out| {
-                regressor_row(r, j, 0, t, s, out);
+                regressor_row(r, j, 0, t, s, None, out);
                 for l in REFERENCE_LAGS {
                     let i = (j as isize + l) as usize;
                     out.push((r[i + 1] - 2.0 * r[i] + r[i - 1]) / (t * t));
@@ -175,7 +210,7 @@ pub fn instruments(rec: &Record, s: &Structure) -> (Columns, Instruments) {
             // the accelerations 4, 5 and 6 samples back: each reaches one measurement
             // further, so the instruments stay independent
             let c = Columns::from_rows(rows, k + 3, |j, out| {
-                regressor_row(&rec.y, j - LAG, 0, t, s, out);
+                regressor_row(&rec.y, j - LAG, 0, t, s, None, out);
                 let p = &rec.y;
                 for i in [j - LAG - 1, j - LAG - 2, j - LAG - 3] {
                     out.push((p[i + 1] - 2.0 * p[i] + p[i - 1]) / (t * t));

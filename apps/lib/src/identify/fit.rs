@@ -174,9 +174,27 @@ pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, Identify
         })
     })?;
     let names = equation::parameter_names(s);
+    // the gain ripple's columns hold the force at the lag of a fit without them
+    let force = if s.gain_ripple > 0 {
+        let first = fit(
+            rec,
+            &Structure {
+                gain_ripple: 0,
+                ..s.clone()
+            },
+            confidence,
+        )?;
+        Some(equation::mean_force(
+            &rec.u,
+            rec.sample_time,
+            first.lag.value,
+        ))
+    } else {
+        None
+    };
     let delays: Vec<Delay> = (0..=s.max_delay)
         .map(|d| {
-            let mut phi = equation::regressors(rec, s, d).cols;
+            let mut phi = equation::regressors(rec, s, d, force.as_deref()).cols;
             let scale = gmm::unit_rms(&mut phi);
             let zphi = gmm::cross(&z, &phi);
             Delay { phi, scale, zphi }

@@ -156,6 +156,9 @@ pub struct Options {
     /// the force ripple's spatial period (m, [1e-6, 10]; the magnet pitch) and its number of
     /// harmonics (1..=8); `None`: no ripple term
     pub ripple: Option<(f64, usize)>,
+    /// harmonics of the ripple's period in the motor's gain (0..=8, relative to the mean
+    /// gain; a Lorentz motor's ripple proportional to the command); 0: none. Default 0.
+    pub gain_harmonics: usize,
 }
 
 impl Default for Options {
@@ -165,6 +168,7 @@ impl Default for Options {
             max_delay: 3,
             coulomb_velocity: Some(1e-3),
             ripple: None,
+            gain_harmonics: 0,
         }
     }
 }
@@ -203,6 +207,20 @@ impl Options {
                 return bad("harmonics", h as f64, "must be in 1..=8");
             }
         }
+        if self.gain_harmonics > 8 {
+            return bad(
+                "gain_harmonics",
+                self.gain_harmonics as f64,
+                "must be in 0..=8",
+            );
+        }
+        if self.gain_harmonics > 0 && self.ripple.is_none() {
+            return bad(
+                "gain_harmonics",
+                self.gain_harmonics as f64,
+                "needs the ripple's period (ripple_period)",
+            );
+        }
         Ok(())
     }
 }
@@ -234,6 +252,8 @@ pub struct Identification {
     pub fit: Fit,
     /// the ripple harmonics
     pub ripple: Vec<Harmonic>,
+    /// the gain ripple's harmonics (relative amplitudes)
+    pub gain_ripple: Vec<Harmonic>,
     /// the sensor
     pub sensor: SensorEstimate,
     /// the record's sample time (s) and samples
@@ -280,6 +300,7 @@ pub fn identify(rec: &Record, options: &Options) -> Result<Identification, Ident
     let structure = Structure {
         coulomb_velocity: options.coulomb_velocity,
         ripple: options.ripple,
+        gain_ripple: options.gain_harmonics,
         max_delay: options.max_delay,
     };
     let fit = fit::fit(rec, &structure, options.confidence)?;
@@ -290,12 +311,14 @@ pub fn identify(rec: &Record, options: &Options) -> Result<Identification, Ident
             observer_design::limits::num(mass)
         )));
     }
-    let ripple = harmonics(&fit, options);
+    let ripple = harmonics(&fit, options, "ripple", options.ripple.map_or(0, |r| r.1));
+    let gain_ripple = harmonics(&fit, options, "gain", options.gain_harmonics);
     let sensor = sensor_estimate(rec, &fit, mass, options.confidence);
     let peak_force = rec.u.iter().fold(0.0f64, |m, u| m.max(u.abs()));
     Ok(Identification {
         fit,
         ripple,
+        gain_ripple,
         sensor,
         sample_time: rec.sample_time,
         samples: rec.len(),
@@ -306,15 +329,18 @@ pub fn identify(rec: &Record, options: &Options) -> Result<Identification, Ident
 
 /// The ripple's harmonics from their sine and cosine coefficients (the amplitude's interval
 /// by the delta method).
-fn harmonics(fit: &Fit, options: &Options) -> Vec<Harmonic> {
-    let Some((pitch, h)) = options.ripple else {
+fn harmonics(fit: &Fit, options: &Options, kind: &str, h: usize) -> Vec<Harmonic> {
+    let Some((pitch, _)) = options.ripple else {
         return Vec::new();
     };
+    if h == 0 {
+        return Vec::new();
+    }
     let zq = gmm::normal_quantile(0.5 + 0.5 * options.confidence);
     let first = fit
         .parameters
         .iter()
-        .position(|(n, _)| n == "ripple_sin_1")
+        .position(|(n, _)| *n == format!("{kind}_sin_1"))
         .expect("the ripple's columns");
     (0..h)
         .map(|k| {

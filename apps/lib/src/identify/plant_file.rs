@@ -109,8 +109,20 @@ impl Identification {
         let plant = self.to_plant(name, force_limit)?;
         let text = toml::to_string(&plant)
             .map_err(|e| IdentifyError::NotIdentifiable(format!("the plant file: {e}")))?;
+        let gain: String = self
+            .gain_ripple
+            .iter()
+            .map(|h| {
+                format!(
+                    "# the motor's gain ripple (not a plant-file key: the simulated axis leaves it out): {:.4e} of the gain, period {} m, phase {:.4} rad\n",
+                    h.amplitude.value,
+                    observer_design::limits::num(h.period),
+                    h.phase
+                )
+            })
+            .collect();
         Ok(format!(
-            "# identified by `geso identify` from {source}: {}\n# every key: geso::plant::single_axis; the intervals: [identified]\n{text}",
+            "# identified by `geso identify` from {source}: {}\n# every key: geso::plant::single_axis; the intervals: [identified]\n{gain}{text}",
             self.method()
         ))
     }
@@ -148,6 +160,17 @@ impl Identification {
                 &format!("ripple[{k}]"),
                 &h.amplitude,
                 &format!("N, period {} m, phase {:.4} rad", num(h.period), h.phase),
+            );
+        }
+        for (k, h) in self.gain_ripple.iter().enumerate() {
+            row(
+                &format!("gain_ripple[{k}]"),
+                &h.amplitude,
+                &format!(
+                    "of the gain, period {} m, phase {:.4} rad",
+                    num(h.period),
+                    h.phase
+                ),
             );
         }
         row("sensor.noise", &self.sensor.noise, "m");

@@ -50,10 +50,29 @@ impl Columns {
     /// The columns of a header: a `geso simulate` trace of one axis (`t`, `tau_applied_<a>`,
     /// `y_<a>`, `q_ref_<a>`, `saturated`), otherwise `t`, `u`, `y` and `r` when present.
     pub fn detect(header: &[&str]) -> Result<Self, IdentifyError> {
-        let axes: Vec<&str> = header
+        Self::detect_axis(header, None)
+    }
+
+    /// [`Columns::detect`], the trace's axis `axis` when given (a stage's trace holds x, y
+    /// and phi).
+    pub fn detect_axis(header: &[&str], axis: Option<&str>) -> Result<Self, IdentifyError> {
+        let mut axes: Vec<&str> = header
             .iter()
             .filter_map(|h| h.strip_prefix("tau_applied_"))
             .collect();
+        if let Some(a) = axis {
+            if !axes.contains(&a) {
+                return Err(IdentifyError::Columns(format!(
+                    "axis {a:?}: the trace's axes are {}",
+                    if axes.is_empty() {
+                        "none (no tau_applied_A column)".to_string()
+                    } else {
+                        axes.join(", ")
+                    }
+                )));
+            }
+            axes = vec![a];
+        }
         let has = |n: &str| header.contains(&n);
         match axes.as_slice() {
             [a] => Ok(Self {
@@ -75,7 +94,7 @@ impl Columns {
                 header.join(",")
             ))),
             many => Err(IdentifyError::Columns(format!(
-                "the trace has {} axes ({}): name one with --columns t,tau_applied_A,y_A,q_ref_A",
+                "the trace has {} axes ({}): choose one with --axis A (or name the columns with --columns t,tau_applied_A,y_A,q_ref_A)",
                 many.len(),
                 many.join(", ")
             ))),
@@ -232,11 +251,20 @@ pub struct Record {
 impl Record {
     /// Reads a CSV (lines starting with `#` are comments) and checks it ([`Record::new`]).
     pub fn from_csv(text: &str, columns: Option<&Columns>) -> Result<Self, IdentifyError> {
+        Self::from_csv_axis(text, columns, None)
+    }
+
+    /// [`Record::from_csv`] of a trace's axis `axis` (when `columns` is `None`).
+    pub fn from_csv_axis(
+        text: &str,
+        columns: Option<&Columns>,
+        axis: Option<&str>,
+    ) -> Result<Self, IdentifyError> {
         let mut cols = None;
         let data = read_csv(text, |header| {
             let c = match columns {
                 Some(c) => c.clone(),
-                None => Columns::detect(header)?,
+                None => Columns::detect_axis(header, axis)?,
             };
             let mut names = vec![c.t.clone(), c.u.clone(), c.y.clone()];
             names.extend(c.r.clone());
