@@ -258,10 +258,11 @@ fn coverage_over_100_seeds() {
         hits[0], hits[1], hits[2]
     );
     // measured: mass 96, damping 76, lag 97 of 100, the delay exact in 100. The damping's
-    // estimates sit 0.56 % low on average (2.4861, spread 0.0071 N s/m): the gain ripple
-    // seen through the commutation's angle, which lags the motion by the sensor delay and
-    // the hold, adds a force of command times velocity that the model does not hold (with
-    // the phase-b mismatch and the field distortion off the damping comes out 2.5033)
+    // estimates sit 0.56 % low on average (2.4861, spread 0.0071 N s/m), a bias that comes
+    // with the gain ripple (with the phase-b mismatch and the field distortion off the
+    // damping comes out 2.5033) and shrinks without the sensor delay (0.41 % instead of
+    // 0.59 % at seed 1): most likely the ripple seen through the lagging commutation angle,
+    // a force of command times velocity the model does not hold
     assert!((90..=99).contains(&hits[0]), "mass {hits:?}");
     assert!((90..=99).contains(&hits[2]), "lag {hits:?}");
     assert!(hits[1] >= 70, "damping {hits:?}");
