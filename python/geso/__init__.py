@@ -49,6 +49,7 @@ __all__ = [
     "design",
     "dlyap",
     "identify",
+    "identify_trace",
     "loop_statespace",
     "lyap",
     "place",
@@ -513,6 +514,18 @@ def _trace(columns: dict, as_frame: Optional[bool]):
 # --- the engineer's own axis: analyze, tune, the loop as state space -----------------------
 
 
+def _text_file(name: str, path, limit: int, too_big: str) -> str:
+    """The text of the regular file ``path`` of at most ``limit`` bytes (the argument ``name``
+    in the errors; ``too_big`` says what to do about a larger one)."""
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise ValueError(f"{name}={path!r}: not a regular file")
+    if os.path.getsize(path) > limit:
+        raise ValueError(f"{name}={path!r}: {too_big}")
+    with open(path, encoding="utf-8") as f:
+        return f.read()
+
+
 def _plant_toml(plant: Any) -> tuple:
     """A plant file's text and its label: a path to a TOML file, a dict of its keys, or an
     :class:`Identification`."""
@@ -523,13 +536,8 @@ def _plant_toml(plant: Any) -> tuple:
     if isinstance(plant, dict):
         return _toml_of(plant), "plant dict"
     if isinstance(plant, (str, os.PathLike)):
-        path = os.fspath(plant)
-        if not os.path.isfile(path):
-            raise ValueError(f"plant={path!r}: not a regular file")
-        if os.path.getsize(path) > 1 << 20:
-            raise ValueError(f"plant={path!r}: larger than 1 MiB; a plant file is a few lines")
-        with open(path, encoding="utf-8") as f:
-            return f.read(), f"plant file {path}"
+        text = _text_file("plant", plant, 1 << 20, "larger than 1 MiB; a plant file is a few lines")
+        return text, f"plant file {os.fspath(plant)}"
     raise TypeError(f"plant={plant!r}: give a path to a plant file or a dict of its keys")
 
 
@@ -588,12 +596,7 @@ def _trajectory_csv(trajectory: Any, axis: str) -> tuple:
         return None, None
     if isinstance(trajectory, (str, os.PathLike)):
         path = os.fspath(trajectory)
-        if not os.path.isfile(path):
-            raise ValueError(f"trajectory={path!r}: not a regular file")
-        if os.path.getsize(path) > 64 << 20:
-            raise ValueError(f"trajectory={path!r}: larger than 64 MiB")
-        with open(path, encoding="utf-8") as f:
-            return f.read(), path
+        return _text_file("trajectory", path, 64 << 20, "larger than 64 MiB"), path
     if hasattr(trajectory, "to_dict") and hasattr(trajectory, "columns"):
         trajectory = {str(c): trajectory[c].to_numpy() for c in trajectory.columns}
     if not isinstance(trajectory, dict):
@@ -1060,12 +1063,7 @@ def identify(
         raise ValueError(f"data and {', '.join(given)}: give the data or the arrays, not both")
     if isinstance(data, (str, os.PathLike)):
         path = os.fspath(data)
-        if not os.path.isfile(path):
-            raise ValueError(f"data={path!r}: not a regular file")
-        if os.path.getsize(path) > 256 << 20:
-            raise ValueError(f"data={path!r}: larger than 256 MiB; split the record")
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
+        text = _text_file("data", path, 256 << 20, "larger than 256 MiB; split the record")
         opts["source"] = path
         return Identification(_call(_geso.identify_csv, text, columns, json.dumps(opts)))
     if data is not None:
@@ -1096,3 +1094,80 @@ def identify(
         )
     text = _call(_geso.identify_arrays, cols["t"], cols["u"], cols["y"], cols["r"], sat[0], sat[1], json.dumps(opts))
     return Identification(text)
+
+
+def identify_trace(
+    trace,
+    *,
+    mass: Optional[float] = None,
+    input_gain: Optional[float] = None,
+    axis: Optional[str] = None,
+    columns: Optional[Sequence[str]] = None,
+    confidence: float = 0.95,
+) -> Dict[str, dict]:
+    """``geso identify --trace``: eps, the plant's input gain over the model's, from a
+    running GESO's disturbance estimate, ``f_hat = (eps - 1) beta u + c_0 + c_1 v + c_2 y``
+    (instrumental variables with the reference). ``trace`` is a ``geso simulate`` trace (a
+    DataFrame, a dict of arrays or a CSV path; every axis, or ``axis``) or a firmware log whose
+    ``columns`` name ``t, u, f_hat[, y[, r]]``. The model's gain ``beta`` is ``input_gain``
+    or ``1 / mass`` (one axis), else the built-in stage's (axes x, y, phi). Returns a dict
+    axis -> ``{"eps": (value, low, high), "input_gain", "method", "rows", "residual_rms",
+    "explained"}``, or ``{"error": why}`` for an axis that cannot be estimated;
+    :class:`DesignError` when none can (the command line's exit 1).
+
+    >>> import geso
+    >>> _, trace = geso.simulate(duration=0.5)
+    >>> r = geso.identify_trace(trace)
+    >>> eps, lo, hi = r["y"]["eps"]  # the built-in stage's gain is the model's, to 0.3 %
+    >>> bool(lo < eps < hi and abs(eps - 1) < 0.01), "not accelerate" in r["x"]["error"]
+    (True, True)
+    """
+    if mass is not None and input_gain is not None:
+        raise ValueError("mass and input_gain: give one of them")
+    gain = _opt_real("input_gain", input_gain)
+    if mass is not None:
+        m = _real("mass", mass)
+        if not 1e-6 <= m <= 1e6:
+            raise ValueError(f"mass={mass!r}: must be in [1e-6, 1e6] kg")
+        gain = 1.0 / m
+    if axis is not None and not isinstance(axis, str):
+        raise TypeError(f"axis={axis!r}: an axis name")
+    if columns is not None:
+        if isinstance(columns, str) or not all(isinstance(c, str) for c in columns):
+            raise TypeError(f"columns={columns!r}: a sequence of 3 to 5 column names")
+        columns = ",".join(columns)
+    if isinstance(trace, (str, os.PathLike)):
+        source = os.fspath(trace)
+        text = _text_file("trace", source, 256 << 20, "larger than 256 MiB; split the record")
+    else:
+        if hasattr(trace, "columns") and hasattr(trace, "to_numpy"):
+            table = {str(c): trace[c] for c in trace.columns}
+        elif isinstance(trace, dict):
+            table = dict(trace)
+        else:
+            raise TypeError(f"trace: give a CSV path, a DataFrame or a dict of arrays, not {type(trace).__name__}")
+        cols = {k: _column(k, v) for k, v in table.items()}
+        if len({len(c) for c in cols.values()}) > 1:
+            raise ValueError("trace: every column must have the same length")
+        names = list(cols)
+        data = np.column_stack([cols[n] for n in names]) if names else np.zeros((0, 0))
+        import io
+
+        buf = io.StringIO()
+        buf.write(",".join(names) + "\n")
+        np.savetxt(buf, data, delimiter=",", fmt="%.17g")
+        text, source = buf.getvalue(), "trace"
+    out = json.loads(
+        _call(_geso.identify_trace, text, columns, axis, gain, _real("confidence", confidence), source)
+    )
+    result = {}
+    for r in out:
+        if "eps" in r:
+            r["eps"] = tuple(r["eps"])
+        result[r.pop("axis")] = r
+    if all("error" in r for r in result.values()):
+        raise DesignError(
+            f"trace: no axis's eps could be estimated: "
+            + "; ".join(f"{a}: {r['error']}" for a, r in result.items())
+        )
+    return result

@@ -199,3 +199,101 @@ fn run(
     })
     .to_string())
 }
+
+/// `geso identify --trace` of a trace's CSV text: eps of every axis (or `axis`), the model's
+/// gain `input_gain` (one axis) or the built-in stage's (axes x, y, phi). Returns JSON: a
+/// list of `{axis, eps: [value, low, high], input_gain, method, rows, residual_rms,
+/// explained}` or `{axis, error}`.
+#[pyfunction]
+#[pyo3(signature = (text, columns, axis, input_gain, confidence, source))]
+pub fn identify_trace(
+    py: Python<'_>,
+    text: String,
+    columns: Option<&str>,
+    axis: Option<String>,
+    input_gain: Option<f64>,
+    confidence: f64,
+    source: String,
+) -> PyResult<String> {
+    use geso::identify::record::csv_header;
+    use geso::identify::trace::{estimate_eps, read_trace, TraceColumns};
+    let what = format!("--trace {source}");
+    if !(0.5..=0.999).contains(&confidence) {
+        return Err(value_error(format!(
+            "--confidence: confidence = {}: must be in [0.5, 0.999]",
+            observer_design::limits::num(confidence)
+        )));
+    }
+    let mut axes = match columns {
+        Some(list) => vec![TraceColumns::parse(list, axis.as_deref().unwrap_or("x"))
+            .map_err(|e| value_error(format!("--columns: {e}")))?],
+        None => {
+            let header = csv_header(&text).map_err(|e| identify_error(e, &what))?;
+            let refs: Vec<&str> = header.iter().map(String::as_str).collect();
+            TraceColumns::detect(&refs).map_err(|e| identify_error(e, &what))?
+        }
+    };
+    if let (Some(a), None) = (&axis, columns) {
+        let names: Vec<String> = axes.iter().map(|c| c.axis.clone()).collect();
+        axes.retain(|c| &c.axis == a);
+        if axes.is_empty() {
+            return Err(value_error(format!(
+                "--axis {a:?}: the trace has the axes {}",
+                names.join(", ")
+            )));
+        }
+    }
+    let gains: Vec<f64> = match input_gain {
+        Some(b) => {
+            if axes.len() != 1 {
+                return Err(value_error(format!(
+                    "--input-gain gives one axis's model gain and the trace has {} axes: choose one with --axis",
+                    axes.len()
+                )));
+            }
+            if !(b.is_finite() && b > 0.0 && b <= 1e6) {
+                return Err(value_error(format!(
+                    "--input-gain {}: must be in (0, 1e6]",
+                    observer_design::limits::num(b)
+                )));
+            }
+            vec![b]
+        }
+        None => {
+            let m = stage_model::params::StageParams::default().mover;
+            axes.iter()
+                .map(|c| match c.axis.as_str() {
+                    "x" | "y" => Ok(1.0 / m.mass),
+                    "phi" => Ok(1.0 / m.inertia),
+                    other => Err(value_error(format!(
+                        "axis {other:?}: a stage has the axes x, y and phi; give the model's --mass or --input-gain (what the observer assumed)"
+                    ))),
+                })
+                .collect::<PyResult<_>>()?
+        }
+    };
+    let work = move || -> Result<Vec<serde_json::Value>, IdentifyError> {
+        let traces = read_trace(&text, &axes)?;
+        Ok(axes
+            .iter()
+            .zip(&traces)
+            .zip(&gains)
+            .map(
+                |((c, tr), &beta)| match estimate_eps(tr, beta, confidence) {
+                    Ok(e) => serde_json::json!({
+                        "axis": c.axis,
+                        "eps": [e.eps.value, e.eps.low, e.eps.high],
+                        "input_gain": beta,
+                        "method": e.method(),
+                        "rows": e.rows,
+                        "residual_rms": e.residual_rms,
+                        "explained": e.explained,
+                    }),
+                    Err(err) => serde_json::json!({ "axis": c.axis, "error": err.to_string() }),
+                },
+            )
+            .collect())
+    };
+    let out = interruptible(py, None, work)?.map_err(|e| identify_error(e, &what))?;
+    Ok(serde_json::Value::Array(out).to_string())
+}

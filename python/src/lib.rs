@@ -877,5 +877,6 @@ fn _geso(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(identify::identify_columns, m)?)?;
     m.add_function(wrap_pyfunction!(identify::identify_arrays, m)?)?;
     m.add_function(wrap_pyfunction!(identify::identify_csv, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::identify_trace, m)?)?;
     Ok(())
 }

@@ -191,3 +191,27 @@ def test_scipy_least_squares_agrees_where_it_is_consistent(geso_bin, tmp_path):
     assert abs(c - ident.value("constant")) < 1e-3
     # and both hold the truth the simulator was given
     assert abs(m / 2.5 - 1) < 2e-4 and abs(lag_us / 100 - 1) < 5e-3
+
+
+def test_identify_trace_is_the_command_lines_eps(geso_bin, tmp_path):
+    # the paper's y move on the built-in stage: Python's eps is the command line's, on the
+    # same trace; x does not move and is refused, not guessed
+    _, trace = geso.simulate()
+    r = geso.identify_trace(trace)
+    path = tmp_path / "trace.csv"
+    trace.astype({"saturated": int}).to_csv(path, index=False)
+    out = subprocess.run([geso_bin, "identify", "--trace", str(path)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    row = next(l for l in out.stdout.splitlines() if l.startswith("  y "))
+    assert abs(float(row.split()[1]) - r["y"]["eps"][0]) < 1e-6, (row, r["y"])
+    assert "not accelerate" in r["x"]["error"] and "not accelerate" in r["phi"]["error"]
+    assert geso.identify_trace(str(path), axis="y")["y"]["eps"] == r["y"]["eps"]
+    assert geso.identify_trace(trace, mass=8, axis="y")["y"]["eps"] == r["y"]["eps"]
+    with pytest.raises(ValueError, match="choose one with axis"):
+        geso.identify_trace(trace, mass=8)
+    with pytest.raises(geso.DesignError, match="no axis's eps could be estimated"):
+        geso.identify_trace(trace, axis="x")
+    with pytest.raises(ValueError, match="confidence = 2: must be in"):
+        geso.identify_trace(trace, confidence=2)
+    with pytest.raises(ValueError, match='axis "z": the trace has the axes x, y, phi'):
+        geso.identify_trace(trace, axis="z")

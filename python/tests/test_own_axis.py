@@ -140,7 +140,7 @@ def test_the_package_names_itself():
     assert geso.DesignError.__module__ == "geso"
     assert geso.DesignError.__qualname__ == "DesignError"
     assert geso.__version__.count(".") == 2
-    for f in (geso.analyze, geso.tune, geso.identify, geso.loop_statespace, geso.lyap, geso.dlyap, geso.place):
+    for f in (geso.analyze, geso.tune, geso.identify, geso.identify_trace, geso.loop_statespace, geso.lyap, geso.dlyap, geso.place):
         assert ">>>" in f.__doc__, f.__name__
 
 
