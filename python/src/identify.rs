@@ -216,7 +216,7 @@ pub fn identify_trace(
     source: String,
 ) -> PyResult<String> {
     use geso::identify::record::csv_header;
-    use geso::identify::trace::{estimate_eps, read_trace, TraceColumns};
+    use geso::identify::trace::{estimate_eps, only_axis, read_trace, stage_mass, TraceColumns};
     let what = format!("--trace {source}");
     if !(0.5..=0.999).contains(&confidence) {
         return Err(value_error(format!(
@@ -234,14 +234,7 @@ pub fn identify_trace(
         }
     };
     if let (Some(a), None) = (&axis, columns) {
-        let names: Vec<String> = axes.iter().map(|c| c.axis.clone()).collect();
-        axes.retain(|c| &c.axis == a);
-        if axes.is_empty() {
-            return Err(value_error(format!(
-                "--axis {a:?}: the trace has the axes {}",
-                names.join(", ")
-            )));
-        }
+        axes = only_axis(axes, a).map_err(|e| value_error(format!("--axis {a:?}: {e}")))?;
     }
     let gains: Vec<f64> = match input_gain {
         Some(b) => {
@@ -260,14 +253,12 @@ pub fn identify_trace(
             vec![b]
         }
         None => {
-            let m = stage_model::params::StageParams::default().mover;
+            let params = stage_model::params::StageParams::default();
             axes.iter()
-                .map(|c| match c.axis.as_str() {
-                    "x" | "y" => Ok(1.0 / m.mass),
-                    "phi" => Ok(1.0 / m.inertia),
-                    other => Err(value_error(format!(
-                        "axis {other:?}: a stage has the axes x, y and phi; give the model's --mass or --input-gain (what the observer assumed)"
-                    ))),
+                .map(|c| {
+                    stage_mass(&params, &c.axis)
+                        .map(|(m, _)| 1.0 / m)
+                        .map_err(value_error)
                 })
                 .collect::<PyResult<_>>()?
         }

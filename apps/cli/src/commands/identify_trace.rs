@@ -4,7 +4,7 @@
 use super::identify::{usage, IdentifyArgs};
 use crate::Failure;
 use geso::identify::record::csv_header;
-use geso::identify::trace::{estimate_eps, read_trace, TraceColumns};
+use geso::identify::trace::{estimate_eps, only_axis, read_trace, stage_mass, TraceColumns};
 use observer_design::limits::num;
 use stage_model::params::StageParams;
 use std::path::Path;
@@ -73,15 +73,7 @@ fn model_gains(args: &IdentifyArgs, axes: &[TraceColumns]) -> Result<Vec<(f64, S
     };
     axes.iter()
         .map(|a| {
-            let (m, key) = match a.axis.as_str() {
-                "x" | "y" => (params.mover.mass, "mover.mass"),
-                "phi" => (params.mover.inertia, "mover.inertia"),
-                other => {
-                    return Err(Failure::usage(format!(
-                        "axis {other:?}: a stage has the axes x, y and phi; give the model's --mass or --input-gain (what the observer assumed)"
-                    )))
-                }
-            };
+            let (m, key) = stage_mass(&params, &a.axis).map_err(Failure::usage)?;
             Ok((1.0 / m, format!("{label}: 1 / {key} = 1 / {}", num(m))))
         })
         .collect()
@@ -111,14 +103,8 @@ pub fn run(args: &IdentifyArgs, trace: &Path) -> Result<(), Failure> {
         }
     };
     if let (Some(axis), None) = (&args.axis, &args.columns) {
-        let names: Vec<String> = axes.iter().map(|a| a.axis.clone()).collect();
-        axes.retain(|a| &a.axis == axis);
-        if axes.is_empty() {
-            return Err(Failure::usage(format!(
-                "--axis {axis:?}: the trace has the axes {}",
-                names.join(", ")
-            )));
-        }
+        axes =
+            only_axis(axes, axis).map_err(|e| Failure::usage(format!("--axis {axis:?}: {e}")))?;
     }
     let gains = model_gains(args, &axes)?;
     let traces = read_trace(&text, &axes).map_err(|e| usage(e, &label))?;

@@ -370,9 +370,9 @@ pub fn tune_axis(req: &AxisRequest, opts: &TuneOptions) -> Result<TuneOutcome, R
         .plant
         .as_ref()
         .and_then(|p| p.params.identified.as_ref().map(|i| (p, i)));
-    let [lo, hi] = match (&opts.eps_range, identified) {
+    let ([lo, hi], eps_source) = match (&opts.eps_range, identified) {
         (Some(given), _) => match given[..] {
-            [lo, hi] => [lo, hi],
+            [lo, hi] => ([lo, hi], "flag --eps-range".to_string()),
             _ => {
                 return Err(RequestError::usage(format!(
                     "--eps-range: give two numbers LOW,HIGH ({} given)",
@@ -380,41 +380,28 @@ pub fn tune_axis(req: &AxisRequest, opts: &TuneOptions) -> Result<TuneOutcome, R
                 )))
             }
         },
-        (None, Some((plant, id))) => {
-            let range = identified_eps_range(base.mass, plant.params.mass, id.mass);
-            sources.insert(
-                "eps_range".into(),
-                crate::request::Sourced {
-                    value: format!("[{}, {}]", num(range[0]), num(range[1])),
-                    source: format!(
-                        "{}: the model's mass {} kg over identified.mass [{}, {}] kg ({} % interval) widened {}x about the estimate {} kg",
-                        plant.label,
-                        super::eps_range::sig7(base.mass),
-                        super::eps_range::sig7(id.mass[0]),
-                        super::eps_range::sig7(id.mass[1]),
-                        num(100.0 * id.confidence),
-                        num(IDENTIFIED_SAFETY),
-                        super::eps_range::sig7(plant.params.mass)
-                    ),
-                },
-            );
-            range
-        }
-        (None, None) => DEFAULT_EPS_RANGE,
+        (None, Some((plant, id))) => (
+            identified_eps_range(base.mass, plant.params.mass, id.mass),
+            format!(
+                "{}: the model's mass {} kg over identified.mass [{}, {}] kg ({} % interval) widened {}x about the estimate {} kg",
+                plant.label,
+                super::eps_range::sig7(base.mass),
+                super::eps_range::sig7(id.mass[0]),
+                super::eps_range::sig7(id.mass[1]),
+                num(100.0 * id.confidence),
+                num(IDENTIFIED_SAFETY),
+                super::eps_range::sig7(plant.params.mass)
+            ),
+        ),
+        (None, None) => (DEFAULT_EPS_RANGE, "default".to_string()),
     };
-    if opts.eps_range.is_some() || identified.is_none() {
-        sources.insert(
-            "eps_range".into(),
-            crate::request::Sourced {
-                value: format!("[{}, {}]", num(lo), num(hi)),
-                source: if opts.eps_range.is_some() {
-                    "flag --eps-range".into()
-                } else {
-                    "default".into()
-                },
-            },
-        );
-    }
+    sources.insert(
+        "eps_range".into(),
+        crate::request::Sourced {
+            value: format!("[{}, {}]", num(lo), num(hi)),
+            source: eps_source,
+        },
+    );
     range_check("--eps-range LOW", lo, 1e-3, 1.0, false, "[1e-3, 1]")?;
     range_check("--eps-range HIGH", hi, 1.0, 1e3, false, "[1, 1e3]")?;
     if !(1..=12).contains(&opts.max_order) {

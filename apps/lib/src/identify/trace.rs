@@ -110,6 +110,33 @@ impl TraceColumns {
     }
 }
 
+/// Keeps the axis named `axis` of a trace's `axes`; the error says which axes there are
+/// (`the trace has the axes x, y, phi`).
+pub fn only_axis(mut axes: Vec<TraceColumns>, axis: &str) -> Result<Vec<TraceColumns>, String> {
+    let names: Vec<String> = axes.iter().map(|c| c.axis.clone()).collect();
+    axes.retain(|c| c.axis == axis);
+    if axes.is_empty() {
+        Err(format!("the trace has the axes {}", names.join(", ")))
+    } else {
+        Ok(axes)
+    }
+}
+
+/// The model's mass (or inertia) a stage's observer assumes on `axis` and its key: `mover.mass`
+/// for x and y, `mover.inertia` for phi; the error for another axis name.
+pub fn stage_mass(
+    params: &stage_model::params::StageParams,
+    axis: &str,
+) -> Result<(f64, &'static str), String> {
+    match axis {
+        "x" | "y" => Ok((params.mover.mass, "mover.mass")),
+        "phi" => Ok((params.mover.inertia, "mover.inertia")),
+        other => Err(format!(
+            "axis {other:?}: a stage has the axes x, y and phi; give the model's --mass or --input-gain (what the observer assumed)"
+        )),
+    }
+}
+
 /// One axis of a trace, its samples checked.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AxisTrace {
