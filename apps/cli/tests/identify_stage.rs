@@ -3,12 +3,13 @@
 //! a hose, a slope, quantization, noise and a one-sample delay), closed loop under the GESO
 //! and under PD+FF, against the truth of the stage file.
 //!
-//! The truth: damping `mover.damping[1] + eddy_current.damping`, lag
-//! `current_lag.time_constant`, the delay. The mass: the motors' gain varies over the magnet
-//! period (the phase-b mismatch's 2nd harmonic, the field's 4th: +-0.5 %), which the fit
-//! models (`--gain-harmonics 4`); its mass is then `M / g`, `g` the stage's thrust per
-//! commanded force averaged over the period (the phase-b mismatch adds 0.5 % to it, the
-//! commutation offset takes 0.06 %). `g` is computed here by a second method: the stage
+//! The truth: lag `current_lag.time_constant`, the delay; the mass `M / g` and the damping
+//! `D / g`, `D = mover.damping[1] + eddy_current.damping`. The identification sees the axis
+//! through its command, so every coefficient in newtons comes out over `g`, the stage's
+//! thrust per commanded force averaged over the magnet period: the motors' gain varies over
+//! the period (the phase-b mismatch's 2nd harmonic, the field's 4th: +-0.5 %), which the fit
+//! models (`--gain-harmonics 4`), and its average is `g` (the phase-b mismatch adds 0.5 %,
+//! the commutation offset takes 0.06 %). `g` is computed here by a second method: the stage
 //! model's motor force in steady state (the currents at their references) over the period.
 
 mod common;
@@ -156,7 +157,8 @@ fn run(dir: &Path, seed: u64, controller: &str) -> Run {
     }
 }
 
-/// The truth of the default stage's y axis: mass, damping (mover + eddy currents), lag.
+/// The truth of the default stage's y axis: mass, damping (mover + eddy currents), lag (the
+/// first two in newtons per unit of motion: the identification finds them over `g`).
 const MASS: f64 = 8.0;
 const DAMPING: f64 = 2.0 + 0.5;
 const LAG: f64 = 50e-6;
@@ -166,7 +168,7 @@ fn interval(v: &toml::Value, key: &str) -> [f64; 2] {
     [a[0].as_float().unwrap(), a[1].as_float().unwrap()]
 }
 
-/// Whether each truth (mass `M / g`, damping, lag) lies inside its interval.
+/// Whether each truth (mass `M / g`, damping `D / g`, lag) lies inside its interval.
 fn covered(r: &Run) -> [bool; 3] {
     let inside = |key: &str, truth: f64| {
         let [lo, hi] = interval(&r.plant, key);
@@ -174,7 +176,7 @@ fn covered(r: &Run) -> [bool; 3] {
     };
     [
         inside("mass", MASS / r.gain),
-        inside("damping", DAMPING),
+        inside("damping", DAMPING / r.gain),
         inside("lag", LAG),
     ]
 }
@@ -189,13 +191,18 @@ fn the_stage_under_geso_and_under_pdff() {
         let damping = v["damping"].as_float().unwrap();
         let lag = v["lag"].as_float().unwrap();
         eprintln!(
-            "{controller}: mass {mass} (M / g = {}, g = {}), damping {damping}, lag {lag}\n{}",
+            "{controller}: mass {mass} (M / g = {}, g = {}), damping {damping} (D / g = {}), lag {lag}\n{}",
             MASS / r.gain,
             r.gain,
+            DAMPING / r.gain,
             r.report
         );
-        assert!((mass / MASS - 1.0).abs() < 0.01, "{}", r.report);
-        assert!((damping / DAMPING - 1.0).abs() < 0.1, "{}", r.report);
+        assert!((mass * r.gain / MASS - 1.0).abs() < 0.01, "{}", r.report);
+        assert!(
+            (damping * r.gain / DAMPING - 1.0).abs() < 0.1,
+            "{}",
+            r.report
+        );
         assert!((lag / LAG - 1.0).abs() < 0.1, "{}", r.report);
         assert_eq!(v["sensor"]["delay"].as_bool(), Some(true), "{}", r.report);
         assert_eq!(covered(&r), [true; 3], "{}", r.report);
@@ -225,10 +232,11 @@ fn coverage_over_100_seeds() {
                     for seed in (1..=n).filter(|s| s % 2 == w) {
                         let r = run(&dir, seed, "geso");
                         let line = format!(
-                            "seed {seed}: mass {:.6} (M / g {:.6}), damping {:.5}, lag {:.6e}",
+                            "seed {seed}: mass {:.6} (M / g {:.6}), damping {:.5} (D / g {:.5}), lag {:.6e}",
                             r.plant["mass"].as_float().unwrap(),
                             MASS / r.gain,
                             r.plant["damping"].as_float().unwrap(),
+                            DAMPING / r.gain,
                             r.plant["lag"].as_float().unwrap()
                         );
                         let delay = r.plant["sensor"]["delay"].as_bool() == Some(true);
@@ -257,14 +265,10 @@ fn coverage_over_100_seeds() {
         "of {n}: mass {}, damping {}, lag {} inside their 95 % intervals; delay exact {delay}",
         hits[0], hits[1], hits[2]
     );
-    // measured: mass 96, damping 76, lag 97 of 100, the delay exact in 100. The damping's
-    // estimates sit 0.56 % low on average (2.4861, spread 0.0071 N s/m), a bias that comes
-    // with the gain ripple (with the phase-b mismatch and the field distortion off the
-    // damping comes out 2.5033) and shrinks without the sensor delay (0.41 % instead of
-    // 0.59 % at seed 1): most likely the ripple seen through the lagging commutation angle,
-    // a force of command times velocity the model does not hold
-    assert!((90..=99).contains(&hits[0]), "mass {hits:?}");
-    assert!((90..=99).contains(&hits[2]), "lag {hits:?}");
-    assert!(hits[1] >= 70, "damping {hits:?}");
+    // measured: mass 96, damping 97, lag 97 of 100, the delay exact in 100 (damping mean
+    // 2.48612, spread 0.00708 N s/m, against D / g = 2.48931: 0.45 spreads low)
+    for (name, h) in ["mass", "damping", "lag"].iter().zip(hits) {
+        assert!((90..=99).contains(&h), "{name}: {hits:?}");
+    }
     assert_eq!(delay, n as usize);
 }
