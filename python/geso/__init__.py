@@ -627,7 +627,7 @@ def _request(
     input_gain=None,
     damping=None,
     lag=None,
-    delay=False,
+    delay=None,
     kp=None,
     kd=None,
     wc=None,
@@ -643,8 +643,10 @@ def _request(
         m = re.search(r'^name\s*=\s*"([A-Za-z0-9_]{1,16})"', plant_toml, re.M)
         axis_name = m.group(1) if m else "q"
     csv, csv_label = _trajectory_csv(trajectory, axis_name)
-    if not isinstance(delay, (bool, np.bool_)):
-        raise TypeError(f"delay={delay!r}: must be True or False")
+    if isinstance(delay, (bool, np.bool_)):
+        delay = int(bool(delay))
+    elif delay is not None:
+        delay = _integer("delay", delay, 0, 8)
     return json.dumps(
         {
             "plant_toml": plant_toml,
@@ -657,7 +659,7 @@ def _request(
             "input_gain": _opt_real("input_gain", input_gain),
             "damping": _opt_real("damping", damping),
             "lag": _opt_real("lag", lag),
-            "delay": bool(delay),
+            "delay": delay,
             "kp": _opt_real("kp", kp),
             "kd": _opt_real("kd", kd),
             "wc": _opt_real("wc", wc),
@@ -766,7 +768,7 @@ def analyze(
     input_gain: Optional[float] = None,
     damping: Optional[float] = None,
     lag: Optional[float] = None,
-    delay: bool = False,
+    delay: Optional[int] = None,
     kp: Optional[float] = None,
     kd: Optional[float] = None,
     wc: Optional[float] = None,
@@ -842,7 +844,7 @@ def tune(
     input_gain: Optional[float] = None,
     damping: Optional[float] = None,
     lag: Optional[float] = None,
-    delay: bool = False,
+    delay: Optional[int] = None,
     kp: Optional[float] = None,
     kd: Optional[float] = None,
     wc: Optional[float] = None,
@@ -959,7 +961,7 @@ class Identification:
     @property
     def plant_toml(self) -> str:
         """The plant file's text (``geso identify -o``'s); :class:`DesignError` when the
-        estimates do not make one (a sensor delay beyond one sample)."""
+        estimates do not make one (a value outside the plant file's ranges)."""
         if self._d["plant_toml"] is None:
             raise DesignError(self._d["plant_error"])
         return self._d["plant_toml"]

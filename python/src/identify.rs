@@ -70,7 +70,7 @@ pub fn identify_columns(names: Vec<String>, columns: Option<&str>) -> PyResult<C
 /// without the interpreter lock. Returns JSON: `report` (the command line's table),
 /// `method`, `estimates` (name -> value, low, high), `ripple`, `delay`, `delay_j`,
 /// `resolution`, `fit`, and `plant_toml` (the plant file) or `plant_error` (why there is
-/// none: a delay beyond one sample).
+/// none: an estimate outside the plant file's ranges).
 #[pyfunction]
 #[pyo3(signature = (t, u, y, r, saturated_name, saturated, options_json))]
 #[allow(clippy::too_many_arguments)]

@@ -412,7 +412,7 @@ struct PyRequest {
     damping: Option<f64>,
     lag: Option<f64>,
     #[serde(default)]
-    delay: bool,
+    delay: Option<u32>,
     kp: Option<f64>,
     kd: Option<f64>,
     wc: Option<f64>,

@@ -21,6 +21,19 @@ def _cli_json(exe, *args):
     return json.loads(out.stdout)
 
 
+def _lm_plant(delay):
+    """examples/linear-motor/lm.toml as a dict, with its sensor ``delay``."""
+    return {
+        "name": "x",
+        "mass": 2.5,
+        "damping": 10.0,
+        "force_limit": 80.0,
+        "lag": 1e-4,
+        "sensor": {"resolution": 1e-9, "noise": 5e-9, "delay": delay},
+        "disturbance": {"ripple": [{"amplitude": 0.3, "period": 0.008}]},
+    }
+
+
 def test_analyze_with_a_plant_file_is_the_command_lines_report(geso_bin):
     plant, move = str(LM / "lm.toml"), str(LM / "move.csv")
     py = geso.analyze(plant=plant, trajectory=move, sample_time=5e-4).to_dict()
@@ -34,15 +47,7 @@ def test_analyze_with_a_plant_file_is_the_command_lines_report(geso_bin):
 
     frame = pandas.read_csv(move, comment="#")
     as_dict = {c: frame[c].to_numpy() for c in frame.columns}
-    plant_dict = {
-        "name": "x",
-        "mass": 2.5,
-        "damping": 10.0,
-        "force_limit": 80.0,
-        "lag": 1e-4,
-        "sensor": {"resolution": 1e-9, "noise": 5e-9, "delay": True},
-        "disturbance": {"ripple": [{"amplitude": 0.3, "period": 0.008}]},
-    }
+    plant_dict = _lm_plant(delay=True)
     for traj in (frame, as_dict):
         r = geso.analyze(plant=plant_dict, trajectory=traj, sample_time=5e-4)
         assert r.sampled.to_dict() == py["sampled"]
@@ -204,3 +209,26 @@ def test_ctrl_c_interrupts_a_long_simulation():
     assert any("geso" in str(entry.path) for entry in e.traceback[1:]), e.traceback
     summary, _ = geso.simulate(duration=0.05)
     assert summary["status"] == "ok"
+
+
+def test_a_sensor_delay_of_several_samples_from_the_plant_or_the_argument(geso_bin):
+    plant = str(LM / "lm.toml")
+    kw = dict(speed=0.1875, sample_time=1e-4)
+    by_argument = geso.analyze(plant=plant, delay=3, **kw).to_dict()
+    cli = _cli_json(geso_bin, "analyze", "--plant", plant, "--speed", "0.1875", "-t", "1e-4", "--delay", "3")
+    assert by_argument["sampled"] == cli["sampled"]
+    assert by_argument["axis"]["measurement_delay"] == 3
+    plant_dict = _lm_plant(delay=3)
+    assert geso.analyze(plant=plant_dict, **kw).to_dict()["sampled"] == cli["sampled"]
+    # True is one sample, as in a plant file; the three samples shrink the eps range
+    # (1.9386 -> 1.4897 at its top)
+    one = geso.analyze(plant=plant, delay=True, **kw).sampled.eps_range
+    assert np.array_equal(one, geso.analyze(plant=plant, delay=1, **kw).sampled.eps_range)
+    assert by_argument["sampled"]["eps_range"]["high"] < one[1]
+    for bad, kind, words in [
+        (9, ValueError, "delay=9: must be an integer in 0..=8"),
+        (1.5, ValueError, "delay=1.5: must be an integer in 0..=8"),
+        ("2", TypeError, "delay='2': must be an integer in 0..=8"),
+    ]:
+        with pytest.raises(kind, match=words):
+            geso.analyze(plant=plant, delay=bad, **kw)

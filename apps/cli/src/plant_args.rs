@@ -64,10 +64,10 @@ pub struct PlantArgs {
     /// file's `lag`, else the stage's 50 us.
     #[arg(long, allow_hyphen_values = true)]
     pub lag: Option<f64>,
-    /// The sensor delivers the position one sample late (the plant file's `sensor.delay`,
-    /// the stage file's `sensor.delay`).
-    #[arg(long)]
-    pub delay: bool,
+    /// The sensor delivers the position this many samples late, 0..=8; `--delay` alone is
+    /// one sample. Default the plant file's `sensor.delay`, else none.
+    #[arg(long, value_name = "SAMPLES", num_args = 0..=1, default_missing_value = "1")]
+    pub delay: Option<u32>,
     /// Position gain kp of law (10) in 1/s^2, in (0, 1e12]; default from --wc, the design
     /// file, the rule w_c = w_o / 4 with --plant, else the paper's (4 pi)^2.
     #[arg(long, allow_hyphen_values = true, conflicts_with = "wc")]

@@ -72,7 +72,7 @@ fn experiment_simulate_identify_simulate() {
     assert!((mass - 2.5).abs() < 0.025, "{mass}");
     let lag = file["lag"].as_float().unwrap();
     assert!((lag - 1e-4).abs() < 1e-5, "{lag}");
-    assert_eq!(file["sensor"]["delay"].as_bool(), Some(true));
+    assert_eq!(file["sensor"]["delay"].as_integer(), Some(1));
     let interval = file["identified"]["mass"].as_array().unwrap();
     assert!(interval[0].as_float().unwrap() < 2.5 && 2.5 < interval[1].as_float().unwrap());
     let (code, _, err) = geso(&[
@@ -116,11 +116,38 @@ fn experiment_simulate_identify_simulate() {
         interval[0].as_float().unwrap(),
         interval[1].as_float().unwrap(),
     ];
-    let expected = geso::analysis::tune::identified_eps_range(mass, mass, range);
+    let expected = geso::analysis::tune::identified_eps_range(mass, mass, range, 0.0);
     assert_eq!(t["eps_range"][0].as_f64().unwrap(), expected[0]);
     assert_eq!(t["eps_range"][1].as_f64().unwrap(), expected[1]);
     assert!(expected[0] < 1.0 && 1.0 < expected[1] && expected[1] < 1.1);
     let predicted = t["predicted_move_rms_error"].as_f64().unwrap();
+    // a gain ripple in the file widens the range by its 1 +- sum |g|
+    let mut rippled = std::fs::read_to_string(dir.join("identified.toml")).unwrap();
+    rippled.push_str("\n[[disturbance.gain_ripple]]\namplitude = 0.003\nperiod = 0.016\n\n[[disturbance.gain_ripple]]\namplitude = -0.001\nperiod = 0.008\n");
+    std::fs::write(dir.join("rippled.toml"), rippled).unwrap();
+    let (code, out, err) = geso(&[
+        "tune",
+        "--plant",
+        &p("rippled.toml"),
+        "--max-order",
+        "2",
+        "--points",
+        "4",
+        "--speed",
+        "0.1",
+        "-f",
+        "json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let t: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let source = t["sources"]["eps_range"]["source"].as_str().unwrap();
+    assert!(
+        source.contains("times 1 +- 0.004 for the gain ripple"),
+        "{source}"
+    );
+    let expected = geso::analysis::tune::identified_eps_range(mass, mass, range, 0.004);
+    assert_eq!(t["eps_range"][0].as_f64().unwrap(), expected[0]);
+    assert_eq!(t["eps_range"][1].as_f64().unwrap(), expected[1]);
     // --eps-range given wins
     let (code, out, err) = geso(&[
         "tune",

@@ -204,7 +204,7 @@ fn the_stage_under_geso_and_under_pdff() {
             r.report
         );
         assert!((lag / LAG - 1.0).abs() < 0.1, "{}", r.report);
-        assert_eq!(v["sensor"]["delay"].as_bool(), Some(true), "{}", r.report);
+        assert_eq!(v["sensor"]["delay"].as_integer(), Some(1), "{}", r.report);
         assert_eq!(covered(&r), [true; 3], "{}", r.report);
         assert!(
             r.report.contains("the model is not rejected"),
@@ -239,7 +239,7 @@ fn coverage_over_100_seeds() {
                             DAMPING / r.gain,
                             r.plant["lag"].as_float().unwrap()
                         );
-                        let delay = r.plant["sensor"]["delay"].as_bool() == Some(true);
+                        let delay = r.plant["sensor"]["delay"].as_integer() == Some(1);
                         out.push((seed, covered(&r), delay, line));
                     }
                     let _ = std::fs::remove_dir_all(&dir);
@@ -265,7 +265,7 @@ fn coverage_over_100_seeds() {
         "of {n}: mass {}, damping {}, lag {} inside their 95 % intervals; delay exact {delay}",
         hits[0], hits[1], hits[2]
     );
-    // measured: mass 96, damping 97, lag 97 of 100, the delay exact in 100 (damping mean
+    // measured: mass 96, damping 96, lag 97 of 100, the delay exact in 100 (damping mean
     // 2.48612, spread 0.00708 N s/m, against D / g = 2.48931: 0.45 spreads low)
     for (name, h) in ["mass", "damping", "lag"].iter().zip(hits) {
         assert!((90..=99).contains(&h), "{name}: {hits:?}");

@@ -28,7 +28,12 @@ fn engineering_loop(rng: &mut Xoshiro256PlusPlus, wt: (f64, f64)) -> AxisLoop {
         damping: mass * log_uniform(rng, 1e-3, 1.0) * w_c,
         eps: log_uniform(rng, 0.8, 1.25),
         lag: (rng.random_range(0..2) == 0).then(|| log_uniform(rng, 1e-3, 1.0) / w_o),
-        measurement_delay: rng.random_range(0..2) == 0,
+        // none, one sample, or up to a plant file's 8
+        measurement_delay: match rng.random_range(0..4) {
+            0 | 1 => 0,
+            2 => 1,
+            _ => rng.random_range(2..=8),
+        },
         kp: w_c * w_c,
         kd: 2.0 * 0.7 * w_c,
         controller: ControllerKind::Geso,

@@ -31,7 +31,7 @@ fn analyze_takes_every_plant_value_from_the_file_and_says_so() {
     assert_eq!(a["mass"], 2.5);
     assert_eq!(a["damping"], 10.0);
     assert_eq!(a["lag"], 1e-4);
-    assert_eq!(a["measurement_delay"], true);
+    assert_eq!(a["measurement_delay"], 1);
     assert_eq!(a["plant"], "x");
     for key in ["mass", "damping", "lag", "delay", "noise", "eps"] {
         let source = a["sources"][key]["source"].as_str().unwrap();

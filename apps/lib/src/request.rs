@@ -97,8 +97,8 @@ pub struct AxisRequest {
     pub damping: Option<f64>,
     /// current-loop time constant (s)
     pub lag: Option<f64>,
-    /// a one-sample sensor delay (`true` overrides the plant file)
-    pub delay: bool,
+    /// the sensor delay in samples, 0..=8 (`Some` overrides the plant file)
+    pub delay: Option<u32>,
     /// law gain k_p
     pub kp: Option<f64>,
     /// law gain k_d
@@ -287,23 +287,47 @@ impl AxisRequest {
             (None, Some(v)) => (v, file.clone()),
             (None, None) => (stage_value, stage.clone()),
         };
-        let (damping, s) = pick(
+        // the loop model's plant is `M q'' = eps u - D q' + d` with the model's mass `M`; a
+        // plant file's forces act on its true mass, so its damping and forces enter times
+        // `M / mass` (1 when the file has no nominal_mass)
+        let per_model_mass = plant.as_ref().map_or(1.0, |p| mass / p.mass);
+        let (damping, mut s) = pick(
             "damping",
             self.damping,
-            plant.as_ref().map(|p| p.damping),
+            plant.as_ref().map(|p| p.damping * per_model_mass),
             2.5,
         );
+        if self.damping.is_none() && plant.is_some() && per_model_mass != 1.0 {
+            s = format!(
+                "{s}: damping {} N s/m x M / mass = {}",
+                num(plant.as_ref().map_or(0.0, |p| p.damping)),
+                num(per_model_mass)
+            );
+        }
         range_check("--damping", damping, 0.0, 1e6, false, "[0, 1e6]")?;
         note("damping", format!("{} N s/m", num(damping)), s);
         let (lag, s) = pick("lag", self.lag, plant.as_ref().map(|p| p.lag), 50e-6);
         range_check("--lag", lag, 0.0, 1.0, false, "[0, 1] s")?;
         note("lag", format!("{} s", num(lag)), s);
         let (delay, s) = match (&plant, self.delay) {
-            (_, true) => (true, flag("--delay")),
-            (Some(p), false) => (p.sensor.delay, file.clone()),
-            (None, false) => (false, "default: none".into()),
+            (_, Some(d)) => (d, flag("--delay")),
+            (Some(p), None) => (p.sensor.delay, file.clone()),
+            (None, None) => (0, "default: none".into()),
         };
-        note("delay", if delay { "one sample" } else { "none" }.into(), s);
+        range_check(
+            "--delay",
+            f64::from(delay),
+            0.0,
+            crate::analysis::loop_model::MAX_MEASUREMENT_DELAY as f64,
+            false,
+            "0..=8 samples",
+        )?;
+        let delay_text = match delay {
+            0 => "none".to_string(),
+            1 => "one sample".to_string(),
+            d => format!("{d} samples"),
+        };
+        note("delay", delay_text, s);
         let (noise, s) = pick(
             "noise",
             self.noise,
@@ -371,8 +395,13 @@ impl AxisRequest {
         if self.speed.is_some() && plant.is_none() {
             return Err(RequestError::usage("--speed: needs --plant"));
         }
-        let (forcings, left_out) =
-            self.forcings(plant.as_ref(), trajectory.as_ref(), &file, &mut note)?;
+        let (forcings, left_out) = self.forcings(
+            plant.as_ref(),
+            per_model_mass,
+            trajectory.as_ref(),
+            &file,
+            &mut note,
+        )?;
         let axis = AxisLoop {
             order,
             bandwidth,
@@ -381,7 +410,7 @@ impl AxisRequest {
             damping,
             eps,
             lag: (lag > 0.0).then_some(lag),
-            measurement_delay: delay,
+            measurement_delay: delay as usize,
             kp,
             kd,
             controller: self.controller,
@@ -405,6 +434,7 @@ impl AxisRequest {
     fn forcings(
         &self,
         plant: Option<&AxisParams>,
+        per_model_mass: f64,
         trajectory: Option<&Tabulated>,
         file: &str,
         note: &mut dyn FnMut(&str, String, String),
@@ -462,7 +492,7 @@ impl AxisRequest {
             analysed_frequency(&format!("disturbance.sinusoid[{i}] frequency (2 pi f)"), w)?;
             out.push(Forcing {
                 label: format!("disturbance.sinusoid[{i}] at {} Hz", num(s.frequency)),
-                force: s.amplitude.abs(),
+                force: s.amplitude.abs() * per_model_mass,
                 band: Band::At(w),
             });
         }
@@ -506,7 +536,7 @@ impl AxisRequest {
                 )?;
                 out.push(Forcing {
                     label: format!("disturbance.ripple[{i}], period {} m", num(r.period)),
-                    force: r.amplitude.abs(),
+                    force: r.amplitude.abs() * per_model_mass,
                     band: if self.speed.is_some() {
                         Band::At(w)
                     } else {
@@ -531,6 +561,13 @@ impl AxisRequest {
                 "disturbance.coulomb (nonlinear; `geso simulate --plant` has it)".to_string(),
             );
         }
+        if !d.gain_ripple.is_empty() {
+            let spread: f64 = d.gain_ripple.iter().map(|g| g.amplitude.abs()).sum();
+            left_out.push(format!(
+                "disturbance.gain_ripple (the motor's gain over position, within 1 +- {}: eps moves along the travel; keep the eps range around it, as `geso tune` does; `geso simulate --plant` has it)",
+                num(spread)
+            ));
+        }
         if p.sensor.resolution > 0.0 {
             left_out.push(format!(
                 "sensor.resolution {} m (quantization; about {:.2e} m of white noise while moving, `geso simulate --plant` has it)",
@@ -541,9 +578,14 @@ impl AxisRequest {
         if p.force_limit.is_finite() {
             left_out.push(format!("force_limit {} N (saturation)", num(p.force_limit)));
         }
+        let scaled = if per_model_mass != 1.0 && !out.is_empty() {
+            format!(" (forces x M / mass = {})", num(per_model_mass))
+        } else {
+            String::new()
+        };
         note(
             "forcing",
-            format!("{} sinusoidal terms", out.len()),
+            format!("{} sinusoidal terms{scaled}", out.len()),
             file.to_string(),
         );
         Ok((out, left_out))

@@ -492,24 +492,37 @@ pub fn linear_verdict(
     if cfg.observer != crate::observers::ObserverKind::Discrete {
         return None;
     }
+    let cl = linear_loop(plant, cfg, poles, controller).sampled().ok()?;
+    crate::analysis::eps_range::stable_range(&cl)
+        .ok()
+        .map(|r| r.nominal_stable)
+}
+
+/// The linear loop model of a run of `cfg` around the plant file's axis `plant` with
+/// `controller` and the discrete observer (`poles` from a design file, else `cfg`'s order
+/// and bandwidth): the plant's nominal mass, eps, damping, lag and sensor delay.
+pub fn linear_loop(
+    plant: &crate::plant::single_axis::AxisParams,
+    cfg: &ClosedLoopConfig,
+    poles: Option<&observer_design::PoleSet>,
+    controller: ControllerKind,
+) -> crate::analysis::loop_model::AxisLoop {
     let nominal = plant.nominal_mass.unwrap_or(plant.mass);
-    let axis = crate::analysis::loop_model::AxisLoop {
+    crate::analysis::loop_model::AxisLoop {
         order: cfg.order,
         bandwidth: poles.map_or(cfg.bandwidth, |p| p.max_modulus()),
         poles: poles.cloned(),
         mass: nominal,
-        damping: plant.damping,
+        // the loop model's plant is `M q'' = eps u - D q'` with the nominal `M`: the file's
+        // damping (of the true mass) times `eps = M / mass`
+        damping: plant.damping * nominal / plant.mass,
         eps: nominal / plant.mass,
         lag: (plant.lag > 0.0).then_some(plant.lag),
-        measurement_delay: plant.sensor.delay,
+        measurement_delay: plant.sensor.delay as usize,
         kp: cfg.law.kp[0],
         kd: cfg.law.kd[0],
         controller,
         compensation: cfg.compensation,
         sample_time: cfg.sample_time,
-    };
-    let cl = axis.sampled().ok()?;
-    crate::analysis::eps_range::stable_range(&cl)
-        .ok()
-        .map(|r| r.nominal_stable)
+    }
 }

@@ -29,6 +29,78 @@ fn linear_stage_with(eps: f64, lag: bool, delay: bool) -> ClosedLoopConfig {
     }
 }
 
+/// A plant file's axis (2 kg, the controller assuming 1.8, 5 N s/m, a 0.1 ms current lag,
+/// a 1e-12 m sensor, no disturbance) with its sensor `delay` samples late, a 20 mm move:
+/// the sampled run's tracking error against the linear model's (its chain of `delay`
+/// registers), sample by sample.
+#[test]
+fn the_linear_model_reproduces_a_users_axis_for_every_sensor_delay() {
+    use geso::plant::single_axis::SingleAxis;
+    use geso::sampled_loop::{linear_loop, run_plant};
+    use stage_model::trajectory::{PointToPoint, Trajectory};
+    let mv = PointToPoint {
+        from: [0.0; 3],
+        to: [0.02, 0.0, 0.0],
+        start: 0.05,
+        duration: 0.3,
+    };
+    let mut last_rms = 0.0;
+    for delay in 0..=8 {
+        let text = format!(
+            "mass = 2.0\nnominal_mass = 1.8\ndamping = 5.0\nforce_limit = 1e6\nlag = 1e-4\n[sensor]\nresolution = 1e-12\ndelay = {delay}\n"
+        );
+        let mut axis = SingleAxis::from_toml(&text).unwrap();
+        let params = axis.params().clone();
+        // RK4 at 32 steps per sample (the lag is one sample): its error on the 20 mm move,
+        // (h / lag)^4 / 2880 of the lag's transient, stays below 1e-13 m
+        let cfg = ClosedLoopConfig {
+            duration: Some(0.5),
+            substeps: 32,
+            ..ClosedLoopConfig::default()
+        };
+        let mut sim = Vec::new();
+        run_plant(&mut axis, &mv, &cfg, |s| {
+            sim.push((s.t, s.q[0] - s.q_ref[0]))
+        })
+        .unwrap();
+        let model = linear_loop(&params, &cfg, None, cfg.controller);
+        assert_eq!(model.measurement_delay, delay);
+        let inputs: Vec<[f64; 5]> = sim
+            .iter()
+            .map(|&(t, _)| {
+                let r = mv.motion(t);
+                let ff = mv.motion(t + cfg.feedforward_lead)[2][0];
+                [r[0][0], r[1][0], ff, 0.0, 0.0]
+            })
+            .collect();
+        let lin = model.sampled().unwrap().simulate(&inputs);
+        let rms = |e: &dyn Fn(usize) -> f64| {
+            (sim.iter()
+                .enumerate()
+                .map(|(k, _)| e(k).powi(2))
+                .sum::<f64>()
+                / sim.len() as f64)
+                .sqrt()
+        };
+        let (rms_sim, rms_lin) = (rms(&|k| sim[k].1), rms(&|k| lin[k][0]));
+        let worst = rms(&|k| sim[k].1 - lin[k][0]);
+        println!(
+            "delay {delay}: RMS error simulator {rms_sim:.6e} m, linear model {rms_lin:.6e} m, RMS difference {worst:.1e} m"
+        );
+        // the difference is the sensor's rounding to 1e-12 m (RMS 2.9e-13 m, fed back
+        // through the loop; measured 8.7e-14 m at delay 0, 5.4e-13 m at 7) and RK4's: one
+        // step of the sensor plus 1e-6 of the error (the stage's bound) holds it (8 samples:
+        // 3.1e-11 m, 5.6e-7 of the error, the loop's least damped mode ringing longer)
+        assert!(
+            worst <= 1e-12 + 1e-6 * rms_sim,
+            "delay {delay}: {worst:e} vs {rms_sim:e}"
+        );
+        // each sample of delay costs tracking: the error grows with it
+        assert!(rms_sim > last_rms, "delay {delay}");
+        last_rms = rms_sim;
+    }
+}
+
 #[test]
 fn the_linear_model_reproduces_the_simulator() {
     // With every nonlinear disturbance off (the damping stays), an ideal motor and a
@@ -47,7 +119,7 @@ fn the_linear_model_reproduces_the_simulator() {
         let mut axis = AxisLoop::paper(eps, None).unwrap();
         axis.damping = cfg.params.mover.damping[1];
         axis.lag = lag.then_some(cfg.params.disturbances.current_lag.time_constant);
-        axis.measurement_delay = delay;
+        axis.measurement_delay = usize::from(delay);
         let model = axis.sampled().unwrap();
         let (traj, _) = cfg.scenario.trajectory();
         let inputs: Vec<[f64; 5]> = sim

@@ -3,7 +3,7 @@
 //! (`eps_scan::scan_range`), on random loops drawn log-uniformly over every documented
 //! range of `geso analyze`: order 1..=12, T in [1e-7, 1e-2] s, w_o in [1e-3, 1e6] rad/s
 //! with w_o T <= 10, M in [1e-6, 1e6], D in {0} u [1e-6, 1e6], lag in {0} u [1e-300, 1] s,
-//! the one-sample sensor delay, both compensations, both controllers, kp in [1e-6, 1e12],
+//! a sensor delay of 0..=8 samples, both compensations, both controllers, kp in [1e-6, 1e12],
 //! kd in [1e-6, 1e6], eps in [1e-3, 1e3]; the sampled and the continuous loop of each.
 //!
 //! `cargo test -p geso-lib --test eps_methods` runs 40 loops; the full sweep of 400 is
@@ -45,7 +45,12 @@ pub fn random_loop(rng: &mut Xoshiro256PlusPlus) -> AxisLoop {
         },
         eps: log_uniform(rng, 1e-3, 1e3),
         lag,
-        measurement_delay: rng.random_range(0..2) == 0,
+        // none, one sample, or up to a plant file's 8
+        measurement_delay: match rng.random_range(0..4) {
+            0 | 1 => 0,
+            2 => 1,
+            _ => rng.random_range(2..=8),
+        },
         kp: log_uniform(rng, 1e-6, 1e12),
         kd: log_uniform(rng, 1e-6, 1e6),
         controller: if rng.random_range(0..4) == 0 {
@@ -308,7 +313,11 @@ fn the_hessenberg_loop_gain_is_the_factorized_one() {
     // the fast evaluation of L(w) against faer's LU of (z I - A_0), where the margins are
     // read (|L| in [1e-3, 1e3]); the fast one works in the shifted form (z - 1, A_0 - I),
     // the LU on z I - A_0 loses about u / |z - 1| to the cancellation near z = 1 (the
-    // integrator's pole): 1.5e-9 relative at w T = 4e-6
+    // integrator's pole): 1.5e-9 relative at w T = 4e-6. Over 400 of these loops the two
+    // differ by at most 2.4e-8 (no delay, w T = 5.5e-6) and 2.0e-8 with 8 registers of
+    // sensor delay (w T = 2e-3, where the LU agrees with the delay-free loop times z^-8 to
+    // 1e-11: the Hessenberg form's share); 5e-8 bounds both, far below the 7 digits a
+    // margin is printed with
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
     for _ in 0..20 {
         let axis = engineering_loop(&mut rng);
@@ -322,7 +331,7 @@ fn the_hessenberg_loop_gain_is_the_factorized_one() {
                     continue;
                 }
                 assert!(
-                    (a - b).norm() <= 1e-8 * b.norm(),
+                    (a - b).norm() <= 5e-8 * b.norm(),
                     "{axis:?} at {w}: {a} against {b}"
                 );
             }

@@ -44,7 +44,16 @@ fn record(
     controller: ControllerKind,
     seed: u64,
 ) -> Record {
-    let mut params = truth();
+    record_of(truth(), reference, controller, seed)
+}
+
+/// [`record`] of the axis `params`.
+fn record_of(
+    mut params: AxisParams,
+    reference: &stage_model::tabulated::Tabulated,
+    controller: ControllerKind,
+    seed: u64,
+) -> Record {
     params.sensor.seed = seed;
     let axis = SingleAxis::new(params).unwrap();
     let cfg = ClosedLoopConfig {
@@ -111,13 +120,72 @@ fn closed_loop_data_under_both_controllers_give_the_axis_back() {
         let id = identify(&record(&r, controller, 11), &options()).unwrap();
         check(&id, &format!("{controller:?}"));
         let plant = id.to_plant("x", Some(80.0)).unwrap();
-        assert!(plant.sensor.delay);
+        assert_eq!(plant.sensor.delay, 1);
         let text = toml::to_string(&plant).unwrap();
         let back = SingleAxis::from_toml(&text).unwrap();
         assert_eq!(back.params(), &plant, "the written plant file reads back");
         let iv = plant.identified.unwrap();
         assert!(iv.mass[0] < 2.5 && 2.5 < iv.mass[1]);
     }
+}
+
+/// A sensor three samples late (a fieldbus between encoder and controller): found exactly,
+/// written to the plant file as `delay = 3`, which reads back and simulates it.
+#[test]
+fn a_delay_of_several_samples_is_found_and_written() {
+    let r = reference(2.0);
+    let mut params = truth();
+    params.sensor.delay = 3;
+    let id = identify(&record_of(params, &r, ControllerKind::Geso, 5), &options()).unwrap();
+    assert_eq!(id.fit.delay, 3, "{:?}", id.fit.delay_j);
+    let plant = id.to_plant("x", Some(80.0)).unwrap();
+    assert_eq!(plant.sensor.delay, 3);
+    let text = toml::to_string(&plant).unwrap();
+    assert!(text.contains("delay = 3"), "{text}");
+    assert_eq!(SingleAxis::from_toml(&text).unwrap().params(), &plant);
+    assert!(
+        id.estimate("mass").unwrap().holds(2.5),
+        "{:?}",
+        id.estimate("mass")
+    );
+}
+
+/// A motor whose gain varies by 1 % over the 8 mm pitch (`disturbance.gain_ripple`): the fit
+/// with `gain_harmonics` finds its amplitude and phase, and the plant file it writes holds
+/// the term, which reads back.
+#[test]
+fn a_gain_ripple_is_found_and_written() {
+    use geso::plant::single_axis::Ripple;
+    let r = reference(2.0);
+    let mut params = truth();
+    params.disturbance.gain_ripple = vec![Ripple {
+        amplitude: 0.01,
+        period: 0.008,
+        phase: 0.4,
+    }];
+    let options = Options {
+        gain_harmonics: 1,
+        ..options()
+    };
+    let id = identify(&record_of(params, &r, ControllerKind::Geso, 7), &options).unwrap();
+    let g = &id.gain_ripple[0];
+    eprintln!("gain ripple {g:?}, mass {:?}", id.estimate("mass"));
+    assert!(g.amplitude.holds(0.01), "{g:?}");
+    // the phase's sd is the amplitude's sd over the amplitude (the sine and cosine
+    // coefficients' sds are about equal): within 3 of them (measured: 0.33 against 0.4,
+    // 0.9 sd)
+    let sd = (g.amplitude.high - g.amplitude.low) / (2.0 * 1.96) / g.amplitude.value;
+    assert!((g.phase - 0.4).abs() < 3.0 * sd, "{g:?}, phase sd {sd}");
+    assert!(id.estimate("mass").unwrap().holds(2.5));
+    let plant = id.to_plant("x", Some(80.0)).unwrap();
+    assert_eq!(plant.disturbance.gain_ripple.len(), 1);
+    assert_eq!(
+        plant.disturbance.gain_ripple[0].amplitude,
+        g.amplitude.value
+    );
+    let text = toml::to_string(&plant).unwrap();
+    assert!(text.contains("[[disturbance.gain_ripple]]"), "{text}");
+    assert_eq!(SingleAxis::from_toml(&text).unwrap().params(), &plant);
 }
 
 /// The fast Monte Carlo: 12 noise seeds, the 95 % intervals of mass, damping and lag must
@@ -165,10 +233,14 @@ fn coverage_over_100_seeds() {
     for (name, c) in &covered {
         println!("{name}: the 95 % interval holds the truth in {c} of {runs} runs");
     }
-    // too narrow an interval is the dangerous side: at least 90; the damping's comes out
-    // conservative (100 of 100: its stated sd is about 1.25 times the spread over seeds)
+    // measured: mass 92, damping 99, lag 95, the delay exact in 100 (the damping's 100 of
+    // 100 with Parzen's kernel alone: the flat-top sandwich took out its 1.25x)
     for (name, c) in covered {
-        assert!(c >= 90, "{name}: {c} of {runs}");
+        if name == "delay exact" {
+            assert_eq!(c, runs, "{name}");
+        } else {
+            assert!((90..=99).contains(&c), "{name}: {c} of {runs}");
+        }
     }
 }
 

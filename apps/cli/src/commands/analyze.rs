@@ -271,9 +271,9 @@ fn table(rep: &AnalyzeReport) -> String {
     for (name, (x, y)) in rows {
         s.push_str(&format!("| {name} | {x} | {y} |\n"));
     }
-    if a.measurement_delay {
+    if a.measurement_delay > 0 {
         s.push_str(
-            "\nnote: the continuous-time loop has no --delay (a one-sample delay is a sampled-data notion): its column is the loop without it\n",
+            "\nnote: the continuous-time loop has no --delay (a delay of whole samples is a sampled-data notion): its column is the loop without it\n",
         );
     }
     if let Some(n) = &rep.sampled.noise {

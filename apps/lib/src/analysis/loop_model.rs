@@ -26,8 +26,9 @@
 //!
 //! with outputs the tracking error `e = q - q^r`, the position `q` and the force `u`.
 //!
-//! With `measurement_delay` the sensor's value is one sample old (`y[k] = q[k-1]`, a
-//! register in the plant state), as the stage's `sensor.delay` makes it.
+//! With `measurement_delay = d` the sensor's value is `d` samples old (`y[k] = q[k-d]`, a
+//! chain of `d` registers in the plant state), as a plant file's `sensor.delay` makes it
+//! (the stage's `sensor.delay` is one sample).
 //!
 //! **The continuous-time loop of the paper** is the same with observer (7),
 //! `eta^' = A_e eta^ + B_e u + L (y - eta^_1)` (the continuous gains of the same poles), law
@@ -88,6 +89,9 @@ impl From<DiscretizeError> for LoopError {
 /// the model ([`AxisLoop::modelled_lag`]).
 pub const NEGLIGIBLE_LAG: f64 = 1e-7;
 
+/// The longest sensor delay the loop models (samples): a plant file's `sensor.delay` range.
+pub const MAX_MEASUREMENT_DELAY: usize = 8;
+
 /// One axis of the loop: plant, observer design and law.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AxisLoop {
@@ -105,9 +109,9 @@ pub struct AxisLoop {
     pub eps: f64,
     /// current-loop time constant `tau_i` (s), `None` = no lag
     pub lag: Option<f64>,
-    /// the sensor delivers the position one sample late (`y[k] = q[k-1]`; sampled loop
-    /// only)
-    pub measurement_delay: bool,
+    /// the samples the sensor delivers the position late (`y[k] = q[k-d]`; sampled loop
+    /// only), 0..=[`MAX_MEASUREMENT_DELAY`]
+    pub measurement_delay: usize,
     /// `k_p` (1/s^2)
     pub kp: f64,
     /// `k_d` (1/s)
@@ -179,7 +183,7 @@ impl AxisLoop {
             damping: 2.0,
             eps,
             lag,
-            measurement_delay: false,
+            measurement_delay: 0,
             kp: w0 * w0,
             kd: 2.0 * 0.7 * w0,
             controller: ControllerKind::Geso,
@@ -224,6 +228,13 @@ impl AxisLoop {
             if !(tau.is_finite() && tau > 0.0 && tau <= 1.0) {
                 return bad("lag", tau, "must be in (0, 1] s");
             }
+        }
+        if self.measurement_delay > MAX_MEASUREMENT_DELAY {
+            return bad(
+                "measurement_delay",
+                self.measurement_delay as f64,
+                "must be in 0..=8 samples",
+            );
         }
         Ok(())
     }
@@ -324,9 +335,11 @@ impl AxisLoop {
         let lc = axis_discrete(&poles, t)?.gains;
         let (ap, bu, bd) = self.plant();
         let (phi_p_shift, gam_u, gam_d) = zoh(&ap, &bu, &bd, t);
-        // the measured state: q, or with the delay a register holding q[k-1]
-        let np = ap.nrows() + usize::from(self.measurement_delay);
-        let meas = if self.measurement_delay { np - 1 } else { 0 };
+        // the measured state: q, or with the delay the last of the registers holding
+        // q[k-1], .., q[k-d]
+        let delay = self.measurement_delay;
+        let np = ap.nrows() + delay;
+        let meas = if delay > 0 { np - 1 } else { 0 };
         // observer: Phi, Gamma of the chain with model gain 1 / M
         let phi = observer_design::discrete::chain_phi(n, t);
         let mut gamma = vec![0.0; n];
@@ -378,10 +391,11 @@ impl AxisLoop {
             b_eps[(i, 0)] = gam_u[(i, 0)];
             b[(i, 4)] = gam_d[(i, 0)];
         }
-        if self.measurement_delay {
-            // register[k+1] = q[k]
-            shift[(meas, 0)] = 1.0;
-            shift[(meas, meas)] = -1.0;
+        for r in 0..delay {
+            // register_0[k+1] = q[k], register_r[k+1] = register_(r-1)[k]
+            let row = ap.nrows() + r;
+            shift[(row, if r == 0 { 0 } else { row - 1 })] = 1.0;
+            shift[(row, row)] = -1.0;
         }
         // eta-[k+1] = Phi (H z + h w) + Gamma (k_row z + g w)
         for i in 0..n {

@@ -84,8 +84,8 @@ pub struct AxisSpec {
     pub eps: f64,
     /// s, 0 = none
     pub lag: f64,
-    /// one-sample measurement delay (sampled loop)
-    pub measurement_delay: bool,
+    /// the sensor delay (samples; sampled loop)
+    pub measurement_delay: usize,
     /// 1/s^2
     pub kp: f64,
     /// 1/s

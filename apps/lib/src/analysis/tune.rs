@@ -258,19 +258,29 @@ pub const IDENTIFIED_SAFETY: f64 = 3.0;
 /// The eps range of an identified plant file: with the model's mass `model` (kg), the
 /// identified estimate `mass` and its interval `[lo, hi]`, the true mass is taken in
 /// `[mass - s (mass - lo), mass + s (hi - mass)]` (`s` = [`IDENTIFIED_SAFETY`]) and eps =
-/// model / true mass; the range is widened to hold 1 (the model's own gain), rounded
-/// outward to 4 significant digits and clipped to `--eps-range`'s limits, `[1e-3, 1e3]`.
+/// model / true mass; a gain ripple of `sum |g_k| = spread` (the plant file's
+/// `disturbance.gain_ripple`) moves the gain along the travel by up to `1 +- spread`, which
+/// widens the range by that factor on each side. The range is widened to hold 1 (the model's
+/// own gain), rounded outward to 4 significant digits and clipped to `--eps-range`'s limits,
+/// `[1e-3, 1e3]`.
 ///
 /// ```
 /// use geso::analysis::tune::identified_eps_range;
 /// // 2.5 kg within [2.49, 2.51]: the true mass in [2.47, 2.53], eps in
 /// // [2.5 / 2.53, 2.5 / 2.47] = [0.98814.., 1.01214..]
-/// assert_eq!(identified_eps_range(2.5, 2.5, [2.49, 2.51]), [0.9881, 1.013]);
+/// assert_eq!(identified_eps_range(2.5, 2.5, [2.49, 2.51], 0.0), [0.9881, 1.013]);
+/// // with a gain ripple of +-0.5 %: [0.98814.. x 0.995, 1.01214.. x 1.005]
+/// assert_eq!(identified_eps_range(2.5, 2.5, [2.49, 2.51], 0.005), [0.9832, 1.018]);
 /// ```
-pub fn identified_eps_range(model: f64, mass: f64, [lo, hi]: [f64; 2]) -> [f64; 2] {
+pub fn identified_eps_range(model: f64, mass: f64, [lo, hi]: [f64; 2], spread: f64) -> [f64; 2] {
     let light = mass - IDENTIFIED_SAFETY * (mass - lo).max(0.0);
     let heavy = mass + IDENTIFIED_SAFETY * (hi - mass).max(0.0);
-    let high = if light > 0.0 { model / light } else { 1e3 };
+    let spread = spread.clamp(0.0, 1.0);
+    let high = if light > 0.0 {
+        model / light * (1.0 + spread)
+    } else {
+        1e3
+    };
     // 4 significant digits, rounded away from 1 (the range only grows)
     let round = |x: f64, up: bool| {
         let scale = 10f64.powi(3 - x.log10().floor() as i32);
@@ -278,7 +288,7 @@ pub fn identified_eps_range(model: f64, mass: f64, [lo, hi]: [f64; 2]) -> [f64; 
         (if up { y.ceil() } else { y.floor() }) / scale
     };
     [
-        round((model / heavy).clamp(1e-3, 1.0), false).clamp(1e-3, 1.0),
+        round((model / heavy * (1.0 - spread)).clamp(1e-3, 1.0), false).clamp(1e-3, 1.0),
         round(high.clamp(1.0, 1e3), true).clamp(1.0, 1e3),
     ]
 }
@@ -380,19 +390,36 @@ pub fn tune_axis(req: &AxisRequest, opts: &TuneOptions) -> Result<TuneOutcome, R
                 )))
             }
         },
-        (None, Some((plant, id))) => (
-            identified_eps_range(base.mass, plant.params.mass, id.mass),
-            format!(
-                "{}: the model's mass {} kg over identified.mass [{}, {}] kg ({} % interval) widened {}x about the estimate {} kg",
-                plant.label,
-                super::eps_range::sig7(base.mass),
-                super::eps_range::sig7(id.mass[0]),
-                super::eps_range::sig7(id.mass[1]),
-                num(100.0 * id.confidence),
-                num(IDENTIFIED_SAFETY),
-                super::eps_range::sig7(plant.params.mass)
-            ),
-        ),
+        (None, Some((plant, id))) => {
+            let spread: f64 = plant
+                .params
+                .disturbance
+                .gain_ripple
+                .iter()
+                .map(|g| g.amplitude.abs())
+                .sum();
+            let ripple = if spread > 0.0 {
+                format!(
+                    ", times 1 +- {} for the gain ripple along the travel (disturbance.gain_ripple)",
+                    num(spread)
+                )
+            } else {
+                String::new()
+            };
+            (
+                identified_eps_range(base.mass, plant.params.mass, id.mass, spread),
+                format!(
+                    "{}: the model's mass {} kg over identified.mass [{}, {}] kg ({} % interval) widened {}x about the estimate {} kg{ripple}",
+                    plant.label,
+                    super::eps_range::sig7(base.mass),
+                    super::eps_range::sig7(id.mass[0]),
+                    super::eps_range::sig7(id.mass[1]),
+                    num(100.0 * id.confidence),
+                    num(IDENTIFIED_SAFETY),
+                    super::eps_range::sig7(plant.params.mass)
+                ),
+            )
+        }
         (None, None) => (DEFAULT_EPS_RANGE, "default".to_string()),
     };
     sources.insert(

@@ -8,7 +8,10 @@
 //!    then the lag that minimizes Hansen's `J = R g' S^-1 g` (golden section on the grid's
 //!    best bracket) with the other unknowns in closed form.
 //! 3. The covariance of (theta, lag) from `(G' S^-1 G)^-1 / R`, `G` the moments' Jacobian
-//!    (the lag's column by a central difference); the lag's interval is the profile
+//!    (the lag's column by a central difference), as the sandwich
+//!    `(G' W G)^-1 G' W S_flat W G (G' W G)^-1 / R` with `W = S^-1` Parzen's and `S_flat`
+//!    the flat-top kernel's estimate where its variances are positive
+//!    ([`gmm::long_run_covariance`] says why); the lag's interval is the profile
 //!    `{tau : J(tau) - J(tau_hat) <= z^2}`, which stays honest at the boundary `tau = 0`.
 
 use super::equation::{self, Instruments, Structure};
@@ -63,8 +66,11 @@ pub struct Fit {
     pub instruments: Instruments,
     /// Hansen's J at the estimate, its degrees of freedom and its p-value
     pub j: (f64, usize, f64),
-    /// the long-run covariance's bandwidth (samples, Parzen kernel)
+    /// the long-run covariance's bandwidth (samples)
     pub bandwidth: usize,
+    /// whether the intervals are the flat-top kernel's sandwich (else Parzen's, where the
+    /// sandwich is not positive)
+    pub flat_top: bool,
     /// the residual force: RMS (N) and the share of the force's variance explained
     pub residual_rms: f64,
     /// `1 - var(residual) / var(force)`
@@ -236,8 +242,9 @@ pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, Identify
     let t1 = target(rec, s, &z, tau1);
     let (theta1, _) = gmm::solve(&d.zphi, &t1.zf, &w1).expect("solved in the search");
     let e1 = residual(&t1, d, &theta1);
-    let (lrc, bandwidth) = gmm::long_run_covariance(&z, &e1);
-    let w2 = gmm::inverse_spd(&lrc).ok_or_else(|| {
+    let long_run = gmm::long_run_covariance(&z, &e1);
+    let bandwidth = long_run.bandwidth;
+    let w2 = gmm::inverse_spd(&long_run.parzen).ok_or_else(|| {
         IdentifyError::NotIdentifiable("the moments' covariance is singular: the residual vanishes (noise-free data with nothing unmodelled?)".into())
     })?;
     let hansen = |tg: &Target, d: &Delay| -> f64 {
@@ -261,12 +268,18 @@ pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, Identify
     g.view_mut((0, 0), (z.len(), k)).copy_from(&(-&d.zphi));
     g.set_column(k, &dzf);
     let info = g.transpose() * &w2 * &g;
-    let cov_scaled = gmm::inverse_spd(&info).ok_or_else(|| {
+    let info_inverse = gmm::inverse_spd(&info).ok_or_else(|| {
         IdentifyError::NotIdentifiable(format!(
             "the lag cannot be told apart from the other unknowns ({}): excite the axis at higher frequencies",
             names.join(", ")
         ))
-    })? / rows as f64;
+    })?;
+    // the sandwich with the flat top's long-run covariance (the weight stays Parzen's):
+    // `(G' W G)^-1 G' W S_flat W G (G' W G)^-1`, where every variance it gives is positive
+    let wg = &w2 * &g;
+    let sandwich = &info_inverse * (wg.transpose() * &long_run.flat_top * &wg) * &info_inverse;
+    let flat_top = (0..k + 1).all(|i| sandwich[(i, i)] > 0.0);
+    let cov_scaled = if flat_top { sandwich } else { info_inverse } / rows as f64;
     // the regressors were scaled to unit RMS; the lag was not
     let unscale = DVector::from_iterator(k + 1, d.scale.iter().copied().chain([1.0]));
     let covariance = DMatrix::from_fn(k + 1, k + 1, |i, jj| {
@@ -328,6 +341,7 @@ pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, Identify
         instruments,
         j: (j, dof, gmm::chi_square_survival(j, dof)),
         bandwidth,
+        flat_top,
         residual_rms: (gmm::dot(&e, &e) / rows as f64).sqrt(),
         explained: if var_f > 0.0 {
             1.0 - var_e / var_f

@@ -1,6 +1,6 @@
 //! Linear instrumental-variable estimation (the generalized method of moments) and what
-//! its intervals need: the long-run covariance of the moments (Parzen's kernel with
-//! Andrews' bandwidth), the normal and chi-square quantiles.
+//! its intervals need: the long-run covariance of the moments (Parzen's and a flat-top
+//! kernel with Andrews' bandwidth), the normal and chi-square quantiles.
 //!
 //! With the target `F`, regressors `Phi` (R x K) and instruments `Z` (R x L, L > K), the
 //! moments `g(theta) = Z' (F - Phi theta) / R` vanish in expectation at the truth. For a
@@ -64,17 +64,21 @@ pub fn inverse_spd(m: &DMatrix<f64>) -> Option<DMatrix<f64>> {
 }
 
 /// The long-run covariance of the moment series `h_j = z_j e_j` (columns of `z`, times
-/// `e`): Parzen-weighted autocovariances up to the bandwidth, at least [`MIN_BANDWIDTH`] and
-/// otherwise Andrews' AR(1) plug-in rule for the Parzen kernel (`2.6614 (alpha R)^(1/5)`);
-/// returns `(S, bandwidth)`.
+/// `e`), from the autocovariances up to the bandwidth (at least [`MIN_BANDWIDTH`], otherwise
+/// Andrews' AR(1) plug-in rule for the Parzen kernel, `2.6614 (alpha R)^(1/5)`), weighted
+/// by two kernels: Parzen's (positive definite: the GMM weight) and the flat-top
+/// (trapezoidal) kernel of Politis and Romano, `w(x) = 1` for `x <= 1/2`, `2 (1 - x)` up to 1
+/// (not always positive definite: the intervals' sandwich, [`super::fit`]).
 ///
-/// Why Parzen and a floor: sensor noise enters the equation twice differenced,
-/// `n_(k+1) - 2 n_k + n_(k-1)`, whose autocovariances `6, -4, 1` sum to zero, so a smooth
-/// instrument's moment has almost no long-run variance from it. A kernel's weights `w_l`
-/// leave `6 - 8 w_1 + 2 w_2` of it behind: Bartlett's `1 - l / (B + 1)` leaves `4 / (B + 1)`
-/// (the damping's interval came out twice too wide: 100 of 100 runs covered), Parzen's
-/// `1 - 6 (l / B)^2 + ..` cancels to second order (`4e-4` at `B = 50`).
-pub fn long_run_covariance(z: &[Vec<f64>], e: &[f64]) -> (DMatrix<f64>, usize) {
+/// Why two: sensor noise enters the equation differenced, `n_(k+1) - 2 n_k + n_(k-1)`
+/// through the inertia (autocovariances `6, -4, 1`) and `n_(k+1) - n_(k-1)` through the
+/// damper (`2, 0, -1`), both summing to zero, so a smooth instrument's moment has almost no
+/// long-run variance from them. A kernel's weights `w_l < 1` at the first lags leave some
+/// behind: Bartlett's `1 - l / (B + 1)` leaves `4 / (B + 1)` of the inertia's (the damping's
+/// interval came out twice too wide: 100 of 100 runs covered), Parzen's `1 - 6 (l / B)^2`
+/// cancels the inertia's to second order but leaves `12 / B^2` of the damper's; the flat top
+/// weighs the first `B / 2` lags by exactly 1 and leaves none.
+pub fn long_run_covariance(z: &[Vec<f64>], e: &[f64]) -> LongRun {
     let l = z.len();
     let r = e.len();
     let h: Vec<Vec<f64>> = z
@@ -101,31 +105,39 @@ pub fn long_run_covariance(z: &[Vec<f64>], e: &[f64]) -> (DMatrix<f64>, usize) {
     let alpha = if den > 0.0 { num / den } else { 0.0 };
     let rule = (2.6614 * (alpha * r as f64).powf(0.2)).ceil() as usize;
     let bandwidth = rule.max(MIN_BANDWIDTH).min((r / 10).max(1));
-    let parzen = |x: f64| {
-        if x <= 0.5 {
-            1.0 - 6.0 * x * x + 6.0 * x * x * x
-        } else if x <= 1.0 {
-            2.0 * (1.0 - x).powi(3)
-        } else {
-            0.0
-        }
-    };
-    let mut s = DMatrix::zeros(l, l);
+    let mut parzen = DMatrix::zeros(l, l);
+    let mut flat_top = DMatrix::zeros(l, l);
     for lag in 0..=bandwidth {
-        let w = parzen(lag as f64 / bandwidth as f64);
-        for i in 0..l {
-            for j in 0..l {
-                let g: f64 = (lag..r).map(|k| h[i][k] * h[j][k - lag]).sum::<f64>() / r as f64;
-                if lag == 0 {
-                    s[(i, j)] += g;
-                } else {
-                    s[(i, j)] += w * g;
-                    s[(j, i)] += w * g;
-                }
-            }
-        }
+        let x = lag as f64 / bandwidth as f64;
+        let wp = if x <= 0.5 {
+            1.0 - 6.0 * x * x + 6.0 * x * x * x
+        } else {
+            2.0 * (1.0 - x).powi(3)
+        };
+        let wf = if x <= 0.5 { 1.0 } else { 2.0 * (1.0 - x) };
+        let g = DMatrix::from_fn(l, l, |i, j| {
+            (lag..r).map(|k| h[i][k] * h[j][k - lag]).sum::<f64>() / r as f64
+        });
+        let g = if lag == 0 { g } else { &g + g.transpose() };
+        parzen += &g * wp;
+        flat_top += g * wf;
     }
-    (s, bandwidth)
+    LongRun {
+        parzen,
+        flat_top,
+        bandwidth,
+    }
+}
+
+/// The moments' long-run covariance by two kernels ([`long_run_covariance`]).
+#[derive(Clone, Debug)]
+pub struct LongRun {
+    /// Parzen's: positive definite
+    pub parzen: DMatrix<f64>,
+    /// the flat top's: without the noise's bias, not always positive definite
+    pub flat_top: DMatrix<f64>,
+    /// the bandwidth (samples)
+    pub bandwidth: usize,
 }
 
 /// The standard normal quantile (Acklam's rational approximation, relative error below

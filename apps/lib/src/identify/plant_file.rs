@@ -25,6 +25,18 @@ pub fn check_force_limit(force_limit: Option<f64>) -> Result<(), IdentifyError> 
     }
 }
 
+/// The plant file's terms of fitted harmonics.
+fn terms(harmonics: &[super::Harmonic]) -> Vec<Ripple> {
+    harmonics
+        .iter()
+        .map(|h| Ripple {
+            amplitude: h.amplitude.value,
+            period: h.period,
+            phase: h.phase,
+        })
+        .collect()
+}
+
 impl Identification {
     /// The plant file of the identified axis named `name`, with `force_limit` (N) or, when
     /// `None`, the largest force of the record. Estimates outside a key's range (a negative
@@ -35,12 +47,6 @@ impl Identification {
         force_limit: Option<f64>,
     ) -> Result<AxisParams, IdentifyError> {
         let fit = &self.fit;
-        if fit.delay > 1 {
-            return Err(IdentifyError::NotIdentifiable(format!(
-                "the sensor delay is {} samples; a plant file holds 0 or 1 (sensor.delay)",
-                fit.delay
-            )));
-        }
         let get = |n: &str| self.estimate(n);
         let mass = get("mass").expect("always fitted");
         let damping = get("damping").expect("always fitted");
@@ -58,7 +64,7 @@ impl Identification {
                 resolution: self.sensor.resolution.unwrap_or(1e-12).clamp(1e-12, 1e-3),
                 noise: self.sensor.noise.value.min(1e-3),
                 seed: 1,
-                delay: fit.delay == 1,
+                delay: fit.delay as u32,
             },
             disturbance: Disturbance {
                 constant: constant.value,
@@ -66,15 +72,8 @@ impl Identification {
                 coulomb_velocity: self.options.coulomb_velocity.unwrap_or(1e-3),
                 stiffness: stiffness.value.clamp(-1e6, 1e6),
                 sinusoid: Vec::new(),
-                ripple: self
-                    .ripple
-                    .iter()
-                    .map(|h| Ripple {
-                        amplitude: h.amplitude.value,
-                        period: h.period,
-                        phase: h.phase,
-                    })
-                    .collect(),
+                ripple: terms(&self.ripple),
+                gain_ripple: terms(&self.gain_ripple),
             },
             identified: Some(Identified {
                 method: self.method().to_string(),
@@ -109,20 +108,8 @@ impl Identification {
         let plant = self.to_plant(name, force_limit)?;
         let text = toml::to_string(&plant)
             .map_err(|e| IdentifyError::NotIdentifiable(format!("the plant file: {e}")))?;
-        let gain: String = self
-            .gain_ripple
-            .iter()
-            .map(|h| {
-                format!(
-                    "# the motor's gain ripple (not a plant-file key: the simulated axis leaves it out): {:.4e} of the gain, period {} m, phase {:.4} rad\n",
-                    h.amplitude.value,
-                    observer_design::limits::num(h.period),
-                    h.phase
-                )
-            })
-            .collect();
         Ok(format!(
-            "# identified by `geso identify` from {source}: {}\n# every key: geso::plant::single_axis; the intervals: [identified]\n{gain}{text}",
+            "# identified by `geso identify` from {source}: {}\n# every key: geso::plant::single_axis; the intervals: [identified]\n{text}",
             self.method()
         ))
     }
@@ -208,13 +195,18 @@ impl Identification {
             "the model is not rejected".into()
         };
         s.push_str(&format!(
-            "fit: {} rows; residual force RMS {:.4e} N, {:.2} % of the force's variance explained; Hansen's J = {:.3} with {dof} degrees of freedom, p = {:.3}: {verdict} (long-run covariance: Parzen kernel, bandwidth {} samples)\n",
+            "fit: {} rows; residual force RMS {:.4e} N, {:.2} % of the force's variance explained; Hansen's J = {:.3} with {dof} degrees of freedom, p = {:.3}: {verdict} (long-run covariance: Parzen kernel, bandwidth {} samples; intervals: {})\n",
             f.rows,
             f.residual_rms,
             100.0 * f.explained,
             j,
             p,
-            f.bandwidth
+            f.bandwidth,
+            if f.flat_top {
+                "its sandwich with the flat-top kernel"
+            } else {
+                "Parzen's (the flat-top sandwich was not positive)"
+            }
         ));
         s
     }

@@ -332,7 +332,11 @@ pub fn estimate_eps(
     let resid: Vec<f64> = (0..target.len())
         .map(|j| target[j] - (0..x.len()).map(|i| x[i][j] * theta[i]).sum::<f64>())
         .collect();
-    let (s, bandwidth) = gmm::long_run_covariance(&z, &resid);
+    let gmm::LongRun {
+        parzen: s,
+        bandwidth,
+        ..
+    } = gmm::long_run_covariance(&z, &resid);
     let inv: DMatrix<f64> = lu.try_inverse().ok_or_else(singular)?;
     let rcount = target.len() as f64;
     let cov = &inv * s * inv.transpose() / rcount;

@@ -10,13 +10,19 @@
 //!             - F_c tanh(q' / v_c)                           (Coulomb friction)
 //! ```
 //!
+//! and the motor's gain may vary over position (a Lorentz motor's force ripple proportional
+//! to the command): the force `f` of the current loop acts as
+//! `f (1 + sum g_k sin(2 pi q / p_k + phi_k))`.
+//!
 //! The Coulomb term is regularized over `v_c` (`coulomb_velocity`) so that a fixed-step
 //! integrator is well defined: below `v_c` it acts like a damper of `F_c / v_c`. The
 //! commanded force is clipped to `force_limit` (reported as saturated when it reaches it)
 //! and held over each sample; with a current-loop time constant `lag` the force `u` acting
 //! on the mass follows it as `lag u' = u_cmd - u` (the observer is fed the command, as on a
-//! real drive; over a sample that force is exact, `u_cmd + (u_0 - u_cmd) e^(-s / lag)`). The sensor rounds `q` plus Gaussian noise to its resolution, and with
-//! `sensor.delay` delivers it one sample late. The axis is integrated by RK4 with
+//! real drive; over a sample that force is exact, `u_cmd + (u_0 - u_cmd) e^(-s / lag)`). The
+//! sensor rounds `q` plus Gaussian noise to its resolution, and with `sensor.delay = d`
+//! delivers it `d` samples late (`y_k = q_(k-d)`; the first `d` samples read the first
+//! measurement). The axis is integrated by RK4 with
 //! [`SingleAxis::default_substeps`] steps per sample (at least one step per unit of the
 //! stiffest rate, `h (D + F_c / v_c) / M <= 1` and `h <= lag`). For a rotary axis read
 //! kg m^2, N m, rad for kg, N, m.
@@ -36,7 +42,7 @@
 //! resolution = 1e-8       # m, [1e-12, 1e-3]; default 1e-9
 //! noise = 0.0             # m, standard deviation, [0, 1e-3]; default 0
 //! seed = 1                # noise generator seed; default 1
-//! delay = false           # the position arrives one sample late; default false
+//! delay = 1               # samples the position arrives late, 0..=8 (true = 1, false = 0); default 0
 //!
 //! [disturbance]           # every term defaults to none
 //! constant = 0.5          # N, |.| <= 1e9
@@ -52,6 +58,11 @@
 //! [[disturbance.ripple]]   # at most 16
 //! amplitude = 0.1         # N, |.| <= 1e9
 //! period = 0.02           # m, [1e-6, 10]
+//! phase = 0.0             # rad, |.| <= 1e3; default 0
+//!
+//! [[disturbance.gain_ripple]] # at most 16: the motor's gain over position
+//! amplitude = 0.005       # relative to the gain, |.| <= 0.5
+//! period = 0.016          # m, [1e-6, 10]
 //! phase = 0.0             # rad, |.| <= 1e3; default 0
 //!
 //! [identified]             # written by `geso identify`: the intervals of its estimates
@@ -99,8 +110,37 @@ fn is_zero(v: &f64) -> bool {
     *v == 0.0
 }
 
-fn is_false(v: &bool) -> bool {
-    !*v
+fn is_zero_samples(v: &u32) -> bool {
+    *v == 0
+}
+
+/// The largest sensor delay of a plant file (samples).
+pub const MAX_SENSOR_DELAY: u32 = 8;
+
+/// `sensor.delay`: a whole number of samples, or `true` (1) and `false` (0) as plant files
+/// before integer delays wrote it.
+fn samples_or_bool<'de, D: serde::Deserializer<'de>>(d: D) -> Result<u32, D::Error> {
+    struct Samples;
+    impl serde::de::Visitor<'_> for Samples {
+        type Value = u32;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            write!(
+                f,
+                "a whole number of samples in 0..={MAX_SENSOR_DELAY}, or true (1) or false (0)"
+            )
+        }
+        fn visit_bool<E: serde::de::Error>(self, v: bool) -> Result<u32, E> {
+            Ok(u32::from(v))
+        }
+        fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<u32, E> {
+            u32::try_from(v).map_err(|_| E::invalid_value(serde::de::Unexpected::Signed(v), &self))
+        }
+        fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<u32, E> {
+            u32::try_from(v)
+                .map_err(|_| E::invalid_value(serde::de::Unexpected::Unsigned(v), &self))
+        }
+    }
+    d.deserialize_any(Samples)
 }
 
 fn default_name() -> String {
@@ -120,9 +160,14 @@ pub struct AxisSensor {
     /// noise generator seed
     #[serde(default = "default_seed")]
     pub seed: u64,
-    /// the position arrives one sample late
-    #[serde(default, skip_serializing_if = "is_false")]
-    pub delay: bool,
+    /// the samples the position arrives late, 0..=[`MAX_SENSOR_DELAY`] (`true` reads as 1,
+    /// `false` as 0)
+    #[serde(
+        default,
+        deserialize_with = "samples_or_bool",
+        skip_serializing_if = "is_zero_samples"
+    )]
+    pub delay: u32,
 }
 
 fn default_resolution() -> f64 {
@@ -139,7 +184,7 @@ impl Default for AxisSensor {
             resolution: default_resolution(),
             noise: 0.0,
             seed: default_seed(),
-            delay: false,
+            delay: 0,
         }
     }
 }
@@ -166,6 +211,9 @@ pub struct Disturbance {
     /// position-periodic ripple
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub ripple: Vec<Ripple>,
+    /// the motor's gain over position (amplitudes relative to the gain)
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub gain_ripple: Vec<Ripple>,
 }
 
 fn default_coulomb_velocity() -> f64 {
@@ -181,6 +229,7 @@ impl Default for Disturbance {
             stiffness: 0.0,
             sinusoid: Vec::new(),
             ripple: Vec::new(),
+            gain_ripple: Vec::new(),
         }
     }
 }
@@ -198,7 +247,8 @@ pub struct Sinusoid {
     pub phase: f64,
 }
 
-/// `A sin(2 pi q / p + phi)`.
+/// `A sin(2 pi q / p + phi)` (newtons for `disturbance.ripple`, relative to the motor's gain
+/// for `disturbance.gain_ripple`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Ripple {
@@ -256,7 +306,7 @@ impl AxisParams {
             );
         }
         let within = |v: f64, lo: f64, hi: f64| v.is_finite() && v >= lo && v <= hi;
-        let checks: [(&str, f64, f64, f64, &'static str); 13] = [
+        let checks: [(&str, f64, f64, f64, &'static str); 14] = [
             ("mass", self.mass, 1e-6, 1e6, "must be in [1e-6, 1e6] kg"),
             (
                 "nominal_mass",
@@ -336,11 +386,25 @@ impl AxisParams {
                 MAX_TERMS as f64,
                 "at most 16 terms",
             ),
+            (
+                "disturbance.gain_ripple",
+                self.disturbance.gain_ripple.len() as f64,
+                0.0,
+                MAX_TERMS as f64,
+                "at most 16 terms",
+            ),
         ];
         for (key, v, lo, hi, rule) in checks {
             if !within(v, lo, hi) {
                 return bad(key, num(v), rule);
             }
+        }
+        if self.sensor.delay > MAX_SENSOR_DELAY {
+            return bad(
+                "sensor.delay",
+                self.sensor.delay.to_string(),
+                "must be in 0..=8 samples",
+            );
         }
         if let Some(Err((key, value, rule))) = self.identified.as_ref().map(|i| i.check()) {
             return bad(&key, value, rule);
@@ -365,25 +429,68 @@ impl AxisParams {
                 return bad(&key("phase"), num(s.phase), "must be in [-1e3, 1e3] rad");
             }
         }
-        for (i, r) in self.disturbance.ripple.iter().enumerate() {
-            let key = |k: &str| format!("disturbance.ripple[{i}].{k}");
-            if !within(r.amplitude, -1e9, 1e9) {
-                return bad(
-                    &key("amplitude"),
-                    num(r.amplitude),
-                    "must be in [-1e9, 1e9] N",
-                );
-            }
-            if !within(r.period, 1e-6, 10.0) {
-                return bad(&key("period"), num(r.period), "must be in [1e-6, 10] m");
-            }
-            if !within(r.phase, -1e3, 1e3) {
-                return bad(&key("phase"), num(r.phase), "must be in [-1e3, 1e3] rad");
+        let ripples = [
+            (
+                "ripple",
+                &self.disturbance.ripple,
+                1e9,
+                "must be in [-1e9, 1e9] N",
+            ),
+            (
+                "gain_ripple",
+                &self.disturbance.gain_ripple,
+                0.5,
+                "must be in [-0.5, 0.5] (relative to the gain)",
+            ),
+        ];
+        for (table, terms, largest, rule) in ripples {
+            if let Err((key, value, rule)) = check_ripples(table, terms, largest, rule) {
+                return bad(&key, value, rule);
             }
         }
         Ok(())
     }
 
+    /// The motor's gain at `q`: `1 + sum g_k sin(2 pi q / p_k + phi_k)`.
+    pub fn gain(&self, q: f64) -> f64 {
+        1.0 + self
+            .disturbance
+            .gain_ripple
+            .iter()
+            .map(|r| r.amplitude * (TAU * q / r.period + r.phase).sin())
+            .sum::<f64>()
+    }
+}
+
+/// The ranges of one table of ripple terms: amplitudes within `largest`, periods in
+/// [1e-6, 10] m, phases within 1e3 rad.
+fn check_ripples(
+    table: &str,
+    terms: &[Ripple],
+    largest: f64,
+    amplitude_rule: &'static str,
+) -> Result<(), (String, String, &'static str)> {
+    let num = observer_design::limits::num;
+    let within = |v: f64, lo: f64, hi: f64| v.is_finite() && v >= lo && v <= hi;
+    let bad = |key: String, value: f64, rule| Err((key, num(value), rule));
+    {
+        for (i, r) in terms.iter().enumerate() {
+            let key = |k: &str| format!("disturbance.{table}[{i}].{k}");
+            if !within(r.amplitude, -largest, largest) {
+                return bad(key("amplitude"), r.amplitude, amplitude_rule);
+            }
+            if !within(r.period, 1e-6, 10.0) {
+                return bad(key("period"), r.period, "must be in [1e-6, 10] m");
+            }
+            if !within(r.phase, -1e3, 1e3) {
+                return bad(key("phase"), r.phase, "must be in [-1e3, 1e3] rad");
+            }
+        }
+    }
+    Ok(())
+}
+
+impl AxisParams {
     /// `d(t, q, q')` (N).
     pub fn disturbance(&self, t: f64, q: f64, qd: f64) -> f64 {
         let d = &self.disturbance;
@@ -401,14 +508,21 @@ impl AxisParams {
     }
 
     /// The stiffest rate of the dynamics (1/s): the largest of
-    /// `(D + F_c / v_c + sum 2 pi |A_k| / p_k) / M` (the damper, the friction's slope at rest
-    /// and the ripple's spring), the spring's `sqrt(|stiffness| / M)` and `1 / lag`.
+    /// `(D + F_c / v_c + sum 2 pi |A_k| / p_k + sum 2 pi |g_k| F_max / p_k) / M` (the damper,
+    /// the friction's slope at rest, the ripple's spring and the gain ripple's at the force
+    /// limit), the spring's `sqrt(|stiffness| / M)` and `1 / lag`.
     pub fn stiffest_rate(&self) -> f64 {
         let d = &self.disturbance;
+        // the gain ripple's spring at the largest force
         let ripple: f64 = d
             .ripple
             .iter()
             .map(|r| TAU * r.amplitude.abs() / r.period)
+            .chain(
+                d.gain_ripple
+                    .iter()
+                    .map(|r| TAU * r.amplitude.abs() * self.force_limit / r.period),
+            )
             .sum();
         let mechanical = ((self.damping + d.coulomb / d.coulomb_velocity + ripple) / self.mass)
             .max((d.stiffness.abs() / self.mass).sqrt());
@@ -431,8 +545,8 @@ pub struct SingleAxis {
     u: f64,
     /// the force acting on the mass (`u` itself without a lag)
     f: f64,
-    /// the measurement of the previous sample (with `sensor.delay`)
-    previous: Option<f64>,
+    /// the last `sensor.delay + 1` measurements, the oldest first
+    history: std::collections::VecDeque<f64>,
     start_acceleration: Option<f64>,
     rng: observer_design::placement::Random,
 }
@@ -442,6 +556,7 @@ impl SingleAxis {
     pub fn new(params: AxisParams) -> Result<Self, PlantFileError> {
         params.validate()?;
         let seed = params.sensor.seed;
+        let delay = params.sensor.delay as usize;
         Ok(Self {
             params,
             t: 0.0,
@@ -449,7 +564,7 @@ impl SingleAxis {
             qd: 0.0,
             u: 0.0,
             f: 0.0,
-            previous: None,
+            history: std::collections::VecDeque::with_capacity(delay + 1),
             start_acceleration: None,
             rng: observer_design::placement::Random::seeded(seed),
         })
@@ -475,7 +590,7 @@ impl SingleAxis {
     /// `q''` with the force `f` acting.
     fn acceleration(&self, t: f64, q: f64, qd: f64, f: f64) -> f64 {
         let p = &self.params;
-        (f + p.disturbance(t, q, qd) - p.damping * qd) / p.mass
+        (f * p.gain(q) + p.disturbance(t, q, qd) - p.damping * qd) / p.mass
     }
 }
 
@@ -517,12 +632,11 @@ impl Plant for SingleAxis {
             self.q
         };
         let now = (noisy / s.resolution).round() * s.resolution;
-        let y = if s.delay {
-            self.previous.replace(now).unwrap_or(now)
-        } else {
-            now
-        };
-        [y, 0.0, 0.0]
+        if self.history.len() > s.delay as usize {
+            self.history.pop_front();
+        }
+        self.history.push_back(now);
+        [self.history[0], 0.0, 0.0]
     }
 
     fn command(&mut self, tau_r: [f64; 3], _y: [f64; 3]) -> Result<Actuation, String> {
@@ -625,6 +739,40 @@ mod tests {
     }
 
     #[test]
+    fn a_delay_of_d_samples_returns_the_measurement_d_samples_back() {
+        for d in 0..=MAX_SENSOR_DELAY {
+            let text = format!("mass = 1.0\nforce_limit = 10.0\n[sensor]\ndelay = {d}");
+            let mut axis = SingleAxis::from_toml(&text).unwrap();
+            assert_eq!(axis.params().sensor.delay, d);
+            for k in 0..20u32 {
+                axis.set_motion([f64::from(k) * 1e-3, 0.0, 0.0], [0.0; 3]);
+                let y = axis.measure()[0];
+                let want = f64::from(k.saturating_sub(d)) * 1e-3;
+                assert!((y - want).abs() < 1e-12, "delay {d}, sample {k}: {y}");
+            }
+        }
+        let e = SingleAxis::from_toml("mass = 1.0\nforce_limit = 1.0\n[sensor]\ndelay = 9")
+            .unwrap_err();
+        assert_eq!(e.to_string(), "sensor.delay = 9: must be in 0..=8 samples");
+        for bad in ["-1", "1.5", "\"one\""] {
+            let text = format!("mass = 1.0\nforce_limit = 1.0\n[sensor]\ndelay = {bad}");
+            let e = SingleAxis::from_toml(&text).unwrap_err().to_string();
+            assert!(
+                e.contains("a whole number of samples in 0..=8"),
+                "{bad}: {e}"
+            );
+        }
+        // written as a number, and not at all when 0
+        let mut p = SingleAxis::from_toml("mass = 1.0\nforce_limit = 1.0\n[sensor]\ndelay = true")
+            .unwrap()
+            .params()
+            .clone();
+        assert!(toml::to_string(&p).unwrap().contains("delay = 1\n"));
+        p.sensor.delay = 0;
+        assert!(!toml::to_string(&p).unwrap().contains("delay"));
+    }
+
+    #[test]
     fn the_delayed_sensor_returns_the_previous_sample() {
         let text = "mass = 1.0\nforce_limit = 10.0\n[sensor]\ndelay = true\nresolution = 1e-9";
         let mut axis = SingleAxis::from_toml(text).unwrap();
@@ -633,6 +781,35 @@ mod tests {
         axis.set_motion([2e-3, 0.0, 0.0], [0.0; 3]);
         assert!((axis.measure()[0] - 1e-3).abs() < 1e-12);
         assert!((axis.measure()[0] - 2e-3).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_gain_ripple_scales_the_force_at_the_position() {
+        // 4 N at rest at q = 3 mm with the gain 1 + 0.02 sin(2 pi q / 8 mm + 0.3): the first
+        // acceleration is 4 (1 + 0.02 sin(..)) / M, exactly
+        let text = "mass = 2.0\nforce_limit = 10.0\n[[disturbance.gain_ripple]]\namplitude = 0.02\nperiod = 0.008\nphase = 0.3";
+        let mut axis = SingleAxis::from_toml(text).unwrap();
+        axis.set_motion([3e-3, 0.0, 0.0], [0.0; 3]);
+        let y = axis.measure();
+        axis.command([4.0, 0.0, 0.0], y).unwrap();
+        axis.advance(1e-4, 1);
+        let gain = 1.0 + 0.02 * (TAU * 3e-3 / 0.008 + 0.3).sin();
+        assert_eq!(axis.params().gain(3e-3), gain);
+        let a = axis.start_acceleration().unwrap()[0];
+        assert!((a - 4.0 * gain / 2.0).abs() < 1e-15, "{a}");
+        // the gain ripple's spring at the force limit sets the substeps' rate
+        assert_eq!(
+            axis.params().stiffest_rate(),
+            TAU * 0.02 * 10.0 / 0.008 / 2.0
+        );
+        let e = SingleAxis::from_toml(
+            "mass = 1.0\nforce_limit = 1.0\n[[disturbance.gain_ripple]]\namplitude = 0.7\nperiod = 0.01",
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "disturbance.gain_ripple[0].amplitude = 0.7: must be in [-0.5, 0.5] (relative to the gain)"
+        );
     }
 
     #[test]
