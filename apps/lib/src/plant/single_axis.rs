@@ -61,7 +61,7 @@
 //! phase = 0.0             # rad, |.| <= 1e3; default 0
 //!
 //! [[disturbance.gain_ripple]] # at most 16: the motor's gain over position
-//! amplitude = 0.005       # relative to the gain, |.| <= 0.5
+//! amplitude = 0.005       # relative to the gain, |.| <= 0.5 (their sum too)
 //! period = 0.016          # m, [1e-6, 10]
 //! phase = 0.0             # rad, |.| <= 1e3; default 0
 //!
@@ -448,6 +448,19 @@ impl AxisParams {
                 return bad(&key, value, rule);
             }
         }
+        let spread: f64 = self
+            .disturbance
+            .gain_ripple
+            .iter()
+            .map(|g| g.amplitude.abs())
+            .sum();
+        if spread > 0.5 {
+            return bad(
+                "disturbance.gain_ripple",
+                format!("{} (the sum of |amplitude|)", num(spread)),
+                "must be at most 0.5: the gain stays within [0.5, 1.5]",
+            );
+        }
         Ok(())
     }
 
@@ -809,6 +822,14 @@ mod tests {
         assert_eq!(
             e.to_string(),
             "disturbance.gain_ripple[0].amplitude = 0.7: must be in [-0.5, 0.5] (relative to the gain)"
+        );
+        let e = SingleAxis::from_toml(
+            "mass = 1.0\nforce_limit = 1.0\n[[disturbance.gain_ripple]]\namplitude = 0.4\nperiod = 0.01\n[[disturbance.gain_ripple]]\namplitude = -0.3\nperiod = 0.005",
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "disturbance.gain_ripple = 0.7 (the sum of |amplitude|): must be at most 0.5: the gain stays within [0.5, 1.5]"
         );
     }
 
