@@ -562,7 +562,7 @@ impl AxisRequest {
             );
         }
         if !d.gain_ripple.is_empty() {
-            let spread: f64 = d.gain_ripple.iter().map(|g| g.amplitude.abs()).sum();
+            let spread = p.gain_spread();
             left_out.push(format!(
                 "disturbance.gain_ripple (the motor's gain over position, within 1 +- {}: eps moves along the travel; keep the eps range around it, as `geso tune` does; `geso simulate --plant` has it)",
                 num(spread)

@@ -391,13 +391,7 @@ pub fn tune_axis(req: &AxisRequest, opts: &TuneOptions) -> Result<TuneOutcome, R
             }
         },
         (None, Some((plant, id))) => {
-            let spread: f64 = plant
-                .params
-                .disturbance
-                .gain_ripple
-                .iter()
-                .map(|g| g.amplitude.abs())
-                .sum();
+            let spread = plant.params.gain_spread();
             let ripple = if spread > 0.0 {
                 format!(
                     ", times 1 +- {} for the gain ripple along the travel (disturbance.gain_ripple)",

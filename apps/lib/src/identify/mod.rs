@@ -14,7 +14,8 @@
 //! surplus moments test the model, pick the delay and carry the lag). Without a reference
 //! the instruments are the measurements three to six samples back (consistent when the
 //! sensor noise is white). The intervals come from the moments' long-run covariance
-//! (its flat-top kernel estimate), so a residual that is not white (unmodelled forces) widens them.
+//! (a sandwich with its flat-top kernel estimate), so a residual that is not white
+//! (unmodelled forces) widens them.
 //!
 //! ```
 //! use geso::identify::{identify, record::Record, Options};

@@ -448,12 +448,7 @@ impl AxisParams {
                 return bad(&key, value, rule);
             }
         }
-        let spread: f64 = self
-            .disturbance
-            .gain_ripple
-            .iter()
-            .map(|g| g.amplitude.abs())
-            .sum();
+        let spread = self.gain_spread();
         if spread > 0.5 {
             return bad(
                 "disturbance.gain_ripple",
@@ -462,6 +457,16 @@ impl AxisParams {
             );
         }
         Ok(())
+    }
+
+    /// How far the motor's gain strays from 1 along the travel: `sum |g_k|` of
+    /// `disturbance.gain_ripple` (0 without).
+    pub fn gain_spread(&self) -> f64 {
+        self.disturbance
+            .gain_ripple
+            .iter()
+            .map(|g| g.amplitude.abs())
+            .sum()
     }
 
     /// The motor's gain at `q`: `1 + sum g_k sin(2 pi q / p_k + phi_k)`.
