@@ -960,10 +960,13 @@ class Identification:
 
     @property
     def plant_toml(self) -> str:
-        """The plant file's text (``geso identify -o``'s); :class:`DesignError` when the
-        estimates do not make one (a value outside the plant file's ranges)."""
+        """The plant file's text (``geso identify -o``'s); ``ValueError`` without
+        ``force_limit`` (the record's largest force is only a lower bound of the drive's),
+        :class:`DesignError` when the estimates do not make one (a value outside the plant
+        file's ranges)."""
         if self._d["plant_toml"] is None:
-            raise DesignError(self._d["plant_error"])
+            kind = ValueError if self._d.get("plant_error_usage") else DesignError
+            raise kind(_python_words(self._d["plant_error"]))
         return self._d["plant_toml"]
 
     def save(self, path) -> None:
@@ -1006,7 +1009,7 @@ def identify(
     y=None,
     r=None,
     columns: Optional[Sequence[str]] = None,
-    name: str = "x",
+    name: Optional[str] = None,
     force_limit: Optional[float] = None,
     ripple_period: Optional[float] = None,
     harmonics: int = 2,
@@ -1051,9 +1054,9 @@ def identify(
         "force_limit": _opt_real("force_limit", force_limit),
         "source": "data",
     }
-    if not isinstance(name, str):
+    if name is not None and not isinstance(name, str):
         raise TypeError(f"name={name!r}: 1..=16 ASCII letters, digits or _")
-    if not re.fullmatch(r"[A-Za-z0-9_]{1,16}", name):
+    if name is not None and not re.fullmatch(r"[A-Za-z0-9_]{1,16}", name):
         raise ValueError(f"name={name!r}: 1..=16 ASCII letters, digits or _")
     if columns is not None:
         if isinstance(columns, str) or not all(isinstance(c, str) for c in columns):
@@ -1078,6 +1081,8 @@ def identify(
         else:
             raise TypeError(f"data: give a CSV path, a DataFrame or a dict of arrays, not {type(data).__name__}")
         ct, cu, cy, cr, cs = _call(_geso.identify_columns, list(table), columns)
+        if name is None and cu.startswith("tau_applied_"):
+            opts["name"] = cu[len("tau_applied_"):]  # a trace's axis names the plant's
         picked = {"t": table[ct], "u": table[cu], "y": table[cy], "r": None if cr is None else table[cr]}
         names = {"t": ct, "u": cu, "y": cy, "r": cr}
         sat = (cs, _column(cs, np.asarray(table[cs]))) if cs is not None else (None, None)

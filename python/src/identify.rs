@@ -2,7 +2,7 @@
 //! command line's rule, the result as JSON with the plant file's text.
 
 use crate::{design_error, interruptible, value_error};
-use geso::identify::record::{check_unsaturated, Columns, Record};
+use geso::identify::record::{Columns, Record};
 use geso::identify::{identify, Identification, IdentifyError, Options};
 use numpy::PyReadonlyArray1;
 use pyo3::prelude::*;
@@ -18,7 +18,8 @@ struct PyOptions {
     harmonics: usize,
     #[serde(default)]
     gain_harmonics: usize,
-    name: String,
+    /// the axis's name; `None`: the trace's axis, else `x`
+    name: Option<String>,
     force_limit: Option<f64>,
     source: String,
 }
@@ -85,15 +86,17 @@ pub fn identify_arrays(
     options_json: &str,
 ) -> PyResult<String> {
     let o: PyOptions = serde_json::from_str(options_json).map_err(value_error)?;
-    let what = o.source.clone();
-    if let (Some(name), Some(flags)) = (&saturated_name, &saturated) {
-        check_unsaturated(&flags.as_array().to_vec(), name)
-            .map_err(|e| identify_error(e, &what))?;
-    }
     let column = |a: &PyReadonlyArray1<'_, f64>| a.as_array().to_vec();
     let (t, u, y) = (column(&t), column(&u), column(&y));
     let r = r.as_ref().map(column);
-    run(py, o, move || Record::new(&t, u, y, r))
+    let flags = saturated.as_ref().map(column);
+    run(py, o, move || {
+        let record = Record::new(&t, u, y, r)?;
+        match (saturated_name, flags) {
+            (Some(name), Some(flags)) => record.with_saturated(&flags, &name),
+            _ => Ok(record),
+        }
+    })
 }
 
 /// `geso identify --data` of a CSV's text, with `--columns` when given (the record read and
@@ -159,9 +162,18 @@ fn run(
             .collect()
     };
     let (ripple, gain_ripple) = (harmonics(&id.ripple), harmonics(&id.gain_ripple));
-    let (plant_toml, plant_error) = match id.plant_file_text(&o.name, o.force_limit, &o.source) {
-        Ok(text) => (Some(text), None),
-        Err(err) => (None, Some(err.to_string())),
+    // a missing force limit is the caller's to give (ValueError), an estimate outside the
+    // plant file's ranges the data's (DesignError)
+    let (plant_toml, plant_error, plant_error_usage) = match id.plant_file_text(
+        o.name.as_deref().or(record.axis.as_deref()).unwrap_or("x"),
+        o.force_limit,
+        &o.source,
+    ) {
+        Ok(text) => (Some(text), None, false),
+        Err(err @ IdentifyError::NoForceLimit { .. }) => {
+            (None, Some(format!("--force-limit: {err}")), true)
+        }
+        Err(err) => (None, Some(err.to_string()), false),
     };
     let (j, dof, p) = id.fit.j;
     let report = format!(
@@ -196,6 +208,7 @@ fn run(
         "confidence": id.options.confidence,
         "plant_toml": plant_toml,
         "plant_error": plant_error,
+        "plant_error_usage": plant_error_usage,
     })
     .to_string())
 }

@@ -73,6 +73,22 @@ def test_the_result_is_a_plant_for_tune_and_simulate(recorded, tmp_path):
     with pytest.raises(ValueError, match="not a regular file"):
         ident.save(tmp_path / "folder.toml")
     assert (tmp_path / "folder.toml").is_dir()
+    # without the drive's force limit there is no plant file: the record's peak is only a
+    # lower bound of it
+    bare = geso.identify(recorded["frame"], ripple_period=0.008, harmonics=1)
+    with pytest.raises(ValueError, match="force_limit: the plant file needs the drive's force limit"):
+        bare.save(tmp_path / "bare.toml")
+    assert not (tmp_path / "bare.toml").exists()
+
+
+def test_saturated_samples_are_left_out_and_the_trace_names_the_axis(recorded):
+    frame = recorded["frame"].copy()
+    frame.loc[3000, "saturated"] = 1
+    ident = geso.identify(frame, force_limit=80)
+    assert "(12 rows, " in ident.report and "1 samples saturated or clipped" in ident.report
+    assert 'name = "x"' in ident.plant_toml
+    renamed = frame.rename(columns=lambda c: c.replace("_x", "_carriage"))
+    assert 'name = "carriage"' in geso.identify(renamed, force_limit=80).plant_toml
 
 
 @pytest.mark.parametrize(
@@ -95,8 +111,8 @@ def test_bad_options_are_refused_in_the_command_lines_words(recorded, kwargs, ki
 
 def test_bad_data_is_refused_naming_the_row(recorded):
     frame = recorded["frame"].copy()
-    frame.loc[3000, "saturated"] = 1
-    with pytest.raises(ValueError, match='row 3002: column "saturated" marks it saturated'):
+    frame.loc[200:, "saturated"] = 1
+    with pytest.raises(ValueError, match='row 202: .* samples are saturated or clipped'):
         geso.identify(frame)
     t = np.arange(5000) * 1e-4
     with pytest.raises(ValueError, match="no excitation"):

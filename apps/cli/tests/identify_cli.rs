@@ -232,11 +232,22 @@ fn bad_requests_exit_2_naming_the_value() {
         "identify",
         "--data",
         &p("short.csv"),
+        "--force-limit",
+        "80",
         "-o",
         &p("folder.toml"),
     ]);
     assert_eq!(code, 2, "{err}");
+    assert!(err.contains("is a folder"), "{err}");
     assert!(dir.join("folder.toml").is_dir());
+    // a plant file needs the drive's force limit: the record's peak is only a lower bound
+    let (code, _, err) = geso(&["identify", "--data", &p("short.csv"), "-o", &p("a.toml")]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--force-limit: the plant file (--out) needs the drive's force limit"),
+        "{err}"
+    );
+    assert!(!dir.join("a.toml").exists());
     let (code, _, err) = geso(&["identify", "--design-experiment", "-o", &p("e.csv")]);
     assert_eq!(code, 2);
     assert!(
@@ -260,6 +271,111 @@ fn bad_requests_exit_2_naming_the_value() {
         err.contains("--travel: travel = 5: must be in (0, 2] m"),
         "{err}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The documented flow on a plant whose axis is not named `x`: the experiment's column is
+/// the plant's axis, the trace's axis names the identified file's, and the identified file
+/// is tuned along a move and simulated with the tuned design.
+#[test]
+fn the_documented_flow_runs_on_a_plant_not_named_x() {
+    let dir = temp("identify-named");
+    let p = |f: &str| dir.join(f).to_str().unwrap().to_string();
+    let carriage = std::fs::read_to_string(plant()).unwrap().replacen(
+        "name = \"x\"",
+        "name = \"carriage\"",
+        1,
+    );
+    std::fs::write(dir.join("carriage.toml"), carriage).unwrap();
+    let steps: [&[&str]; 2] = [
+        &[
+            "identify",
+            "--design-experiment",
+            "--plant",
+            &p("carriage.toml"),
+            "--duration",
+            "2",
+            "-o",
+            &p("exp.csv"),
+        ],
+        &[
+            "simulate",
+            "--plant",
+            &p("carriage.toml"),
+            "--trajectory",
+            &p("exp.csv"),
+            "--out",
+            &p("run"),
+        ],
+    ];
+    for args in steps {
+        let (code, _, err) = geso(args);
+        assert_eq!(code, 0, "{args:?}: {err}");
+    }
+    let header = std::fs::read_to_string(dir.join("exp.csv")).unwrap();
+    assert!(
+        header.contains("\nt,carriage,carriage_vel,carriage_acc\n"),
+        "{}",
+        &header[..200]
+    );
+    // the force limit from the plant file, the name from the trace
+    let (code, out, err) = geso(&[
+        "identify",
+        "--data",
+        &p("run/trace.csv"),
+        "--ripple-period",
+        "0.008",
+        "--harmonics",
+        "1",
+        "--plant",
+        &p("carriage.toml"),
+        "-o",
+        &p("identified.toml"),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("wrote"), "{out}");
+    let file: toml::Value =
+        toml::from_str(&std::fs::read_to_string(dir.join("identified.toml")).unwrap()).unwrap();
+    assert_eq!(file["name"].as_str(), Some("carriage"));
+    assert_eq!(file["force_limit"].as_float(), Some(80.0));
+    let moves = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/linear-motor/move.csv"),
+    )
+    .unwrap()
+    .replace("t,x,x_vel,x_acc", "t,carriage,carriage_vel,carriage_acc");
+    std::fs::write(dir.join("move.csv"), moves).unwrap();
+    let steps: [&[&str]; 2] = [
+        &[
+            "tune",
+            "--plant",
+            &p("identified.toml"),
+            "--trajectory",
+            &p("move.csv"),
+            "-t",
+            "5e-4",
+            "--max-order",
+            "2",
+            "--points",
+            "4",
+            "-o",
+            &p("design.json"),
+        ],
+        &[
+            "simulate",
+            "--plant",
+            &p("identified.toml"),
+            "--design",
+            &p("design.json"),
+            "--trajectory",
+            &p("move.csv"),
+            "--out",
+            &p("run2"),
+        ],
+    ];
+    for args in steps {
+        let (code, _, err) = geso(args);
+        assert_eq!(code, 0, "{args:?}: {err}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -143,6 +143,8 @@ fn run(dir: &Path, seed: u64, controller: &str) -> Run {
         "2",
         "--gain-harmonics",
         "4",
+        "--force-limit",
+        "100",
         "-o",
         &p("plant.toml"),
     ]);

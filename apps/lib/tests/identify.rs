@@ -5,7 +5,7 @@
 use geso::closed_loop::ClosedLoopConfig;
 use geso::control::{ControllerKind, LawGains};
 use geso::identify::experiment::{self, Limits};
-use geso::identify::record::Record;
+use geso::identify::record::{Record, SATURATION_MARGIN};
 use geso::identify::{identify, Identification, IdentifyError, Options};
 use geso::plant::single_axis::{AxisParams, SingleAxis};
 use geso::plant::Plant;
@@ -55,26 +55,68 @@ fn record_of(
     seed: u64,
 ) -> Record {
     params.sensor.seed = seed;
-    let axis = SingleAxis::new(params).unwrap();
+    let (record, flags) = saturating_record(params, reference, controller);
+    assert!(flags.iter().all(|&f| f == 0.0));
+    record
+}
+
+/// The record of a closed-loop run and its samples' saturation flags (1: saturated).
+fn saturating_record(
+    params: AxisParams,
+    reference: &stage_model::tabulated::Tabulated,
+    controller: ControllerKind,
+) -> (Record, Vec<f64>) {
+    let mut plant = SingleAxis::new(params).unwrap();
     let cfg = ClosedLoopConfig {
         controller,
         law: LawGains::paper(),
-        substeps: axis.default_substeps(T),
+        substeps: plant.default_substeps(T),
         sample_time: T,
         settle: 0.0,
         ..ClosedLoopConfig::default()
     };
-    let (mut t, mut u, mut y, mut r) = (vec![], vec![], vec![], vec![]);
-    let mut plant = axis.clone();
+    let (mut t, mut u, mut y, mut r, mut sat) = (vec![], vec![], vec![], vec![], vec![]);
     let summary = run_plant(&mut plant, reference, &cfg, |s| {
         t.push(s.t);
         u.push(s.tau_applied[0]);
         y.push(s.y[0]);
         r.push(s.q_ref[0]);
+        sat.push(if s.saturated { 1.0 } else { 0.0 });
     })
     .unwrap();
-    assert_eq!(summary.saturated_samples, 0);
-    Record::new(&t, u, y, Some(r)).unwrap()
+    assert_eq!(
+        summary.saturated_samples,
+        sat.iter().filter(|&&f| f != 0.0).count()
+    );
+    (Record::new(&t, u, y, Some(r)).unwrap(), sat)
+}
+
+/// A designed experiment that saturates a few samples (the axis's force limit below the
+/// experiment's peak force): those rows are left out, the rest gives the axis back.
+#[test]
+fn saturated_samples_are_left_out_not_refused() {
+    let r = reference(4.0);
+    let mut params = truth();
+    params.sensor.seed = 11;
+    let free = record(&r, ControllerKind::Geso, 11);
+    let peak = free.u.iter().fold(0.0f64, |m, u| m.max(u.abs()));
+    params.force_limit = 0.9 * peak;
+    let (rec, flags) = saturating_record(params, &r, ControllerKind::Geso);
+    let marked = flags.iter().filter(|&&f| f != 0.0).count();
+    assert!((3..2000).contains(&marked), "{marked} saturated samples");
+    let rec = rec.with_saturated(&flags, "saturated").unwrap();
+    assert_eq!(rec.saturated_count(), marked);
+    let id = identify(&rec, &options()).unwrap();
+    let left_out = id.fit.used.iter().filter(|&&u| !u).count();
+    assert!(left_out >= marked, "{left_out} rows left out");
+    assert_eq!(id.saturated, marked);
+    let table = id.table();
+    assert!(
+        table.contains(&format!("({left_out} rows,")) && table.contains("saturated or clipped"),
+        "{table}"
+    );
+    println!("{marked} saturated samples, {left_out} rows left out\n{table}");
+    check(&id, "saturated");
 }
 
 fn options() -> Options {
@@ -282,13 +324,33 @@ fn bad_data_is_refused_with_the_reason() {
     t.iter_mut().skip(900).for_each(|x| *x += 5.0 * T);
     let e = err(&t, wave(n), wave(n));
     assert!(matches!(e, IdentifyError::Unequal { row: 902, .. }), "{e}");
-    // a clipped input: five samples at the extreme
+    // a clipped input: five or more samples at the extreme are left out, the rest kept
     let mut u = wave(n);
     let top = u.iter().cloned().fold(f64::MIN, f64::max);
     (300..306).for_each(|k| u[k] = top);
+    let rec = Record::new(&times(n), u.clone(), wave(n), None).unwrap();
+    assert_eq!(rec.saturated_count(), 6);
+    let excluded: Vec<usize> = (0..n).filter(|&k| rec.excluded()[k]).collect();
+    assert_eq!(excluded, (300..306 + SATURATION_MARGIN).collect::<Vec<_>>());
+    // four are not a clip
+    let mut u4 = wave(n);
+    (300..304).for_each(|k| u4[k] = top);
+    assert_eq!(
+        Record::new(&times(n), u4, wave(n), None)
+            .unwrap()
+            .saturated_count(),
+        0
+    );
+    // refused when too few samples remain
+    (200..1500).for_each(|k| u[k] = top);
     let e = err(&times(n), u, wave(n));
     assert!(
-        matches!(e, IdentifyError::Saturated { row: 302, .. }),
+        matches!(e, IdentifyError::Saturated { row: 202, .. }),
+        "{e}"
+    );
+    assert!(
+        e.to_string()
+            .contains("1300 of 2000 samples are saturated or clipped"),
         "{e}"
     );
     // a sensor stuck while the input sweeps
@@ -329,9 +391,19 @@ fn a_csv_names_its_columns_or_is_a_trace() {
     let wrong = geso::identify::record::Columns::parse("t,force,y_x").unwrap();
     let e = Record::from_csv(&csv, Some(&wrong)).unwrap_err();
     assert!(e.to_string().starts_with("no column \"force\""), "{e}");
+    assert_eq!(rec.axis.as_deref(), Some("x"));
+    // samples marked saturated are left out, refused only when too few remain
     let saturated = csv.replacen(",0\n", ",1\n", 3);
-    let e = Record::from_csv(&saturated, None).unwrap_err();
+    let rec = Record::from_csv(&saturated, None).unwrap();
+    assert_eq!(rec.saturated_count(), 3);
+    let all = csv.replacen(",0\n", ",1\n", 300);
+    let e = Record::from_csv(&all, None).unwrap_err();
     assert!(matches!(e, IdentifyError::Saturated { row: 2, .. }), "{e}");
+    assert!(
+        e.to_string()
+            .contains("column \"saturated\" marks them saturated"),
+        "{e}"
+    );
 }
 
 /// With an exact sensor (no noise, a 1e-12 m grid) only the model's own approximations (the

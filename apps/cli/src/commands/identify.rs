@@ -55,11 +55,13 @@ pub struct IdentifyArgs {
     #[arg(long, short = 'o')]
     pub out: Option<PathBuf>,
     /// The axis's name in the plant file (or the trajectory's column), 1..=16 letters,
-    /// digits or _; default --axis, else x.
+    /// digits or _; default --axis, else the axis of a `geso simulate` trace (with
+    /// --design-experiment: --plant's axis), else x.
     #[arg(long)]
     pub name: Option<String>,
-    /// The force limit written into the plant file (N), (0, 1e9]; default the largest
-    /// force of the record.
+    /// The drive's force limit written into the plant file (N), (0, 1e9]; with --data and
+    /// --out it is required (or --plant's): the record's largest force is only a lower
+    /// bound of it.
     #[arg(long, allow_hyphen_values = true)]
     pub force_limit: Option<f64>,
     /// The force ripple's spatial period (m), [1e-6, 10], the magnet pitch: its harmonics
@@ -92,7 +94,8 @@ pub struct IdentifyArgs {
     pub design_experiment: bool,
     /// With --design-experiment: the plant file whose mass (nominal_mass if given), force
     /// limit and sensor the experiment is sized for. With --trace: the plant file whose
-    /// nominal_mass (else mass) the observer assumed.
+    /// nominal_mass (else mass) the observer assumed. With --data: the plant file whose
+    /// force_limit the identified file keeps (unless --force-limit).
     #[arg(long)]
     pub plant: Option<PathBuf>,
     /// With --design-experiment: the mass assumed (kg), [1e-6, 1e6], instead of --plant's.
@@ -128,33 +131,16 @@ pub(crate) fn usage(e: IdentifyError, what: &str) -> Failure {
 
 /// Runs `geso identify`.
 pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
-    let name = args
-        .name
-        .clone()
-        .or_else(|| args.axis.clone())
-        .unwrap_or_else(|| "x".into());
-    let name_ok = (1..=16).contains(&name.len())
-        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
-    if !name_ok {
-        return Err(Failure::usage(format!(
-            "--name {:?}: 1..=16 ASCII letters, digits or _",
-            name
-        )));
+    if let Some(name) = &args.name {
+        check_name(name)?;
     }
     if args.design_experiment {
-        return design_experiment(args, &name);
+        return design_experiment(args);
     }
-    if !args.design_experiment && args.trace.is_none() {
-        for (given, flag) in [
-            (args.plant.is_some(), "--plant"),
-            (args.mass.is_some(), "--mass"),
-        ] {
-            if given {
-                return Err(Failure::usage(format!(
-                    "{flag}: goes with --design-experiment or --trace (an identification from --data estimates the mass)"
-                )));
-            }
-        }
+    if args.trace.is_none() && args.mass.is_some() {
+        return Err(Failure::usage(
+            "--mass: goes with --design-experiment or --trace (an identification from --data estimates the mass)",
+        ));
     }
     if let Some(trace) = &args.trace {
         return super::identify_trace::run(args, trace);
@@ -188,6 +174,16 @@ pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
         .map(Columns::parse)
         .transpose()
         .map_err(|e| Failure::usage(format!("--columns: {e}")))?;
+    let force_limit = match (args.force_limit, &args.plant) {
+        (Some(f), _) => Some(f),
+        (None, Some(p)) => Some(crate::inputs::read_plant(p, "--plant")?.params().force_limit),
+        (None, None) if args.out.is_some() => {
+            return Err(Failure::usage(
+                "--force-limit: the plant file (--out) needs the drive's force limit (N): give --force-limit F, or --plant FILE to keep its force_limit (the record's largest force is only a lower bound of it)",
+            ))
+        }
+        (None, None) => None,
+    };
     let out = args
         .out
         .as_ref()
@@ -199,6 +195,9 @@ pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
         std::fs::read_to_string(data).map_err(|e| Failure::usage(format!("{label}: {e}")))?;
     let record = Record::from_csv_axis(&text, columns.as_ref(), args.axis.as_deref())
         .map_err(|e| usage(e, &label))?;
+    // a trace's axis names the plant file's axis (unless --name)
+    let name = axis_name(args, record.axis.as_deref());
+    check_name(&name)?;
     let id = identify(&record, &options).map_err(|e| usage(e, &label))?;
     let mut report = format!(
         "{} from {} samples at {} s: {}\n",
@@ -210,7 +209,7 @@ pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
     report.push_str(&id.table());
     if let Some(out) = out {
         let text = id
-            .plant_file_text(&name, args.force_limit, &data.display().to_string())
+            .plant_file_text(&name, force_limit, &data.display().to_string())
             .map_err(|e| usage(e, &label))?;
         let target = out.target().display().to_string();
         out.write(text.as_bytes())?;
@@ -219,13 +218,38 @@ pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
     crate::print_out(&report)
 }
 
-fn design_experiment(args: &IdentifyArgs, name: &str) -> Result<(), Failure> {
+/// The axis's name: `--name`, else what the input names (the plant file's axis, the
+/// trace's), else `x`.
+fn axis_name(args: &IdentifyArgs, named: Option<&str>) -> String {
+    args.name
+        .clone()
+        .or_else(|| args.axis.clone())
+        .or_else(|| named.map(str::to_string))
+        .unwrap_or_else(|| "x".into())
+}
+
+fn check_name(name: &str) -> Result<(), Failure> {
+    let name_ok = (1..=16).contains(&name.len())
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+    if name_ok {
+        Ok(())
+    } else {
+        Err(Failure::usage(format!(
+            "--name {name:?}: 1..=16 ASCII letters, digits or _"
+        )))
+    }
+}
+
+fn design_experiment(args: &IdentifyArgs) -> Result<(), Failure> {
     let plant = args
         .plant
         .as_ref()
         .map(|p| crate::inputs::read_plant(p, "--plant"))
         .transpose()?;
     let p = plant.as_ref().map(|a| a.params());
+    // the trajectory's column is the plant's axis, so that `geso simulate --plant` reads it
+    let name = axis_name(args, p.map(|p| p.name.as_str()));
+    let name = name.as_str();
     let mass =
         match (args.mass, p) {
             (Some(m), _) => m,

@@ -89,6 +89,27 @@ pub fn rows(n: usize, s: &Structure) -> std::ops::Range<usize> {
     BURN_IN..n - 3 - s.max_delay
 }
 
+/// Whether each row of [`rows`] enters the fit: not when either command it holds
+/// (`u_(j-1)`, `u_j`) is excluded ([`Record::excluded`]: saturated, or just after).
+pub fn used_rows(rec: &Record, s: &Structure) -> Vec<bool> {
+    let excluded = rec.excluded();
+    rows(rec.len(), s)
+        .map(|j| !(excluded[j - 1] || excluded[j]))
+        .collect()
+}
+
+/// Sets the rows that do not enter the fit to zero: each moment's sum then holds only the
+/// used rows, and every statistic normalized by the number of rows (`J = R g' S^-1 g`, the
+/// covariance `(G' W G)^-1 / R`) comes out as if computed over the used rows alone.
+pub fn zero_unused(cols: &mut [Vec<f64>], used: &[bool]) {
+    for c in cols {
+        c.iter_mut()
+            .zip(used)
+            .filter(|(_, &u)| !u)
+            .for_each(|(v, _)| *v = 0.0);
+    }
+}
+
 /// The regressors at row `j` from positions `p` read `shift` samples later (`q_j = p_(j +
 /// shift)`), in [`parameter_names`] order; the gain ripple's columns multiply `force`
 /// (`None`: the row's acceleration, the instruments' stand-in for the force).

@@ -79,6 +79,9 @@ pub struct Fit {
     pub residual: Vec<f64>,
     /// the rows used
     pub rows: usize,
+    /// whether each row of the equation entered the fit (not when a command it holds was
+    /// saturated: [`super::record::Record::excluded`]); the residual is 0 where it did not
+    pub used: Vec<bool>,
 }
 
 /// The data of one delay: regressors scaled to unit RMS and their cross products with the
@@ -95,9 +98,11 @@ struct Target {
     zf: DVector<f64>,
 }
 
-fn target(rec: &Record, s: &Structure, z: &[Vec<f64>], tau: f64) -> Target {
+fn target(rec: &Record, s: &Structure, z: &[Vec<f64>], used: &[bool], tau: f64) -> Target {
     let all = equation::mean_force(&rec.u, rec.sample_time, tau);
-    let f = all[equation::rows(rec.len(), s)].to_vec();
+    let mut f = vec![all[equation::rows(rec.len(), s)].to_vec()];
+    equation::zero_unused(&mut f, used);
+    let f = f.pop().expect("one column");
     let zf = gmm::project(z, &f);
     Target { f, zf }
 }
@@ -170,6 +175,8 @@ fn minimize_lag(grid: &[f64], crit: &mut impl FnMut(f64) -> f64) -> (f64, f64) {
 /// Fits the structure to the record at the confidence level (0.5 .. 0.999).
 pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, IdentifyError> {
     let (mut z, instruments) = equation::instruments(rec, s);
+    let used = equation::used_rows(rec, s);
+    equation::zero_unused(&mut z.cols, &used);
     gmm::unit_rms(&mut z.cols);
     let z = z.cols;
     let zz = gmm::cross(&z, &z);
@@ -201,6 +208,7 @@ pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, Identify
     let delays: Vec<Delay> = (0..=s.max_delay)
         .map(|d| {
             let mut phi = equation::regressors(rec, s, d, force.as_deref()).cols;
+            equation::zero_unused(&mut phi, &used);
             let scale = gmm::unit_rms(&mut phi);
             let zphi = gmm::cross(&z, &phi);
             Delay { phi, scale, zphi }
@@ -219,7 +227,10 @@ pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, Identify
             None => f64::INFINITY,
         }
     };
-    let targets: Vec<Target> = grid.iter().map(|&tau| target(rec, s, &z, tau)).collect();
+    let targets: Vec<Target> = grid
+        .iter()
+        .map(|&tau| target(rec, s, &z, &used, tau))
+        .collect();
     let mut best = (f64::INFINITY, 0, 0.0);
     for (di, d) in delays.iter().enumerate() {
         for (tg, &tau) in targets.iter().zip(&grid) {
@@ -237,9 +248,9 @@ pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, Identify
     }
     let delay = best.1;
     let d = &delays[delay];
-    let (tau1, _) = minimize_lag(&grid, &mut |tau| sargan(&target(rec, s, &z, tau), d));
+    let (tau1, _) = minimize_lag(&grid, &mut |tau| sargan(&target(rec, s, &z, &used, tau), d));
     // 2. the long-run covariance at the first fit, Hansen's J over the lag
-    let t1 = target(rec, s, &z, tau1);
+    let t1 = target(rec, s, &z, &used, tau1);
     let (theta1, _) = gmm::solve(&d.zphi, &t1.zf, &w1).expect("solved in the search");
     let e1 = residual(&t1, d, &theta1);
     let long_run = gmm::long_run_covariance(&z, &e1);
@@ -252,17 +263,22 @@ pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, Identify
             .map(|(_, g)| rows as f64 * (g.transpose() * &w2 * &g)[(0, 0)])
             .unwrap_or(f64::INFINITY)
     };
-    let (tau, j) = minimize_lag(&grid, &mut |tau| hansen(&target(rec, s, &z, tau), d));
+    let (tau, j) = minimize_lag(&grid, &mut |tau| hansen(&target(rec, s, &z, &used, tau), d));
     let delay_j: Vec<f64> = delays
         .iter()
-        .map(|dd| minimize_lag(&grid, &mut |tau| hansen(&target(rec, s, &z, tau), dd)).1)
+        .map(|dd| {
+            minimize_lag(&grid, &mut |tau| {
+                hansen(&target(rec, s, &z, &used, tau), dd)
+            })
+            .1
+        })
         .collect();
-    let tg = target(rec, s, &z, tau);
+    let tg = target(rec, s, &z, &used, tau);
     let (theta, _) = gmm::solve(&d.zphi, &tg.zf, &w2).expect("solved in the search");
     // 3. covariance: G = [-A, dZ'F/dtau]
     let h = (1e-3 * tau).max(1e-4 * t);
     let (lo, hi) = ((tau - h).max(0.0), tau + h);
-    let dzf = (target(rec, s, &z, hi).zf - target(rec, s, &z, lo).zf) / (hi - lo);
+    let dzf = (target(rec, s, &z, &used, hi).zf - target(rec, s, &z, &used, lo).zf) / (hi - lo);
     let k = names.len();
     let mut g = DMatrix::zeros(z.len(), k + 1);
     g.view_mut((0, 0), (z.len(), k)).copy_from(&(-&d.zphi));
@@ -299,7 +315,7 @@ pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, Identify
         .collect();
     // the lag's profile interval
     let limit = j + zq * zq;
-    let mut crit = |tau: f64| hansen(&target(rec, s, &z, tau), d);
+    let mut crit = |tau: f64| hansen(&target(rec, s, &z, &used, tau), d);
     let bisect = |mut inside: f64, mut outside: f64, crit: &mut dyn FnMut(f64) -> f64| {
         for _ in 0..50 {
             let mid = 0.5 * (inside + outside);
@@ -323,10 +339,14 @@ pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, Identify
         bisect(tau, top, &mut crit)
     };
     let e = residual(&tg, d, &theta);
-    let mean_f = tg.f.iter().sum::<f64>() / rows as f64;
-    let var_f = tg.f.iter().map(|f| (f - mean_f).powi(2)).sum::<f64>() / rows as f64;
-    let mean_e = e.iter().sum::<f64>() / rows as f64;
-    let var_e = e.iter().map(|x| (x - mean_e).powi(2)).sum::<f64>() / rows as f64;
+    let used_count = used.iter().filter(|&&u| u).count();
+    let variance = |x: &[f64]| {
+        let n = used_count as f64;
+        let mean = x.iter().sum::<f64>() / n;
+        let sq = x.iter().zip(&used).filter(|(_, &u)| u);
+        sq.map(|(x, _)| (x - mean).powi(2)).sum::<f64>() / n
+    };
+    let (var_f, var_e) = (variance(&tg.f), variance(&e));
     let dof = z.len() - k - 1;
     Ok(Fit {
         parameters,
@@ -342,13 +362,14 @@ pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, Identify
         j: (j, dof, gmm::chi_square_survival(j, dof)),
         bandwidth,
         flat_top,
-        residual_rms: (gmm::dot(&e, &e) / rows as f64).sqrt(),
+        residual_rms: (gmm::dot(&e, &e) / used_count as f64).sqrt(),
         explained: if var_f > 0.0 {
             1.0 - var_e / var_f
         } else {
             0.0
         },
         residual: e,
-        rows,
+        rows: used_count,
+        used,
     })
 }

@@ -131,6 +131,12 @@ pub enum IdentifyError {
     /// the data cannot separate the unknowns
     #[error("not identifiable: {0}")]
     NotIdentifiable(String),
+    /// a plant file asked for without the drive's force limit
+    #[error("the plant file needs the drive's force limit (N): the record's largest force, {peak} N, is only a lower bound of it (a move that needs more saturates)")]
+    NoForceLimit {
+        /// the record's largest force (N)
+        peak: String,
+    },
     /// an option outside its range
     #[error("{name} = {value}: {rule}")]
     Option {
@@ -263,6 +269,9 @@ pub struct Identification {
     pub samples: usize,
     /// the largest commanded force of the record (N)
     pub peak_force: f64,
+    /// the samples marked saturated or found clipped, whose rows the fit left out
+    /// ([`record::Record::excluded`])
+    pub saturated: usize,
     /// the options it was made with
     pub options: Options,
 }
@@ -324,6 +333,7 @@ pub fn identify(rec: &Record, options: &Options) -> Result<Identification, Ident
         sample_time: rec.sample_time,
         samples: rec.len(),
         peak_force,
+        saturated: rec.saturated_count(),
         options: options.clone(),
     })
 }
@@ -408,22 +418,35 @@ fn sensor_estimate(rec: &Record, fit: &Fit, mass: f64, confidence: f64) -> Senso
     let res = resolution(&rec.y);
     let t4 = rec.sample_time.powi(4);
     let rounding = res.map_or(0.0, |q| q * q / 12.0);
-    let variance = |e: &[f64]| {
-        let n = e.len() as f64;
+    // over the rows that entered the fit (and the pairs of them, at lag 1)
+    let variance = |e: &[f64], used: &[bool]| {
+        let n = used.iter().filter(|&&u| u).count().max(1) as f64;
         let mean = e.iter().sum::<f64>() / n;
-        let g0 = e.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
-        let g1 = e
-            .windows(2)
-            .map(|w| (w[0] - mean) * (w[1] - mean))
+        let g0 = e
+            .iter()
+            .zip(used)
+            .filter(|(_, &u)| u)
+            .map(|(x, _)| (x - mean).powi(2))
             .sum::<f64>()
             / n;
+        let pairs = used.windows(2).filter(|w| w[0] && w[1]).count().max(1) as f64;
+        let g1 = e
+            .windows(2)
+            .zip(used.windows(2))
+            .filter(|(_, u)| u[0] && u[1])
+            .map(|(w, _)| (w[0] - mean) * (w[1] - mean))
+            .sum::<f64>()
+            / pairs;
         (g0 - g1) * t4 / (10.0 * mass * mass)
     };
-    let total = variance(&fit.residual);
+    let total = variance(&fit.residual, &fit.used);
     let blocks = 20;
     let len = fit.residual.len() / blocks;
     let parts: Vec<f64> = (0..blocks)
-        .map(|b| variance(&fit.residual[b * len..(b + 1) * len]))
+        .map(|b| {
+            let range = b * len..(b + 1) * len;
+            variance(&fit.residual[range.clone()], &fit.used[range])
+        })
         .collect();
     let mean = parts.iter().sum::<f64>() / blocks as f64;
     let sd = (parts.iter().map(|p| (p - mean).powi(2)).sum::<f64>() / (blocks - 1) as f64).sqrt();

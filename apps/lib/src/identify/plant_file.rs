@@ -38,9 +38,10 @@ fn terms(harmonics: &[super::Harmonic]) -> Vec<Ripple> {
 }
 
 impl Identification {
-    /// The plant file of the identified axis named `name`, with `force_limit` (N) or, when
-    /// `None`, the largest force of the record. Estimates outside a key's range (a negative
-    /// damping or friction, within its interval of 0) are written at the range's end.
+    /// The plant file of the identified axis named `name`, with the drive's `force_limit`
+    /// (N): `None` is refused ([`IdentifyError::NoForceLimit`]), since the record's largest
+    /// force is only a lower bound of it. Estimates outside a key's range (a negative damping
+    /// or friction, within its interval of 0) are written at the range's end.
     pub fn to_plant(
         &self,
         name: &str,
@@ -53,12 +54,15 @@ impl Identification {
         let constant = get("constant").expect("always fitted");
         let stiffness = get("stiffness").expect("always fitted");
         let coulomb = get("coulomb");
+        let force_limit = force_limit.ok_or_else(|| IdentifyError::NoForceLimit {
+            peak: format!("{:.4}", self.peak_force),
+        })?;
         let params = AxisParams {
             name: name.to_string(),
             mass: mass.value,
             nominal_mass: None,
             damping: damping.value.clamp(0.0, 1e6),
-            force_limit: force_limit.unwrap_or(self.peak_force),
+            force_limit,
             lag: fit.lag.value.min(1.0),
             sensor: AxisSensor {
                 resolution: self.sensor.resolution.unwrap_or(1e-12).clamp(1e-12, 1e-3),
@@ -194,8 +198,19 @@ impl Identification {
         } else {
             "the model is not rejected".into()
         };
+        let left_out = f.used.iter().filter(|&&u| !u).count();
+        let saturated = if left_out > 0 {
+            format!(
+                " ({left_out} rows, {:.2} %, left out: {} samples saturated or clipped and the {} after each)",
+                100.0 * left_out as f64 / f.used.len() as f64,
+                self.saturated,
+                super::record::SATURATION_MARGIN
+            )
+        } else {
+            String::new()
+        };
         s.push_str(&format!(
-            "fit: {} rows; residual force RMS {:.4e} N, {:.2} % of the force's variance explained; Hansen's J = {:.3} with {dof} degrees of freedom, p = {:.3}: {verdict} (long-run covariance: Parzen kernel, bandwidth {} samples; intervals: {})\n",
+            "fit: {} rows{saturated}; residual force RMS {:.4e} N, {:.2} % of the force's variance explained; Hansen's J = {:.3} with {dof} degrees of freedom, p = {:.3}: {verdict} (long-run covariance: Parzen kernel, bandwidth {} samples; intervals: {})\n",
             f.rows,
             f.residual_rms,
             100.0 * f.explained,

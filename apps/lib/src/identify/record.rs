@@ -13,6 +13,9 @@ pub const MAX_SAMPLES: usize = 2_000_000;
 pub const BURN_IN: usize = 200;
 /// A run of this many equal extreme inputs counts as clipped.
 pub const CLIP_RUN: usize = 5;
+/// The samples after a saturated (or clipped) one whose rows are left out too: the current
+/// loop's lag carries a force the record does not show for a few of its time constants.
+pub const SATURATION_MARGIN: usize = 10;
 
 /// The columns of a record, by their CSV names.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -30,6 +33,12 @@ pub struct Columns {
 }
 
 impl Columns {
+    /// The axis of a `geso simulate` trace these columns read (`tau_applied_A` is the
+    /// force's column), `None` for other names.
+    pub fn trace_axis(&self) -> Option<&str> {
+        self.u.strip_prefix("tau_applied_")
+    }
+
     /// `t,u,y` or `t,u,y,r`, as `--columns` takes them.
     pub fn parse(list: &str) -> Result<Self, IdentifyError> {
         let names: Vec<&str> = list.split(',').map(str::trim).collect();
@@ -102,18 +111,14 @@ impl Columns {
     }
 }
 
-fn saturated(index: usize, name: &str) -> IdentifyError {
-    IdentifyError::Saturated {
-        row: index + 2,
-        why: format!("column {name:?} marks it saturated"),
-    }
-}
-
 /// Refuses a record whose 0/1 column `name` marks a sample saturated (any value but 0);
 /// the error's row counts as the CSV's, the header row 1: sample `k` is row `k + 2`.
 pub fn check_unsaturated(flags: &[f64], name: &str) -> Result<(), IdentifyError> {
     match flags.iter().position(|&f| f != 0.0) {
-        Some(k) => Err(saturated(k, name)),
+        Some(k) => Err(IdentifyError::Saturated {
+            row: k + 2,
+            why: format!("column {name:?} marks it saturated"),
+        }),
         None => Ok(()),
     }
 }
@@ -246,6 +251,11 @@ pub struct Record {
     pub y: Vec<f64>,
     /// the reference per sample (m)
     pub r: Option<Vec<f64>>,
+    /// the samples marked saturated (a 0/1 column) or clipped (a run at the input's
+    /// extreme): the fit leaves their rows out ([`Record::excluded`])
+    pub saturated: Vec<bool>,
+    /// the axis of the `geso simulate` trace it was read from ([`Columns::trace_axis`])
+    pub axis: Option<String>,
 }
 
 impl Record {
@@ -280,15 +290,83 @@ impl Record {
             data.next().unwrap_or_default(),
         );
         let r = cols.r.as_ref().map(|_| data.next().unwrap_or_default());
-        if let Some(name) = &cols.saturated {
-            check_unsaturated(&data.next().unwrap_or_default(), name)?;
+        let mut record = Self::new(&t, u, y, r)?;
+        record.axis = cols.trace_axis().map(str::to_string);
+        match &cols.saturated {
+            Some(name) => record.with_saturated(&data.next().unwrap_or_default(), name),
+            None => Ok(record),
         }
-        Self::new(&t, u, y, r)
+    }
+
+    /// The record with the samples a 0/1 column `name` marks (any value but 0) saturated:
+    /// their rows are left out of the fit ([`Record::saturated`]), refused only when fewer
+    /// than [`MIN_SAMPLES`] usable samples remain.
+    pub fn with_saturated(mut self, flags: &[f64], name: &str) -> Result<Self, IdentifyError> {
+        if flags.len() != self.len() {
+            return Err(IdentifyError::Columns(format!(
+                "the column {name:?} has {} rows, the record {}",
+                flags.len(),
+                self.len()
+            )));
+        }
+        if let Some(row) = flags.iter().position(|f| !f.is_finite()) {
+            return Err(IdentifyError::NotANumber {
+                row: row + 2,
+                column: name.to_string(),
+                text: format!("{}", flags[row]),
+            });
+        }
+        for (s, &f) in self.saturated.iter_mut().zip(flags) {
+            *s |= f != 0.0;
+        }
+        self.check_usable(&format!("column {name:?} marks them saturated"))?;
+        Ok(self)
+    }
+
+    /// The samples whose rows the fit leaves out: a saturated sample (flagged, or clipped)
+    /// and the [`SATURATION_MARGIN`] samples after it.
+    pub fn excluded(&self) -> Vec<bool> {
+        let mut out = vec![false; self.len()];
+        let mut left = 0;
+        for (o, &s) in out.iter_mut().zip(&self.saturated) {
+            if s {
+                left = SATURATION_MARGIN + 1;
+            }
+            if left > 0 {
+                *o = true;
+                left -= 1;
+            }
+        }
+        out
+    }
+
+    /// The saturated samples (flagged or clipped).
+    pub fn saturated_count(&self) -> usize {
+        self.saturated.iter().filter(|&&s| s).count()
+    }
+
+    fn check_usable(&self, why: &str) -> Result<(), IdentifyError> {
+        let excluded = self.excluded();
+        let left = excluded.iter().filter(|&&x| !x).count();
+        if left < MIN_SAMPLES {
+            let first = self.saturated.iter().position(|&s| s).unwrap_or(0);
+            return Err(IdentifyError::Saturated {
+                row: first + 2,
+                why: format!(
+                    "{} of {} samples are saturated or clipped ({why}); without them and the {SATURATION_MARGIN} samples after each, {left} remain, fewer than the {MIN_SAMPLES} an identification needs: lower the experiment's amplitude or raise the force limit",
+                    self.saturated_count(),
+                    self.len()
+                ),
+            });
+        }
+        Ok(())
     }
 
     /// Checks the samples: at least [`MIN_SAMPLES`], time increasing in equal steps (within
-    /// 10 %, the rounding of a printed time), an input that varies and is not clipped (no
-    /// [`CLIP_RUN`] equal samples at its extreme), a sensor that moves where the input does.
+    /// 10 %, the rounding of a printed time), an input that varies, a sensor that moves
+    /// where the input does. A run of [`CLIP_RUN`] or more equal samples at the input's
+    /// extreme counts as clipped: saturated, left out of the fit ([`Record::excluded`]),
+    /// refused only when fewer than [`MIN_SAMPLES`] usable samples remain.
     pub fn new(
         t: &[f64],
         u: Vec<f64>,
@@ -331,16 +409,9 @@ impl Record {
                 observer_design::limits::num(lo)
             )));
         }
-        for (extreme, name) in [(hi, "largest"), (lo, "smallest")] {
-            if let Some(row) = run_at(&u, extreme, CLIP_RUN) {
-                return Err(IdentifyError::Saturated {
-                    row: row + 2,
-                    why: format!(
-                        "the input stays at its {name} value {} for {CLIP_RUN} or more samples (clipped or saturated: the model does not hold there)",
-                        observer_design::limits::num(extreme)
-                    ),
-                });
-            }
+        let mut saturated = vec![false; n];
+        for extreme in [hi, lo] {
+            mark_runs(&u, extreme, CLIP_RUN, &mut saturated);
         }
         let (ylo, yhi) = range(&y);
         if yhi == ylo {
@@ -350,12 +421,20 @@ impl Record {
             )));
         }
         check_not_stuck(&u, &y, hi - lo)?;
-        Ok(Self {
+        let record = Self {
             sample_time,
             u,
             y,
             r,
-        })
+            saturated,
+            axis: None,
+        };
+        record.check_usable(&format!(
+            "the input stays at its extreme {} or {} for {CLIP_RUN} or more samples: clipped",
+            observer_design::limits::num(hi),
+            observer_design::limits::num(lo)
+        ))?;
+        Ok(record)
     }
 
     /// The number of samples.
@@ -374,24 +453,18 @@ fn range(v: &[f64]) -> (f64, f64) {
         .fold((f64::MAX, f64::MIN), |(lo, hi), &x| (lo.min(x), hi.max(x)))
 }
 
-/// The first index of `run` or more consecutive samples equal to `value`.
-fn run_at(v: &[f64], value: f64, run: usize) -> Option<usize> {
+/// Marks every run of `run` or more consecutive samples equal to `value`.
+fn mark_runs(v: &[f64], value: f64, run: usize, marks: &mut [bool]) {
     let mut start = 0;
-    let mut len = 0;
-    for (k, &x) in v.iter().enumerate() {
-        if x == value {
-            if len == 0 {
-                start = k;
-            }
-            len += 1;
-            if len >= run {
-                return Some(start);
-            }
-        } else {
-            len = 0;
+    for k in 0..=v.len() {
+        if k < v.len() && v[k] == value {
+            continue;
         }
+        if k - start >= run {
+            marks[start..k].iter_mut().for_each(|m| *m = true);
+        }
+        start = k + 1;
     }
-    None
 }
 
 /// A sensor stuck at one value: a stretch of at least 50 samples and 5 % of the record in
