@@ -89,6 +89,12 @@ def _real(name: str, v: Any, rule: str = "must be a finite real number") -> floa
     return f
 
 
+def _flag(name: str, v: Any) -> bool:
+    if not isinstance(v, (bool, np.bool_)):
+        raise TypeError(f"{name}={v!r}: must be True or False")
+    return bool(v)
+
+
 def _opt_real(name: str, v: Any) -> Optional[float]:
     return None if v is None else _real(name, v)
 
@@ -636,6 +642,7 @@ def _request(
     noise=None,
     ripple_frequency=None,
     ripple_force=None,
+    accept_rejected=False,
 ) -> str:
     plant_toml, plant_label = _plant_toml(plant)
     axis_name = "q"
@@ -668,6 +675,7 @@ def _request(
             "noise": _opt_real("noise", noise),
             "ripple_frequency": _opt_real("ripple_frequency", ripple_frequency),
             "ripple_force": _opt_real("ripple_force", ripple_force),
+            "accept_rejected": _flag("accept_rejected", accept_rejected),
         }
     )
 
@@ -777,6 +785,7 @@ def analyze(
     noise: Optional[float] = None,
     ripple_frequency: Optional[float] = None,
     ripple_force: Optional[float] = None,
+    accept_rejected: bool = False,
 ) -> AnalyzeResult:
     """``geso analyze``: the linear analysis of one axis (stable eps range, margins,
     closed-loop poles, frequency responses, noise, forces, the move), the same options and
@@ -797,7 +806,8 @@ def analyze(
     text = _call(
         _geso.analyze,
         _request(plant, trajectory, speed, sample_time, mass, input_gain, damping, lag, delay,
-                 kp, kd, wc, compensation, controller, noise, ripple_frequency, ripple_force),
+                 kp, kd, wc, compensation, controller, noise, ripple_frequency, ripple_force,
+                 accept_rejected),
         _observer(order, bandwidth, poles, design, axis),
         _opt_real("eps", eps),
     )
@@ -853,6 +863,7 @@ def tune(
     noise: Optional[float] = None,
     ripple_frequency: Optional[float] = None,
     ripple_force: Optional[float] = None,
+    accept_rejected: bool = False,
 ) -> TuneResult:
     """``geso tune``: the order and bandwidth with the least predicted RMS error (noise,
     forces, and the move of ``trajectory``) among the designs stable over ``eps_range`` with
@@ -871,7 +882,8 @@ def tune(
     text = _call(
         _geso.tune,
         _request(plant, trajectory, speed, sample_time, mass, input_gain, damping, lag, delay,
-                 kp, kd, wc, compensation, controller, noise, ripple_frequency, ripple_force),
+                 kp, kd, wc, compensation, controller, noise, ripple_frequency, ripple_force,
+                 accept_rejected),
         _real("min_modulus", min_modulus),
         lohi,
         _integer("max_order", max_order, 1, 12),

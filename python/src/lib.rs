@@ -421,6 +421,8 @@ struct PyRequest {
     noise: Option<f64>,
     ripple_frequency: Option<f64>,
     ripple_force: Option<f64>,
+    #[serde(default)]
+    accept_rejected: bool,
 }
 
 /// The observer of `geso.analyze`: a bandwidth, poles, or a design file.
@@ -507,6 +509,7 @@ fn axis_request(json: &str) -> PyResult<geso::request::AxisRequest> {
         noise: r.noise,
         ripple_frequency: r.ripple_frequency,
         ripple_force: r.ripple_force,
+        accept_rejected: r.accept_rejected,
     })
 }
 

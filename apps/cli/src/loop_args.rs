@@ -585,10 +585,11 @@ impl LoopArgs {
         };
         if let (Some(p), None) = (&plant, self.substeps) {
             if cfg.substeps > 256 {
+                let (rate, cause) = p.params().stiffest();
                 return Err(Failure::usage(format!(
-                    "--plant {}: its stiffest rate {:.3e} 1/s ((damping + coulomb / coulomb_velocity + ripple) / mass) needs {} RK4 substeps per sample of {} s, more than 256: raise disturbance.coulomb_velocity or shorten --sample-time",
+                    "--plant {}: its stiffest rate {:.3e} 1/s needs {} RK4 substeps per sample of {} s, more than 256; the rate is {cause} (or shorten --sample-time, or give --substeps)",
                     self.plant.as_deref().unwrap_or(std::path::Path::new("")).display(),
-                    p.params().stiffest_rate(),
+                    rate,
                     cfg.substeps,
                     num(sample_time)
                 )));

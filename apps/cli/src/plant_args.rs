@@ -100,6 +100,11 @@ pub struct PlantArgs {
     /// Amplitude of that force in N, in [0, 1e6]; default 0.05.
     #[arg(long, allow_hyphen_values = true)]
     pub ripple_force: Option<f64>,
+    /// With --plant: analyse a plant file whose identification its data reject (its
+    /// `[identified]` model test below p = 0.01, or a misfit the identification found);
+    /// without it such a file is refused (exit 1), and with it the sources say so.
+    #[arg(long, requires = "plant")]
+    pub accept_rejected: bool,
 }
 
 /// A request's error as the command's failure (the same code and line).
@@ -155,6 +160,7 @@ impl PlantArgs {
             noise: self.noise,
             ripple_frequency: self.ripple_frequency,
             ripple_force: self.ripple_force,
+            accept_rejected: self.accept_rejected,
         })
     }
 }

@@ -379,6 +379,167 @@ fn the_documented_flow_runs_on_a_plant_not_named_x() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A plant file whose identification its data reject is refused by `analyze` and `tune`
+/// (exit 1, naming the flag), and analysed with `--accept-rejected`, which the sources say.
+#[test]
+fn a_rejected_identification_is_refused_unless_accepted() {
+    let dir = temp("identify-rejected");
+    let p = |f: &str| dir.join(f).to_str().unwrap().to_string();
+    let mut text = std::fs::read_to_string(plant()).unwrap();
+    text.push_str("\n[identified]\nmethod = \"test\"\nconfidence = 0.95\nsamples = 40000\nsample_time = 1e-4\nmass = [2.45, 2.55]\nmodel_test_p = 0.002\n");
+    std::fs::write(dir.join("rejected.toml"), &text).unwrap();
+    for command in ["analyze", "tune"] {
+        let args = [
+            command,
+            "--plant",
+            &p("rejected.toml"),
+            "--speed",
+            "0.1",
+            "-t",
+            "5e-4",
+        ];
+        let (code, _, err) = geso(&args);
+        assert_eq!(code, 1, "{command}: {err}");
+        assert!(
+            err.contains("the model test rejects it (identified.model_test_p = 0.002 < 0.01)")
+                && err.contains("--accept-rejected"),
+            "{command}: {err}"
+        );
+        let mut accepted = args.to_vec();
+        accepted.extend(["--accept-rejected", "--max-order", "2", "--points", "4"]);
+        if command == "analyze" {
+            accepted.truncate(args.len() + 1);
+        }
+        let (code, out, err) = geso(&accepted);
+        assert_eq!(code, 0, "{command}: {err}");
+        assert!(
+            out.contains("rejected by its data, accepted (flag --accept-rejected"),
+            "{command}: {out}"
+        );
+    }
+    // not rejected: no flag needed
+    let fine = text.replace("model_test_p = 0.002", "model_test_p = 0.3");
+    std::fs::write(dir.join("fine.toml"), fine).unwrap();
+    let (code, _, err) = geso(&[
+        "analyze",
+        "--plant",
+        &p("fine.toml"),
+        "--speed",
+        "0.1",
+        "-t",
+        "5e-4",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `geso tune` warns, with the ratio and the cause, when its simulation of the pick is more
+/// than twice its prediction (here the move saturates a 4 N drive); a plant file whose
+/// substeps run out names the term that sets them (a lag of 3.6e-12 s, not the damping).
+#[test]
+fn tune_warns_and_messages_name_the_real_cause() {
+    let dir = temp("identify-told");
+    let p = |f: &str| dir.join(f).to_str().unwrap().to_string();
+    let lm = std::fs::read_to_string(plant()).unwrap();
+    let weak = lm.replacen("force_limit = 80.0", "force_limit = 4.0", 1);
+    assert_ne!(weak, lm);
+    std::fs::write(dir.join("weak.toml"), weak).unwrap();
+    let traj = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/linear-motor/move.csv")
+        .to_str()
+        .unwrap()
+        .to_string();
+    let args = [
+        "tune",
+        "--plant",
+        &p("weak.toml"),
+        "--trajectory",
+        &traj,
+        "-t",
+        "5e-4",
+        "--max-order",
+        "2",
+        "--points",
+        "4",
+    ];
+    let (code, out, err) = geso(&args);
+    assert_eq!(code, 0, "{err}");
+    let line = out
+        .lines()
+        .find(|l| l.starts_with("warning: the pick's simulated RMS error is"))
+        .unwrap_or_else(|| panic!("{out}"));
+    let ratio: f64 = line.split_whitespace().nth(7).unwrap().parse().unwrap();
+    assert!(
+        ratio > 2.0 && line.contains("the run saturated in"),
+        "{line}"
+    );
+    let mut json = args.to_vec();
+    json.extend(["-f", "json"]);
+    let (code, out, err) = geso(&json);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["warnings"].as_array().unwrap().len(), 1, "{out}");
+    assert!(
+        err.contains("warning: the pick's simulated RMS error is"),
+        "{err}"
+    );
+    // an identified noise of 0 on a plant without forces: the move's own error ranks them
+    let quiet: String = lm
+        .replacen("noise = 5e-9", "noise = 0.0", 1)
+        .split("[[disturbance.ripple]]")
+        .next()
+        .unwrap()
+        .to_string();
+    std::fs::write(dir.join("quiet.toml"), quiet).unwrap();
+    let (code, _, err) = geso(&[
+        "tune",
+        "--plant",
+        &p("quiet.toml"),
+        "--trajectory",
+        &traj,
+        "-t",
+        "5e-4",
+        "--max-order",
+        "2",
+        "--points",
+        "4",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = geso(&[
+        "tune",
+        "--plant",
+        &p("quiet.toml"),
+        "--speed",
+        "0.1",
+        "-t",
+        "5e-4",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("no sensor noise, no disturbance force and no move"),
+        "{err}"
+    );
+    // the substeps' cause
+    let short = lm.replacen("lag = 1e-4", "lag = 3.6e-12", 1);
+    assert_ne!(short, lm);
+    std::fs::write(dir.join("short.toml"), short).unwrap();
+    let (code, _, err) = geso(&[
+        "simulate",
+        "--plant",
+        &p("short.toml"),
+        "--trajectory",
+        &traj,
+        "--out",
+        &p("run"),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("the rate is the current loop's 1 / lag"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// The eps of the row of `axis` in `geso identify --trace`'s table, with its interval.
 fn eps_row(out: &str, axis: &str) -> Option<[f64; 3]> {
     let line = out

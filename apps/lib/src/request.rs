@@ -115,6 +115,9 @@ pub struct AxisRequest {
     pub ripple_frequency: Option<f64>,
     /// its amplitude (N)
     pub ripple_force: Option<f64>,
+    /// analyse a plant file whose identification the data reject
+    /// ([`crate::plant::identified::Identified::rejection`]); otherwise it is refused
+    pub accept_rejected: bool,
 }
 
 /// A value and where it came from.
@@ -229,6 +232,25 @@ impl AxisRequest {
             .map(|p| p.label.clone())
             .unwrap_or_default();
         let stage = "default: the paper's stage".to_string();
+        if let Some(why) = plant
+            .as_ref()
+            .and_then(|p| p.identified.as_ref())
+            .and_then(|i| i.rejection())
+        {
+            if !self.accept_rejected {
+                return Err(RequestError {
+                    code: 1,
+                    message: format!(
+                        "--plant: the identification in the {file} is rejected by its data: {why}; its estimates carry a bias their intervals do not hold: identify again with what the report says the model misses, or analyse it as it is with --accept-rejected"
+                    ),
+                });
+            }
+            note(
+                "identification",
+                "rejected by its data, accepted".into(),
+                format!("flag --accept-rejected: {why}"),
+            );
+        }
         if !(1..=12).contains(&order) {
             return Err(RequestError::usage(format!(
                 "--order {order}: must be an integer in 1..=12"

@@ -77,6 +77,8 @@ struct TuneReport {
     predicted_move_rms_error: Option<f64>,
     /// the best design's simulated RMS error along --trajectory (m), beside its prediction
     simulated_rms_error: Option<f64>,
+    /// what the report warns of (the simulation more than 2x the prediction), also on stderr
+    warnings: Vec<String>,
     min_modulus: f64,
     eps_range: [f64; 2],
     /// the bandwidth grid's ends (rad/s)
@@ -143,7 +145,7 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
         .join(" ")
     });
     let predicted_move_rms_error = trajectory.as_ref().and(best.total_rms);
-    let simulated_rms_error = match (&p.plant, &p.trajectory) {
+    let simulated = match (&p.plant, &p.trajectory) {
         (Some(plant), Some(traj)) => Some(simulate_pick(&simulate_argv(
             plant,
             Some(traj),
@@ -153,6 +155,17 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
         ))?),
         _ => None,
     };
+    let simulated_rms_error = simulated.as_ref().map(|s| s.rms_error);
+    let warnings: Vec<String> = match (predicted_move_rms_error, &simulated) {
+        (Some(p), Some(s)) => ratio_warning(p, s, &left_out).into_iter().collect(),
+        _ => Vec::new(),
+    };
+    if args.format == TuneFormat::Json {
+        // the table prints them itself
+        for w in &warnings {
+            eprintln!("warning: {w}");
+        }
+    }
     let report = TuneReport {
         noise,
         forcings,
@@ -161,6 +174,7 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
         simulate_command,
         predicted_move_rms_error,
         simulated_rms_error,
+        warnings,
         min_modulus: args.min_modulus,
         eps_range: [lo, hi],
         bandwidth_grid,
@@ -252,7 +266,7 @@ fn simulate_argv(
 
 /// The RMS error of `geso simulate` with these arguments (the run of its controller only,
 /// nothing written).
-fn simulate_pick(argv: &[String]) -> Result<f64, Failure> {
+fn simulate_pick(argv: &[String]) -> Result<SimulatedPick, Failure> {
     use clap::Parser;
     #[derive(Parser)]
     struct Simulate {
@@ -265,7 +279,47 @@ fn simulate_pick(argv: &[String]) -> Result<f64, Failure> {
     })?;
     let setup = parsed.common.setup()?;
     let (summary, _) = crate::runs::collect_plant(&setup, setup.cfg.controller, None)?;
-    Ok(summary.axes[0].summary.rms_error)
+    Ok(SimulatedPick {
+        rms_error: summary.axes[0].summary.rms_error,
+        saturated_samples: summary.saturated_samples,
+        samples: summary.samples,
+    })
+}
+
+/// What the simulation of the pick found.
+struct SimulatedPick {
+    rms_error: f64,
+    saturated_samples: usize,
+    samples: usize,
+}
+
+/// Simulated over predicted RMS error above which `geso tune` warns: the linear loop then
+/// misses what dominates the run.
+const WARN_RATIO: f64 = 2.0;
+
+/// The warning when the pick's simulation is more than [`WARN_RATIO`] times its prediction,
+/// naming what the linear loop leaves out that the run had.
+fn ratio_warning(predicted: f64, sim: &SimulatedPick, left_out: &[String]) -> Option<String> {
+    let ratio = sim.rms_error / predicted;
+    if !(ratio > WARN_RATIO) {
+        return None;
+    }
+    let cause = if sim.saturated_samples > 0 {
+        format!(
+            "the run saturated in {} of {} samples (the force limit), which the linear loop does not hold",
+            sim.saturated_samples, sim.samples
+        )
+    } else if left_out.is_empty() {
+        "the linear loop misses what dominates the run".to_string()
+    } else {
+        format!(
+            "the linear loop leaves out what may dominate the run: {}",
+            left_out.join("; ")
+        )
+    };
+    Some(format!(
+        "the pick's simulated RMS error is {ratio:.3} times its prediction (more than {WARN_RATIO}): {cause}; the ranking by prediction may not hold for this move"
+    ))
 }
 
 fn table(r: &TuneReport, top: usize) -> String {
@@ -349,6 +403,9 @@ fn table(r: &TuneReport, top: usize) -> String {
                 e / p
             ));
         }
+    }
+    for w in &r.warnings {
+        s.push_str(&format!("\nwarning: {w}\n"));
     }
     if let Some(cmd) = &r.simulate_command {
         s.push_str(&format!("\nsimulate it:\n  {cmd}\n"));

@@ -369,9 +369,10 @@ pub fn tune_axis(req: &AxisRequest, opts: &TuneOptions) -> Result<TuneOutcome, R
             law.value = "w_c = w_o / 4 for each design".into();
         }
     }
-    if noise == 0.0 && forcings.iter().all(|f| f.force == 0.0) {
+    // along a move its own error ranks the designs; without one, noise or a force must
+    if noise == 0.0 && forcings.iter().all(|f| f.force == 0.0) && trajectory.is_none() {
         return Err(RequestError::usage(
-            "--plant: no sensor noise and no disturbance force to trade the bandwidth against (every design predicts 0); give sensor.noise or a disturbance term, or --noise",
+            "--plant: no sensor noise, no disturbance force and no move to trade the bandwidth against (every design predicts 0); give sensor.noise, a disturbance term, --noise or --trajectory",
         ));
     }
     let t = base.sample_time;

@@ -5,8 +5,7 @@ use super::{Identification, IdentifyError};
 use crate::plant::identified::Identified;
 use crate::plant::single_axis::{AxisParams, AxisSensor, Disturbance, Ripple};
 
-/// Below this p-value of the model test the report says the data reject the model.
-pub const REJECT_P: f64 = 0.01;
+pub use crate::plant::identified::REJECT_P;
 
 fn interval(e: &super::fit::Estimate) -> [f64; 2] {
     [e.low, e.high]
@@ -63,7 +62,13 @@ impl Identification {
             nominal_mass: None,
             damping: damping.value.clamp(0.0, 1e6),
             force_limit,
-            lag: fit.lag.value.min(1.0),
+            // a lag below a thousandth of the sample time acts as none on the sampled axis
+            // (and would need that many more substeps to simulate); its interval stays below
+            lag: if fit.lag.value < 1e-3 * self.sample_time {
+                0.0
+            } else {
+                fit.lag.value.min(1.0)
+            },
             sensor: AxisSensor {
                 resolution: self.sensor.resolution.unwrap_or(1e-12).clamp(1e-12, 1e-3),
                 noise: self.sensor.noise.value.min(1e-3),
@@ -93,6 +98,7 @@ impl Identification {
                 stiffness: Some(interval(stiffness)),
                 coulomb: coulomb.map(interval),
                 noise: Some(interval(&self.sensor.noise)),
+                misfit: Vec::new(),
             }),
         };
         params.validate().map_err(|e| {

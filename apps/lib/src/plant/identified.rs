@@ -56,9 +56,31 @@ pub struct Identified {
     /// the sensor noise's interval (m)
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise: Option<[f64; 2]>,
+    /// what the residual's tests found the model to miss, one sentence each (empty: none)
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub misfit: Vec<String>,
 }
 
+/// Below this p-value of the model test the data reject the identified model.
+pub const REJECT_P: f64 = 0.01;
+
 impl Identified {
+    /// Why the data reject the identified model (the model test below [`REJECT_P`], or a
+    /// misfit the residual's tests found), `None` when they do not.
+    pub fn rejection(&self) -> Option<String> {
+        let num = observer_design::limits::num;
+        let mut why: Vec<String> = Vec::new();
+        if let Some(p) = self.model_test_p.filter(|&p| p < REJECT_P) {
+            why.push(format!(
+                "the model test rejects it (identified.model_test_p = {} < {})",
+                num(p),
+                num(REJECT_P)
+            ));
+        }
+        why.extend(self.misfit.iter().cloned());
+        (!why.is_empty()).then(|| why.join("; "))
+    }
+
     /// Checks the level and the intervals: `(key, value, rule)` of the first that breaks one.
     pub fn check(&self) -> Result<(), (String, String, &'static str)> {
         let num = observer_design::limits::num;

@@ -530,6 +530,12 @@ impl AxisParams {
     /// the friction's slope at rest, the ripple's spring and the gain ripple's at the force
     /// limit), the spring's `sqrt(|stiffness| / M)` and `1 / lag`.
     pub fn stiffest_rate(&self) -> f64 {
+        self.stiffest().0
+    }
+
+    /// [`AxisParams::stiffest_rate`] with the term that sets it and what makes it smaller,
+    /// for a message that names the real cause.
+    pub fn stiffest(&self) -> (f64, &'static str) {
         let d = &self.disturbance;
         // the gain ripple's spring at the largest force
         let ripple: f64 = d
@@ -542,13 +548,40 @@ impl AxisParams {
                     .map(|r| TAU * r.amplitude.abs() * self.force_limit / r.period),
             )
             .sum();
-        let mechanical = ((self.damping + d.coulomb / d.coulomb_velocity + ripple) / self.mass)
-            .max((d.stiffness.abs() / self.mass).sqrt());
-        if self.lag > 0.0 {
-            mechanical.max(1.0 / self.lag)
-        } else {
-            mechanical
+        let terms = [
+            (
+                self.damping / self.mass,
+                "damping / mass: lower the damping or raise the mass",
+            ),
+            (
+                d.coulomb / d.coulomb_velocity / self.mass,
+                "the friction's slope at rest, coulomb / coulomb_velocity / mass: raise disturbance.coulomb_velocity",
+            ),
+            (
+                ripple / self.mass,
+                "the ripple's spring, sum 2 pi |amplitude| / period / mass (the gain ripple's at the force limit): check the ripple's periods",
+            ),
+        ];
+        let damped: f64 = terms.iter().map(|t| t.0).sum();
+        let dominant = terms
+            .iter()
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+            .map_or("", |t| t.1);
+        let mut best = (damped, dominant);
+        let spring = (d.stiffness.abs() / self.mass).sqrt();
+        if spring > best.0 {
+            best = (
+                spring,
+                "the spring's sqrt(|stiffness| / mass): check disturbance.stiffness",
+            );
         }
+        if self.lag > 0.0 && 1.0 / self.lag > best.0 {
+            best = (
+                1.0 / self.lag,
+                "the current loop's 1 / lag: a lag far below the sample time acts as none (lag = 0 leaves it out)",
+            );
+        }
+        best
     }
 }
 
