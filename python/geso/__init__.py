@@ -937,7 +937,9 @@ class Identification:
     ``estimates`` maps each name (``mass``, ``damping``, ``constant``, ``stiffness``,
     ``coulomb`` when estimated, ``lag``, ``sensor.noise``) to ``(value, low, high)`` at
     ``confidence``; ``ripple`` lists the harmonics (``period``, ``amplitude`` as the same
-    triple, ``phase``); ``delay`` is the sensor delay (samples), ``resolution`` the
+    triple, ``phase``); ``delay`` is the sensor delay (samples), the one of the smallest J,
+    ``consistent_delays`` those the data do not reject (``delay_decided`` when one alone:
+    otherwise every interval holds the estimates at each), ``resolution`` the
     measurements' grid (m, or None); ``fit`` the fit's quality (``rows``, ``residual_rms``,
     ``explained``, Hansen's ``j`` with ``dof`` and its p-value ``p``, ``model_rejected``
     below p = 0.01); ``method`` says how it was made; ``report`` (also ``str(result)``) is
@@ -958,6 +960,8 @@ class Identification:
             {**h, "amplitude": tuple(h["amplitude"])} for h in d["gain_ripple"]
         ]
         self.delay: int = d["delay"]
+        self.consistent_delays: List[int] = d["consistent_delays"]
+        self.delay_decided: bool = len(self.consistent_delays) == 1
         self.resolution: Optional[float] = d["resolution"]
         self.fit: dict = d["fit"]
         self.sample_time: float = d["sample_time"]

@@ -192,6 +192,9 @@ fn run(
         "gain_ripple": gain_ripple,
         "delay": id.fit.delay,
         "delay_j": id.fit.delay_j,
+        "consistent_delays": id.fit.consistent_delays,
+        "delay_note": id.delay_note(),
+        "saturated": id.saturated,
         "resolution": id.sensor.resolution,
         "fit": {
             "rows": id.fit.rows,

@@ -62,6 +62,7 @@ def test_a_dataframe_a_dict_and_the_csv_give_the_command_lines_plant_file(record
 
 def test_the_result_is_a_plant_for_tune_and_simulate(recorded, tmp_path):
     ident = geso.identify(recorded["frame"], ripple_period=0.008, harmonics=1, force_limit=80)
+    assert ident.delay_decided and ident.consistent_delays == [1] and ident.delay == 1
     t = geso.tune(ident, speed=0.1, max_order=2, points=4)
     assert "identified.mass" in t.sources["eps_range"]["source"]
     low, high = t.to_dict()["eps_range"]

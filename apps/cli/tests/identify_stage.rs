@@ -207,6 +207,8 @@ fn the_stage_under_geso_and_under_pdff() {
         );
         assert!((lag / LAG - 1.0).abs() < 0.1, "{}", r.report);
         assert_eq!(v["sensor"]["delay"].as_integer(), Some(1), "{}", r.report);
+        // decided: the [identified] table lists no other consistent delay
+        assert!(v["identified"].get("delays").is_none(), "{}", r.report);
         assert_eq!(covered(&r), [true; 3], "{}", r.report);
         assert!(
             r.report.contains("the model is not rejected"),
@@ -241,7 +243,8 @@ fn coverage_over_100_seeds() {
                             DAMPING / r.gain,
                             r.plant["lag"].as_float().unwrap()
                         );
-                        let delay = r.plant["sensor"]["delay"].as_integer() == Some(1);
+                        let delay = r.plant["sensor"]["delay"].as_integer() == Some(1)
+                            && r.plant["identified"].get("delays").is_none();
                         out.push((seed, covered(&r), delay, line));
                     }
                     let _ = std::fs::remove_dir_all(&dir);

@@ -147,6 +147,7 @@ fn check(id: &Identification, label: &str) {
         assert!(e.holds(truth), "{label}: {name} {e:?} misses {truth}");
     }
     assert_eq!(id.fit.delay, 1, "{label}");
+    assert_eq!(id.fit.consistent_delays, [1], "{label}: the delay decided");
     assert_eq!(id.sensor.resolution, Some(1e-9), "{label}");
     assert!(
         id.fit.j.2 > 0.001,
@@ -189,6 +190,72 @@ fn a_delay_of_several_samples_is_found_and_written() {
         id.estimate("mass").unwrap().holds(2.5),
         "{:?}",
         id.estimate("mass")
+    );
+}
+
+/// A current-loop lag of 25 samples (2.5 ms at 10 kHz), beyond the first lag grid's top: the
+/// grid grows to find it and its interval is not capped; the delay stays decided.
+#[test]
+fn a_lag_beyond_the_first_grid_is_estimated_not_capped() {
+    let r = reference(2.0);
+    let mut params = truth();
+    params.lag = 2.5e-3;
+    // under PD+FF (the GESO's 300 rad/s observer does not keep this lag stable)
+    let id = identify(&record_of(params, &r, ControllerKind::Pdff, 3), &options()).unwrap();
+    let lag = &id.fit.lag;
+    println!(
+        "lag {lag:?}, delay {} of {:?}",
+        id.fit.delay, id.fit.consistent_delays
+    );
+    assert!(
+        lag.holds(2.5e-3) && (lag.value - 2.5e-3).abs() < 2.5e-4,
+        "{lag:?}"
+    );
+    assert!(lag.high > 20.0 * T, "{lag:?}");
+    assert_eq!(id.fit.consistent_delays, [1]);
+    assert!(
+        id.estimate("mass").unwrap().holds(2.5),
+        "{:?}",
+        id.estimate("mass")
+    );
+}
+
+/// A lag beyond the longest the fit represents (0.1 s here, 1000 samples of 0.1 ms) is
+/// refused naming that limit, not capped at it: a 2 kg axis in open loop whose force
+/// follows the command with a 0.5 s lag, excited by three tones.
+#[test]
+fn a_lag_beyond_the_longest_is_refused_naming_the_limit() {
+    let (m, t, tau) = (2.0, 1e-4, 0.5);
+    let (mut q, mut v, mut f) = (0.0f64, 0.0f64, 0.0f64);
+    let (mut ts, mut us, mut ys) = (vec![], vec![], vec![]);
+    for k in 0..20000 {
+        let tk = k as f64 * t;
+        let u: f64 = [(3.0, 0.0, 1.0), (17.0, 1.0, 0.5), (41.0, 2.0, 0.3)]
+            .iter()
+            .map(|(fr, p, a)| a * (std::f64::consts::TAU * fr * tk + p).sin())
+            .sum();
+        ts.push(tk);
+        us.push(u);
+        ys.push(q);
+        for _ in 0..20 {
+            let h = t / 20.0;
+            f += h * (u - f) / tau;
+            let a = f / m;
+            q += h * v + 0.5 * h * h * a;
+            v += h * a;
+        }
+    }
+    let rec = Record::new(&ts, us, ys, None).unwrap();
+    let options = Options {
+        coulomb_velocity: None,
+        ..Options::default()
+    };
+    let e = identify(&rec, &options).unwrap_err();
+    assert!(matches!(e, IdentifyError::NotIdentifiable(_)), "{e}");
+    assert!(
+        e.to_string()
+            .contains("reaches 0.1 s (1000 samples), the longest the fit represents"),
+        "{e}"
     );
 }
 
@@ -255,13 +322,13 @@ fn coverage(
             id.estimate("mass").unwrap().holds(p.mass),
             id.estimate("damping").unwrap().holds(p.damping),
             id.fit.lag.holds(p.lag),
-            id.fit.delay == 1,
+            id.fit.delay == 1 && id.fit.consistent_delays == [1],
         ];
         for (h, v) in hits.iter_mut().zip(values) {
             *h += v as usize;
         }
     }
-    let names = ["mass", "damping", "lag", "delay exact"];
+    let names = ["mass", "damping", "lag", "delay decided and exact"];
     (names.into_iter().zip(hits).collect(), runs as usize)
 }
 
@@ -278,7 +345,7 @@ fn coverage_over_100_seeds() {
     // measured: mass 92, damping 99, lag 95, the delay exact in 100 (the damping's 100 of
     // 100 with Parzen's kernel alone: the flat-top sandwich took out its 1.25x)
     for (name, c) in covered {
-        if name == "delay exact" {
+        if name == "delay decided and exact" {
             assert_eq!(c, runs, "{name}");
         } else {
             assert!((90..=99).contains(&c), "{name}: {c} of {runs}");

@@ -1,14 +1,20 @@
 //! The fit: the delay and the lag by the model test, the rest by efficient GMM, and the
 //! intervals from the moments' long-run covariance.
 //!
-//! 1. For every delay `0..=max_delay` and every lag on a grid (0 and 0.01 T .. 20 T), the
-//!    two-stage least-squares fit and its objective; the smallest picks the delay (a wrong
-//!    delay leaves the surplus moments far from zero) and a first lag.
+//! 1. For every delay `0..=max_delay` and every lag on a grid (0 and 0.01 T .. 20 T, its
+//!    top grown 4x while the best lag lies on it, up to [`MAX_LAG_SAMPLES`] or 1 s, beyond
+//!    which the lag is refused, never capped), the two-stage least-squares fit and its
+//!    objective; the smallest gives a first delay and lag.
 //! 2. At that delay, the moments' long-run covariance `S` from the first fit's residuals,
-//!    then the lag that minimizes Hansen's `J = R g' S^-1 g` (golden section on the grid's
-//!    best bracket) with the other unknowns in closed form.
-//! 3. The covariance of (theta, lag) from `(G' S^-1 G)^-1 / R`, `G` the moments' Jacobian
-//!    (the lag's column by a central difference), as the sandwich
+//!    then at every delay the lag that minimizes Hansen's `J = R g' S^-1 g` (golden section
+//!    on the grid's best bracket) with the other unknowns in closed form. The delay is the
+//!    one of the smallest `J` (the criterion the report prints); when that is not the first
+//!    delay, `S` is made again there (at most 3 rounds).
+//! 3. The delays the data do not reject: `J` below the chi-square point at the level, or
+//!    within `z^2` of the smallest. One alone, and the delay is decided; more, and it is
+//!    not: every interval is then the hull of the intervals at each of them.
+//! 4. At a delay, the covariance of (theta, lag) from `(G' S^-1 G)^-1 / R`, `G` the
+//!    moments' Jacobian (the lag's column by a central difference), as the sandwich
 //!    `(G' W G)^-1 G' W S_flat W G (G' W G)^-1 / R` with `W = S^-1` Parzen's and `S_flat`
 //!    the flat-top kernel's estimate where its variances are positive
 //!    ([`gmm::long_run_covariance`] says why); the lag's interval is the profile
@@ -20,8 +26,145 @@ use super::record::Record;
 use super::IdentifyError;
 use nalgebra::{DMatrix, DVector};
 
-/// The largest lag tried, in sample times.
-pub const MAX_LAG_SAMPLES: f64 = 20.0;
+/// The top of the first lag grid, in sample times: it grows 4x while the best lag lies on
+/// it, up to [`MAX_LAG_SAMPLES`].
+pub const INITIAL_LAG_SAMPLES: f64 = 20.0;
+/// The longest lag the fit represents, in sample times (and at most 1 s, the plant file's
+/// range): a lag the record does not bound below it is refused, not capped.
+pub const MAX_LAG_SAMPLES: f64 = 1000.0;
+
+/// The longest lag the fit represents at the sample time `t`, in sample times.
+fn max_lag_samples(t: f64) -> f64 {
+    MAX_LAG_SAMPLES.min(1.0 / t)
+}
+
+/// The chi-square quantile at `p` with `k` degrees of freedom (bisection on the survival).
+pub fn chi_square_quantile(p: f64, k: usize) -> f64 {
+    let (mut lo, mut hi) = (0.0, 10.0 * k as f64 + 100.0);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if 1.0 - gmm::chi_square_survival(mid, k) < p {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// Hansen's J of the fit to a target with the weight `w`.
+fn hansen(tg: &Target, d: &Delay, w: &DMatrix<f64>, rows: usize) -> f64 {
+    gmm::solve(&d.zphi, &tg.zf, w)
+        .map(|(_, g)| rows as f64 * (g.transpose() * w * &g)[(0, 0)])
+        .unwrap_or(f64::INFINITY)
+}
+
+/// The efficient fit at one delay.
+struct AtDelay {
+    estimates: Vec<Estimate>,
+    lag: Estimate,
+    covariance: DMatrix<f64>,
+    flat_top: bool,
+    j: f64,
+    residual: Vec<f64>,
+    target: Target,
+}
+
+enum AtDelayError {
+    /// the lag's interval reaches the longest lag
+    TooLong,
+    /// the information matrix is singular
+    Singular,
+}
+
+/// The lag by Hansen's J at the delay `d` with the weight `w2`, the covariance of (theta,
+/// lag) as the sandwich, and the lag's profile interval, its top grown (4x) up to `longest`
+/// samples while J stays below the limit there.
+#[allow(clippy::too_many_arguments)]
+fn at_delay(
+    rec: &Record,
+    s: &Structure,
+    z: &[Vec<f64>],
+    used: &[bool],
+    d: &Delay,
+    names: &[String],
+    w2: &DMatrix<f64>,
+    long_run: &gmm::LongRun,
+    grid: &[f64],
+    longest: f64,
+    zq: f64,
+) -> Result<AtDelay, AtDelayError> {
+    let t = rec.sample_time;
+    let rows = z[0].len();
+    let mut crit = |tau: f64| hansen(&target(rec, s, z, used, tau), d, w2, rows);
+    let (tau, j) = minimize_lag(grid, &mut crit);
+    let tg = target(rec, s, z, used, tau);
+    let (theta, _) = gmm::solve(&d.zphi, &tg.zf, w2).ok_or(AtDelayError::Singular)?;
+    // covariance: G = [-A, dZ'F/dtau]
+    let h = (1e-3 * tau).max(1e-4 * t);
+    let (lo, hi) = ((tau - h).max(0.0), tau + h);
+    let dzf = (target(rec, s, z, used, hi).zf - target(rec, s, z, used, lo).zf) / (hi - lo);
+    let k = names.len();
+    let mut g = DMatrix::zeros(z.len(), k + 1);
+    g.view_mut((0, 0), (z.len(), k)).copy_from(&(-&d.zphi));
+    g.set_column(k, &dzf);
+    let info = g.transpose() * w2 * &g;
+    let info_inverse = gmm::inverse_spd(&info).ok_or(AtDelayError::Singular)?;
+    // the sandwich with the flat top's long-run covariance (the weight stays Parzen's):
+    // `(G' W G)^-1 G' W S_flat W G (G' W G)^-1`, where every variance it gives is positive
+    let wg = w2 * &g;
+    let sandwich = &info_inverse * (wg.transpose() * &long_run.flat_top * &wg) * &info_inverse;
+    let flat_top = (0..k + 1).all(|i| sandwich[(i, i)] > 0.0);
+    let cov_scaled = if flat_top { sandwich } else { info_inverse } / rows as f64;
+    // the regressors were scaled to unit RMS; the lag was not
+    let unscale = DVector::from_iterator(k + 1, d.scale.iter().copied().chain([1.0]));
+    let covariance = DMatrix::from_fn(k + 1, k + 1, |i, jj| {
+        cov_scaled[(i, jj)] * unscale[i] * unscale[jj]
+    });
+    let estimates = (0..k)
+        .map(|i| Estimate::symmetric(theta[i] * d.scale[i], covariance[(i, i)].sqrt(), zq))
+        .collect();
+    // the lag's profile interval
+    let limit = j + zq * zq;
+    let bisect = |mut inside: f64, mut outside: f64, crit: &mut dyn FnMut(f64) -> f64| {
+        for _ in 0..50 {
+            let mid = 0.5 * (inside + outside);
+            if crit(mid) <= limit {
+                inside = mid;
+            } else {
+                outside = mid;
+            }
+        }
+        inside
+    };
+    let low = if tau == 0.0 || crit(0.0) <= limit {
+        0.0
+    } else {
+        bisect(tau, 0.0, &mut crit)
+    };
+    let mut top = grid[grid.len() - 1].max(tau);
+    while crit(top) <= limit {
+        if top >= longest * t {
+            return Err(AtDelayError::TooLong);
+        }
+        top = (4.0 * top).min(longest * t);
+    }
+    let high = bisect(tau, top, &mut crit);
+    let residual = residual(&tg, d, &theta);
+    Ok(AtDelay {
+        estimates,
+        lag: Estimate {
+            value: tau,
+            low,
+            high,
+        },
+        covariance,
+        flat_top,
+        j,
+        residual,
+        target: tg,
+    })
+}
 
 /// One fitted number with its interval.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -58,8 +201,12 @@ pub struct Fit {
     pub covariance: DMatrix<f64>,
     /// the current-loop lag (s)
     pub lag: Estimate,
-    /// the sensor delay (samples)
+    /// the sensor delay (samples): the one of the smallest J in `delay_j`
     pub delay: usize,
+    /// the delays the data do not reject (J below the chi-square point at the level, or
+    /// within `z^2` of the smallest): more than one, and the delay is not decided; the
+    /// intervals then hold the estimates at each
+    pub consistent_delays: Vec<usize>,
     /// Hansen's J at each delay tried, with the chosen delay's weight
     pub delay_j: Vec<f64>,
     /// how the instruments were made
@@ -141,10 +288,10 @@ fn golden(mut a: f64, mut b: f64, f: &mut impl FnMut(f64) -> f64) -> f64 {
     0.5 * (a + b)
 }
 
-/// The lags of the first search: 0 and 0.01 T .. 20 T, geometrically.
-fn lag_grid(t: f64) -> Vec<f64> {
+/// The lags of a search: 0 and 0.01 T .. `top` T, geometrically.
+fn lag_grid(t: f64, top: f64) -> Vec<f64> {
     let n = 49;
-    let (lo, hi) = (0.01f64.ln(), MAX_LAG_SAMPLES.ln());
+    let (lo, hi) = (0.01f64.ln(), top.ln());
     std::iter::once(0.0)
         .chain((0..n).map(|i| t * (lo + (hi - lo) * i as f64 / (n - 1) as f64).exp()))
         .collect()
@@ -216,7 +363,6 @@ pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, Identify
         .collect();
     let rows = z[0].len();
     let t = rec.sample_time;
-    let grid = lag_grid(t);
     // 1. two-stage least squares at every delay and lag: its objective `g' (Z'Z/R)^-1 g`,
     // comparable across them because the instruments are the same (Sargan's statistic
     // divides it by each fit's own residual variance, which rewards a bad fit when the
@@ -227,118 +373,122 @@ pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, Identify
             None => f64::INFINITY,
         }
     };
-    let targets: Vec<Target> = grid
-        .iter()
-        .map(|&tau| target(rec, s, &z, &used, tau))
-        .collect();
-    let mut best = (f64::INFINITY, 0, 0.0);
-    for (di, d) in delays.iter().enumerate() {
-        for (tg, &tau) in targets.iter().zip(&grid) {
-            let v = sargan(tg, d);
-            if v < best.0 {
-                best = (v, di, tau);
+    // the grid's top grows (4x) while the best lag lies on it, up to the longest lag
+    let longest = max_lag_samples(t);
+    let mut top = INITIAL_LAG_SAMPLES.min(longest);
+    let (grid, best) = loop {
+        let grid = lag_grid(t, top);
+        let mut best = (f64::INFINITY, 0, 0.0);
+        for &tau in &grid {
+            let tg = target(rec, s, &z, &used, tau);
+            for (di, d) in delays.iter().enumerate() {
+                let v = sargan(&tg, d);
+                if v < best.0 {
+                    best = (v, di, tau);
+                }
             }
         }
-    }
+        if best.2 < grid[grid.len() - 1] || top >= longest {
+            break (grid, best);
+        }
+        top = (4.0 * top).min(longest);
+    };
     if !best.0.is_finite() {
         return Err(IdentifyError::NotIdentifiable(format!(
             "the fit is singular: the data do not separate {}",
             names.join(", ")
         )));
     }
-    let delay = best.1;
-    let d = &delays[delay];
-    let (tau1, _) = minimize_lag(&grid, &mut |tau| sargan(&target(rec, s, &z, &used, tau), d));
-    // 2. the long-run covariance at the first fit, Hansen's J over the lag
-    let t1 = target(rec, s, &z, &used, tau1);
-    let (theta1, _) = gmm::solve(&d.zphi, &t1.zf, &w1).expect("solved in the search");
-    let e1 = residual(&t1, d, &theta1);
-    let long_run = gmm::long_run_covariance(&z, &e1);
-    let bandwidth = long_run.bandwidth;
-    let w2 = gmm::inverse_spd(&long_run.parzen).ok_or_else(|| {
-        IdentifyError::NotIdentifiable("the moments' covariance is singular: the residual vanishes (noise-free data with nothing unmodelled?)".into())
-    })?;
-    let hansen = |tg: &Target, d: &Delay| -> f64 {
-        gmm::solve(&d.zphi, &tg.zf, &w2)
-            .map(|(_, g)| rows as f64 * (g.transpose() * &w2 * &g)[(0, 0)])
-            .unwrap_or(f64::INFINITY)
-    };
-    let (tau, j) = minimize_lag(&grid, &mut |tau| hansen(&target(rec, s, &z, &used, tau), d));
-    let delay_j: Vec<f64> = delays
-        .iter()
-        .map(|dd| {
-            minimize_lag(&grid, &mut |tau| {
-                hansen(&target(rec, s, &z, &used, tau), dd)
-            })
-            .1
-        })
-        .collect();
-    let tg = target(rec, s, &z, &used, tau);
-    let (theta, _) = gmm::solve(&d.zphi, &tg.zf, &w2).expect("solved in the search");
-    // 3. covariance: G = [-A, dZ'F/dtau]
-    let h = (1e-3 * tau).max(1e-4 * t);
-    let (lo, hi) = ((tau - h).max(0.0), tau + h);
-    let dzf = (target(rec, s, &z, &used, hi).zf - target(rec, s, &z, &used, lo).zf) / (hi - lo);
-    let k = names.len();
-    let mut g = DMatrix::zeros(z.len(), k + 1);
-    g.view_mut((0, 0), (z.len(), k)).copy_from(&(-&d.zphi));
-    g.set_column(k, &dzf);
-    let info = g.transpose() * &w2 * &g;
-    let info_inverse = gmm::inverse_spd(&info).ok_or_else(|| {
+    let too_long = || {
         IdentifyError::NotIdentifiable(format!(
-            "the lag cannot be told apart from the other unknowns ({}): excite the axis at higher frequencies",
-            names.join(", ")
+            "the current loop's lag reaches {} s ({} samples), the longest the fit represents (at most 1 s and {MAX_LAG_SAMPLES} samples): the record does not bound it; excite the axis at frequencies near 1 / lag, or sample slower",
+            observer_design::limits::num(longest * t),
+            observer_design::limits::num(longest)
         ))
-    })?;
-    // the sandwich with the flat top's long-run covariance (the weight stays Parzen's):
-    // `(G' W G)^-1 G' W S_flat W G (G' W G)^-1`, where every variance it gives is positive
-    let wg = &w2 * &g;
-    let sandwich = &info_inverse * (wg.transpose() * &long_run.flat_top * &wg) * &info_inverse;
-    let flat_top = (0..k + 1).all(|i| sandwich[(i, i)] > 0.0);
-    let cov_scaled = if flat_top { sandwich } else { info_inverse } / rows as f64;
-    // the regressors were scaled to unit RMS; the lag was not
-    let unscale = DVector::from_iterator(k + 1, d.scale.iter().copied().chain([1.0]));
-    let covariance = DMatrix::from_fn(k + 1, k + 1, |i, jj| {
-        cov_scaled[(i, jj)] * unscale[i] * unscale[jj]
-    });
-    let zq = gmm::normal_quantile(0.5 + 0.5 * confidence);
-    let parameters = names
-        .iter()
-        .enumerate()
-        .map(|(i, n)| {
-            let value = theta[i] * d.scale[i];
-            (
-                n.clone(),
-                Estimate::symmetric(value, covariance[(i, i)].sqrt(), zq),
-            )
-        })
-        .collect();
-    // the lag's profile interval
-    let limit = j + zq * zq;
-    let mut crit = |tau: f64| hansen(&target(rec, s, &z, &used, tau), d);
-    let bisect = |mut inside: f64, mut outside: f64, crit: &mut dyn FnMut(f64) -> f64| {
-        for _ in 0..50 {
-            let mid = 0.5 * (inside + outside);
-            if crit(mid) <= limit {
-                inside = mid;
-            } else {
-                outside = mid;
-            }
+    };
+    if best.2 >= grid[grid.len() - 1] {
+        return Err(too_long());
+    }
+    // 2. the long-run covariance at a first fit, then Hansen's J at every delay with that
+    // weight; the delay is the one of the smallest J (the criterion the report prints),
+    // and the weight is made again at it until the choice stays (at most 3 rounds)
+    let mut delay = best.1;
+    let mut rounds = 0;
+    let (long_run, w2, delay_j) = loop {
+        let d = &delays[delay];
+        let (tau1, _) = minimize_lag(&grid, &mut |tau| sargan(&target(rec, s, &z, &used, tau), d));
+        let t1 = target(rec, s, &z, &used, tau1);
+        let (theta1, _) = gmm::solve(&d.zphi, &t1.zf, &w1).expect("solved in the search");
+        let e1 = residual(&t1, d, &theta1);
+        let long_run = gmm::long_run_covariance(&z, &e1);
+        let w2 = gmm::inverse_spd(&long_run.parzen).ok_or_else(|| {
+            IdentifyError::NotIdentifiable("the moments' covariance is singular: the residual vanishes (noise-free data with nothing unmodelled?)".into())
+        })?;
+        let delay_j: Vec<f64> = delays
+            .iter()
+            .map(|dd| {
+                minimize_lag(&grid, &mut |tau| {
+                    hansen(&target(rec, s, &z, &used, tau), dd, &w2, rows)
+                })
+                .1
+            })
+            .collect();
+        let smallest = (0..delay_j.len())
+            .min_by(|&a, &b| delay_j[a].total_cmp(&delay_j[b]))
+            .expect("a delay");
+        rounds += 1;
+        if smallest == delay || rounds == 3 {
+            break (long_run, w2, delay_j);
         }
-        inside
+        delay = smallest;
     };
-    let low = if tau == 0.0 || crit(0.0) <= limit {
-        0.0
-    } else {
-        bisect(tau, 0.0, &mut crit)
+    let bandwidth = long_run.bandwidth;
+    let dof = z.len() - names.len() - 1;
+    let zq = gmm::normal_quantile(0.5 + 0.5 * confidence);
+    // 3. the delays the data do not reject: J below the chi-square point at the level, or
+    // within z^2 of the smallest (the profile rule the lag's interval follows)
+    let point = chi_square_quantile(confidence, dof);
+    let j_min = delay_j[delay];
+    let consistent: Vec<usize> = (0..delay_j.len())
+        .filter(|&d| d == delay || delay_j[d] <= point || delay_j[d] - j_min <= zq * zq)
+        .collect();
+    // 4. the estimates at every consistent delay; the value is the chosen delay's, the
+    // interval the hull over them (the delay not decided, its spread is carried)
+    let at = |d: usize| -> Result<AtDelay, IdentifyError> {
+        at_delay(
+            rec, s, &z, &used, &delays[d], &names, &w2, &long_run, &grid, longest, zq,
+        )
+        .map_err(|e| match e {
+            AtDelayError::TooLong => too_long(),
+            AtDelayError::Singular => IdentifyError::NotIdentifiable(format!(
+                "the lag cannot be told apart from the other unknowns ({}): excite the axis at higher frequencies",
+                names.join(", ")
+            )),
+        })
     };
-    let top = MAX_LAG_SAMPLES * t;
-    let high = if crit(top) <= limit {
-        top
-    } else {
-        bisect(tau, top, &mut crit)
-    };
-    let e = residual(&tg, d, &theta);
+    let chosen = at(delay)?;
+    let mut parameters: Vec<(String, Estimate)> = names
+        .iter()
+        .zip(&chosen.estimates)
+        .map(|(n, e)| (n.clone(), e.clone()))
+        .collect();
+    let mut lag = chosen.lag.clone();
+    for &d in consistent.iter().filter(|&&d| d != delay) {
+        let other = at(d)?;
+        for ((_, e), o) in parameters.iter_mut().zip(&other.estimates) {
+            e.low = e.low.min(o.low);
+            e.high = e.high.max(o.high);
+        }
+        lag.low = lag.low.min(other.lag.low);
+        lag.high = lag.high.max(other.lag.high);
+    }
+    let (covariance, flat_top, j, e, tg) = (
+        chosen.covariance,
+        chosen.flat_top,
+        chosen.j,
+        chosen.residual,
+        chosen.target,
+    );
     let used_count = used.iter().filter(|&&u| u).count();
     let variance = |x: &[f64]| {
         let n = used_count as f64;
@@ -347,16 +497,12 @@ pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, Identify
         sq.map(|(x, _)| (x - mean).powi(2)).sum::<f64>() / n
     };
     let (var_f, var_e) = (variance(&tg.f), variance(&e));
-    let dof = z.len() - k - 1;
     Ok(Fit {
         parameters,
         covariance,
-        lag: Estimate {
-            value: tau,
-            low,
-            high,
-        },
+        lag,
         delay,
+        consistent_delays: consistent,
         delay_j,
         instruments,
         j: (j, dof, gmm::chi_square_survival(j, dof)),

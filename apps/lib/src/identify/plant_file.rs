@@ -93,6 +93,11 @@ impl Identification {
                 damping: Some(interval(damping)),
                 lag: Some(interval(&fit.lag)),
                 delay: fit.delay,
+                delays: if fit.consistent_delays.len() > 1 {
+                    fit.consistent_delays.clone()
+                } else {
+                    Vec::new()
+                },
                 model_test_p: Some(fit.j.2),
                 constant: Some(interval(constant)),
                 stiffness: Some(interval(stiffness)),
@@ -121,6 +126,22 @@ impl Identification {
         Ok(format!(
             "# identified by `geso identify` from {source}: {}\n# every key: geso::plant::single_axis; the intervals: [identified]\n{text}",
             self.method()
+        ))
+    }
+
+    /// Whether the data decide the delay: `None` when one delay alone is consistent with
+    /// them, else the sentence that says which are and what to do.
+    pub fn delay_note(&self) -> Option<String> {
+        let f = &self.fit;
+        if f.consistent_delays.len() < 2 {
+            return None;
+        }
+        let list: Vec<String> = f.consistent_delays.iter().map(|d| d.to_string()).collect();
+        Some(format!(
+            "not decided: the delays {} are consistent with the data (J below the chi-square {} % point {:.3}, or within z^2 of the smallest); every interval holds the estimates at each of them. To decide it, excite through the reference (the experiment of --design-experiment) rather than the command, or record longer",
+            list.join(", "),
+            observer_design::limits::num(100.0 * self.options.confidence),
+            super::fit::chi_square_quantile(self.options.confidence, f.j.1)
         ))
     }
 
@@ -180,12 +201,15 @@ impl Identification {
             .map(|(d, j)| format!("{d}: {j:.3e}"))
             .collect();
         s.push_str(&format!(
-            "  {:<17} {:>14}   (Hansen's J {:.3e}; at the other delays {})  samples\n",
+            "  {:<17} {:>14}   (Hansen's J {:.3e}, the smallest; at the other delays {})  samples\n",
             "delay",
             f.delay,
             f.delay_j[f.delay],
             others.join(", ")
         ));
+        if let Some(note) = self.delay_note() {
+            s.push_str(&format!("  {:<17} {note}\n", ""));
+        }
         s.push_str(&format!(
             "  {:<17} {:>14}   (the finest grid of the measurements{})\n",
             "sensor.resolution",

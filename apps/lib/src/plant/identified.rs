@@ -11,6 +11,7 @@
 //! damping = [9.6, 10.4]    # N s/m
 //! lag = [9.4e-5, 1.06e-4]  # s
 //! delay = 1                # samples
+//! # delays = [1, 2]        # only when the data do not decide the delay: those consistent
 //! model_test_p = 0.42      # Hansen's J test: below 0.01 the data reject the model
 //! ```
 //!
@@ -41,6 +42,10 @@ pub struct Identified {
     /// the sensor delay found (samples)
     #[serde(default)]
     pub delay: usize,
+    /// the delays consistent with the data when they do not decide it (empty: decided);
+    /// the intervals hold the estimates at each
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub delays: Vec<usize>,
     /// the p-value of the model test (Hansen's J): below 0.01 the data reject the model
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model_test_p: Option<f64>,
@@ -84,6 +89,15 @@ impl Identified {
     /// Checks the level and the intervals: `(key, value, rule)` of the first that breaks one.
     pub fn check(&self) -> Result<(), (String, String, &'static str)> {
         let num = observer_design::limits::num;
+        if !self.delays.is_empty()
+            && (self.delays.iter().any(|&d| d > 8) || !self.delays.contains(&self.delay))
+        {
+            return Err((
+                "identified.delays".into(),
+                format!("{:?}", self.delays),
+                "must be delays in 0..=8 samples that hold identified.delay",
+            ));
+        }
         if !(0.5..=0.999).contains(&self.confidence) {
             return Err((
                 "identified.confidence".into(),
