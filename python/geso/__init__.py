@@ -1127,10 +1127,16 @@ def identify_trace(
     axis: Optional[str] = None,
     columns: Optional[Sequence[str]] = None,
     confidence: float = 0.95,
+    delay: Optional[int] = None,
+    lag: Optional[float] = None,
+    window: float = 0.025,
 ) -> Dict[str, dict]:
     """``geso identify --trace``: eps, the plant's input gain over the model's, from a
-    running GESO's disturbance estimate, ``f_hat = (eps - 1) beta u + c_0 + c_1 v + c_2 y``
-    (instrumental variables with the reference). ``trace`` is a ``geso simulate`` trace (a
+    running GESO's disturbance estimate, ``f_hat + beta u = eps beta F_seen + c_0 + c_1 v +
+    c_2 y`` with ``F_seen`` the command through the axis's ``lag`` (s) and ``delay``
+    (samples; both default to the built-in stage's when its gain is used, else 0), by
+    instrumental variables with the reference averaged over ``+- window`` s (what the
+    observer's estimate follows). ``trace`` is a ``geso simulate`` trace (a
     DataFrame, a dict of arrays or a CSV path; every axis, or ``axis``) or a firmware log whose
     ``columns`` name ``t, u, f_hat[, y[, r]]``. The model's gain ``beta`` is ``input_gain``
     or ``1 / mass`` (one axis), else the built-in stage's (axes x, y, phi). Returns a dict
@@ -1180,8 +1186,15 @@ def identify_trace(
         buf.write(",".join(names) + "\n")
         np.savetxt(buf, data, delimiter=",", fmt="%.17g")
         text, source = buf.getvalue(), "trace"
+    d = None if delay is None else _integer("delay", delay, 0, 8)
+    lg = _opt_real("lag", lag)
+    if lg is not None and not 0.0 <= lg <= 1.0:
+        raise ValueError(f"lag={lag!r}: must be in [0, 1] s")
+    w = _real("window", window)
+    if not 0.0 <= w <= 1.0:
+        raise ValueError(f"window={window!r}: must be in [0, 1] s")
     out = json.loads(
-        _call(_geso.identify_trace, text, columns, axis, gain, _real("confidence", confidence), source)
+        _call(_geso.identify_trace, text, columns, axis, gain, _real("confidence", confidence), source, d, lg, w)
     )
     result = {}
     for r in out:

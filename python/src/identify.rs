@@ -221,7 +221,8 @@ fn run(
 /// list of `{axis, eps: [value, low, high], input_gain, method, rows, residual_rms,
 /// explained}` or `{axis, error}`.
 #[pyfunction]
-#[pyo3(signature = (text, columns, axis, input_gain, confidence, source))]
+#[pyo3(signature = (text, columns, axis, input_gain, confidence, source, delay = None, lag = None, window = geso::identify::trace::INSTRUMENT_WINDOW))]
+#[allow(clippy::too_many_arguments)]
 pub fn identify_trace(
     py: Python<'_>,
     text: String,
@@ -230,10 +231,31 @@ pub fn identify_trace(
     input_gain: Option<f64>,
     confidence: f64,
     source: String,
+    delay: Option<usize>,
+    lag: Option<f64>,
+    window: f64,
 ) -> PyResult<String> {
     use geso::identify::record::csv_header;
-    use geso::identify::trace::{estimate_eps, only_axis, read_trace, stage_mass, TraceColumns};
+    use geso::identify::trace::{
+        estimate_eps, only_axis, read_trace, stage_mass, Dynamics, TraceColumns,
+    };
     let what = format!("--trace {source}");
+    // the axis's delay and lag: given, else the built-in stage's when its gain is used
+    let stage = stage_model::params::StageParams::default();
+    let (stage_delay, stage_lag) = if input_gain.is_none() {
+        let l = &stage.disturbances.current_lag;
+        (
+            usize::from(stage.sensor.delay),
+            if l.enabled { l.time_constant } else { 0.0 },
+        )
+    } else {
+        (0, 0.0)
+    };
+    let dynamics = Dynamics {
+        delay: delay.unwrap_or(stage_delay),
+        lag: lag.unwrap_or(stage_lag),
+        window,
+    };
     if !(0.5..=0.999).contains(&confidence) {
         return Err(value_error(format!(
             "--confidence: confidence = {}: must be in [0.5, 0.999]",
@@ -286,11 +308,14 @@ pub fn identify_trace(
             .zip(&traces)
             .zip(&gains)
             .map(
-                |((c, tr), &beta)| match estimate_eps(tr, beta, confidence) {
+                |((c, tr), &beta)| match estimate_eps(tr, beta, dynamics, confidence) {
                     Ok(e) => serde_json::json!({
                         "axis": c.axis,
                         "eps": [e.eps.value, e.eps.low, e.eps.high],
                         "input_gain": beta,
+                        "delay": dynamics.delay,
+                        "lag": dynamics.lag,
+                        "window": dynamics.window,
                         "method": e.method(),
                         "rows": e.rows,
                         "residual_rms": e.residual_rms,

@@ -223,7 +223,11 @@ def test_identify_trace_is_the_command_lines_eps(geso_bin, tmp_path):
     assert abs(float(row.split()[1]) - r["y"]["eps"][0]) < 1e-6, (row, r["y"])
     assert "not accelerate" in r["x"]["error"] and "not accelerate" in r["phi"]["error"]
     assert geso.identify_trace(str(path), axis="y")["y"]["eps"] == r["y"]["eps"]
-    assert geso.identify_trace(trace, mass=8, axis="y")["y"]["eps"] == r["y"]["eps"]
+    # with the model's mass given, the axis's delay and lag are given too (else none)
+    same = geso.identify_trace(trace, mass=8, axis="y", delay=r["y"]["delay"], lag=r["y"]["lag"])
+    assert same["y"]["eps"] == r["y"]["eps"]
+    with pytest.raises(ValueError, match="lag=-1: must be in"):
+        geso.identify_trace(trace, lag=-1)
     with pytest.raises(ValueError, match="choose one with axis"):
         geso.identify_trace(trace, mass=8)
     with pytest.raises(geso.DesignError, match="no axis's eps could be estimated"):

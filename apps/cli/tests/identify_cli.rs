@@ -540,6 +540,71 @@ fn tune_warns_and_messages_name_the_real_cause() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `--trace` on the linear-motor axis at 2 kHz (one sample late, a 0.1 ms lag), its
+/// observer given the true mass: with --plant the fit holds the file's delay and lag and
+/// its interval holds eps = 1, which the report says it used.
+#[test]
+fn trace_takes_the_delay_and_the_lag_from_the_plant_file() {
+    let dir = temp("identify-trace-lm");
+    let p = |f: &str| dir.join(f).to_str().unwrap().to_string();
+    let steps: [&[&str]; 2] = [
+        &[
+            "identify",
+            "--design-experiment",
+            "--plant",
+            &plant(),
+            "--sample-time",
+            "5e-4",
+            "--duration",
+            "4",
+            "-o",
+            &p("exp.csv"),
+        ],
+        &[
+            "simulate",
+            "--plant",
+            &plant(),
+            "--trajectory",
+            &p("exp.csv"),
+            "--sample-time",
+            "5e-4",
+            "--out",
+            &p("run"),
+        ],
+    ];
+    for args in steps {
+        let (code, _, err) = geso(args);
+        assert_eq!(code, 0, "{args:?}: {err}");
+    }
+    let (code, out, err) = geso(&[
+        "identify",
+        "--trace",
+        &p("run/trace.csv"),
+        "--plant",
+        &plant(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let [eps, lo, hi] = eps_row(&out, "x").unwrap_or_else(|| panic!("{out}"));
+    eprintln!("lm at 2 kHz: eps {eps} in [{lo}, {hi}]");
+    assert!(lo <= 1.0 && 1.0 <= hi && (eps - 1.0).abs() < 0.01, "{out}");
+    assert!(
+        out.contains("delay 1 samples (--plant") && out.contains("lag 1e-4 s (--plant"),
+        "{out}"
+    );
+    let (code, _, err) = geso(&[
+        "identify",
+        "--trace",
+        &p("run/trace.csv"),
+        "--plant",
+        &plant(),
+        "--delay",
+        "9",
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--delay 9: must be in 0..=8 samples"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// The eps of the row of `axis` in `geso identify --trace`'s table, with its interval.
 fn eps_row(out: &str, axis: &str) -> Option<[f64; 3]> {
     let line = out

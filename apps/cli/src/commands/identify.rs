@@ -41,6 +41,21 @@ pub struct IdentifyArgs {
         allow_hyphen_values = true
     )]
     pub input_gain: Option<f64>,
+    /// With --trace: the axis's sensor delay (samples), 0..=8; default --plant's
+    /// sensor.delay, with --mass or --input-gain none, else --config's (or the built-in
+    /// stage's) sensor.delay.
+    #[arg(long, requires = "trace")]
+    pub delay: Option<usize>,
+    /// With --trace: the axis's current-loop lag (s), [0, 1]; default --plant's lag, with
+    /// --mass or --input-gain none, else --config's (or the built-in stage's)
+    /// disturbances.current_lag.
+    #[arg(long, requires = "trace", allow_hyphen_values = true)]
+    pub lag: Option<f64>,
+    /// With --trace: the instruments are the reference's signals averaged over +- this
+    /// (s), [0, 1]: what the observer's estimate follows (its bandwidth should lie above
+    /// 1 / (4 window) rad/s; 0 averages nothing).
+    #[arg(long, requires = "trace", default_value_t = geso::identify::trace::INSTRUMENT_WINDOW, allow_hyphen_values = true)]
+    pub trace_window: f64,
     /// With --trace: the stage file (`geso simulate --config`) whose masses the observers
     /// assumed (mass for x and y, inertia for phi).
     #[arg(long, requires = "trace", conflicts_with_all = ["mass", "input_gain", "plant"])]

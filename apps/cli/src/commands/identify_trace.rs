@@ -4,7 +4,9 @@
 use super::identify::{usage, IdentifyArgs};
 use crate::Failure;
 use geso::identify::record::csv_header;
-use geso::identify::trace::{estimate_eps, only_axis, read_trace, stage_mass, TraceColumns};
+use geso::identify::trace::{
+    estimate_eps, only_axis, read_trace, stage_mass, Dynamics, TraceColumns,
+};
 use observer_design::limits::num;
 use stage_model::params::StageParams;
 use std::path::Path;
@@ -12,8 +14,59 @@ use std::path::Path;
 /// The largest trace file (bytes), as `--data`'s.
 const MAX_TRACE_BYTES: u64 = 256 << 20;
 
-/// The model's gain `beta` of each axis and where it came from.
-fn model_gains(args: &IdentifyArgs, axes: &[TraceColumns]) -> Result<Vec<(f64, String)>, Failure> {
+/// The axis's delay and lag (each flag, else the file's) and where they came from.
+fn dynamics_of(
+    args: &IdentifyArgs,
+    file: Option<(usize, f64, String)>,
+) -> Result<(Dynamics, String), Failure> {
+    if let Some(d) = args.delay.filter(|&d| d > 8) {
+        return Err(Failure::usage(format!(
+            "--delay {d}: must be in 0..=8 samples"
+        )));
+    }
+    if let Some(l) = args.lag.filter(|l| !(0.0..=1.0).contains(l)) {
+        return Err(Failure::usage(format!(
+            "--lag {}: must be in [0, 1] s",
+            num(l)
+        )));
+    }
+    if !(0.0..=1.0).contains(&args.trace_window) {
+        return Err(Failure::usage(format!(
+            "--trace-window {}: must be in [0, 1] s",
+            num(args.trace_window)
+        )));
+    }
+    let (file_delay, file_lag, label) = file.unwrap_or((0, 0.0, "default: none".into()));
+    let dynamics = Dynamics {
+        delay: args.delay.unwrap_or(file_delay),
+        lag: args.lag.unwrap_or(file_lag),
+        window: args.trace_window,
+    };
+    let from = |flag: bool, name: &str| {
+        if flag {
+            format!("flag --{name}")
+        } else {
+            label.clone()
+        }
+    };
+    Ok((
+        dynamics,
+        format!(
+            "delay {} samples ({}), lag {} s ({})",
+            dynamics.delay,
+            from(args.delay.is_some(), "delay"),
+            num(dynamics.lag),
+            from(args.lag.is_some(), "lag")
+        ),
+    ))
+}
+
+/// The model's gain `beta` of each axis, the axis's delay and lag, and where they came from.
+#[allow(clippy::type_complexity)]
+fn model_gains(
+    args: &IdentifyArgs,
+    axes: &[TraceColumns],
+) -> Result<Vec<(f64, String, Dynamics, String)>, Failure> {
     let one = |what: &str| -> Result<(), Failure> {
         if axes.len() == 1 {
             Ok(())
@@ -25,7 +78,10 @@ fn model_gains(args: &IdentifyArgs, axes: &[TraceColumns]) -> Result<Vec<(f64, S
             )))
         }
     };
-    let all = |beta: f64, source: String| Ok(vec![(beta, source); axes.len()]);
+    let all = |beta: f64, source: String, file: Option<(usize, f64, String)>| {
+        let (dynamics, dsource) = dynamics_of(args, file)?;
+        Ok(vec![(beta, source, dynamics, dsource); axes.len()])
+    };
     if let Some(b) = args.input_gain {
         one("--input-gain")?;
         if !(b.is_finite() && b > 0.0 && b <= 1e6) {
@@ -34,7 +90,7 @@ fn model_gains(args: &IdentifyArgs, axes: &[TraceColumns]) -> Result<Vec<(f64, S
                 num(b)
             )));
         }
-        return all(b, "flag --input-gain".into());
+        return all(b, "flag --input-gain".into(), None);
     }
     if let Some(m) = args.mass {
         one("--mass")?;
@@ -44,7 +100,7 @@ fn model_gains(args: &IdentifyArgs, axes: &[TraceColumns]) -> Result<Vec<(f64, S
                 num(m)
             )));
         }
-        return all(1.0 / m, format!("flag --mass: 1 / {} kg", num(m)));
+        return all(1.0 / m, format!("flag --mass: 1 / {} kg", num(m)), None);
     }
     if let Some(p) = &args.plant {
         one("--plant")?;
@@ -57,6 +113,11 @@ fn model_gains(args: &IdentifyArgs, axes: &[TraceColumns]) -> Result<Vec<(f64, S
         return all(
             1.0 / m,
             format!("--plant {}: 1 / {key} = 1 / {} kg", p.display(), num(m)),
+            Some((
+                params.sensor.delay as usize,
+                params.lag,
+                format!("--plant {}", p.display()),
+            )),
         );
     }
     let (params, label) = match &args.config {
@@ -71,10 +132,24 @@ fn model_gains(args: &IdentifyArgs, axes: &[TraceColumns]) -> Result<Vec<(f64, S
             "the built-in stage (geso simulate without --config; give --config, --mass or --input-gain if the run had another)".to_string(),
         ),
     };
+    let lag = &params.disturbances.current_lag;
+    let (dynamics, dsource) = dynamics_of(
+        args,
+        Some((
+            usize::from(params.sensor.delay),
+            if lag.enabled { lag.time_constant } else { 0.0 },
+            label.split(" (").next().unwrap_or(&label).to_string(),
+        )),
+    )?;
     axes.iter()
         .map(|a| {
             let (m, key) = stage_mass(&params, &a.axis).map_err(Failure::usage)?;
-            Ok((1.0 / m, format!("{label}: 1 / {key} = 1 / {}", num(m))))
+            Ok((
+                1.0 / m,
+                format!("{label}: 1 / {key} = 1 / {}", num(m)),
+                dynamics,
+                dsource.clone(),
+            ))
         })
         .collect()
 }
@@ -110,7 +185,7 @@ pub fn run(args: &IdentifyArgs, trace: &Path) -> Result<(), Failure> {
     let traces = read_trace(&text, &axes).map_err(|e| usage(e, &label))?;
     let level = format!("{} % interval", num(100.0 * args.confidence));
     let mut report = format!(
-        "{}: eps (the plant's input gain over the model's) from the observer's disturbance estimate, f_hat = (eps - 1) beta u + c_0 + c_1 v + c_2 y\n  {:<6} {:>12}   {:<28} {:>14}   {:>16}   fit\n",
+        "{}: eps (the plant's input gain over the model's) from the observer's disturbance estimate, f_hat + beta u = eps beta F_seen + c_0 + c_1 v + c_2 y (F_seen: the command through the axis's lag and delay)\n  {:<6} {:>12}   {:<28} {:>14}   {:>16}   fit\n",
         trace.display(),
         "axis",
         "eps",
@@ -120,8 +195,8 @@ pub fn run(args: &IdentifyArgs, trace: &Path) -> Result<(), Failure> {
     );
     let mut found = 0;
     let mut notes = Vec::new();
-    for ((cols, tr), (beta, source)) in axes.iter().zip(&traces).zip(&gains) {
-        match estimate_eps(tr, *beta, args.confidence) {
+    for ((cols, tr), (beta, source, dynamics, dsource)) in axes.iter().zip(&traces).zip(&gains) {
+        match estimate_eps(tr, *beta, *dynamics, args.confidence) {
             Ok(e) => {
                 found += 1;
                 report.push_str(&format!(
@@ -139,8 +214,9 @@ pub fn run(args: &IdentifyArgs, trace: &Path) -> Result<(), Failure> {
                     e.method()
                 ));
                 notes.push(format!(
-                    "  {}: the model's gain beta from {source}",
-                    cols.axis
+                    "  {}: the model's gain beta from {source}; the axis's {dsource}; the instruments averaged over +- {} s",
+                    cols.axis,
+                    num(dynamics.window)
                 ));
             }
             Err(err) => {

@@ -9,7 +9,10 @@
 //! ```
 //!
 //! (`v` the velocity: the observer's estimate when logged, else the central difference of
-//! `y`). The command depends on `f_hat` through the law (`u = M (v_law - f_hat)`), so least
+//! `y`). An axis whose sensor is `d` samples late and whose force follows the command
+//! through a lag shows the observer the force `F_seen` of `d` samples before, lagged
+//! ([`seen_force`]); the fit then reads `f_hat_k + beta u_k = eps beta F_seen_k + c_0 + ..`,
+//! which is the line above when there is neither. The command depends on `f_hat` through the law (`u = M (v_law - f_hat)`), so least
 //! squares is biased by the estimate's own noise; with the reference the fit is the
 //! instrumental-variable one (exactly identified), the instruments the reference's
 //! acceleration, 1, velocity and position, which the noise does not reach. Its interval
@@ -18,14 +21,14 @@
 //! estimate's own dynamics leave a move's slow content in place.
 //!
 //! ```
-//! use geso::identify::trace::{estimate_eps, AxisTrace};
+//! use geso::identify::trace::{estimate_eps, AxisTrace, Dynamics};
 //! // a disturbance estimate that holds 0.3 beta u and a constant: eps = 1.3
 //! let (beta, t) = (0.125, 1e-4);
 //! let r: Vec<f64> = (0..5000).map(|k| 0.01 * (1.0 - (k as f64 * t * 7.0).cos())).collect();
 //! let u: Vec<f64> = (0..5000).map(|k| 8.0 * 0.49 * 0.01 * (k as f64 * t * 7.0).cos() + 0.2).collect();
 //! let f_hat: Vec<f64> = u.iter().map(|u| 0.3 * beta * u + 0.01).collect();
 //! let trace = AxisTrace { sample_time: t, u, f_hat, y: None, velocity: None, r: Some(r) };
-//! let e = estimate_eps(&trace, beta, 0.95).unwrap();
+//! let e = estimate_eps(&trace, beta, Dynamics::default(), 0.95).unwrap();
 //! assert!((e.eps.value - 1.3).abs() < 1e-9);
 //! ```
 
@@ -245,13 +248,110 @@ fn second(v: &[f64], k: usize, t: f64) -> f64 {
     (v[k + 1] - 2.0 * v[k] + v[k - 1]) / (t * t)
 }
 
+/// What lies between the command and the measured motion on the axis (the sensor's delay
+/// and the current loop's lag, from the plant file or the stage's; default none), and the
+/// instruments' averaging window.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dynamics {
+    /// the sensor delay (samples), 0..=8
+    pub delay: usize,
+    /// the current loop's first-order lag (s), [0, 1]
+    pub lag: f64,
+    /// the instruments are the reference's signals averaged over `+- window` (s, [0, 1];
+    /// default [`INSTRUMENT_WINDOW`]): a low-pass that keeps what the observer's estimate
+    /// follows. Above its bandwidth the estimate lags the disturbance, and an instrument
+    /// that reaches there reads that lag as a wrong eps (on the linear-motor axis at 2 kHz
+    /// with a 300 rad/s observer: 0.916 for a true 1 without averaging, 0.9992 with it)
+    pub window: f64,
+}
+
+/// The default half-width of the instruments' averaging window (s): a centred mean over
+/// +- 25 ms, whose gain falls to a half near 9 Hz (57 rad/s) and has its first zero at
+/// 20 Hz, below the bandwidth of the observers this is meant for (300 rad/s and up).
+pub const INSTRUMENT_WINDOW: f64 = 0.025;
+
+impl Default for Dynamics {
+    fn default() -> Self {
+        Self {
+            delay: 0,
+            lag: 0.0,
+            window: INSTRUMENT_WINDOW,
+        }
+    }
+}
+
+/// The centred mean of `v` over `+- half` samples (fewer at the ends).
+fn centered_mean(v: &[f64], half: usize) -> Vec<f64> {
+    let n = v.len();
+    let mut sum = vec![0.0; n + 1];
+    for i in 0..n {
+        sum[i + 1] = sum[i] + v[i];
+    }
+    (0..n)
+        .map(|i| {
+            let (a, b) = (i.saturating_sub(half), (i + half + 1).min(n));
+            (sum[b] - sum[a]) / (b - a) as f64
+        })
+        .collect()
+}
+
+/// The force the observer's estimate `f_hat_k` sees: the mean over the hold interval
+/// `[t_(k-d), t_(k-d+1)]` of the force after the lag (`u_(k-d)` without one): the sensor
+/// shows the motion `d` samples late, and the estimate is the disturbance over the
+/// interval the command `u_k` is held in, as the observer's model sees it. Entries before
+/// the delay hold the first command.
+pub fn seen_force(u: &[f64], sample_time: f64, dynamics: Dynamics) -> Vec<f64> {
+    let n = u.len();
+    let mut mean = vec![0.0; n];
+    let tau = dynamics.lag;
+    let (decay, share) = if tau > 0.0 {
+        let a = sample_time / tau;
+        ((-a).exp(), -(-a).exp_m1() / a)
+    } else {
+        (0.0, 0.0)
+    };
+    // the force at the interval's start, then its mean over the interval under u_j
+    let mut f = u[0];
+    for j in 0..n {
+        mean[j] = u[j] + (f - u[j]) * share;
+        f = u[j] + (f - u[j]) * decay;
+    }
+    let d = dynamics.delay.min(n);
+    (0..n).map(|k| mean[k.saturating_sub(d)]).collect()
+}
+
 /// `eps` of one axis from its trace and the model's input gain `beta` (`1 / M`), with an
-/// interval at `confidence` (in [0.5, 0.999]).
+/// interval at `confidence` (in [0.5, 0.999]); `dynamics` the axis's sensor delay and
+/// current lag, which the fit's force then holds (`f_hat + beta u = eps beta F_seen + ..`,
+/// [`seen_force`]): without them a delayed or lagged axis reads as a lower eps.
 pub fn estimate_eps(
     tr: &AxisTrace,
     beta: f64,
+    dynamics: Dynamics,
     confidence: f64,
 ) -> Result<EpsEstimate, IdentifyError> {
+    if !(0.0..=1.0).contains(&dynamics.window) {
+        return Err(IdentifyError::Option {
+            name: "trace_window",
+            value: observer_design::limits::num(dynamics.window),
+            rule: "must be in [0, 1] s",
+        });
+    }
+    if dynamics.delay > 8 || !(0.0..=1.0).contains(&dynamics.lag) {
+        return Err(IdentifyError::Option {
+            name: if dynamics.delay > 8 { "delay" } else { "lag" },
+            value: if dynamics.delay > 8 {
+                dynamics.delay.to_string()
+            } else {
+                observer_design::limits::num(dynamics.lag)
+            },
+            rule: if dynamics.delay > 8 {
+                "must be in 0..=8 samples"
+            } else {
+                "must be in [0, 1] s"
+            },
+        });
+    }
     if !(beta.is_finite() && beta > 0.0) {
         return Err(IdentifyError::Option {
             name: "input_gain",
@@ -286,7 +386,8 @@ pub fn estimate_eps(
     let rows = BURN_IN..n - 1;
     let column = |f: &dyn Fn(usize) -> f64| rows.clone().map(f).collect::<Vec<f64>>();
     let mut names = vec!["input".to_string(), "constant".into()];
-    let mut x = vec![column(&|k| beta * tr.u[k]), column(&|_| 1.0)];
+    let seen = seen_force(&tr.u, t, dynamics);
+    let mut x = vec![column(&|k| beta * seen[k]), column(&|_| 1.0)];
     if let Some(y) = &tr.y {
         let v = match &tr.velocity {
             Some(v) => column(&|k| v[k]),
@@ -311,11 +412,17 @@ pub fn estimate_eps(
                 z.push(column(&|k| central(r, k, t)));
                 z.push(column(&|k| r[k]));
             }
+            // only what the observer's estimate follows: the reference's slow content
+            let half = (dynamics.window / t).round() as usize;
+            for c in z.iter_mut().filter(|_| half > 0) {
+                *c = centered_mean(c, half);
+            }
             Some(z)
         }
         None => None,
     };
-    let target = column(&|k| tr.f_hat[k]);
+    // the observer's whole acceleration over the interval: its model's beta u and f_hat
+    let target = column(&|k| tr.f_hat[k] + beta * tr.u[k]);
     let sx = gmm::unit_rms(&mut x);
     let reference = z.is_some();
     let mut z = z.unwrap_or_else(|| x.clone());
@@ -350,7 +457,7 @@ pub fn estimate_eps(
             high: value + zq * sd,
         }
     };
-    let eps = est(0, 1.0);
+    let eps = est(0, 0.0);
     let rest = (1..x.len())
         .map(|i| (names[i].clone(), est(i, 0.0)))
         .collect();
@@ -360,7 +467,8 @@ pub fn estimate_eps(
         v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64
     };
     let residual_rms = (gmm::dot(&resid, &resid) / rcount).sqrt();
-    let explained = 1.0 - var(&resid) / var(&target).max(f64::MIN_POSITIVE);
+    let f_hat = column(&|k| tr.f_hat[k]);
+    let explained = 1.0 - var(&resid) / var(&f_hat).max(f64::MIN_POSITIVE);
     Ok(EpsEstimate {
         eps,
         input_gain: beta,
