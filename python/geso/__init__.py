@@ -941,10 +941,18 @@ class Identification:
     ``consistent_delays`` those the data do not reject (``delay_decided`` when one alone:
     otherwise every interval holds the estimates at each), ``resolution`` the
     measurements' grid (m, or None); ``fit`` the fit's quality (``rows``, ``residual_rms``,
-    ``explained``, Hansen's ``j`` with ``dof`` and its p-value ``p``, ``model_rejected``
-    below p = 0.01); ``method`` says how it was made; ``report`` (also ``str(result)``) is
+    ``explained``, Hansen's ``j`` with ``dof`` and its p-value ``p``, the residual's
+    ``tests`` (``name``, ``statistic``, ``dof``, ``p``, ``period``) each at ``level``, and
+    ``model_rejected`` when J or a test rejects); ``misfit`` says what the data show the
+    model misses, one sentence each, which estimates it biases and what to do (``tune``
+    and ``analyze`` refuse such a plant unless ``accept_rejected=True``); ``method`` says
+    how it was made; ``report`` (also ``str(result)``) is
     the command line's table. ``plant_toml`` is the plant file's text; the result itself
     can be passed as ``plant=`` to :func:`analyze`, :func:`tune` and :func:`simulate`.
+    ``picture`` holds the data of ``geso identify --figures`` (``time``: t, the equation's
+    force, the model's; ``by_position`` and ``by_velocity``: the residual's binned mean;
+    ``spectrum``: Hz, the residual's and the force's PSD), drawn by
+    :func:`geso.plot.identification`.
     """
 
     def __init__(self, text: str):
@@ -964,6 +972,12 @@ class Identification:
         self.delay_decided: bool = len(self.consistent_delays) == 1
         self.resolution: Optional[float] = d["resolution"]
         self.fit: dict = d["fit"]
+        self.misfit: List[str] = d["fit"]["misfit"]
+        pic = d["picture"]
+        self.picture: Dict[str, np.ndarray] = {
+            k: np.asarray(pic[k], dtype=float).reshape(-1, w)
+            for k, w in (("time", 3), ("by_position", 2), ("by_velocity", 2), ("spectrum", 3))
+        }
         self.sample_time: float = d["sample_time"]
         self.samples: int = d["samples"]
         self.confidence: float = d["confidence"]

@@ -1,4 +1,4 @@
-"""Figures of :func:`geso.analyze` and :func:`geso.simulate` results, with matplotlib
+"""Figures of :func:`geso.analyze`, :func:`geso.simulate` and :func:`geso.identify` results, with matplotlib
 (``pip install "./python[plot]"``).
 
 >>> import geso, geso.plot                     # doctest: +SKIP
@@ -81,5 +81,39 @@ def trace(trace: Any, axis: str = "y"):
     axes[2].plot(t, f_hat)
     axes[2].set_ylabel("disturbance estimate")
     axes[2].set_xlabel("t (s)")
+    fig.tight_layout()
+    return fig
+
+
+def identification(ident: Any):
+    """The pictures of a :func:`geso.identify` fit (``geso identify --figures``'s): the
+    equation's force against the model's and the residual over time, the residual's mean
+    over position (cogging) and over velocity (friction), and the spectra of the residual
+    and of the force (a resonance). The findings (``ident.misfit``) in the title. Returns the
+    matplotlib figure."""
+    plt = _pyplot()
+    pic = getattr(ident, "picture", None)
+    if pic is None:
+        raise TypeError(f"ident: a geso.identify result, not {type(ident).__name__}")
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7))
+    t = pic["time"]
+    ax[0, 0].plot(t[:, 0], t[:, 1], label="the equation's force")
+    ax[0, 0].plot(t[:, 0], t[:, 2], label="the model's")
+    ax[0, 0].plot(t[:, 0], t[:, 1] - t[:, 2], label="residual")
+    ax[0, 0].set_xlabel("t (s)")
+    ax[0, 0].set_ylabel("force (N)")
+    ax[0, 0].legend(fontsize="small")
+    for a, key, label in ((ax[0, 1], "by_position", "position (m)"), (ax[1, 0], "by_velocity", "velocity (m/s)")):
+        a.plot(pic[key][:, 0], pic[key][:, 1])
+        a.set_xlabel(label)
+        a.set_ylabel("mean residual (N)")
+    sp = pic["spectrum"]
+    ax[1, 1].semilogy(sp[:, 0], sp[:, 1], label="residual")
+    ax[1, 1].semilogy(sp[:, 0], sp[:, 2], label="force")
+    ax[1, 1].set_xlabel("frequency (Hz)")
+    ax[1, 1].set_ylabel("PSD (N^2/Hz)")
+    ax[1, 1].legend(fontsize="small")
+    found = "; ".join(m.split(" (p =")[0] for m in ident.misfit) or "the model is not rejected"
+    fig.suptitle(found if len(found) < 120 else found[:117] + "...", fontsize="small")
     fig.tight_layout()
     return fig

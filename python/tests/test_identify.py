@@ -48,7 +48,9 @@ def test_a_dataframe_a_dict_and_the_csv_give_the_command_lines_plant_file(record
     mass, lo, hi = from_frame.estimates["mass"]
     assert lo < 2.5 < hi and abs(mass - 2.5) < 0.025
     assert from_frame.delay == 1
-    assert from_frame.fit["model_rejected"] is False
+    assert from_frame.fit["model_rejected"] is False and from_frame.misfit == []
+    assert {t["name"] for t in from_frame.fit["tests"]} >= {"velocity", "command", "residual"}
+    assert all(t["p"] > from_frame.fit["level"] for t in from_frame.fit["tests"])
     assert "the reference as instrument" in from_frame.method
     assert "mass" in str(from_frame) and "Hansen's J" in str(from_frame)
     # the arrays by name, with the columns of a trace: the same numbers
@@ -80,6 +82,25 @@ def test_the_result_is_a_plant_for_tune_and_simulate(recorded, tmp_path):
     with pytest.raises(ValueError, match="force_limit: the plant file needs the drive's force limit"):
         bare.save(tmp_path / "bare.toml")
     assert not (tmp_path / "bare.toml").exists()
+
+
+def test_a_misfit_is_found_and_tune_is_told(recorded):
+    # the axis's 0.3 N of cogging over 8 mm, left out of the model: found, named, and tune
+    # refuses the plant unless told to accept it
+    ident = geso.identify(recorded["frame"], force_limit=80)
+    assert ident.fit["model_rejected"]
+    assert any("periodic in position with period 8.0 mm" in m for m in ident.misfit), ident.misfit
+    with pytest.raises(geso.DesignError, match="accept_rejected"):
+        geso.tune(ident, speed=0.1, max_order=2, points=4)
+    t = geso.tune(ident, speed=0.1, max_order=2, points=4, accept_rejected=True)
+    assert "accepted" in t.sources["identification"]["value"]
+    # the picture: the cogging's 8 mm in the residual over position, the figure drawn
+    pos, mean = ident.picture["by_position"].T
+    assert mean.max() - mean.min() > 0.4 and ident.picture["spectrum"].shape[1] == 3
+    import geso.plot
+
+    fig = geso.plot.identification(ident)
+    assert len(fig.axes) == 4 and "periodic in position" in fig._suptitle.get_text()
 
 
 def test_saturated_samples_are_left_out_and_the_trace_names_the_axis(recorded):

@@ -64,7 +64,7 @@ fn experiment_simulate_identify_simulate() {
     ]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("the reference as instrument"), "{out}");
-    assert!(out.contains("the model is not rejected"), "{out}");
+    assert!(out.contains("verdict: the model is not rejected"), "{out}");
     let text = std::fs::read_to_string(dir.join("identified.toml")).unwrap();
     let file: toml::Value = toml::from_str(&text).unwrap();
     // lm.toml: 2.5 kg, 10 N s/m, lag 1e-4 s, one-sample delay
@@ -331,9 +331,26 @@ fn the_documented_flow_runs_on_a_plant_not_named_x() {
         &p("carriage.toml"),
         "-o",
         &p("identified.toml"),
+        "--figures",
+        &p("fig"),
     ]);
     assert_eq!(code, 0, "{err}");
-    assert!(out.contains("wrote"), "{out}");
+    assert!(
+        out.contains("wrote fit.png, residual_position.png, residual_velocity.png, spectrum.png, fit.json in"),
+        "{out}"
+    );
+    for f in [
+        "fit.png",
+        "residual_position.png",
+        "residual_velocity.png",
+        "spectrum.png",
+    ] {
+        let bytes = std::fs::read(dir.join("fig").join(f)).unwrap();
+        assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 10_000, "{f}");
+    }
+    let pic: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("fig/fit.json")).unwrap()).unwrap();
+    assert!(pic["by_position"].as_array().unwrap().len() > 50);
     let file: toml::Value =
         toml::from_str(&std::fs::read_to_string(dir.join("identified.toml")).unwrap()).unwrap();
     assert_eq!(file["name"].as_str(), Some("carriage"));

@@ -211,7 +211,7 @@ fn the_stage_under_geso_and_under_pdff() {
         assert!(v["identified"].get("delays").is_none(), "{}", r.report);
         assert_eq!(covered(&r), [true; 3], "{}", r.report);
         assert!(
-            r.report.contains("the model is not rejected"),
+            r.report.contains("verdict: the model is not rejected"),
             "{}",
             r.report
         );

@@ -146,6 +146,16 @@ fn check(id: &Identification, label: &str) {
         );
         assert!(e.holds(truth), "{label}: {name} {e:?} misses {truth}");
     }
+    eprintln!(
+        "{label}: J p {:.3} {:?}",
+        id.fit.j.2,
+        id.fit
+            .diagnosis
+            .tests
+            .iter()
+            .map(|t| (t.name, (t.p * 1e4).round() / 1e4, t.period))
+            .collect::<Vec<_>>()
+    );
     assert_eq!(id.fit.delay, 1, "{label}");
     assert_eq!(id.fit.consistent_delays, [1], "{label}: the delay decided");
     assert_eq!(id.sensor.resolution, Some(1e-9), "{label}");

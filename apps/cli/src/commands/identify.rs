@@ -69,6 +69,13 @@ pub struct IdentifyArgs {
     /// Write the plant file (TOML) here, or with --design-experiment the trajectory CSV.
     #[arg(long, short = 'o')]
     pub out: Option<PathBuf>,
+    /// With --data: write the pictures of the fit into this folder: fit.png (the
+    /// equation's force against the model's, and the residual, over time),
+    /// residual_position.png and residual_velocity.png (the residual's mean over position
+    /// and over velocity: cogging and friction show there), spectrum.png (the residual's
+    /// and the force's spectra: a resonance shows as a peak), and fit.json (their data).
+    #[arg(long, conflicts_with_all = ["design_experiment", "trace"])]
+    pub figures: Option<PathBuf>,
     /// The axis's name in the plant file (or the trajectory's column), 1..=16 letters,
     /// digits or _; default --axis, else the axis of a `geso simulate` trace (with
     /// --design-experiment: --plant's axis), else x.
@@ -204,6 +211,14 @@ pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
         .as_ref()
         .map(|p| Output::reserve(p, "--out"))
         .transpose()?;
+    let figures = args
+        .figures
+        .as_ref()
+        .map(|dir| {
+            let names: Vec<String> = FIGURES.iter().map(|n| n.to_string()).collect();
+            crate::output::reserve_in(dir, &names, "--figures")
+        })
+        .transpose()?;
     crate::output::check_input_sized(data, "--data", MAX_DATA_BYTES)?;
     let label = format!("--data {}", data.display());
     let text =
@@ -222,6 +237,14 @@ pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
         id.method()
     );
     report.push_str(&id.table());
+    if let (Some(files), Some(dir)) = (figures, &args.figures) {
+        let drawn = draw_figures(&id, &record, files)?;
+        report.push_str(&format!(
+            "wrote {} in {}\n",
+            drawn.join(", "),
+            dir.display()
+        ));
+    }
     if let Some(out) = out {
         let text = id
             .plant_file_text(&name, force_limit, &data.display().to_string())
@@ -231,6 +254,113 @@ pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
         report.push_str(&format!("wrote {target}\n"));
     }
     crate::print_out(&report)
+}
+
+/// The files `--figures` writes.
+const FIGURES: [&str; 5] = [
+    "fit.png",
+    "residual_position.png",
+    "residual_velocity.png",
+    "spectrum.png",
+    "fit.json",
+];
+
+/// Draws the fit's pictures into the reserved files; the names of those written.
+fn draw_figures(
+    id: &geso::identify::Identification,
+    record: &Record,
+    files: Vec<Output>,
+) -> Result<Vec<String>, Failure> {
+    use geso::plots::{draw, draw_scaled, Panel, Scale, Series};
+    let pic = id.picture(record);
+    let mut batch = crate::output::Batch::new();
+    let mut files = files.into_iter();
+    let mut next = || files.next().expect("one reservation per file");
+    let mut written = Vec::new();
+    let series = |label: &str, points: Vec<(f64, f64)>| Series {
+        label: label.into(),
+        points,
+    };
+    let time: Vec<(f64, [f64; 3])> = pic.time.iter().map(|p| (p[0], *p)).collect();
+    let fit_panels = [
+        Panel {
+            ylabel: "force (N)".into(),
+            series: vec![
+                series(
+                    "the equation's force",
+                    time.iter().map(|(t, p)| (*t, p[1])).collect(),
+                ),
+                series(
+                    "the model's",
+                    time.iter().map(|(t, p)| (*t, p[2])).collect(),
+                ),
+            ],
+        },
+        Panel {
+            ylabel: "residual (N)".into(),
+            series: vec![series(
+                "residual",
+                time.iter().map(|(t, p)| (*t, p[1] - p[2])).collect(),
+            )],
+        },
+    ];
+    let pairs = |v: &[[f64; 2]]| v.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>();
+    let figures: [(&str, &str, Vec<Panel>, Scale); 4] = [
+        (
+            "the fit over time",
+            "t (s)",
+            fit_panels.into(),
+            Scale::Linear,
+        ),
+        (
+            "the residual over position (binned means)",
+            "position (m)",
+            vec![Panel {
+                ylabel: "residual (N)".into(),
+                series: vec![series("mean residual", pairs(&pic.by_position))],
+            }],
+            Scale::Linear,
+        ),
+        (
+            "the residual over velocity (binned means)",
+            "velocity (m/s)",
+            vec![Panel {
+                ylabel: "residual (N)".into(),
+                series: vec![series("mean residual", pairs(&pic.by_velocity))],
+            }],
+            Scale::Linear,
+        ),
+        (
+            "spectra (Welch, Hann)",
+            "frequency (Hz)",
+            vec![Panel {
+                ylabel: "PSD (N^2/Hz)".into(),
+                series: vec![
+                    series(
+                        "residual",
+                        pic.spectrum.iter().map(|p| (p[0], p[1])).collect(),
+                    ),
+                    series("force", pic.spectrum.iter().map(|p| (p[0], p[2])).collect()),
+                ],
+            }],
+            Scale::LogMagnitude,
+        ),
+    ];
+    for (title, xlabel, panels, scale) in figures {
+        let drawn = crate::report::figure(next(), &mut batch, |p| match scale {
+            Scale::Linear => draw(p, title, xlabel, &panels),
+            Scale::LogMagnitude => draw_scaled(p, title, xlabel, &panels, scale),
+        })?;
+        written.extend(drawn);
+    }
+    let json = serde_json::to_string_pretty(&pic).map_err(|e| Failure {
+        code: 1,
+        message: e.to_string(),
+    })?;
+    batch.fill(next(), json.as_bytes())?;
+    written.push("fit.json".into());
+    batch.commit()?;
+    Ok(written)
 }
 
 /// The axis's name: `--name`, else what the input names (the plant file's axis, the

@@ -20,6 +20,7 @@
 //!    ([`gmm::long_run_covariance`] says why); the lag's interval is the profile
 //!    `{tau : J(tau) - J(tau_hat) <= z^2}`, which stays honest at the boundary `tau = 0`.
 
+use super::diagnose;
 use super::equation::{self, Instruments, Structure};
 use super::gmm;
 use super::record::Record;
@@ -68,6 +69,10 @@ struct AtDelay {
     j: f64,
     residual: Vec<f64>,
     target: Target,
+    /// the target's derivative in the lag per row
+    df: Vec<f64>,
+    /// `P z_j` per row, `P = (G' W G)^-1 G' W`: one series per parameter and the lag
+    pz: Vec<Vec<f64>>,
 }
 
 enum AtDelayError {
@@ -103,13 +108,28 @@ fn at_delay(
     // covariance: G = [-A, dZ'F/dtau]
     let h = (1e-3 * tau).max(1e-4 * t);
     let (lo, hi) = ((tau - h).max(0.0), tau + h);
-    let dzf = (target(rec, s, z, used, hi).zf - target(rec, s, z, used, lo).zf) / (hi - lo);
+    let (t_hi, t_lo) = (target(rec, s, z, used, hi), target(rec, s, z, used, lo));
+    let dzf = (&t_hi.zf - &t_lo.zf) / (hi - lo);
+    let df: Vec<f64> = t_hi
+        .f
+        .iter()
+        .zip(&t_lo.f)
+        .map(|(a, b)| (a - b) / (hi - lo))
+        .collect();
     let k = names.len();
     let mut g = DMatrix::zeros(z.len(), k + 1);
     g.view_mut((0, 0), (z.len(), k)).copy_from(&(-&d.zphi));
     g.set_column(k, &dzf);
     let info = g.transpose() * w2 * &g;
     let info_inverse = gmm::inverse_spd(&info).ok_or(AtDelayError::Singular)?;
+    let p = &info_inverse * g.transpose() * w2;
+    let pz: Vec<Vec<f64>> = (0..k + 1)
+        .map(|i| {
+            (0..rows)
+                .map(|j| (0..z.len()).map(|l| p[(i, l)] * z[l][j]).sum())
+                .collect()
+        })
+        .collect();
     // the sandwich with the flat top's long-run covariance (the weight stays Parzen's):
     // `(G' W G)^-1 G' W S_flat W G (G' W G)^-1`, where every variance it gives is positive
     let wg = w2 * &g;
@@ -163,6 +183,8 @@ fn at_delay(
         j,
         residual,
         target: tg,
+        df,
+        pz,
     })
 }
 
@@ -224,11 +246,15 @@ pub struct Fit {
     pub explained: f64,
     /// the residual series (N), for the noise estimate
     pub residual: Vec<f64>,
+    /// the equation's force per row (N): the command's mean after the lag
+    pub force: Vec<f64>,
     /// the rows used
     pub rows: usize,
     /// whether each row of the equation entered the fit (not when a command it holds was
     /// saturated: [`super::record::Record::excluded`]); the residual is 0 where it did not
     pub used: Vec<bool>,
+    /// the residual's tests ([`diagnose`])
+    pub diagnosis: diagnose::Diagnosis,
 }
 
 /// The data of one delay: regressors scaled to unit RMS and their cross products with the
@@ -482,6 +508,29 @@ pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, Identify
         lag.low = lag.low.min(other.lag.low);
         lag.high = lag.high.max(other.lag.high);
     }
+    // 5. the residual's tests, at the chosen delay
+    let first = equation::rows(rec.len(), s).start;
+    let position = match &rec.r {
+        Some(r) => r.clone(),
+        None => (0..rec.len()).map(|k| rec.y[k.saturating_sub(3)]).collect(),
+    };
+    let diagnosis = diagnose::diagnose(
+        &diagnose::Basis {
+            e: &chosen.residual,
+            used: &used,
+            phi: &delays[delay].phi,
+            df: &chosen.df,
+            pz: chosen.pz,
+        },
+        &diagnose::Signals {
+            position,
+            u: &rec.u,
+            first,
+            sample_time: t,
+            coulomb_velocity: s.coulomb_velocity,
+            ripple: s.ripple,
+        },
+    );
     let (covariance, flat_top, j, e, tg) = (
         chosen.covariance,
         chosen.flat_top,
@@ -515,7 +564,9 @@ pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, Identify
             0.0
         },
         residual: e,
+        force: tg.f,
         rows: used_count,
         used,
+        diagnosis,
     })
 }

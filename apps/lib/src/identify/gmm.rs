@@ -237,6 +237,76 @@ pub fn chi_square_survival(x: f64, k: usize) -> f64 {
     }
 }
 
+/// `P(F > f)` for `F` with `d1` and `d2` degrees of freedom: the regularized incomplete
+/// beta function `I_x(d2 / 2, d1 / 2)` at `x = d2 / (d2 + d1 f)` (Lentz's continued
+/// fraction, on the side where it converges fast).
+pub fn f_survival(f: f64, d1: usize, d2: usize) -> f64 {
+    if !(f > 0.0) {
+        return 1.0;
+    }
+    let (d1, d2) = (d1 as f64, d2 as f64);
+    incomplete_beta(d2 / (d2 + d1 * f), 0.5 * d2, 0.5 * d1)
+}
+
+/// The regularized incomplete beta function `I_x(a, b)`.
+fn incomplete_beta(x: f64, a: f64, b: f64) -> f64 {
+    if x <= 0.0 {
+        return 0.0;
+    }
+    if x >= 1.0 {
+        return 1.0;
+    }
+    let ln_front = ln_gamma(a + b) - ln_gamma(a) - ln_gamma(b) + a * x.ln() + b * (1.0 - x).ln();
+    // the continued fraction converges for x < (a + 1) / (a + b + 2)
+    let fraction = |x: f64, a: f64, b: f64| {
+        let tiny = 1e-300;
+        let (qab, qap, qam) = (a + b, a + 1.0, a - 1.0);
+        let mut c = 1.0;
+        let mut d = 1.0 - qab * x / qap;
+        if d.abs() < tiny {
+            d = tiny;
+        }
+        d = 1.0 / d;
+        let mut h = d;
+        for m in 1..10_000 {
+            let m = m as f64;
+            let m2 = 2.0 * m;
+            let aa = m * (b - m) * x / ((qam + m2) * (a + m2));
+            d = 1.0 + aa * d;
+            if d.abs() < tiny {
+                d = tiny;
+            }
+            c = 1.0 + aa / c;
+            if c.abs() < tiny {
+                c = tiny;
+            }
+            d = 1.0 / d;
+            h *= d * c;
+            let aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
+            d = 1.0 + aa * d;
+            if d.abs() < tiny {
+                d = tiny;
+            }
+            c = 1.0 + aa / c;
+            if c.abs() < tiny {
+                c = tiny;
+            }
+            d = 1.0 / d;
+            let delta = d * c;
+            h *= delta;
+            if (delta - 1.0).abs() < 1e-15 {
+                break;
+            }
+        }
+        h
+    };
+    if x < (a + 1.0) / (a + b + 2.0) {
+        (ln_front.exp() * fraction(x, a, b) / a).clamp(0.0, 1.0)
+    } else {
+        (1.0 - ln_front.exp() * fraction(1.0 - x, b, a) / b).clamp(0.0, 1.0)
+    }
+}
+
 /// `ln Gamma(x)` for `x > 0` (Lanczos, g = 7, 9 terms: about 1e-15 relative).
 fn ln_gamma(x: f64) -> f64 {
     const G: [f64; 9] = [
@@ -277,6 +347,12 @@ mod tests {
         assert!((chi_square_survival(18.307_038, 10) - 0.05).abs() < 1e-7);
         // k = 2: exactly e^(-x/2)
         assert!((chi_square_survival(7.0, 2) - (-3.5f64).exp()).abs() < 1e-14);
+        // F tables: F(5, 10) at 3.325835 and F(8, 32) at 2.244396 leave 0.05; F(2, n)
+        // exactly (1 + 2 f / n)^(-n / 2)
+        assert!((f_survival(3.325_835, 5, 10) - 0.05).abs() < 1e-6);
+        assert!((f_survival(2.244_396, 8, 32) - 0.05).abs() < 1e-6);
+        let exact = (1.0f64 + 2.0 * 4.2 / 38.0).powf(-19.0);
+        assert!((f_survival(4.2, 2, 38) - exact).abs() < 1e-13 * exact.max(1e-3));
     }
 
     #[test]

@@ -46,10 +46,12 @@
 //! assert_eq!(id.fit.delay, 0);
 //! ```
 
+pub mod diagnose;
 pub mod equation;
 pub mod experiment;
 pub mod fit;
 pub mod gmm;
+pub mod picture;
 pub mod plant_file;
 pub mod record;
 pub mod trace;

@@ -103,7 +103,8 @@ impl Identification {
                 stiffness: Some(interval(stiffness)),
                 coulomb: coulomb.map(interval),
                 noise: Some(interval(&self.sensor.noise)),
-                misfit: Vec::new(),
+                misfit: self.misfit(),
+                model_test_level: Some(fit.diagnosis.level),
             }),
         };
         params.validate().map_err(|e| {
@@ -223,10 +224,11 @@ impl Identification {
             }
         ));
         let (j, dof, p) = f.j;
-        let verdict = if p < REJECT_P {
-            format!("the data reject the model at {} %: a force it does not hold (a time-periodic disturbance, a wrong ripple period, a delay beyond --max-delay) biases the estimates, and the intervals do not hold that bias", num(100.0 * REJECT_P))
+        let level = f.diagnosis.level;
+        let verdict = if p < level {
+            format!("the model test rejects it at {:.2e}", level)
         } else {
-            "the model is not rejected".into()
+            format!("not rejected at {level:.2e}")
         };
         let left_out = f.used.iter().filter(|&&u| !u).count();
         let saturated = if left_out > 0 {
@@ -253,6 +255,55 @@ impl Identification {
                 "Parzen's (the flat-top sandwich was not positive)"
             }
         ));
+        let tests: Vec<String> = f
+            .diagnosis
+            .tests
+            .iter()
+            .map(|t| {
+                format!(
+                    "{} F = {:.3} ({}, {}) p = {:.3e}{}",
+                    t.name,
+                    t.statistic,
+                    t.dof.0,
+                    t.dof.1,
+                    t.p,
+                    t.period
+                        .map(|p| format!(" (smallest at the period {:.2} mm)", 1e3 * p))
+                        .unwrap_or_default()
+                )
+            })
+            .collect();
+        s.push_str(&format!(
+            "residual tests (each and J at {level:.2e}, so the model is rejected at most at {} % when it holds): {}\n",
+            num(100.0 * REJECT_P),
+            tests.join("; ")
+        ));
+        let misfit = self.misfit();
+        if misfit.is_empty() {
+            s.push_str(
+                "verdict: the model is not rejected: the residual shows nothing it misses\n",
+            );
+        } else {
+            s.push_str("verdict: the data reject the model; `geso tune` and `geso analyze` refuse this plant file unless --accept-rejected:\n");
+            for m in &misfit {
+                s.push_str(&format!("  - {m}\n"));
+            }
+        }
         s
+    }
+
+    /// What the data show the model misses, one sentence each (empty: nothing): Hansen's J
+    /// and the residual's tests ([`super::diagnose`]), each at the shared level.
+    pub fn misfit(&self) -> Vec<String> {
+        let f = &self.fit;
+        let mut out = Vec::new();
+        if f.j.2 < f.diagnosis.level {
+            out.push(format!(
+                "the model test rejects the model (Hansen's J p = {:.1e}): a force it does not hold (a time-periodic disturbance, a wrong ripple period, a delay beyond --max-delay) biases the estimates",
+                f.j.2
+            ));
+        }
+        out.extend(f.diagnosis.findings());
+        out
     }
 }

@@ -61,6 +61,10 @@ pub struct Identified {
     /// the sensor noise's interval (m)
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise: Option<[f64; 2]>,
+    /// the level J's p-value is rejected at (the residual's tests share [`REJECT_P`]);
+    /// `None`: [`REJECT_P`]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_test_level: Option<f64>,
     /// what the residual's tests found the model to miss, one sentence each (empty: none)
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub misfit: Vec<String>,
@@ -75,14 +79,21 @@ impl Identified {
     pub fn rejection(&self) -> Option<String> {
         let num = observer_design::limits::num;
         let mut why: Vec<String> = Vec::new();
-        if let Some(p) = self.model_test_p.filter(|&p| p < REJECT_P) {
+        let level = self.model_test_level.unwrap_or(REJECT_P);
+        if let Some(p) = self.model_test_p.filter(|&p| p < level) {
             why.push(format!(
                 "the model test rejects it (identified.model_test_p = {} < {})",
                 num(p),
-                num(REJECT_P)
+                num(level)
             ));
         }
-        why.extend(self.misfit.iter().cloned());
+        // the model test's own sentence is said above
+        why.extend(
+            self.misfit
+                .iter()
+                .filter(|m| !m.starts_with("the model test"))
+                .cloned(),
+        );
         (!why.is_empty()).then(|| why.join("; "))
     }
 

@@ -1,0 +1,1 @@
+pub mod axis_sim;
