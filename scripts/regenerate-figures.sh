@@ -2,8 +2,8 @@
 # Regenerates every figure and table under docs/figures that the README, the guide and
 # docs/results.md show: the linear-motor axis of the README's tour, the paper
 # scenario (realistic set-up and --setup paper), hold vs interval compensation vs the
-# continuous-time loop, the five sweeps, and the Bode figure and design table of geso
-# analyze. Takes about 20 s after the release build.
+# continuous-time loop, the five sweeps, the Bode figure and design table of geso
+# analyze, and the identification's residual over position. Takes about 20 s after the release build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build -q --release -p geso
@@ -21,5 +21,13 @@ $geso sweep sample-time --values 5e-5,1e-4,2e-4,5e-4,1e-3 --out docs/figures
 $geso sweep noise --values 0,1e-9,1e-8,1e-7 --out docs/figures
 python3 scripts/compensation_table.py
 $geso analyze --out docs/figures/analyze
+# the identification's pictures: the linear-motor axis along its designed experiment,
+# identified without --ripple-period (its 8 mm cogging shows in the residual over position)
+work=$(mktemp -d)
+$geso identify --design-experiment --mass 2.3 --force-limit 80 --duration 2 -o "$work/exp.csv"
+$geso simulate --plant examples/linear-motor/lm.toml --trajectory "$work/exp.csv" --out "$work/run"
+$geso identify --data "$work/run/trace.csv" --figures "$work/fig" > /dev/null
+cp "$work/fig/residual_position.png" docs/figures/identify/
+rm -rf "$work"
 python3 scripts/analyze_table.py
 $geso tune --top 5

@@ -210,6 +210,7 @@ fn run(
             "level": id.fit.diagnosis.level,
         },
         "picture": id.picture(&record),
+        "holdout": id.fit.holdout.map(|(held, seen)| serde_json::json!({"held_out": held, "fitted": seen})),
         "sample_time": id.sample_time,
         "samples": id.samples,
         "confidence": id.options.confidence,

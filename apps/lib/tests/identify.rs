@@ -146,15 +146,12 @@ fn check(id: &Identification, label: &str) {
         );
         assert!(e.holds(truth), "{label}: {name} {e:?} misses {truth}");
     }
-    eprintln!(
-        "{label}: J p {:.3} {:?}",
-        id.fit.j.2,
-        id.fit
-            .diagnosis
-            .tests
-            .iter()
-            .map(|t| (t.name, (t.p * 1e4).round() / 1e4, t.period))
-            .collect::<Vec<_>>()
+    // nothing missed, and the unseen part predicted as well as the seen one
+    assert!(id.misfit().is_empty(), "{label}: {}", id.table());
+    let (held, seen) = id.fit.holdout.unwrap();
+    assert!(
+        held > 95.0 && (held - seen).abs() < 1.0,
+        "{label}: {held} {seen}"
     );
     assert_eq!(id.fit.delay, 1, "{label}");
     assert_eq!(id.fit.consistent_delays, [1], "{label}: the delay decided");

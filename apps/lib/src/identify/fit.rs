@@ -255,6 +255,9 @@ pub struct Fit {
     pub used: Vec<bool>,
     /// the residual's tests ([`diagnose`])
     pub diagnosis: diagnose::Diagnosis,
+    /// the fit in percent on the record's last 30 % by the model fitted to its first 70 %,
+    /// and on that first part ([`super::holdout`]); `None` for a record too short to split
+    pub holdout: Option<(f64, f64)>,
 }
 
 /// The data of one delay: regressors scaled to unit RMS and their cross products with the
@@ -347,6 +350,17 @@ fn minimize_lag(grid: &[f64], crit: &mut impl FnMut(f64) -> f64) -> (f64, f64) {
 
 /// Fits the structure to the record at the confidence level (0.5 .. 0.999).
 pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, IdentifyError> {
+    let mut f = fit_without_checks(rec, s, confidence)?;
+    f.holdout = super::holdout::holdout(rec, s, confidence);
+    Ok(f)
+}
+
+/// [`fit`] without the held-out check ([`super::holdout`]), which fits a part of the record.
+pub(crate) fn fit_without_checks(
+    rec: &Record,
+    s: &Structure,
+    confidence: f64,
+) -> Result<Fit, IdentifyError> {
     let (mut z, instruments) = equation::instruments(rec, s);
     let used = equation::used_rows(rec, s);
     equation::zero_unused(&mut z.cols, &used);
@@ -362,7 +376,7 @@ pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, Identify
     let names = equation::parameter_names(s);
     // the gain ripple's columns hold the force at the lag of a fit without them
     let force = if s.gain_ripple > 0 {
-        let first = fit(
+        let first = fit_without_checks(
             rec,
             &Structure {
                 gain_ripple: 0,
@@ -568,5 +582,6 @@ pub fn fit(rec: &Record, s: &Structure, confidence: f64) -> Result<Fit, Identify
         rows: used_count,
         used,
         diagnosis,
+        holdout: None,
     })
 }

@@ -51,6 +51,7 @@ pub mod equation;
 pub mod experiment;
 pub mod fit;
 pub mod gmm;
+pub mod holdout;
 pub mod picture;
 pub mod plant_file;
 pub mod record;

@@ -278,6 +278,13 @@ impl Identification {
             num(100.0 * REJECT_P),
             tests.join("; ")
         ));
+        if let Some((held, seen)) = f.holdout {
+            s.push_str(&format!(
+                "held out: the model fitted to the first {:.0} % of the record predicts the equation's force over the rest with a fit of {held:.2} % (on the part it was fitted to: {seen:.2} %; both forces averaged over +- {} samples, below the noise)\n",
+                100.0 * super::holdout::FITTED_SHARE,
+                super::holdout::SMOOTH
+            ));
+        }
         let misfit = self.misfit();
         if misfit.is_empty() {
             s.push_str(
