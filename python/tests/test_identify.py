@@ -97,9 +97,9 @@ def test_a_misfit_is_found_and_tune_is_told(recorded):
     # the picture: the cogging's 8 mm in the residual over position, the figure drawn
     pos, mean = ident.picture["by_position"].T
     assert mean.max() - mean.min() > 0.4 and ident.picture["spectrum"].shape[1] == 3
-    import geso.plot
+    import geso.plot as geso_plot
 
-    fig = geso.plot.identification(ident)
+    fig = geso_plot.identification(ident)
     assert len(fig.axes) == 4 and "periodic in position" in fig._suptitle.get_text()
 
 

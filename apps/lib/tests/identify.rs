@@ -522,3 +522,44 @@ fn an_exact_sensor_leaves_the_discretization_floor() {
     assert!(rel(id.fit.lag.value, params.lag) < 1e-2, "{:?}", id.fit.lag);
     assert_eq!(id.fit.delay, 1);
 }
+
+/// A plant file that is exactly the fitted model (a 2-sample delay, a spring, a 1 % gain
+/// ripple besides the friction and the cogging): how often J and the residual's tests
+/// reject it over 20 noise seeds.
+#[test]
+#[ignore = "20 closed-loop runs of 4 s: about a minute in release"]
+fn the_true_model_with_a_spring_and_a_gain_ripple_over_20_seeds() {
+    use geso::plant::single_axis::Ripple;
+    let r = reference(4.0);
+    let mut params = truth();
+    params.sensor.delay = 2;
+    params.disturbance.stiffness = 50.0;
+    params.disturbance.gain_ripple = vec![Ripple {
+        amplitude: 0.01,
+        period: 0.008,
+        phase: 0.4,
+    }];
+    let options = Options {
+        gain_harmonics: 1,
+        ..options()
+    };
+    let (mut j_low, mut rejected) = (0, 0);
+    for seed in 0..20 {
+        let id = identify(
+            &record_of(params.clone(), &r, ControllerKind::Geso, seed),
+            &options,
+        )
+        .unwrap();
+        println!(
+            "seed {seed}: J p {:.4}, delay {} {:?}, misfit {:?}",
+            id.fit.j.2,
+            id.fit.delay,
+            id.fit.consistent_delays,
+            id.misfit()
+        );
+        j_low += usize::from(id.fit.j.2 < 0.01);
+        rejected += usize::from(!id.misfit().is_empty());
+    }
+    println!("J p < 0.01 in {j_low} of 20; rejected in {rejected} of 20");
+    assert!(rejected <= 2, "{rejected}");
+}
