@@ -274,6 +274,43 @@ fn bad_requests_exit_2_naming_the_value() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Runs each command, each expected to succeed.
+fn all_succeed(steps: &[&[&str]]) {
+    for args in steps {
+        let (code, _, err) = geso(args);
+        assert_eq!(code, 0, "{args:?}: {err}");
+    }
+}
+
+/// `geso identify --design-experiment --plant PLANT` (with `options`, into DIR/exp.csv) and
+/// `geso simulate` of the plant along it (its `--sample-time` as given, into DIR/run).
+fn record_experiment(dir: &Path, plant: &str, options: &[&str]) {
+    let p = |f: &str| dir.join(f).to_str().unwrap().to_string();
+    let (exp, run) = (p("exp.csv"), p("run"));
+    let mut design = vec![
+        "identify",
+        "--design-experiment",
+        "--plant",
+        plant,
+        "-o",
+        &exp,
+    ];
+    design.extend(options);
+    let mut simulate = vec![
+        "simulate",
+        "--plant",
+        plant,
+        "--trajectory",
+        &exp,
+        "--out",
+        &run,
+    ];
+    if let Some(k) = options.iter().position(|o| *o == "--sample-time") {
+        simulate.extend(&options[k..k + 2]);
+    }
+    all_succeed(&[&design, &simulate]);
+}
+
 /// The documented flow on a plant whose axis is not named `x`: the experiment's column is
 /// the plant's axis, the trace's axis names the identified file's, and the identified file
 /// is tuned along a move and simulated with the tuned design.
@@ -287,31 +324,7 @@ fn the_documented_flow_runs_on_a_plant_not_named_x() {
         1,
     );
     std::fs::write(dir.join("carriage.toml"), carriage).unwrap();
-    let steps: [&[&str]; 2] = [
-        &[
-            "identify",
-            "--design-experiment",
-            "--plant",
-            &p("carriage.toml"),
-            "--duration",
-            "2",
-            "-o",
-            &p("exp.csv"),
-        ],
-        &[
-            "simulate",
-            "--plant",
-            &p("carriage.toml"),
-            "--trajectory",
-            &p("exp.csv"),
-            "--out",
-            &p("run"),
-        ],
-    ];
-    for args in steps {
-        let (code, _, err) = geso(args);
-        assert_eq!(code, 0, "{args:?}: {err}");
-    }
+    record_experiment(&dir, &p("carriage.toml"), &["--duration", "2"]);
     let header = std::fs::read_to_string(dir.join("exp.csv")).unwrap();
     assert!(
         header.contains("\nt,carriage,carriage_vel,carriage_acc\n"),
@@ -389,10 +402,7 @@ fn the_documented_flow_runs_on_a_plant_not_named_x() {
             &p("run2"),
         ],
     ];
-    for args in steps {
-        let (code, _, err) = geso(args);
-        assert_eq!(code, 0, "{args:?}: {err}");
-    }
+    all_succeed(&steps);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -564,35 +574,11 @@ fn tune_warns_and_messages_name_the_real_cause() {
 fn trace_takes_the_delay_and_the_lag_from_the_plant_file() {
     let dir = temp("identify-trace-lm");
     let p = |f: &str| dir.join(f).to_str().unwrap().to_string();
-    let steps: [&[&str]; 2] = [
-        &[
-            "identify",
-            "--design-experiment",
-            "--plant",
-            &plant(),
-            "--sample-time",
-            "5e-4",
-            "--duration",
-            "4",
-            "-o",
-            &p("exp.csv"),
-        ],
-        &[
-            "simulate",
-            "--plant",
-            &plant(),
-            "--trajectory",
-            &p("exp.csv"),
-            "--sample-time",
-            "5e-4",
-            "--out",
-            &p("run"),
-        ],
-    ];
-    for args in steps {
-        let (code, _, err) = geso(args);
-        assert_eq!(code, 0, "{args:?}: {err}");
-    }
+    record_experiment(
+        &dir,
+        &plant(),
+        &["--sample-time", "5e-4", "--duration", "4"],
+    );
     let (code, out, err) = geso(&[
         "identify",
         "--trace",

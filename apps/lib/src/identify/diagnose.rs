@@ -203,7 +203,20 @@ pub(crate) struct Signals<'a> {
     pub ripple: Option<(f64, usize)>,
 }
 
-/// Runs every test; `tests_with_j` the number of tests the level is shared by (these and J).
+/// Adds a test's result, when it has one.
+fn push(tests: &mut Vec<Test>, name: &'static str, result: Option<(f64, (usize, usize), f64)>) {
+    if let Some((statistic, dof, p)) = result {
+        tests.push(Test {
+            name,
+            statistic,
+            dof,
+            p,
+            period: None,
+        });
+    }
+}
+
+/// Runs every test; the level is `REJECT_P` shared by them and J.
 pub(crate) fn diagnose(basis: &Basis<'_>, sig: &Signals<'_>) -> Diagnosis {
     let rows = basis.e.len();
     let t = sig.sample_time;
@@ -221,15 +234,7 @@ pub(crate) fn diagnose(basis: &Basis<'_>, sig: &Signals<'_>) -> Diagnosis {
         vel.iter().map(|v| (v / vc).tanh()).collect(),
         vel.iter().map(|v| v * v.abs() / (v_rms * v_rms)).collect(),
     ];
-    if let Some((f, dof, pv)) = basis.test(velocity) {
-        tests.push(Test {
-            name: "velocity",
-            statistic: f,
-            dof,
-            p: pv,
-            period: None,
-        });
-    }
+    push(&mut tests, "velocity", basis.test(velocity));
     // position: periods from 8 samples' travel at the top speed (or 1e-6 m) to half the
     // travel, spaced by a quarter of a cycle over the travel
     let (lo, hi) = pos
@@ -305,26 +310,10 @@ pub(crate) fn diagnose(basis: &Basis<'_>, sig: &Signals<'_>) -> Diagnosis {
     };
     let u_row = |j: usize| sig.u[row(j)];
     let command = COMMAND_LAGS.iter().map(|&l| back(&u_row, l)).collect();
-    if let Some((f, dof, pv)) = basis.test(command) {
-        tests.push(Test {
-            name: "command",
-            statistic: f,
-            dof,
-            p: pv,
-            period: None,
-        });
-    }
+    push(&mut tests, "command", basis.test(command));
     let e_row = |j: usize| basis.e[j];
     let residual = RESIDUAL_LAGS.iter().map(|&l| back(&e_row, l)).collect();
-    if let Some((f, dof, pv)) = basis.test(residual) {
-        tests.push(Test {
-            name: "residual",
-            statistic: f,
-            dof,
-            p: pv,
-            period: None,
-        });
-    }
+    push(&mut tests, "residual", basis.test(residual));
     let level = super::plant_file::REJECT_P / (tests.len() + 1) as f64;
     Diagnosis { tests, level }
 }

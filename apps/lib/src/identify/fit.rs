@@ -478,6 +478,9 @@ pub(crate) fn fit_without_checks(
             .expect("a delay");
         rounds += 1;
         if smallest == delay || rounds == 3 {
+            // the delay of the smallest J printed (after 3 rounds the weight is the last
+            // round's: the choice then cycles between delays the data hardly tell apart)
+            delay = smallest;
             break (long_run, w2, delay_j);
         }
         delay = smallest;

@@ -260,39 +260,26 @@ fn incomplete_beta(x: f64, a: f64, b: f64) -> f64 {
     // the continued fraction converges for x < (a + 1) / (a + b + 2)
     let fraction = |x: f64, a: f64, b: f64| {
         let tiny = 1e-300;
+        let away = |v: f64| if v.abs() < tiny { tiny } else { v };
         let (qab, qap, qam) = (a + b, a + 1.0, a - 1.0);
         let mut c = 1.0;
-        let mut d = 1.0 - qab * x / qap;
-        if d.abs() < tiny {
-            d = tiny;
-        }
-        d = 1.0 / d;
+        let mut d = 1.0 / away(1.0 - qab * x / qap);
         let mut h = d;
+        // one step of Lentz's recurrence with the coefficient `aa`: the factor it multiplies by
+        let step = |aa: f64, c: &mut f64, d: &mut f64| {
+            *d = 1.0 / away(1.0 + aa * *d);
+            *c = away(1.0 + aa / *c);
+            *d * *c
+        };
         for m in 1..10_000 {
             let m = m as f64;
             let m2 = 2.0 * m;
-            let aa = m * (b - m) * x / ((qam + m2) * (a + m2));
-            d = 1.0 + aa * d;
-            if d.abs() < tiny {
-                d = tiny;
-            }
-            c = 1.0 + aa / c;
-            if c.abs() < tiny {
-                c = tiny;
-            }
-            d = 1.0 / d;
-            h *= d * c;
-            let aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
-            d = 1.0 + aa * d;
-            if d.abs() < tiny {
-                d = tiny;
-            }
-            c = 1.0 + aa / c;
-            if c.abs() < tiny {
-                c = tiny;
-            }
-            d = 1.0 / d;
-            let delta = d * c;
+            h *= step(m * (b - m) * x / ((qam + m2) * (a + m2)), &mut c, &mut d);
+            let delta = step(
+                -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2)),
+                &mut c,
+                &mut d,
+            );
             h *= delta;
             if (delta - 1.0).abs() < 1e-15 {
                 break;
