@@ -951,7 +951,9 @@ class Identification:
     can be passed as ``plant=`` to :func:`analyze`, :func:`tune` and :func:`simulate`.
     ``picture`` holds the data of ``geso identify --figures`` (``time``: t, the equation's
     force, the model's; ``by_position`` and ``by_velocity``: the residual's binned mean;
-    ``spectrum``: Hz, the residual's and the force's PSD), drawn by
+    ``spectrum``: Hz, the residual's and the force's PSD; ``response``: Hz, the plant's
+    response from the record by the indirect method (magnitude in m/N, phase in deg), the
+    model's (magnitude, phase) and its magnitude's band over the intervals), drawn by
     :func:`geso.plot.identification`.
     """
 
@@ -976,7 +978,7 @@ class Identification:
         pic = d["picture"]
         self.picture: Dict[str, np.ndarray] = {
             k: np.asarray(pic[k], dtype=float).reshape(-1, w)
-            for k, w in (("time", 3), ("by_position", 2), ("by_velocity", 2), ("spectrum", 3))
+            for k, w in (("time", 3), ("by_position", 2), ("by_velocity", 2), ("spectrum", 3), ("response", 7))
         }
         self.sample_time: float = d["sample_time"]
         self.samples: int = d["samples"]

@@ -95,7 +95,7 @@ def identification(ident: Any):
     pic = getattr(ident, "picture", None)
     if pic is None:
         raise TypeError(f"ident: a geso.identify result, not {type(ident).__name__}")
-    fig, ax = plt.subplots(2, 2, figsize=(11, 7))
+    fig, ax = plt.subplots(2, 3, figsize=(15, 7))
     t = pic["time"]
     ax[0, 0].plot(t[:, 0], t[:, 1], label="the equation's force")
     ax[0, 0].plot(t[:, 0], t[:, 2], label="the model's")
@@ -113,6 +113,17 @@ def identification(ident: Any):
     ax[1, 1].set_xlabel("frequency (Hz)")
     ax[1, 1].set_ylabel("PSD (N^2/Hz)")
     ax[1, 1].legend(fontsize="small")
+    g = pic["response"]
+    if len(g):
+        ax[0, 2].loglog(g[:, 0], g[:, 1], "o", markersize=3, label="the record's (indirect)")
+        ax[0, 2].loglog(g[:, 0], g[:, 3], label="the model's")
+        ax[0, 2].fill_between(g[:, 0], g[:, 5], g[:, 6], alpha=0.3, label="over the intervals")
+        ax[1, 2].semilogx(g[:, 0], g[:, 2], "o", markersize=3)
+        ax[1, 2].semilogx(g[:, 0], g[:, 4])
+        ax[0, 2].legend(fontsize="small")
+    ax[0, 2].set_ylabel("|G| (m/N)")
+    ax[1, 2].set_ylabel("phase (deg)")
+    ax[1, 2].set_xlabel("frequency (Hz)")
     found = "; ".join(m.split(" (p =")[0] for m in ident.misfit) or "the model is not rejected"
     fig.suptitle(found if len(found) < 120 else found[:117] + "...", fontsize="small")
     fig.tight_layout()

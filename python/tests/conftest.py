@@ -7,7 +7,7 @@ import pathlib
 import sys
 
 _SOURCE = pathlib.Path(__file__).resolve().parents[1]
-if not any(_SOURCE.joinpath("geso").glob("_geso*")):
+if not any(p.suffix in (".so", ".pyd") for p in _SOURCE.joinpath("geso").glob("_geso*")):
     sys.path[:] = [p for p in sys.path if pathlib.Path(p or ".").resolve() != _SOURCE]
 
 import os

@@ -100,7 +100,8 @@ def test_a_misfit_is_found_and_tune_is_told(recorded):
     import geso.plot as geso_plot
 
     fig = geso_plot.identification(ident)
-    assert len(fig.axes) == 4 and "periodic in position" in fig._suptitle.get_text()
+    assert len(fig.axes) == 6 and "periodic in position" in fig._suptitle.get_text()
+    assert ident.picture["response"].shape[1] == 7 and len(ident.picture["response"]) > 10
 
 
 def test_saturated_samples_are_left_out_and_the_trace_names_the_axis(recorded):

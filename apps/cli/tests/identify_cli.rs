@@ -349,7 +349,7 @@ fn the_documented_flow_runs_on_a_plant_not_named_x() {
     ]);
     assert_eq!(code, 0, "{err}");
     assert!(
-        out.contains("wrote fit.png, residual_position.png, residual_velocity.png, spectrum.png, fit.json in"),
+        out.contains("wrote fit.png, residual_position.png, residual_velocity.png, spectrum.png, response.png, fit.json in"),
         "{out}"
     );
     for f in [
@@ -357,6 +357,7 @@ fn the_documented_flow_runs_on_a_plant_not_named_x() {
         "residual_position.png",
         "residual_velocity.png",
         "spectrum.png",
+        "response.png",
     ] {
         let bytes = std::fs::read(dir.join("fig").join(f)).unwrap();
         assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 10_000, "{f}");

@@ -116,7 +116,7 @@ fn saturated_samples_are_left_out_not_refused() {
         "{table}"
     );
     println!("{marked} saturated samples, {left_out} rows left out\n{table}");
-    check(&id, "saturated");
+    check(&id, &rec, "saturated");
 }
 
 fn options() -> Options {
@@ -127,7 +127,7 @@ fn options() -> Options {
 }
 
 /// Every true value the model holds, against its estimate and interval.
-fn check(id: &Identification, label: &str) {
+fn check(id: &Identification, rec: &Record, label: &str) {
     let p = truth();
     let est = |n: &str| id.estimate(n).unwrap().clone();
     let cases = [
@@ -146,6 +146,22 @@ fn check(id: &Identification, label: &str) {
         );
         assert!(e.holds(truth), "{label}: {name} {e:?} misses {truth}");
     }
+    // the record's frequency response (the indirect method through the reference) against
+    // the identified model's, at the excited lines below 500 Hz: the median ratio within 5 %
+    let mut ratios: Vec<f64> = id
+        .picture(rec)
+        .response
+        .iter()
+        .filter(|p| p[0] < 500.0)
+        .map(|p| (p[1] / p[3] - 1.0).abs())
+        .collect();
+    assert!(ratios.len() >= 5, "{label}: {} lines", ratios.len());
+    ratios.sort_by(f64::total_cmp);
+    let median = ratios[ratios.len() / 2];
+    assert!(
+        median < 0.05,
+        "{label}: the response's median misfit {median}"
+    );
     // nothing missed, and the unseen part predicted as well as the seen one
     assert!(id.misfit().is_empty(), "{label}: {}", id.table());
     let (held, seen) = id.fit.holdout.unwrap();
@@ -167,8 +183,9 @@ fn check(id: &Identification, label: &str) {
 fn closed_loop_data_under_both_controllers_give_the_axis_back() {
     let r = reference(4.0);
     for controller in [ControllerKind::Geso, ControllerKind::Pdff] {
-        let id = identify(&record(&r, controller, 11), &options()).unwrap();
-        check(&id, &format!("{controller:?}"));
+        let rec = record(&r, controller, 11);
+        let id = identify(&rec, &options()).unwrap();
+        check(&id, &rec, &format!("{controller:?}"));
         let plant = id.to_plant("x", Some(80.0)).unwrap();
         assert_eq!(plant.sensor.delay, 1);
         let text = toml::to_string(&plant).unwrap();

@@ -73,7 +73,10 @@ pub struct IdentifyArgs {
     /// equation's force against the model's, and the residual, over time),
     /// residual_position.png and residual_velocity.png (the residual's mean over position
     /// and over velocity: cogging and friction show there), spectrum.png (the residual's
-    /// and the force's spectra: a resonance shows as a peak), and fit.json (their data).
+    /// and the force's spectra: a resonance shows as a peak), response.png (the plant's
+    /// frequency response from the record by the indirect method through the reference,
+    /// beside the model's and its band over the mass and damping intervals), and fit.json
+    /// (their data).
     #[arg(long, conflicts_with_all = ["design_experiment", "trace"])]
     pub figures: Option<PathBuf>,
     /// The axis's name in the plant file (or the trajectory's column), 1..=16 letters,
@@ -257,11 +260,12 @@ pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
 }
 
 /// The files `--figures` writes.
-const FIGURES: [&str; 5] = [
+const FIGURES: [&str; 6] = [
     "fit.png",
     "residual_position.png",
     "residual_velocity.png",
     "spectrum.png",
+    "response.png",
     "fit.json",
 ];
 
@@ -305,7 +309,8 @@ fn draw_figures(
         },
     ];
     let pairs = |v: &[[f64; 2]]| v.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>();
-    let figures: [(&str, &str, Vec<Panel>, Scale); 4] = [
+    let response = |i: usize| pic.response.iter().map(|p| (p[0], p[i])).collect();
+    let figures: [(&str, &str, Vec<Panel>, Scale); 5] = [
         (
             "the fit over time",
             "t (s)",
@@ -341,6 +346,20 @@ fn draw_figures(
                         pic.spectrum.iter().map(|p| (p[0], p[1])).collect(),
                     ),
                     series("force", pic.spectrum.iter().map(|p| (p[0], p[2])).collect()),
+                ],
+            }],
+            Scale::LogMagnitude,
+        ),
+        (
+            "the plant's response, command to position (the record by the indirect method)",
+            "frequency (Hz)",
+            vec![Panel {
+                ylabel: "|G| (m/N)".into(),
+                series: vec![
+                    series("the record's", response(1)),
+                    series("the model's", response(3)),
+                    series("over the intervals: lowest", response(5)),
+                    series("highest", response(6)),
                 ],
             }],
             Scale::LogMagnitude,

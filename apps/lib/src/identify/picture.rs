@@ -1,7 +1,9 @@
 //! The data of the pictures of a fit, so that an engineer sees a misfit before reading a
 //! number: the force the equation holds against the model's, the residual's mean over
-//! position and over velocity (cogging and friction show there), and the spectra of the
-//! residual and of the force (a resonance shows as a peak of the residual's).
+//! position and over velocity (cogging and friction show there), the spectra of the
+//! residual and of the force (a resonance shows as a peak of the residual's), and the
+//! plant's frequency response from the record (the indirect method through the
+//! reference) beside the identified model's with its band over the intervals.
 
 use super::record::Record;
 use super::Identification;
@@ -25,6 +27,96 @@ pub struct FitPicture {
     pub by_velocity: Vec<[f64; 2]>,
     /// frequency (Hz), the residual's and the force's power spectral density (N^2/Hz)
     pub spectrum: Vec<[f64; 3]>,
+    /// the plant's frequency response from the command to the measured position (m/N):
+    /// frequency (Hz), the record's magnitude and phase (deg) by the indirect method
+    /// ([`indirect_response`]), the identified model's magnitude and phase, and the
+    /// model's magnitude over the corners of the mass and damping intervals (lowest,
+    /// highest); at the frequencies the reference excites (empty without a reference)
+    pub response: Vec<[f64; 7]>,
+}
+
+/// The plant's frequency response from the command `u` to the measurement `y` of a
+/// closed-loop record, by the indirect method: the cross-spectra with the reference's
+/// acceleration `a_r`, `G = S_(y'' a_r) / (S_(u a_r) D(w))` with `y''` the measurement's
+/// second difference and `D(w) = -(2 sin(w T / 2) / T)^2` its gain (Welch, Hann,
+/// half-overlapping segments of [`SEGMENT`]), which the
+/// feedback of the noise does not bias as `S_yu / S_uu` would; at the frequencies where the
+/// reference's acceleration spectrum is within 1e-3 of its largest and below 0.45 of the
+/// sample rate.
+/// `(Hz, G)` with `G` as `(re, im)`.
+pub fn indirect_response(u: &[f64], y: &[f64], r: &[f64], t: f64) -> Vec<(f64, (f64, f64))> {
+    let n = SEGMENT;
+    if u.len() < 2 * n + 2 {
+        return Vec::new();
+    }
+    // the accelerations (central second differences), which a slow move does not swamp: the
+    // position's response is the acceleration's over the difference's own -(2 sin(wT/2)/T)^2
+    let second = |v: &[f64]| -> Vec<f64> {
+        v.windows(3)
+            .map(|w| (w[2] - 2.0 * w[1] + w[0]) / (t * t))
+            .collect()
+    };
+    let (y, r) = (second(y), second(r));
+    let u = &u[1..u.len() - 1];
+    let window: Vec<f64> = (0..n)
+        .map(|i| 0.5 - 0.5 * (std::f64::consts::TAU * i as f64 / n as f64).cos())
+        .collect();
+    let spectrum = |x: &[f64]| {
+        let mean = x.iter().sum::<f64>() / n as f64;
+        let mut re: Vec<f64> = x.iter().zip(&window).map(|(v, w)| (v - mean) * w).collect();
+        let mut im = vec![0.0; n];
+        fft(&mut re, &mut im);
+        (re, im)
+    };
+    let bins = n / 2;
+    let (mut yr, mut ur, mut rr) = (
+        vec![(0.0, 0.0); bins],
+        vec![(0.0, 0.0); bins],
+        vec![0.0; bins],
+    );
+    let mut start = 0;
+    while start + n <= u.len() {
+        let (ya, yb) = spectrum(&y[start..start + n]);
+        let (ua, ub) = spectrum(&u[start..start + n]);
+        let (ra, rb) = spectrum(&r[start..start + n]);
+        for k in 1..bins {
+            // a conj(b) = (ar br + ai bi, ai br - ar bi)
+            yr[k].0 += ya[k] * ra[k] + yb[k] * rb[k];
+            yr[k].1 += yb[k] * ra[k] - ya[k] * rb[k];
+            ur[k].0 += ua[k] * ra[k] + ub[k] * rb[k];
+            ur[k].1 += ub[k] * ra[k] - ua[k] * rb[k];
+            rr[k] += ra[k] * ra[k] + rb[k] * rb[k];
+        }
+        start += n / 2;
+    }
+    // the lines the reference's acceleration excites
+    let top = rr.iter().fold(0.0f64, |m, v| m.max(*v));
+    (1..bins)
+        .filter(|&k| rr[k] > 1e-3 * top && (k as f64) < 0.45 * n as f64)
+        .filter_map(|k| {
+            let (a, b) = yr[k];
+            let (c, d) = ur[k];
+            let hz = k as f64 / (n as f64 * t);
+            let diff = -(2.0 * (std::f64::consts::PI * hz * t).sin() / t).powi(2);
+            let den = (c * c + d * d) * diff;
+            (den != 0.0).then(|| (hz, ((a * c + b * d) / den, (b * c - a * d) / den)))
+        })
+        .collect()
+}
+
+/// The identified model's response from the held command to the measurement at `hz`:
+/// `e^(-i w (d T + T / 2)) / ((1 + i w lag) (stiffness - M w^2 + i w D))` (the hold as
+/// half a sample's delay), as `(re, im)`.
+fn model_response(hz: f64, t: f64, delay: usize, lag: f64, m: f64, d: f64, k: f64) -> (f64, f64) {
+    let w = std::f64::consts::TAU * hz;
+    // 1 / ((1 + i w lag)(k - m w^2 + i w d)) = 1 / (a + i b)
+    let (p, q) = (k - m * w * w, w * d);
+    let (a, b) = (p - w * lag * q, q + w * lag * p);
+    let den = a * a + b * b;
+    let (gr, gi) = (a / den, -b / den);
+    let phase = -w * (delay as f64 * t + 0.5 * t);
+    let (s, c) = phase.sin_cos();
+    (gr * c - gi * s, gr * s + gi * c)
 }
 
 /// The binned mean of `y` over `x` (rows where `used`).
@@ -157,6 +249,37 @@ impl Identification {
             .collect();
         let residual_psd = welch(&f.residual, t);
         let force_psd = welch(&f.force, t);
+        let get = |n: &str| {
+            self.estimate(n)
+                .map_or((0.0, 0.0, 0.0), |e| (e.value, e.low, e.high))
+        };
+        let (mass, damping, stiffness) = (get("mass"), get("damping"), get("stiffness"));
+        let response = rec
+            .r
+            .as_ref()
+            .map(|r| indirect_response(&rec.u, &rec.y, r, t))
+            .unwrap_or_default()
+            .into_iter()
+            .map(|(hz, (re, im))| {
+                let at =
+                    |m: f64, d: f64| model_response(hz, t, f.delay, f.lag.value, m, d, stiffness.0);
+                let (mr, mi) = at(mass.0, damping.0);
+                let corners: Vec<f64> = [mass.1, mass.2]
+                    .iter()
+                    .flat_map(|&m| [damping.1, damping.2].map(|d| at(m, d)))
+                    .map(|(a, b)| a.hypot(b))
+                    .collect();
+                [
+                    hz,
+                    re.hypot(im),
+                    im.atan2(re).to_degrees(),
+                    mr.hypot(mi),
+                    mi.atan2(mr).to_degrees(),
+                    corners.iter().fold(f64::MAX, |a, &b| a.min(b)),
+                    corners.iter().fold(0.0f64, |a, &b| a.max(b)),
+                ]
+            })
+            .collect();
         FitPicture {
             time,
             by_position: binned(&q, &f.residual, &f.used),
@@ -166,6 +289,7 @@ impl Identification {
                 .zip(&force_psd)
                 .map(|(&(hz, e), &(_, force))| [hz, e, force])
                 .collect(),
+            response,
         }
     }
 
