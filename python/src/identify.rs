@@ -206,7 +206,7 @@ fn run(
             "bandwidth": id.fit.bandwidth,
             "model_rejected": !id.misfit().is_empty(),
             "misfit": id.misfit(),
-            "tests": id.fit.diagnosis.tests.iter().map(|t| serde_json::json!({"name": t.name, "statistic": t.statistic, "dof": [t.dof.0, t.dof.1], "p": t.p, "period": t.period})).collect::<Vec<_>>(),
+            "tests": id.fit.diagnosis.tests.iter().map(|t| serde_json::json!({"name": t.name, "statistic": t.statistic, "dof": [t.dof.0, t.dof.1], "p": t.p, "period": t.period, "scanned": t.scanned})).collect::<Vec<_>>(),
             "level": id.fit.diagnosis.level,
         },
         "picture": id.picture(&record),

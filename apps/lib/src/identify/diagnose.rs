@@ -49,6 +49,9 @@ pub struct Test {
     pub p: f64,
     /// the position scan's period of the smallest p-value (m)
     pub period: Option<f64>,
+    /// the position scan's periods, longest and shortest (m): a period outside them is not
+    /// tested (the scan holds at most [`MAX_PERIODS`], from half the travel down)
+    pub scanned: Option<(f64, f64)>,
 }
 
 /// What the tests found.
@@ -212,6 +215,7 @@ fn push(tests: &mut Vec<Test>, name: &'static str, result: Option<(f64, (usize, 
             dof,
             p,
             period: None,
+            scanned: None,
         });
     }
 }
@@ -300,6 +304,7 @@ pub(crate) fn diagnose(basis: &Basis<'_>, sig: &Signals<'_>) -> Diagnosis {
             dof,
             p: (pv * periods as f64).min(1.0),
             period: Some(period),
+            scanned: Some((1.0 / (4.0 * step), 1.0 / (k - step))),
         });
     }
     // the command and the residual, back in time

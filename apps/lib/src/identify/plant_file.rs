@@ -268,8 +268,17 @@ impl Identification {
                     t.dof.1,
                     t.p,
                     t.period
-                        .map(|p| format!(" (smallest at the period {:.2} mm)", 1e3 * p))
+                        .map(|p| format!(" (smallest at the period {:.2} mm", 1e3 * p))
                         .unwrap_or_default()
+                        + &t.scanned
+                            .map(|(long, short)| {
+                                format!(
+                                    " of those scanned, {:.2} mm down to {:.2} mm)",
+                                    1e3 * long,
+                                    1e3 * short
+                                )
+                            })
+                            .unwrap_or_default()
                 )
             })
             .collect();
