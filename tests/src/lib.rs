@@ -1,8 +1,10 @@
 //! Independent reference computations for the integration tests: a matrix exponential by
 //! scaling and squaring, Lyapunov and Stein solutions by dense Kronecker systems (a second
 //! method, `O(n^6)`, only for small `n`), random stable matrices, and an exact ZOH simulator
-//! of the error dynamics.
+//! of the error dynamics, and the exact worst case by the responses' residues
+//! (`impulse_reference`).
 
+pub mod impulse_reference;
 pub mod observer_step;
 
 use faer::linalg::solvers::Solve;

@@ -274,6 +274,68 @@ fn bad_requests_exit_2_naming_the_value() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A record's values beyond its ranges, a duplicated column, and an input gain at the
+/// edge of the doubles: exit 2 with one line naming the value, never a non-finite or
+/// 300-digit number.
+#[test]
+fn hostile_records_exit_2_in_exponent_form() {
+    let dir = temp("identify-hostile");
+    let p = |f: &str| dir.join(f).to_str().unwrap().to_string();
+    let rows = |force: f64, time0: f64| -> String {
+        let mut s = String::from("t,u,y\n");
+        for k in 0..1200 {
+            let u = if k == 600 {
+                force
+            } else {
+                (k as f64 * 0.1).sin()
+            };
+            s.push_str(&format!(
+                "{},{u},{}\n",
+                time0 + k as f64 * 1e-4,
+                1e-6 * k as f64
+            ));
+        }
+        s
+    };
+    std::fs::write(dir.join("huge.csv"), rows(1e150, 0.0)).unwrap();
+    let (code, _, err) = geso(&["identify", "--data", &p("huge.csv")]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("row 602, column \"u\": 1e150 is outside [-1e9, 1e9] N"),
+        "{err}"
+    );
+    std::fs::write(dir.join("late.csv"), rows(1.0, 1e300)).unwrap();
+    let (code, _, err) = geso(&["identify", "--data", &p("late.csv")]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("is outside [-1e9, 1e9] s"), "{err}");
+    assert!(err.len() < 200, "{err}");
+    std::fs::write(dir.join("twice.csv"), "t,u,y,u\n0,1,0,2\n").unwrap();
+    let (code, _, err) = geso(&["identify", "--data", &p("twice.csv")]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("the header names the column \"u\" 2 times (fields 2, 4)"),
+        "{err}"
+    );
+    std::fs::write(dir.join("ok.csv"), rows(1.0, 0.0)).unwrap();
+    for gain in ["5e-324", "1e-300", "1e7"] {
+        let (code, _, err) = geso(&[
+            "identify",
+            "--trace",
+            &p("ok.csv"),
+            "--columns",
+            "t,u,y",
+            "--input-gain",
+            gain,
+        ]);
+        assert_eq!(code, 2, "{gain}: {err}");
+        assert!(
+            err.contains(&format!("--input-gain {gain}: must be in [1e-6, 1e6]")),
+            "{err}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Runs each command, each expected to succeed.
 fn all_succeed(steps: &[&[&str]]) {
     for args in steps {

@@ -9,87 +9,21 @@
 //! `cargo test -p geso-lib --test eps_methods` runs 40 loops; the full sweep of 400 is
 //! `scripts/eps-sweep.sh` (an ignored test printing its table).
 
+mod common;
+
+use common::loops::{engineering_loop, random_loop};
 use geso::analysis::eps_range::{stable_range, EpsRange};
 use geso::analysis::eps_scan::{scan_range, verdict_at, ScanRange};
 use geso::analysis::loop_model::{AxisLoop, ClosedLoop};
-use geso::control::{Compensation, ControllerKind};
 use rand::rngs::Xoshiro256PlusPlus;
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 
 /// The two ends agree to this relative difference: both bisect a margin computed by
 /// backward-stable eigenvalue solvers to 1e-12; the crossing itself moves by the solvers'
 /// rounding over the margin's slope, measured below 1e-7 on these loops.
 const AGREE: f64 = 1e-6;
 
-fn log_uniform(rng: &mut Xoshiro256PlusPlus, lo: f64, hi: f64) -> f64 {
-    (rng.random_range(lo.ln()..=hi.ln())).exp()
-}
-
-/// One loop drawn over every documented range (see the module docs).
-pub fn random_loop(rng: &mut Xoshiro256PlusPlus) -> AxisLoop {
-    let t = log_uniform(rng, 1e-7, 1e-2);
-    let lag = match rng.random_range(0..8) {
-        0 | 1 => None,
-        2 => Some(log_uniform(rng, 1e-300, 1e-12)),
-        _ => Some(log_uniform(rng, 1e-12, 1.0)),
-    };
-    AxisLoop {
-        order: rng.random_range(1..=12),
-        bandwidth: log_uniform(rng, 1e-3, (10.0 / t).min(1e6)),
-        poles: None,
-        mass: log_uniform(rng, 1e-6, 1e6),
-        damping: if rng.random_range(0..8) == 0 {
-            0.0
-        } else {
-            log_uniform(rng, 1e-6, 1e6)
-        },
-        eps: log_uniform(rng, 1e-3, 1e3),
-        lag,
-        // none, one sample, or up to a plant file's 8
-        measurement_delay: match rng.random_range(0..4) {
-            0 | 1 => 0,
-            2 => 1,
-            _ => rng.random_range(2..=8),
-        },
-        kp: log_uniform(rng, 1e-6, 1e12),
-        kd: log_uniform(rng, 1e-6, 1e6),
-        controller: if rng.random_range(0..4) == 0 {
-            ControllerKind::Pdff
-        } else {
-            ControllerKind::Geso
-        },
-        compensation: if rng.random_range(0..2) == 0 {
-            Compensation::Hold
-        } else {
-            Compensation::Interval
-        },
-        sample_time: t,
-    }
-}
-
 /// `b` within `a`'s stated relative uncertainty `u` (twice it, and at least [`AGREE`]).
-/// A loop an engineer would build, drawn at random: order 1..=12, T in [1e-7, 1e-2] s,
-/// w_o T in [1e-3, 1], the law's bandwidth w_c = k w_o with k in [0.01, 0.3] (kp = w_c^2,
-/// kd = 2 zeta w_c, zeta in [0.5, 1]), M in [1e-6, 1e6], D / M in {0} u [1e-3, 10] w_c, lag
-/// in {0} u [1e-3, 1] / w_o, eps in [0.2, 5]; delay, compensation and controller at random.
-pub fn engineering_loop(rng: &mut Xoshiro256PlusPlus) -> AxisLoop {
-    let mut axis = random_loop(rng);
-    let t = axis.sample_time;
-    let w_o = log_uniform(rng, 1e-3, 1.0) / t;
-    let w_c = log_uniform(rng, 0.01, 0.3) * w_o;
-    axis.bandwidth = w_o.min(1e6);
-    axis.kp = w_c * w_c;
-    axis.kd = 2.0 * rng.random_range(0.5..=1.0) * w_c;
-    axis.damping = if rng.random_range(0..4) == 0 {
-        0.0
-    } else {
-        axis.mass * log_uniform(rng, 1e-3, 10.0) * w_c
-    };
-    axis.lag = (rng.random_range(0..4) != 0).then(|| log_uniform(rng, 1e-3, 1.0) / w_o);
-    axis.eps = log_uniform(rng, 0.2, 5.0);
-    axis
-}
-
 fn close(a: f64, b: f64, u: f64) -> bool {
     (a - b).abs() <= (AGREE + 2.0 * u) * a.abs().max(b.abs())
 }
@@ -309,29 +243,41 @@ fn the_shifted_exponential_keeps_its_digits_near_the_identity() {
 }
 
 #[test]
-fn the_hessenberg_loop_gain_is_the_factorized_one() {
-    // the fast evaluation of L(w) against faer's LU of (z I - A_0), where the margins are
-    // read (|L| in [1e-3, 1e3]); the fast one works in the shifted form (z - 1, A_0 - I),
-    // the LU on z I - A_0 loses about u / |z - 1| to the cancellation near z = 1 (the
-    // integrator's pole): 1.5e-9 relative at w T = 4e-6. Over 400 of these loops the two
-    // differ by at most 2.4e-8 (no delay, w T = 5.5e-6) and 2.0e-8 with 8 registers of
-    // sensor delay (w T = 2e-3, where the LU agrees with the delay-free loop times z^-8 to
-    // 1e-11: the Hessenberg form's share); 5e-8 bounds both, far below the 7 digits a
-    // margin is printed with
+fn the_loop_gain_is_the_cayley_realizations() {
+    // L(w) by the LU of the shifted resolvent (margins, responses) against the Cayley
+    // realization on the imaginary axis the margins' Hamiltonian is built from (a different
+    // matrix, A_c = F (2 I + F)^-1, and a different solve), over eight decades below the
+    // top frequency, wherever 1e-8 <= |L| <= 1e8 (the JSON frequency response's range)
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
-    for _ in 0..20 {
-        let axis = engineering_loop(&mut rng);
-        for cl in [axis.sampled().unwrap(), axis.continuous().unwrap()] {
-            let fast = cl.loop_gain_fn(axis.eps);
+    for i in 0..40 {
+        let axis = if i % 2 == 0 {
+            engineering_loop(&mut rng)
+        } else {
+            random_loop(&mut rng)
+        };
+        for cl in [axis.sampled(), axis.continuous()] {
+            let Ok(cl) = cl else { continue };
+            let Ok(real) = cl.loop_realization(axis.eps) else {
+                continue;
+            };
+            let gain = cl.loop_gain_fn(axis.eps);
             let top = cl.top_frequency();
             for k in 0..50 {
-                let w = top * 10f64.powf(-6.0 * k as f64 / 49.0) * 0.999;
-                let (a, b) = (fast(w), cl.loop_gain(axis.eps, w));
-                if !(1e-3..=1e3).contains(&b.norm()) {
+                let w = top * 10f64.powf(-8.0 * k as f64 / 49.0) * 0.999;
+                let nu = match cl.sample_time {
+                    Some(t) => (0.5 * w * t).tan(),
+                    None => w,
+                };
+                let (a, b) = (gain(w), real.at(nu));
+                if !(1e-8..=1e8).contains(&b.norm()) {
                     continue;
                 }
+                // both carry the rounding of their matrices over the conditioning of
+                // (z - 1) I - F near its integrator's pole: measured up to 1.1e-6 (order 10
+                // at w T = 3e-8, in the real part of an L that is nearly imaginary there),
+                // 1e-14 where the margins are read
                 assert!(
-                    (a - b).norm() <= 5e-8 * b.norm(),
+                    (a - b).norm() <= 1e-5 * b.norm(),
                     "{axis:?} at {w}: {a} against {b}"
                 );
             }

@@ -33,7 +33,7 @@ pub struct IdentifyArgs {
     /// there).
     #[arg(long, conflicts_with = "design_experiment")]
     pub axis: Option<String>,
-    /// With --trace: the model's input gain beta = 1 / M the observer assumed, (0, 1e6].
+    /// With --trace: the model's input gain beta = 1 / M the observer assumed, [1e-6, 1e6].
     #[arg(
         long,
         requires = "trace",

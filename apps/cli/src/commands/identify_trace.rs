@@ -84,9 +84,11 @@ fn model_gains(
     };
     if let Some(b) = args.input_gain {
         one("--input-gain")?;
-        if !(b.is_finite() && b > 0.0 && b <= 1e6) {
+        // 1 / M over the masses' range [1e-6, 1e6] kg (5e-324 gave eps NaN, 1e-300 an eps
+        // of 299 digits)
+        if !(b.is_finite() && (1e-6..=1e6).contains(&b)) {
             return Err(Failure::usage(format!(
-                "--input-gain {}: must be in (0, 1e6]",
+                "--input-gain {}: must be in [1e-6, 1e6] (1 / M over the masses' range)",
                 num(b)
             )));
         }

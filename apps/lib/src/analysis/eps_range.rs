@@ -148,7 +148,8 @@ pub struct BoundaryMargin {
     /// 1`), or the largest real part (continuous); negative iff stable
     pub value: f64,
     /// the error bound of that pole's margin: `4 u kappa ||A(eps) - I||_F`, with `kappa`
-    /// its condition number `||x|| ||y|| / |y^H x|` (right and left eigenvectors)
+    /// its condition number `||x|| ||y|| / |y^H x|` (right and left eigenvectors), or for a
+    /// pole in a cluster of `k` (a defective block) at most `2 (4 u)^(1/k) ||A(eps) - I||`
     pub error: f64,
     /// stable (every pole's margin below minus its error), unstable (one pole's above its
     /// error), or `None`: no verdict at double precision
@@ -194,12 +195,17 @@ impl ClosedLoop {
         let n = m.nrows();
         let evd = m.eigen().map_err(|_| LoopError::Eigen)?;
         let (x, poles) = (evd.U(), evd.S());
-        // left eigenvectors: the rows of X^-1, y_i^T = e_i^T X^-1, so y_i^T x_i = 1
-        let xinv = x
+        // left eigenvectors from the transpose (M^T v = lambda v: v^T M = lambda v^T), matched
+        // by the nearest eigenvalue: inverting X instead fails for every pole at once when
+        // one is defective (the sensor delay's registers at z = 0 make X singular)
+        let evd_t = m
             .transpose()
-            .partial_piv_lu()
-            .solve(Mat::<num_complex::Complex64>::identity(n, n));
-        let scale = 4.0 * f64::EPSILON * m.norm_l2();
+            .to_owned()
+            .eigen()
+            .map_err(|_| LoopError::Eigen)?;
+        let (v, poles_t) = (evd_t.U(), evd_t.S());
+        let norm = m.norm_l2();
+        let scale = 4.0 * f64::EPSILON * norm;
         let sampled = self.sample_time.is_some();
         let (mut value, mut error) = (f64::NEG_INFINITY, 0.0);
         let (mut all_stable, mut one_unstable) = (true, false);
@@ -210,17 +216,27 @@ impl ClosedLoop {
             } else {
                 d.re
             };
-            let kappa = x.col(i).norm_l2() * xinv.col(i).norm_l2();
+            let j = (0..n)
+                .min_by(|&a, &b| (poles_t[a] - d).norm().total_cmp(&(poles_t[b] - d).norm()))
+                .unwrap_or(i);
+            let vx: num_complex::Complex64 = (0..n).map(|r| v[(r, j)] * x[(r, i)]).sum();
+            let kappa = x.col(i).norm_l2() * v.col(j).norm_l2() / vx.norm();
             // the sampled margin's derivative in delta is 1 + delta, |.| = |z|
             let slope = if sampled {
                 (1.0 + d).norm().max(1.0)
             } else {
                 1.0
             };
+            // a defective pole (no independent left eigenvector): Hoelder's bound for a
+            // Jordan block of the size of its cluster under a perturbation of 4 u ||M||
+            let cluster = (0..n)
+                .filter(|&k| (poles[k] - d).norm() <= 1e-6 * norm.max(d.norm()))
+                .count()
+                .max(2);
             let err = if kappa.is_finite() {
                 scale * kappa * slope
             } else {
-                f64::INFINITY
+                2.0 * (4.0 * f64::EPSILON).powf(1.0 / cluster as f64) * norm * slope
             };
             all_stable &= margin + err < 0.0;
             one_unstable |= margin - err > 0.0;
@@ -459,7 +475,7 @@ pub fn stable_range(cl: &ClosedLoop) -> Result<EpsRange, LoopError> {
     )?;
     if nominal_stable && high_is_bound {
         return Err(LoopError::Unresolved(format!(
-            "the loop stays stable up to eps = {}, where the poles no longer resolve it; its upper end was not located",
+            "the upper end of the stable eps range was not located: from eps = {} on, the stability margin of the poles lies within its rounding error (the loop's time scales span too far for double precision)",
             sig7(high)
         )));
     }

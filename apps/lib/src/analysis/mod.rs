@@ -9,6 +9,7 @@ pub mod eps_range;
 pub mod eps_scan;
 pub mod forcing;
 pub mod hessenberg;
+pub mod level_set;
 pub mod loop_model;
 pub mod noise;
 pub mod report;

@@ -169,7 +169,10 @@ fn evaluate(spec: &TuneSpec, order: usize, bandwidth: f64) -> Candidate {
             ));
         }
         c.eps_range = Some(range.clone());
-        let modulus = cl.modulus_margin(axis.eps, 1000).value;
+        let modulus = cl
+            .modulus_margin(axis.eps)
+            .map_err(|e| e.to_string())?
+            .value;
         c.modulus = Some(modulus);
         let noise = noise_rms(&cl, spec.noise)
             .map_err(|e| e.to_string())?

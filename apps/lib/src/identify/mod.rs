@@ -59,6 +59,7 @@ pub mod trace;
 
 use equation::{Instruments, Structure};
 use fit::{Estimate, Fit};
+use observer_design::limits::num;
 use record::Record;
 
 /// Why an identification cannot be made.
@@ -95,7 +96,7 @@ pub enum IdentifyError {
         max: usize,
     },
     /// time not increasing
-    #[error("row {row}: the time {time} does not increase (the row before: {previous})")]
+    #[error("row {row}: the time {} does not increase (the row before: {})", num(*.time), num(*.previous))]
     TimeNotIncreasing {
         /// the line
         row: usize,
@@ -105,7 +106,7 @@ pub enum IdentifyError {
         time: f64,
     },
     /// unequal steps
-    #[error("row {row}: a time step of {step} s where the record's mean step is {sample_time} s (more than 10 % off): the record must be sampled uniformly")]
+    #[error("row {row}: a time step of {} s where the record's mean step is {} s (more than 10 % off): the record must be sampled uniformly", num(*.step), num(*.sample_time))]
     Unequal {
         /// the line
         row: usize,
@@ -115,8 +116,22 @@ pub enum IdentifyError {
         sample_time: f64,
     },
     /// a sample time outside the range
-    #[error("the sample time {0} s is outside [1e-7, 1] s")]
+    #[error("the sample time {} s is outside [1e-7, 1] s", num(*.0))]
     SampleTime(f64),
+    /// a value beyond the record's range
+    #[error("row {row}, column {column:?}: {} is outside [-{limit:e}, {limit:e}] {unit}", num(*.value))]
+    OutOfRange {
+        /// the line
+        row: usize,
+        /// the column
+        column: String,
+        /// the value
+        value: f64,
+        /// the largest magnitude
+        limit: f64,
+        /// its unit
+        unit: &'static str,
+    },
     /// nothing excites the axis
     #[error("no excitation: {0}")]
     NoExcitation(String),

@@ -122,7 +122,9 @@ impl Identification {
         source: &str,
     ) -> Result<String, IdentifyError> {
         let plant = self.to_plant(name, force_limit)?;
+        // floats in exponent form outside [1e-3, 1e5) (`resolution = 1e-9`, not nine zeros)
         let text = toml::to_string(&plant)
+            .map(|t| observer_design::limits::toml_exponent_form(&t))
             .map_err(|e| IdentifyError::NotIdentifiable(format!("the plant file: {e}")))?;
         Ok(format!(
             "# identified by `geso identify` from {source}: {}\n# every key: geso::plant::single_axis; the intervals: [identified]\n{text}",

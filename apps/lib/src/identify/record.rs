@@ -156,6 +156,22 @@ pub fn read_csv(
         .collect();
     let refs: Vec<&str> = header.iter().map(String::as_str).collect();
     let names = pick(&refs)?;
+    // a name the header gives twice would be read as its first field: refused, as the
+    // trajectory reader refuses it
+    for name in &names {
+        let fields: Vec<usize> = (0..refs.len()).filter(|&i| refs[i] == name).collect();
+        if fields.len() > 1 {
+            return Err(IdentifyError::Columns(format!(
+                "the header names the column {name:?} {} times (fields {}): rename all but one",
+                fields.len(),
+                fields
+                    .iter()
+                    .map(|i| (i + 1).to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )));
+        }
+    }
     let index: Vec<usize> = names
         .iter()
         .map(|name| {
@@ -193,6 +209,33 @@ pub fn read_csv(
     Ok(out)
 }
 
+/// The largest magnitude of a time (s), a force (N) and a position (m) in a record: beyond
+/// them the moments overflow (forces of 1e150 gave a noise interval `[0, inf]`).
+pub const MAX_TIME: f64 = 1e9;
+/// See [`MAX_TIME`].
+pub const MAX_FORCE: f64 = 1e9;
+/// See [`MAX_TIME`].
+pub const MAX_POSITION: f64 = 1e6;
+
+/// The first value of `col` beyond `limit` in magnitude, as [`IdentifyError::OutOfRange`].
+pub fn check_magnitude(
+    col: &[f64],
+    column: &str,
+    limit: f64,
+    unit: &'static str,
+) -> Result<(), IdentifyError> {
+    match col.iter().position(|v| v.abs() > limit) {
+        Some(row) => Err(IdentifyError::OutOfRange {
+            row: row + 2,
+            column: column.to_string(),
+            value: col[row],
+            limit,
+            unit,
+        }),
+        None => Ok(()),
+    }
+}
+
 /// Checks the time column: at least [`MIN_SAMPLES`] and at most [`MAX_SAMPLES`], increasing
 /// in equal steps (within 10 %, the rounding of a printed time), the step in [1e-7, 1] s;
 /// returns the mean step.
@@ -214,6 +257,7 @@ pub fn check_time(t: &[f64]) -> Result<f64, IdentifyError> {
             text: format!("{}", t[row]),
         });
     }
+    check_magnitude(t, "t", MAX_TIME, "s")?;
     for k in 1..n {
         if t[k] <= t[k - 1] {
             return Err(IdentifyError::TimeNotIncreasing {
@@ -402,6 +446,11 @@ impl Record {
             }
         }
         let sample_time = check_time(t)?;
+        check_magnitude(&u, "u", MAX_FORCE, "N")?;
+        check_magnitude(&y, "y", MAX_POSITION, "m")?;
+        if let Some(r) = &r {
+            check_magnitude(r, "r", MAX_POSITION, "m")?;
+        }
         let (lo, hi) = range(&u);
         if hi - lo <= 1e-12 * hi.abs().max(lo.abs()).max(1e-300) {
             return Err(IdentifyError::NoExcitation(format!(

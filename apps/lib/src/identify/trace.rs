@@ -34,7 +34,9 @@
 
 use super::fit::Estimate;
 use super::gmm;
-use super::record::{check_time, check_unsaturated, read_csv, BURN_IN};
+use super::record::{
+    check_magnitude, check_time, check_unsaturated, read_csv, BURN_IN, MAX_FORCE, MAX_POSITION,
+};
 use super::IdentifyError;
 use nalgebra::DMatrix;
 
@@ -195,6 +197,17 @@ pub fn read_trace(text: &str, axes: &[TraceColumns]) -> Result<Vec<AxisTrace>, I
     for (c, i) in axes.iter().zip(&index) {
         if let (Some(s), Some(name)) = (i.s, &c.saturated) {
             check_unsaturated(&data[s], name)?;
+        }
+        // forces (the command and the estimate) and positions within the record's range
+        for (k, unit, limit) in [
+            (Some(i.u), "N", MAX_FORCE),
+            (Some(i.f), "N", MAX_FORCE),
+            (i.y, "m", MAX_POSITION),
+            (i.r, "m", MAX_POSITION),
+        ] {
+            if let Some(k) = k {
+                check_magnitude(&data[k], &names[k], limit, unit)?;
+            }
         }
         out.push(AxisTrace {
             sample_time,

@@ -409,6 +409,19 @@ impl AxisParams {
         if let Some(Err((key, value, rule))) = self.identified.as_ref().map(|i| i.check()) {
             return bad(&key, value, rule);
         }
+        let own = [
+            ("mass", self.mass),
+            ("damping", self.damping),
+            ("lag", self.lag),
+            ("constant", self.disturbance.constant),
+            ("stiffness", self.disturbance.stiffness),
+            ("coulomb", self.disturbance.coulomb),
+            ("noise", self.sensor.noise),
+        ];
+        if let Some(Err((key, value, rule))) = self.identified.as_ref().map(|i| i.check_holds(&own))
+        {
+            return bad(&key, value, rule);
+        }
         for (i, s) in self.disturbance.sinusoid.iter().enumerate() {
             let key = |k: &str| format!("disturbance.sinusoid[{i}].{k}");
             if !within(s.amplitude, -1e9, 1e9) {
