@@ -117,6 +117,22 @@ fn bad_input_names_the_value_and_the_rule() {
         assert_eq!(err.lines().count(), 1, "{err}");
         assert!(out.is_empty());
     }
+    // eps from a plant file's two masses names them, not a flag never given
+    let dir = common::dir("analyze-masses");
+    let plant = dir.join("p.toml");
+    std::fs::write(
+        &plant,
+        "mass = 1e6\nnominal_mass = 0.4\nforce_limit = 50.0\n",
+    )
+    .unwrap();
+    let (code, _, err) = geso(&["analyze", "--plant", plant.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("0.4 kg / 1e6 kg): must be in [1e-3, 1e3]"),
+        "{err}"
+    );
+    assert!(!err.contains("--eps"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

@@ -316,6 +316,29 @@ fn hostile_records_exit_2_in_exponent_form() {
         err.contains("the header names the column \"u\" 2 times (fields 2, 4)"),
         "{err}"
     );
+    // an experiment: the axis may not be named t, and it stays within what simulate runs
+    let experiment = |extra: &[&str]| {
+        let out = p("e.csv");
+        let mut args = vec![
+            "identify",
+            "--design-experiment",
+            "--mass",
+            "2",
+            "--force-limit",
+            "50",
+            "-o",
+            &out,
+        ];
+        args.extend_from_slice(extra);
+        geso(&args)
+    };
+    let (code, _, err) = experiment(&["--name", "t"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("not t (the time column"), "{err}");
+    let (code, _, err) = experiment(&["--duration", "61"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("at most 6e5 samples"), "{err}");
+    assert!(!dir.join("e.csv").exists());
     std::fs::write(dir.join("ok.csv"), rows(1.0, 0.0)).unwrap();
     for gain in ["5e-324", "1e-300", "1e7"] {
         let (code, _, err) = geso(&[

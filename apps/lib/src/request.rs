@@ -295,12 +295,23 @@ impl AxisRequest {
             (None, None, None, None) => (8.0, stage.clone()),
         };
         note("mass", format!("{} kg", num(mass)), mass_source);
+        let eps_given = eps;
         let (eps, eps_source) = match (eps, &plant) {
             (Some(e), _) => (e, flag("--eps")),
             (None, Some(p)) => (mass / p.mass, format!("M / mass of the {file}")),
             (None, None) => (1.0, "default: 1 (the model's gain)".into()),
         };
-        range_check("--eps", eps, 1e-3, 1e3, false, "[1e-3, 1e3]")?;
+        if eps_given.is_some() {
+            range_check("--eps", eps, 1e-3, 1e3, false, "[1e-3, 1e3]")?;
+        } else if !(1e-3..=1e3).contains(&eps) {
+            // eps from the masses: name them, not a flag the user never gave
+            return Err(RequestError::usage(format!(
+                "eps = {} ({eps_source}, {} kg / {} kg): must be in [1e-3, 1e3]; bring the model's mass closer to the plant's",
+                num(eps),
+                num(mass),
+                num(plant.as_ref().map_or(1.0, |p| p.mass))
+            )));
+        }
         note("eps", num(eps), eps_source);
         let pick = |name: &str, given: Option<f64>, in_file: Option<f64>, stage_value: f64| match (
             given, in_file,

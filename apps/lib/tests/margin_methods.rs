@@ -8,7 +8,9 @@
 //! of `eps_methods`), the sampled and the continuous loop of each:
 //!
 //! - every crossing the grid finds is among the exact ones (to 1e-9 in frequency), and every
-//!   exact one is a crossing (`|L| = 1` to 1e-9 by the second evaluation);
+//!   exact one is a crossing (`|L| = 1` to 1e-8 by the second evaluation), each tolerance
+//!   on top of the two evaluations' own disagreement there (the loop's conditioning: up to
+//!   1.2e-7 of `|L|` on these draws);
 //! - the phase margin is the grid's, or smaller where the exact method found crossings the
 //!   grid stepped over;
 //! - the modulus margin is never above the grid's least value (1e-9), and the second
@@ -92,8 +94,17 @@ fn check(cl: &ClosedLoop, eps: f64, points: usize, label: &str, t: &mut Tally) {
     // the exact ones: all of them, as margins finds them
     let exact = cl.crossovers(eps).unwrap();
     t.crossings += exact.len();
+    // the two evaluations' own disagreement at w, relative to |L|: the loop's conditioning,
+    // which no method beats (measured up to 1.2e-7 on these draws); the tolerances sit on
+    // top of it
+    let library = cl.loop_gain_fn(eps);
+    let noise_l = |w: f64| {
+        let l = loop_gain(cl, eps, w);
+        (library(w) - num_complex::Complex64::new(l.re, l.im)).norm() / l.norm()
+    };
     for &w in &scan {
-        if !exact.iter().any(|&e| (e - w).abs() <= 1e-9 * w) {
+        let tol = 1e-9 + 40.0 * noise_l(w);
+        if !exact.iter().any(|&e| (e - w).abs() <= tol * w) {
             fail(format!(
                 "the grid's crossing at {w:e} rad/s is not among {exact:?}"
             ));
@@ -101,10 +112,11 @@ fn check(cl: &ClosedLoop, eps: f64, points: usize, label: &str, t: &mut Tally) {
     }
     for &w in &exact {
         let v = mag(w);
-        if (v - 1.0).abs() > 1e-8 {
+        if (v - 1.0).abs() > 1e-8 + 4.0 * noise_l(w) {
             fail(format!("a crossing at {w:e} rad/s where |L| = {v}"));
         }
-        if !scan.iter().any(|&s| (s - w).abs() <= 1e-9 * w) {
+        let tol = 1e-9 + 40.0 * noise_l(w);
+        if !scan.iter().any(|&s| (s - w).abs() <= tol * w) {
             t.beyond_grid += 1;
         }
     }

@@ -137,8 +137,9 @@ pub struct IdentifyArgs {
     /// With --design-experiment: the controller's sample time (s), [1e-6, 1e-2].
     #[arg(long, default_value_t = 1e-4, allow_hyphen_values = true)]
     pub sample_time: f64,
-    /// With --design-experiment: the duration (s), at least 1; default the shortest (at
-    /// least 4 s) in which the sensor noise leaves the mass within 1 %.
+    /// With --design-experiment: the duration (s), at least 1 and at most 6e5 samples (what
+    /// geso simulate runs with one substep: 60 s at 1e-4 s); default the shortest (at least
+    /// 4 s) in which the sensor noise leaves the mass within 1 %.
     #[arg(long, allow_hyphen_values = true)]
     pub duration: Option<f64>,
 }
@@ -394,12 +395,13 @@ fn axis_name(args: &IdentifyArgs, named: Option<&str>) -> String {
 
 fn check_name(name: &str) -> Result<(), Failure> {
     let name_ok = (1..=16).contains(&name.len())
-        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+        && name != "t";
     if name_ok {
         Ok(())
     } else {
         Err(Failure::usage(format!(
-            "--name {name:?}: 1..=16 ASCII letters, digits or _"
+            "--name {name:?}: 1..=16 ASCII letters, digits or _, not t (the time column: the header would read t,t)"
         )))
     }
 }

@@ -55,7 +55,9 @@ const COMPONENTS: usize = 24;
 /// The fade in and out (s).
 const FADE: f64 = 0.2;
 /// The most rows of the trajectory file.
-const MAX_ROWS: usize = 1_000_000;
+/// The most samples of an experiment: what `geso simulate` runs with one RK4 substep per
+/// sample ([`crate::loop_config::MAX_RK4_STEPS`]), so that the printed command runs it.
+const MAX_ROWS: usize = crate::loop_config::MAX_RK4_STEPS as usize;
 
 impl Limits {
     fn check(&self) -> Result<(), IdentifyError> {
@@ -133,7 +135,7 @@ impl Limits {
                 return Err(IdentifyError::Option {
                     name: "duration",
                     value: num(d),
-                    rule: "must be at least 1 s and at most 1e6 samples",
+                    rule: "must be at least 1 s and at most 6e5 samples (what geso simulate runs: at 1e-4 s, 60 s)",
                 });
             }
         }
@@ -232,7 +234,7 @@ pub fn design(limits: &Limits) -> Result<Experiment, IdentifyError> {
             let d = (needed * t).max(4.0);
             if d / t > MAX_ROWS as f64 {
                 return Err(IdentifyError::NotIdentifiable(format!(
-                    "the mass within 1 % needs {:.0} samples, more than {MAX_ROWS}: the sensor noise is too large for the force available (raise --force-limit or the sample time)",
+                    "the mass within 1 % needs {:.3e} samples, more than {MAX_ROWS} (what geso simulate runs): the sensor noise is too large for the force available at this sample time (the two-sample equation divides the noise by T^2: raise --sample-time or --force-limit)",
                     needed
                 )));
             }
@@ -246,7 +248,7 @@ pub fn design(limits: &Limits) -> Result<Experiment, IdentifyError> {
         return Err(IdentifyError::Option {
             name: "duration",
             value: observer_design::limits::num(duration),
-            rule: "whole periods of the slow motion must stay within 1e6 samples",
+            rule: "whole periods of the slow motion must stay within 6e5 samples (what geso simulate runs): shorten --duration or raise --sample-time",
         });
     }
     let n = (duration / t).round() as usize;

@@ -297,12 +297,13 @@ impl AxisParams {
             && self
                 .name
                 .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '_');
+                .all(|c| c.is_ascii_alphanumeric() || c == '_')
+            && self.name != "t";
         if !name_ok {
             return bad(
                 "name",
                 format!("{:?}", self.name),
-                "1..=16 ASCII letters, digits or _",
+                "1..=16 ASCII letters, digits or _, not t (the time column of its files)",
             );
         }
         let within = |v: f64, lo: f64, hi: f64| v.is_finite() && v >= lo && v <= hi;
