@@ -340,6 +340,36 @@ fn hostile_records_exit_2_in_exponent_form() {
     assert!(err.contains("at most 6e5 samples"), "{err}");
     assert!(!dir.join("e.csv").exists());
     std::fs::write(dir.join("ok.csv"), rows(1.0, 0.0)).unwrap();
+    // an option of another mode is refused, not ignored
+    for (args, needle) in [
+        (
+            vec!["--data", "ok.csv", "--input-gain", "-5"],
+            "--input-gain: goes with --trace (this is --data",
+        ),
+        (
+            vec!["--data", "ok.csv", "--travel", "-5"],
+            "--travel: goes with --design-experiment",
+        ),
+        (
+            vec!["--trace", "ok.csv", "--columns", "t,u,y", "-o", "x.toml"],
+            "--out: goes with --data or --design-experiment (this is --trace",
+        ),
+    ] {
+        let args: Vec<String> = std::iter::once("identify".to_string())
+            .chain(args.iter().map(|a| {
+                if a.ends_with(".csv") || a.ends_with(".toml") {
+                    p(a)
+                } else {
+                    a.to_string()
+                }
+            }))
+            .collect();
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (code, _, err) = geso(&refs);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    assert!(!dir.join("x.toml").exists());
     for gain in ["5e-324", "1e-300", "1e7"] {
         let (code, _, err) = geso(&[
             "identify",

@@ -160,6 +160,7 @@ pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
     if let Some(name) = &args.name {
         check_name(name)?;
     }
+    check_mode(args)?;
     if args.design_experiment {
         return design_experiment(args);
     }
@@ -381,6 +382,68 @@ fn draw_figures(
     written.push("fit.json".into());
     batch.commit()?;
     Ok(written)
+}
+
+/// Refuses an option of another mode (it would be ignored, even out of its range): each
+/// mode's own options, by what differs from its default.
+fn check_mode(args: &IdentifyArgs) -> Result<(), Failure> {
+    let mode = if args.trace.is_some() {
+        "--trace"
+    } else if args.design_experiment {
+        "--design-experiment"
+    } else {
+        "--data"
+    };
+    let window = geso::identify::trace::INSTRUMENT_WINDOW;
+    let options: [(&str, bool, &[&str]); 18] = [
+        ("--input-gain", args.input_gain.is_some(), &["--trace"]),
+        ("--delay", args.delay.is_some(), &["--trace"]),
+        ("--lag", args.lag.is_some(), &["--trace"]),
+        ("--trace-window", args.trace_window != window, &["--trace"]),
+        ("--config", args.config.is_some(), &["--trace"]),
+        ("--travel", args.travel != 0.1, &["--design-experiment"]),
+        ("--speed", args.speed != 0.5, &["--design-experiment"]),
+        (
+            "--sample-time",
+            args.sample_time != 1e-4,
+            &["--design-experiment"],
+        ),
+        (
+            "--duration",
+            args.duration.is_some(),
+            &["--design-experiment"],
+        ),
+        ("--figures", args.figures.is_some(), &["--data"]),
+        ("--ripple-period", args.ripple_period.is_some(), &["--data"]),
+        ("--harmonics", args.harmonics != 2, &["--data"]),
+        ("--gain-harmonics", args.gain_harmonics != 0, &["--data"]),
+        ("--no-friction", args.no_friction, &["--data"]),
+        ("--max-delay", args.max_delay != 3, &["--data"]),
+        (
+            "--confidence",
+            args.confidence != 0.95,
+            &["--data", "--trace"],
+        ),
+        (
+            "--out",
+            args.out.is_some(),
+            &["--data", "--design-experiment"],
+        ),
+        (
+            "--force-limit",
+            args.force_limit.is_some(),
+            &["--data", "--design-experiment"],
+        ),
+    ];
+    for (flag, given, modes) in options {
+        if given && !modes.contains(&mode) {
+            return Err(Failure::usage(format!(
+                "{flag}: goes with {} (this is {mode}, which would ignore it)",
+                modes.join(" or ")
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// The axis's name: `--name`, else what the input names (the plant file's axis, the
