@@ -195,15 +195,24 @@ impl ClosedLoop {
         let n = m.nrows();
         let evd = m.eigen().map_err(|_| LoopError::Eigen)?;
         let (x, poles) = (evd.U(), evd.S());
-        // left eigenvectors from the transpose (M^T v = lambda v: v^T M = lambda v^T), matched
-        // by the nearest eigenvalue: inverting X instead fails for every pole at once when
-        // one is defective (the sensor delay's registers at z = 0 make X singular)
-        let evd_t = m
+        // left eigenvectors: the rows of X^-1 (y_i^T x_i = 1); where X is singular (a
+        // defective pole, as the sensor delay's registers at z = 0 make) from the transpose
+        // instead (M^T v = lambda v: v^T M = lambda v^T), matched by the nearest eigenvalue
+        let xinv = x
             .transpose()
-            .to_owned()
-            .eigen()
-            .map_err(|_| LoopError::Eigen)?;
-        let (v, poles_t) = (evd_t.U(), evd_t.S());
+            .partial_piv_lu()
+            .solve(Mat::<num_complex::Complex64>::identity(n, n));
+        let inverted = (0..n).all(|i| (0..n).all(|j| xinv[(i, j)].is_finite()));
+        let transposed = if inverted {
+            None
+        } else {
+            Some(
+                m.transpose()
+                    .to_owned()
+                    .eigen()
+                    .map_err(|_| LoopError::Eigen)?,
+            )
+        };
         let norm = m.norm_l2();
         let scale = 4.0 * f64::EPSILON * norm;
         let sampled = self.sample_time.is_some();
@@ -216,11 +225,19 @@ impl ClosedLoop {
             } else {
                 d.re
             };
-            let j = (0..n)
-                .min_by(|&a, &b| (poles_t[a] - d).norm().total_cmp(&(poles_t[b] - d).norm()))
-                .unwrap_or(i);
-            let vx: num_complex::Complex64 = (0..n).map(|r| v[(r, j)] * x[(r, i)]).sum();
-            let kappa = x.col(i).norm_l2() * v.col(j).norm_l2() / vx.norm();
+            let kappa = match &transposed {
+                None => x.col(i).norm_l2() * xinv.col(i).norm_l2(),
+                Some(evd_t) => {
+                    let (v, poles_t) = (evd_t.U(), evd_t.S());
+                    let j = (0..n)
+                        .min_by(|&a, &b| {
+                            (poles_t[a] - d).norm().total_cmp(&(poles_t[b] - d).norm())
+                        })
+                        .unwrap_or(i);
+                    let vx: num_complex::Complex64 = (0..n).map(|r| v[(r, j)] * x[(r, i)]).sum();
+                    x.col(i).norm_l2() * v.col(j).norm_l2() / vx.norm()
+                }
+            };
             // the sampled margin's derivative in delta is 1 + delta, |.| = |z|
             let slope = if sampled {
                 (1.0 + d).norm().max(1.0)
@@ -233,10 +250,12 @@ impl ClosedLoop {
                 .filter(|&k| (poles[k] - d).norm() <= 1e-6 * norm.max(d.norm()))
                 .count()
                 .max(2);
+            let holder = 2.0 * (4.0 * f64::EPSILON).powf(1.0 / cluster as f64) * norm * slope;
+            // a huge kappa is a nearly defective pole: the cluster bound is the sharper
             let err = if kappa.is_finite() {
-                scale * kappa * slope
+                (scale * kappa * slope).min(holder)
             } else {
-                2.0 * (4.0 * f64::EPSILON).powf(1.0 / cluster as f64) * norm * slope
+                holder
             };
             all_stable &= margin + err < 0.0;
             one_unstable |= margin - err > 0.0;

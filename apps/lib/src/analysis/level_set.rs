@@ -110,25 +110,23 @@ impl Realization {
 
 /// The frequencies `nu >= 0` where `modulus(nu) - gamma` changes sign, each located to the
 /// last bit by bisection, from the candidates of [`Realization::candidates`] and the sign
-/// changes between neighbouring points of `grid` (increasing: a second net under the
-/// eigenvalues, whose accuracy far below `||H||` is limited).
+/// changes between neighbouring points of `net` (increasing `(nu, modulus(nu))` pairs,
+/// computed once by the caller: a second net under the eigenvalues, whose accuracy far
+/// below `||H||` is limited).
 pub fn crossings(
     real: &Realization,
     gamma: f64,
     modulus: &impl Fn(f64) -> f64,
-    grid: &[f64],
+    net: &[(f64, f64)],
 ) -> Vec<f64> {
     let cand = real.candidates(gamma);
     let mut found: Vec<f64> = Vec::new();
-    let mut previous: Option<(f64, f64)> = None;
-    for &nu in grid {
-        let f = modulus(nu) - gamma;
-        if let Some((a, fa)) = previous {
-            if f.is_finite() && fa.is_finite() && (fa < 0.0) != (f < 0.0) {
-                found.push(bisect(a, nu, fa < 0.0, |v| modulus(v) - gamma));
-            }
+    for w in net.windows(2) {
+        let ((a, fa), (b, fb)) = (w[0], w[1]);
+        let (fa, fb) = (fa - gamma, fb - gamma);
+        if fa.is_finite() && fb.is_finite() && (fa < 0.0) != (fb < 0.0) {
+            found.push(bisect(a, b, fa < 0.0, |v| modulus(v) - gamma));
         }
-        previous = Some((nu, f));
     }
     for (i, &nu) in cand.iter().enumerate() {
         // the bracket stays between the neighbouring candidates
@@ -180,7 +178,7 @@ pub fn bisect(mut lo: f64, mut hi: f64, neg_lo: bool, f: impl Fn(f64) -> f64) ->
 /// The minimum of `modulus(nu) = |G(j nu)|` over `nu` in `[0, inf]` (see the module docs):
 /// `(nu, value)`, `nu = inf` when the minimum is the value at infinity `|d|`. `seeds` are
 /// frequencies to look at first (the poles' frequencies), `grid` the second net of
-/// [`crossings`] (also looked at).
+/// [`crossings`] (also looked at; increasing).
 pub fn minimum(
     real: &Realization,
     modulus: &impl Fn(f64) -> f64,
@@ -188,8 +186,13 @@ pub fn minimum(
     grid: &[f64],
 ) -> (f64, f64) {
     let mut best = (f64::INFINITY, real.d.abs());
-    for &nu in seeds.iter().chain(grid).chain(std::iter::once(&0.0)) {
-        let v = modulus(nu);
+    let net: Vec<(f64, f64)> = grid.iter().map(|&nu| (nu, modulus(nu))).collect();
+    for (nu, v) in seeds
+        .iter()
+        .chain(std::iter::once(&0.0))
+        .map(|&nu| (nu, modulus(nu)))
+        .chain(net.iter().copied())
+    {
         if v < best.1 {
             best = (nu, v);
         }
@@ -199,7 +202,7 @@ pub fn minimum(
         if !(level > 0.0) {
             break;
         }
-        let cross = crossings(real, level, modulus, grid);
+        let cross = crossings(real, level, modulus, &net);
         if cross.is_empty() {
             break;
         }
@@ -232,24 +235,48 @@ pub fn minimum(
             .copied()
             .filter(|&g| g > best.0)
             .fold(best.0 * 1.1, f64::min);
-        let (mut lo, mut hi) = (below.ln(), above.ln());
-        let golden = 0.5 * (5f64.sqrt() - 1.0);
         let f = |x: f64| modulus(x.exp());
-        for _ in 0..120 {
-            let (m1, m2) = (hi - golden * (hi - lo), lo + golden * (hi - lo));
-            if f(m1) < f(m2) {
-                hi = m2;
-            } else {
-                lo = m1;
+        // between the neighbouring net points, and close around the best point itself (a
+        // midpoint of the level sets may lie nearer the minimum than either net point)
+        let here = best.0;
+        for (lo, hi) in [(below, above), (here * (1.0 - 1e-3), here * (1.0 + 1e-3))] {
+            let nu = golden_section(lo.ln(), hi.ln(), f).exp();
+            let v = modulus(nu);
+            if v < best.1 {
+                best = (nu, v);
             }
-        }
-        let nu = (0.5 * (lo + hi)).exp();
-        let v = modulus(nu);
-        if v < best.1 {
-            best = (nu, v);
         }
     }
     best
+}
+
+/// The minimizer of `f` on `[lo, hi]` by golden-section search, one evaluation per step,
+/// until the bracket stops shrinking in floating point (at most 200 steps).
+pub fn golden_section(mut lo: f64, mut hi: f64, f: impl Fn(f64) -> f64) -> f64 {
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
+    let (mut f1, mut f2) = (f(x1), f(x2));
+    for _ in 0..200 {
+        if !(hi - lo > 4.0 * f64::EPSILON * lo.abs().max(hi.abs()).max(f64::MIN_POSITIVE)) {
+            break;
+        }
+        if f1 < f2 {
+            hi = x2;
+            (x2, f2) = (x1, f1);
+            x1 = hi - g * (hi - lo);
+            f1 = f(x1);
+        } else {
+            lo = x1;
+            (x1, f1) = (x2, f2);
+            x2 = lo + g * (hi - lo);
+            f2 = f(x2);
+        }
+    }
+    if f1 < f2 {
+        x1
+    } else {
+        x2
+    }
 }
 
 fn mid(a: f64, b: f64) -> f64 {

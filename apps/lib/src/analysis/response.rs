@@ -289,7 +289,8 @@ impl ClosedLoop {
     ) -> Vec<f64> {
         let gain = self.loop_gain_fn(eps);
         let modulus_at = |nu: f64| gain(self.omega_of(nu)).norm();
-        super::level_set::crossings(real, 1.0, &modulus_at, net)
+        let values: Vec<(f64, f64)> = net.iter().map(|&nu| (nu, modulus_at(nu))).collect();
+        super::level_set::crossings(real, 1.0, &modulus_at, &values)
             .into_iter()
             .map(|nu| self.omega_of(nu))
             .collect()
