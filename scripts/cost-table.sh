@@ -9,6 +9,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -q -p geso --bin geso
 geso="$PWD/target/release/geso"
+repo=$PWD
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$work"
@@ -26,6 +27,12 @@ with open('rows1e6.csv', 'w') as f:
         t = 1.5 * i / 999999
         f.write(f'{t:.9f},{0.01*math.sin(2*t):.9e},{0.01*math.sin(1.5*t):.9e}\n')
 PY
+# a record to identify: the linear-motor example run along its designed experiment of 59 s
+# (5.9e5 samples, the longest geso simulate runs at 1e-4 s)
+"$geso" identify --design-experiment --plant "$repo/examples/linear-motor/lm.toml" \
+  --duration 59 -o exp.csv >/dev/null
+"$geso" simulate --plant "$repo/examples/linear-motor/lm.toml" --trajectory exp.csv \
+  --out rec >/dev/null
 repeat=${REPEAT:-3}
 # each at the edge of its documented range (the sample times at the command budget of
 # 2.52e6 RK4 steps: six runs of 1.5 s at 3.6e-6 s, seven at 4.2e-6 s, 16 sweep runs at 9.6e-6 s)
@@ -41,6 +48,7 @@ cases=(
   "analyze -m 12"
   "bound -m 12 -n 16 -w 8e3"
   "design -m 12 -n 1 -w 1e-2 -t 1e-7"
+  "identify --data rec/trace.csv"
 )
 echo "| command | CPU (s) | peak memory (MB) | exit |"
 echo "|---|---|---|---|"

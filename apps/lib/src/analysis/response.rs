@@ -297,11 +297,11 @@ impl ClosedLoop {
     }
 
     /// The second net under the Hamiltonian's eigenvalues (whose accuracy far below `||H||`
-    /// is limited, worst beside a repeated pole): 400 points `nu`, evenly spaced in the
+    /// is limited, worst beside a repeated pole): 300 points `nu`, evenly spaced in the
     /// logarithm of the frequency from `1e-12` of the top frequency to the top, and around
     /// every pole of the open and the closed loop at `eps` (mapped as
     /// [`ClosedLoop::loop_realization`] maps the loop), its frequency `Im s` and `Im s + k
-    /// |Re s|` for `k` in `[-3, 3]`: a sharp peak of `|L|` or dip of `|1 + L|` lies within a
+    /// |Re s|` for `k` in `{-3, -1, -0.3, 0, 0.3, 1, 3}`: a sharp peak of `|L|` or dip of `|1 + L|` lies within a
     /// few of its pole's damping widths of it.
     fn frequency_net(&self, eps: f64) -> Vec<f64> {
         let top = self.top_frequency();
@@ -309,7 +309,7 @@ impl ClosedLoop {
             Some(t) => (0.5 * w * t).tan(),
             None => w,
         };
-        let mut net: Vec<f64> = log_grid(1e-12 * top, top, 400)
+        let mut net: Vec<f64> = log_grid(1e-12 * top, top, 300)
             .into_iter()
             .map(to_nu)
             .collect();
@@ -325,7 +325,7 @@ impl ClosedLoop {
                     None => p,
                 };
                 let (im, re) = (s.im.abs(), s.re.abs());
-                for k in [-3.0, -2.0, -1.0, -0.5, -0.25, 0.0, 0.25, 0.5, 1.0, 2.0, 3.0] {
+                for k in [-3.0, -1.0, -0.3, 0.0, 0.3, 1.0, 3.0] {
                     net.push(im + k * re);
                 }
                 net.push(s.norm());
