@@ -195,17 +195,35 @@ def test_simulate_runs_your_axis_as_the_command_line_does(geso_bin, tmp_path):
 
 
 def test_ctrl_c_interrupts_a_long_simulation():
-    # Ctrl-C 0.2 s in, while long simulations (6e5 samples each) run one after another: the
-    # KeyboardInterrupt comes out of a call (from inside the library's worker wait), and the
-    # next call runs as usual
+    # Ctrl-C every 0.2 s while long simulations (6e5 samples each) run one after another:
+    # the KeyboardInterrupt comes out of a call (from inside the library's worker wait), and
+    # the next call runs as usual. Ctrl-C repeats until it is seen: CPython swallows one
+    # that lands in a finalizer ("Exception ignored in ..."), and a single one, lost that
+    # way, once left 1000 simulations running for a quarter of an hour
     import _thread
+    import time
 
-    timer = threading.Timer(0.2, _thread.interrupt_main)
-    timer.start()
-    with pytest.raises(KeyboardInterrupt) as e:
-        for _ in range(1000):
-            geso.simulate(sample_time=2.5e-6, duration=1.5)
-    timer.cancel()
+    done = threading.Event()
+
+    def interrupter():
+        while not done.wait(0.2):
+            _thread.interrupt_main()
+
+    thread = threading.Thread(target=interrupter, daemon=True)
+    thread.start()
+    try:
+        with pytest.raises(KeyboardInterrupt) as e:
+            for _ in range(30):
+                geso.simulate(sample_time=2.5e-6, duration=1.5)
+    finally:
+        done.set()
+        thread.join()
+        # a Ctrl-C sent just before the interrupter stopped is taken here, not later
+        try:
+            for _ in range(10):
+                time.sleep(0.01)
+        except KeyboardInterrupt:
+            pass
     assert any("geso" in str(entry.path) for entry in e.traceback[1:]), e.traceback
     summary, _ = geso.simulate(duration=0.05)
     assert summary["status"] == "ok"
