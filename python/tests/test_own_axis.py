@@ -201,8 +201,13 @@ def test_ctrl_c_interrupts_a_long_simulation():
     # that lands in a finalizer ("Exception ignored in ..."), and a single one, lost that
     # way, once left 1000 simulations running for a quarter of an hour
     import _thread
+    import signal
     import time
 
+    # a process started in the background by a shell without job control (as CI may be)
+    # inherits SIGINT ignored, and Python then leaves it so: interrupt_main does nothing.
+    # Ctrl-C in an interactive session raises KeyboardInterrupt: the handler of that case
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     done = threading.Event()
 
     def interrupter():
@@ -224,6 +229,7 @@ def test_ctrl_c_interrupts_a_long_simulation():
                 time.sleep(0.01)
         except KeyboardInterrupt:
             pass
+        signal.signal(signal.SIGINT, previous)
     assert any("geso" in str(entry.path) for entry in e.traceback[1:]), e.traceback
     summary, _ = geso.simulate(duration=0.05)
     assert summary["status"] == "ok"
