@@ -197,9 +197,9 @@ def test_simulate_runs_your_axis_as_the_command_line_does(geso_bin, tmp_path):
 def test_ctrl_c_interrupts_a_long_simulation():
     # Ctrl-C every 0.2 s while long simulations (6e5 samples each) run one after another:
     # the KeyboardInterrupt comes out of a call (from inside the library's worker wait), and
-    # the next call runs as usual. Ctrl-C repeats until it is seen: CPython swallows one
-    # that lands in a finalizer ("Exception ignored in ..."), and a single one, lost that
-    # way, once left 1000 simulations running for a quarter of an hour
+    # the next call runs as usual. Ctrl-C repeats until it is seen and at most 30
+    # simulations run, so that a lost one fails the test instead of hanging it (one lost to
+    # an ignored SIGINT once left 1000 simulations running for a quarter of an hour)
     import _thread
     import signal
     import time
